@@ -1,0 +1,103 @@
+//! The crate's typed errors. Every message says what to do about it.
+
+/// Anything that can go wrong in `mpnoise`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A fixed-point split outside `b_f` in `0..=8`.
+    #[error("invalid fixed-point split: {frac_bits} fraction bits of 8; choose frac_bits in 0..=8 (b_i = 8 - b_f)")]
+    InvalidSplit {
+        /// The rejected number of fraction bits.
+        frac_bits: u32,
+    },
+    /// A solid coordinate that is NaN or infinite.
+    #[error("solid coordinate {value} is not finite; pass a finite number")]
+    NonFinite {
+        /// The rejected coordinate.
+        value: f64,
+    },
+    /// A solid coordinate outside what the 8-bit fixed-point format can hold.
+    #[error("solid coordinate {value} is outside [0, {max}] for {frac_bits} fraction bits; use encode_wrapping to wrap it, or fewer fraction bits")]
+    CoordinateOutOfRange {
+        /// The rejected coordinate.
+        value: f64,
+        /// The largest representable coordinate, `255 / 2^b_f`.
+        max: f64,
+        /// The format's fraction bits.
+        frac_bits: u32,
+    },
+    /// A texture or image size that is zero or above what the device allows.
+    #[error("size {width}x{height} is invalid: each side must be in 1..={max}")]
+    InvalidSize {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// The largest side the device (or format) allows.
+        max: u32,
+    },
+    /// A buffer of texel data whose length does not match the image size.
+    #[error("{what} holds {got} elements but {width}x{height} needs {expected}; pass one element per channel of every texel")]
+    DataLength {
+        /// What the data was for.
+        what: &'static str,
+        /// Elements given.
+        got: usize,
+        /// Elements needed.
+        expected: usize,
+        /// Image width.
+        width: u32,
+        /// Image height.
+        height: u32,
+    },
+    /// Two textures that an operation needs to be the same size are not.
+    #[error("texture sizes differ: {a_width}x{a_height} vs {b_width}x{b_height}; use textures of one size")]
+    SizeMismatch {
+        /// First texture width.
+        a_width: u32,
+        /// First texture height.
+        a_height: u32,
+        /// Second texture width.
+        b_width: u32,
+        /// Second texture height.
+        b_height: u32,
+    },
+    /// No graphics adapter could be found.
+    #[error("no GPU adapter found ({0}); install a Vulkan driver (e.g. Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1) or use the soft machine")]
+    NoAdapter(String),
+    /// The adapter refused to create a device.
+    #[error("could not create a GPU device: {0}; check the driver, or use the soft machine")]
+    RequestDevice(String),
+    /// A wgpu validation or out-of-memory error captured in an error scope.
+    #[error("GPU {kind} error in {during}: {message}")]
+    Gpu {
+        /// `validation`, `out-of-memory` or `internal`.
+        kind: &'static str,
+        /// What the crate was doing.
+        during: &'static str,
+        /// wgpu's own description.
+        message: String,
+    },
+    /// Reading a texture back to the host failed.
+    #[error("reading back a texture failed: {0}; the device may have been lost, create a new Context")]
+    Readback(String),
+    /// A method name the slices tool does not know.
+    #[error("unknown method {name:?}; choose one of: {known}")]
+    UnknownMethod {
+        /// The rejected name.
+        name: String,
+        /// The names that are known, comma separated.
+        known: String,
+    },
+    /// Writing an output file failed.
+    #[error("could not write {path}: {message}; check that the folder exists and is writable")]
+    Write {
+        /// The file being written.
+        path: String,
+        /// Why.
+        message: String,
+    },
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,303 @@
+//! The device the crate draws with: its own headless one, or an application's.
+
+use crate::{Error, Result};
+use std::future::Future;
+
+/// The texture format of every framebuffer and texture the crate uses: the paper's
+/// 8 bits per channel.
+pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// Bytes per texel of [`FORMAT`].
+pub const TEXEL_BYTES: u32 = 4;
+
+/// A wgpu device and queue, with what the crate needs to know about the adapter.
+///
+/// [`Context::new_headless`] creates its own device; [`Context::from_device`] shares an
+/// application's (wgpu handles are reference counted, so this is a borrow that lasts
+/// as long as the `Context`: the application keeps using its device as before).
+#[derive(Debug, Clone)]
+pub struct Context {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    adapter_name: String,
+    backend: String,
+    device_type: Option<wgpu::DeviceType>,
+}
+
+/// How an adapter ranks as a choice: real GPUs first, then software rasterizers.
+fn rank(device_type: wgpu::DeviceType) -> u8 {
+    match device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}
+
+impl Context {
+    /// A headless device on the best adapter there is: a discrete or integrated GPU
+    /// when one exists, else a software one such as Mesa's lavapipe.
+    ///
+    /// `WGPU_BACKEND` (e.g. `vulkan`) limits the backends searched.
+    pub fn new_headless() -> Result<Self> {
+        let desc = wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::PRIMARY,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        }
+        .with_env();
+        let backends = desc.backends;
+        let instance = wgpu::Instance::new(desc);
+        let mut adapters = block_on(instance.enumerate_adapters(backends));
+        adapters.sort_by_key(|a| rank(a.get_info().device_type));
+        let adapter = adapters
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::NoAdapter(format!("searched backends {backends:?}")))?;
+        let info = adapter.get_info();
+        let limits = wgpu::Limits::default().using_resolution(adapter.limits());
+        let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("mpnoise device"),
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| Error::RequestDevice(e.to_string()))?;
+        Ok(Self {
+            device,
+            queue,
+            adapter_name: info.name,
+            backend: info.backend.to_string(),
+            device_type: Some(info.device_type),
+        })
+    }
+
+    /// Shares an application's device and queue. `adapter_name` is only used in
+    /// reports; pass the adapter's `get_info().name` if you have it.
+    pub fn from_device(device: &wgpu::Device, queue: &wgpu::Queue, adapter_name: &str) -> Self {
+        Self {
+            device: device.clone(),
+            queue: queue.clone(),
+            adapter_name: adapter_name.to_owned(),
+            backend: "external".to_owned(),
+            device_type: None,
+        }
+    }
+
+    /// The device.
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    /// The queue.
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    /// The adapter's name (e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`).
+    pub fn adapter_name(&self) -> &str {
+        &self.adapter_name
+    }
+
+    /// The backend's name (e.g. `vulkan`), or `external` for a shared device.
+    pub fn backend(&self) -> &str {
+        &self.backend
+    }
+
+    /// Whether the adapter is a software rasterizer, when known.
+    pub fn is_software(&self) -> Option<bool> {
+        self.device_type.map(|t| t == wgpu::DeviceType::Cpu)
+    }
+
+    /// The largest texture side this device allows.
+    pub fn max_side(&self) -> u32 {
+        self.device.limits().max_texture_dimension_2d
+    }
+
+    /// Checks a texture size against the device's limits.
+    pub fn check_size(&self, width: u32, height: u32) -> Result<()> {
+        let max = self.max_side();
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(Error::InvalidSize { width, height, max });
+        }
+        Ok(())
+    }
+
+    /// A labelled `Rgba8Unorm` texture that can be drawn into, sampled, copied from
+    /// and to.
+    pub fn create_texture(&self, label: &str, width: u32, height: u32) -> Result<wgpu::Texture> {
+        self.check_size(width, height)?;
+        self.scoped("create_texture", || {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: extent(width, height),
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            })
+        })
+    }
+
+    /// Writes RGBA8 texels (`4 * width * height` bytes, rows top to bottom) into a
+    /// texture of that size.
+    pub fn upload(&self, texture: &wgpu::Texture, rgba: &[u8]) -> Result<()> {
+        let (width, height) = (texture.width(), texture.height());
+        let expected = width as usize * height as usize * TEXEL_BYTES as usize;
+        if rgba.len() != expected {
+            return Err(Error::DataLength {
+                what: "upload",
+                got: rgba.len(),
+                expected,
+                width,
+                height,
+            });
+        }
+        self.scoped("upload", || {
+            self.queue.write_texture(
+                texture.as_image_copy(),
+                rgba,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(width * TEXEL_BYTES),
+                    rows_per_image: Some(height),
+                },
+                extent(width, height),
+            );
+        })
+    }
+
+    /// Records the explicit framebuffer-to-texture copy of a `savetex`: the whole of
+    /// `src` into `dst`, which must be the same size.
+    pub fn encode_copy(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        src: &wgpu::Texture,
+        dst: &wgpu::Texture,
+    ) -> Result<()> {
+        same_size(src, dst)?;
+        encoder.copy_texture_to_texture(
+            src.as_image_copy(),
+            dst.as_image_copy(),
+            extent(src.width(), src.height()),
+        );
+        Ok(())
+    }
+
+    /// Reads a texture back: `4 * width * height` bytes, rows top to bottom, with
+    /// the 256-byte row alignment of the copy removed.
+    pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<Vec<u8>> {
+        let (width, height) = (texture.width(), texture.height());
+        let row = width * TEXEL_BYTES;
+        let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = self.scoped("readback", || {
+            let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("mpnoise readback"),
+                size: u64::from(padded) * u64::from(height),
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("mpnoise readback encoder"),
+                });
+            encoder.copy_texture_to_buffer(
+                texture.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(padded),
+                        rows_per_image: Some(height),
+                    },
+                },
+                extent(width, height),
+            );
+            self.queue.submit([encoder.finish()]);
+            buffer
+        })?;
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            // The receiver lives until the poll below returns; a send error cannot occur.
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| Error::Readback(e.to_string()))?
+            .map_err(|e| Error::Readback(e.to_string()))?;
+        let mut out = Vec::with_capacity((row * height) as usize);
+        {
+            let mapped = slice
+                .get_mapped_range()
+                .map_err(|e| Error::Readback(e.to_string()))?;
+            for y in 0..height as usize {
+                let start = y * padded as usize;
+                out.extend_from_slice(&mapped[start..start + row as usize]);
+            }
+        }
+        buffer.unmap();
+        Ok(out)
+    }
+
+    /// Runs `f` inside validation and out-of-memory error scopes and returns the first
+    /// error they caught, instead of letting wgpu print it or panic.
+    pub fn scoped<T>(&self, during: &'static str, f: impl FnOnce() -> T) -> Result<T> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let value = f();
+        let errors = [block_on(validation.pop()), block_on(oom.pop())];
+        match errors.into_iter().flatten().next() {
+            None => Ok(value),
+            Some(e) => Err(gpu_error(during, e)),
+        }
+    }
+}
+
+fn gpu_error(during: &'static str, e: wgpu::Error) -> Error {
+    let kind = match e {
+        wgpu::Error::OutOfMemory { .. } => "out-of-memory",
+        wgpu::Error::Validation { .. } => "validation",
+        _ => "internal",
+    };
+    Error::Gpu {
+        kind,
+        during,
+        message: e.to_string(),
+    }
+}
+
+/// An error unless two textures have one size.
+pub fn same_size(a: &wgpu::Texture, b: &wgpu::Texture) -> Result<()> {
+    if (a.width(), a.height()) != (b.width(), b.height()) {
+        return Err(Error::SizeMismatch {
+            a_width: a.width(),
+            a_height: a.height(),
+            b_width: b.width(),
+            b_height: b.height(),
+        });
+    }
+    Ok(())
+}
+
+/// A 2D extent of one layer.
+pub fn extent(width: u32, height: u32) -> wgpu::Extent3d {
+    wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: 1,
+    }
+}
+
+/// Blocks on a wgpu future (they resolve on `poll`, or at once on native backends).
+pub fn block_on<F: Future>(f: F) -> F::Output {
+    pollster::block_on(f)
+}

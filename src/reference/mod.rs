@@ -1,0 +1,9 @@
+//! Pure-Rust references that supply expected values. Nothing here depends on a machine.
+
+pub mod model;
+pub mod rayshade;
+pub mod value;
+
+pub use model::{Decomposition, LatticeTables, PaperModel, WeightScale};
+pub use rayshade::Rayshade;
+pub use value::{Interpolation, ValueNoise};

@@ -1,0 +1,215 @@
+//! An f64 model of the paper's multipass algorithm (Figure 3, as section 4 runs it).
+//!
+//! This is the expected value for every pass program: the same lattice tables, the
+//! same integer/fraction decomposition of 8-bit fixed-point coordinates, the same
+//! lattice indices, with the arithmetic done exactly in f64 instead of in 8-bit
+//! framebuffers.
+//!
+//! # The algorithm
+//!
+//! For each solid coordinate code `c` (s, t and r, one byte each, split `b = b_i + b_f`):
+//! - the integer part `ci = c >> b_f` and its successor `ci + 1` index the lattice,
+//!   the successor formed as the SGI program forms it, a PixelTransfer bias of 1/255
+//!   on the byte `ci`, which clamps at 255 (only reachable at `b_f = 0`);
+//! - the fraction `cf = c - (ci << b_f)` becomes a weight in [0, 1], either by the
+//!   paper's `fracshift` scaling `cf / (2^b_f - 1)` or by the exact `cf / 2^b_f`.
+//!
+//! For each corner `k` in 0..8 (bit 0: s, bit 1: t, bit 2: r take the successor) the
+//! random value is `nran[sran[s_k] + tran[t_k] + rran[r_k]]`: three tables uniform in
+//! [0, 1/3] summed, then re-randomized by a final table. It is weighted by `w` or
+//! `1 - w` per axis and the eight products summed.
+//!
+//! In Figure 3 the line `1 - R(weight)²` carries a footnote mark, not a square: the
+//! weight of the low corner is `1 - R(weight)`.
+//!
+//! # Hard cases, not errors
+//!
+//! - `b_f = 0`: there is no fraction; every weight is 0, so only corner 0 counts
+//!   (`fracshift` would divide by zero, and is not used).
+//! - `b_f = 8`: there is no integer part; every coordinate lies in cell 0.
+//! - Tiling: at `b_f = 4` an axis reads table entries 0..=16 (the integer part and its
+//!   successor), so a single octave does **not** tile over its 16 cells: the cell at
+//!   15 interpolates toward entry 16, not back to entry 0.
+
+use crate::fixed::FixedPoint;
+use crate::reference::rayshade::Drand48;
+use crate::Result;
+use glam::DVec3;
+
+/// The largest code of the component tables `sran`, `tran`, `rran`: 85 / 255 = 1/3,
+/// so the sum of three entries is at most 255 and never clamps.
+pub const COMPONENT_MAX: u8 = 85;
+
+/// How fractions become weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum WeightScale {
+    /// The paper's `fracshift = 255 / (2^b_f - 1)`: weight `f / (2^b_f - 1)`, so the
+    /// largest fraction has weight 1.
+    #[default]
+    Fracshift,
+    /// The exact fraction `f / 2^b_f`.
+    Exact,
+}
+
+/// The four 256-entry lattice tables of the SGI program, as 8-bit codes.
+///
+/// Every entry is an exact framebuffer value (`code / 255`), so the table sums and the
+/// final lookup index are exact in 8 bits too; only the weighting differs between the
+/// model and a machine.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct LatticeTables {
+    /// `sran`, codes in 0..=85.
+    pub sran: [u8; 256],
+    /// `tran`, codes in 0..=85.
+    pub tran: [u8; 256],
+    /// `rran`, codes in 0..=85.
+    pub rran: [u8; 256],
+    /// `nran`, codes in 0..=255.
+    pub nran: [u8; 256],
+}
+
+impl Default for LatticeTables {
+    fn default() -> Self {
+        Self::new(Self::DEFAULT_SEED)
+    }
+}
+
+impl LatticeTables {
+    /// The seed of [`LatticeTables::default`].
+    pub const DEFAULT_SEED: u32 = 2001;
+
+    /// Tables from `srand48(seed)`: 256 draws each for `sran`, `tran`, `rran`
+    /// (`floor(drand48() * 86)`) then `nran` (`floor(drand48() * 256)`).
+    pub fn new(seed: u32) -> Self {
+        let mut rng = Drand48::new(seed);
+        let mut table = |levels: f64| -> [u8; 256] {
+            std::array::from_fn(|_| (rng.next_f64() * levels) as u8)
+        };
+        let levels = f64::from(COMPONENT_MAX) + 1.0;
+        let sran = table(levels);
+        let tran = table(levels);
+        let rran = table(levels);
+        let nran = table(256.0);
+        Self {
+            sran,
+            tran,
+            rran,
+            nran,
+        }
+    }
+
+    /// The component tables in axis order s, t, r.
+    pub fn components(&self) -> [&[u8; 256]; 3] {
+        [&self.sran, &self.tran, &self.rran]
+    }
+
+    /// The random code of the lattice point `(i, j, k)` (table indices):
+    /// `nran[sran[i] + tran[j] + rran[k]]`.
+    pub fn lattice_code(&self, i: u8, j: u8, k: u8) -> u8 {
+        let sum = u16::from(self.sran[usize::from(i)])
+            + u16::from(self.tran[usize::from(j)])
+            + u16::from(self.rran[usize::from(k)]);
+        self.nran[usize::from(sum)]
+    }
+}
+
+/// One axis of one point, decomposed as the programs decompose it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decomposition {
+    /// The table index of the low corner, `code >> b_f`.
+    pub int: u8,
+    /// The table index of the high corner, `int + 1` clamped to 255.
+    pub succ: u8,
+    /// The fraction code, `code - (int << b_f)`.
+    pub frac: u8,
+    /// The weight of the high corner, in [0, 1].
+    pub weight: f64,
+}
+
+/// The paper's algorithm in f64.
+#[derive(Debug, Clone)]
+pub struct PaperModel {
+    format: FixedPoint,
+    tables: LatticeTables,
+    scale: WeightScale,
+}
+
+impl PaperModel {
+    /// A model with the given split, tables and weight scaling.
+    pub fn new(format: FixedPoint, tables: LatticeTables, scale: WeightScale) -> Self {
+        Self {
+            format,
+            tables,
+            scale,
+        }
+    }
+
+    /// The fixed-point format.
+    pub fn format(&self) -> FixedPoint {
+        self.format
+    }
+
+    /// The lattice tables.
+    pub fn tables(&self) -> &LatticeTables {
+        &self.tables
+    }
+
+    /// The weight scaling.
+    pub fn scale(&self) -> WeightScale {
+        self.scale
+    }
+
+    /// Splits one coordinate code into lattice indices and a weight.
+    pub fn decompose(&self, code: u8) -> Decomposition {
+        let f = self.format;
+        let int = f.int_part(code);
+        let frac = f.frac_part(code);
+        let weight = match (f.frac_bits(), self.scale) {
+            (0, _) => 0.0,
+            (_, WeightScale::Fracshift) => f64::from(frac) / f64::from(f.frac_mask()),
+            (_, WeightScale::Exact) => f64::from(frac) / f64::from(f.shift()),
+        };
+        Decomposition {
+            int,
+            succ: int.saturating_add(1),
+            frac,
+            weight,
+        }
+    }
+
+    /// The random value (in [0, 1]) and the weight of corner `k` (bit 0: s, bit 1: t,
+    /// bit 2: r at the successor) of the point with codes `codes`.
+    pub fn corner(&self, k: u32, codes: [u8; 3]) -> (f64, f64) {
+        let d = codes.map(|c| self.decompose(c));
+        let mut idx = [0u8; 3];
+        let mut w = 1.0;
+        for a in 0..3 {
+            let hi = k >> a & 1 == 1;
+            idx[a] = if hi { d[a].succ } else { d[a].int };
+            w *= if hi { d[a].weight } else { 1.0 - d[a].weight };
+        }
+        let v = f64::from(self.tables.lattice_code(idx[0], idx[1], idx[2])) / 255.0;
+        (v, w)
+    }
+
+    /// The noise (in [0, 1]) at the point whose s, t, r codes are `codes`.
+    pub fn eval_codes(&self, codes: [u8; 3]) -> f64 {
+        (0..8)
+            .map(|k| {
+                let (v, w) = self.corner(k, codes);
+                v * w
+            })
+            .sum()
+    }
+
+    /// The noise at a solid point, each coordinate wrapped into the 8-bit format
+    /// ([`FixedPoint::encode_wrapping`]); an error only for a non-finite coordinate.
+    pub fn eval(&self, p: DVec3) -> Result<f64> {
+        let f = self.format;
+        Ok(self.eval_codes([
+            f.encode_wrapping(p.x)?,
+            f.encode_wrapping(p.y)?,
+            f.encode_wrapping(p.z)?,
+        ]))
+    }
+}

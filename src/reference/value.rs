@@ -1,0 +1,94 @@
+//! The paper's Figure 2: value noise on the integer lattice.
+//!
+//! `noise(s,t,r) = sum_{i,j,k in {0,1}} V(Hash3d(floor s + i, floor t + j, floor r + k))
+//! * w(s,i) w(t,j) w(r,k)` with `w(s,1) = S(s - floor s)`, `w(s,0) = 1 - S(s - floor s)`
+//! and `S` either Rayshade's `SCURVE` (Figure 2a) or the identity (Figure 2b). The lattice
+//! values `V` are 256 `drand48()` draws in [0, 1), picked by `Hash3d & 0xff` with
+//! Rayshade's hash table. The output is in [0, 1).
+//!
+//! Unlike Rayshade's `Noise3` this uses a true floor (no +1e6 offset), so the field is
+//! the same on both sides of zero and repeats every 4096 cells.
+
+use super::rayshade::{hash3d, hash_table, scurve, Drand48};
+use glam::DVec3;
+
+/// How lattice values are interpolated across a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Interpolation {
+    /// `SCURVE(u) = 3u^2 - 2u^3` (Figure 2a).
+    #[default]
+    Cubic,
+    /// Trilinear (Figure 2b), as the paper's multipass algorithm does.
+    Linear,
+}
+
+impl Interpolation {
+    /// The interpolant applied to a fraction in [0, 1).
+    #[inline]
+    pub fn apply(self, u: f64) -> f64 {
+        match self {
+            Self::Cubic => scurve(u),
+            Self::Linear => u,
+        }
+    }
+}
+
+/// Figure 2's value noise.
+#[derive(Debug, Clone)]
+pub struct ValueNoise {
+    hash: Vec<u16>,
+    values: [f64; 256],
+    interpolation: Interpolation,
+}
+
+impl ValueNoise {
+    /// The seed used by [`ValueNoise::new`].
+    pub const DEFAULT_SEED: u32 = 1;
+
+    /// Value noise with lattice values from `srand48(1)`.
+    pub fn new(interpolation: Interpolation) -> Self {
+        Self::with_seed(interpolation, Self::DEFAULT_SEED)
+    }
+
+    /// Value noise with lattice values from `srand48(seed)`.
+    pub fn with_seed(interpolation: Interpolation, seed: u32) -> Self {
+        let mut rng = Drand48::new(seed);
+        Self {
+            hash: hash_table(),
+            values: std::array::from_fn(|_| rng.next_f64()),
+            interpolation,
+        }
+    }
+
+    /// The interpolation in use.
+    pub fn interpolation(&self) -> Interpolation {
+        self.interpolation
+    }
+
+    /// The random value at an integer lattice point, in [0, 1).
+    pub fn lattice(&self, i: i64, j: i64, k: i64) -> f64 {
+        // Only the low 12 bits matter to Hash3d, so the narrowing is exact.
+        let m = hash3d(&self.hash, (i & 0xfff) as i32, (j & 0xfff) as i32, (k & 0xfff) as i32);
+        self.values[usize::from(m & 0xff)]
+    }
+
+    /// The noise at `p`, in [0, 1).
+    pub fn noise3(&self, p: DVec3) -> f64 {
+        let f = p.floor();
+        let base = [f.x as i64, f.y as i64, f.z as i64];
+        let frac = p - f;
+        let w1 = [frac.x, frac.y, frac.z].map(|u| self.interpolation.apply(u));
+        let mut sum = 0.0;
+        for corner in 0..8u32 {
+            let mut w = 1.0;
+            let mut c = base;
+            for a in 0..3 {
+                let hi = corner >> a & 1 == 1;
+                c[a] += i64::from(hi);
+                w *= if hi { w1[a] } else { 1.0 - w1[a] };
+            }
+            sum += self.lattice(c[0], c[1], c[2]) * w;
+        }
+        sum
+    }
+}

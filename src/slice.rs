@@ -1,0 +1,257 @@
+//! Slices of the noise field through the plane `r = const`, as images.
+//!
+//! Pixel `(x, y)` samples the solid point `s = x * 2^-b_f`, `t = y * 2^-b_f`, `r`, so a
+//! 256-pixel side spans the 8-bit lattice once at `b_f = 4`. Each method's raw value
+//! (f32, written to EXR) maps to a grey level by a fixed affine map
+//! ([`Method::unit_map`]), never by per-image min/max, so neighbouring tiles match.
+
+use crate::fixed::FixedPoint;
+use crate::reference::{Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale};
+use crate::{Error, Result};
+use glam::DVec3;
+use std::path::Path;
+
+/// The largest side of a slice rendered on the CPU references.
+pub const MAX_REFERENCE_SIDE: u32 = 16384;
+
+/// What computes a slice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Rayshade's `Noise3`, bit for bit.
+    Rayshade,
+    /// Figure 2b: value noise, linear interpolation.
+    ValueLinear,
+    /// Figure 2a: value noise, SCURVE interpolation.
+    ValueCubic,
+    /// The f64 model of the paper's algorithm (default tables, fracshift weights).
+    Model,
+}
+
+impl Method {
+    /// Every method, in the order of the README's picture.
+    pub const ALL: [Method; 4] = [
+        Method::Rayshade,
+        Method::ValueCubic,
+        Method::ValueLinear,
+        Method::Model,
+    ];
+
+    /// The method's command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rayshade => "rayshade",
+            Self::ValueLinear => "value-linear",
+            Self::ValueCubic => "value-cubic",
+            Self::Model => "model",
+        }
+    }
+
+    /// The fixed map `grey = clamp(a * v + b, 0, 1)` from the method's value to a grey
+    /// level, as `(a, b)`: Rayshade's signed `[-1, 1]` becomes `[0, 1]` by `(0.5, 0.5)`;
+    /// the others are already in [0, 1].
+    pub fn unit_map(self) -> (f64, f64) {
+        match self {
+            Self::Rayshade => (0.5, 0.5),
+            _ => (1.0, 0.0),
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = Error;
+
+    fn from_str(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| Error::UnknownMethod {
+                name: name.to_owned(),
+                known: Self::ALL.map(Method::name).join(", "),
+            })
+    }
+}
+
+/// One slice to render.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SliceSpec {
+    /// The method.
+    pub method: Method,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The solid coordinate `r` of the slice plane.
+    pub r: f64,
+    /// The fixed-point split that maps pixels to coordinates.
+    pub format: FixedPoint,
+}
+
+impl SliceSpec {
+    /// Checks the size (1..=[`MAX_REFERENCE_SIDE`]) and that `r` is finite.
+    pub fn validate(&self) -> Result<()> {
+        let max = MAX_REFERENCE_SIDE;
+        if self.width == 0 || self.height == 0 || self.width > max || self.height > max {
+            return Err(Error::InvalidSize {
+                width: self.width,
+                height: self.height,
+                max,
+            });
+        }
+        if !self.r.is_finite() {
+            return Err(Error::NonFinite { value: self.r });
+        }
+        Ok(())
+    }
+
+    /// The solid point pixel `(x, y)` samples.
+    pub fn point(&self, x: u32, y: u32) -> DVec3 {
+        let step = 1.0 / f64::from(self.format.shift());
+        DVec3::new(f64::from(x) * step, f64::from(y) * step, self.r)
+    }
+}
+
+/// A rendered slice: raw values and grey levels, rows top to bottom.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Slice {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The method's raw value per pixel.
+    pub values: Vec<f32>,
+    /// The grey level per pixel, by the method's [`Method::unit_map`].
+    pub grey: Vec<u8>,
+}
+
+/// The grey level of `v` under the map `(a, b)`: `round_half_even(255 * clamp(a v + b))`.
+pub fn to_grey(v: f64, (a, b): (f64, f64)) -> u8 {
+    let u = (a * v + b).clamp(0.0, 1.0);
+    (u * 255.0).round_ties_even() as u8
+}
+
+/// Renders a slice on the CPU references.
+pub fn render(spec: &SliceSpec) -> Result<Slice> {
+    spec.validate()?;
+    let eval: Box<dyn Fn(DVec3) -> f64> = match spec.method {
+        Method::Rayshade => {
+            let n = Rayshade::new();
+            Box::new(move |p| n.noise3(p))
+        }
+        Method::ValueLinear | Method::ValueCubic => {
+            let interp = if spec.method == Method::ValueLinear {
+                Interpolation::Linear
+            } else {
+                Interpolation::Cubic
+            };
+            let n = ValueNoise::new(interp);
+            Box::new(move |p| n.noise3(p))
+        }
+        Method::Model => {
+            let m = PaperModel::new(spec.format, LatticeTables::default(), WeightScale::Fracshift);
+            let f = spec.format;
+            let r = f.encode_wrapping(spec.r)?;
+            // Pixel x is the code x (mod 256) by construction of the domain.
+            Box::new(move |p| {
+                let s = (p.x * f64::from(f.shift())) as u32 as u8;
+                let t = (p.y * f64::from(f.shift())) as u32 as u8;
+                m.eval_codes([s, t, r])
+            })
+        }
+    };
+    let map = spec.method.unit_map();
+    let n = (spec.width * spec.height) as usize;
+    let mut values = Vec::with_capacity(n);
+    let mut grey = Vec::with_capacity(n);
+    for y in 0..spec.height {
+        for x in 0..spec.width {
+            let v = eval(spec.point(x, y));
+            values.push(v as f32);
+            grey.push(to_grey(v, map));
+        }
+    }
+    Ok(Slice {
+        width: spec.width,
+        height: spec.height,
+        values,
+        grey,
+    })
+}
+
+/// Writes `path` by writing a temporary file beside it and renaming it into place,
+/// so a failure never leaves a half-written file at `path`.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<()> {
+    let err = |message: String| Error::Write {
+        path: path.display().to_string(),
+        message,
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| err("the path has no file name".into()))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    if let Err(e) = write(&tmp) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err(e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(e.to_string())
+    })
+}
+
+/// Writes 8-bit grey levels as a PNG, atomically.
+pub fn write_png(path: &Path, width: u32, height: u32, grey: &[u8]) -> Result<()> {
+    check_len("PNG data", grey.len(), width, height)?;
+    write_atomic(path, |tmp| {
+        image::save_buffer_with_format(
+            tmp,
+            grey,
+            width,
+            height,
+            image::ExtendedColorType::L8,
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| e.to_string())
+    })
+}
+
+/// Writes f32 values as a one-channel (`Y`) EXR, atomically.
+pub fn write_exr(path: &Path, width: u32, height: u32, values: &[f32]) -> Result<()> {
+    use exr::prelude::*;
+    check_len("EXR data", values.len(), width, height)?;
+    write_atomic(path, |tmp| {
+        let channel = AnyChannel::new("Y", FlatSamples::F32(values.to_vec()));
+        let layer = Layer::new(
+            (width as usize, height as usize),
+            LayerAttributes::named("slice"),
+            Encoding::FAST_LOSSLESS,
+            AnyChannels::sort(SmallVec::from_vec(vec![channel])),
+        );
+        Image::from_layer(layer)
+            .write()
+            .to_file(tmp)
+            .map_err(|e| e.to_string())
+    })
+}
+
+fn check_len(what: &'static str, got: usize, width: u32, height: u32) -> Result<()> {
+    let expected = width as usize * height as usize;
+    if got != expected {
+        return Err(Error::DataLength {
+            what,
+            got,
+            expected,
+            width,
+            height,
+        });
+    }
+    Ok(())
+}
