@@ -1,1 +1,54 @@
-fn main(){}
+//! Samples per second of the CPU references over one 256x256 slice (b_f = 4, r = 0.5).
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use glam::DVec3;
+use mpnoise::reference::{
+    Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale,
+};
+use mpnoise::FixedPoint;
+use std::hint::black_box;
+
+const SIDE: u32 = 256;
+
+fn points() -> Vec<DVec3> {
+    (0..SIDE * SIDE)
+        .map(|i| DVec3::new(f64::from(i % SIDE) / 16.0, f64::from(i / SIDE) / 16.0, 0.5))
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let pts = points();
+    let mut g = c.benchmark_group("reference 256x256");
+    g.throughput(Throughput::Elements(pts.len() as u64));
+    let ray = Rayshade::new();
+    g.bench_function("rayshade noise3", |b| {
+        b.iter(|| pts.iter().map(|&p| ray.noise3(black_box(p))).sum::<f64>())
+    });
+    for interp in [Interpolation::Linear, Interpolation::Cubic] {
+        let v = ValueNoise::new(interp);
+        g.bench_function(format!("value noise {interp:?}"), |b| {
+            b.iter(|| pts.iter().map(|&p| v.noise3(black_box(p))).sum::<f64>())
+        });
+    }
+    let format = FixedPoint::new(4).unwrap();
+    let model = PaperModel::new(format, LatticeTables::default(), WeightScale::Fracshift);
+    let codes: Vec<[u8; 3]> = (0..SIDE * SIDE)
+        .map(|i| [(i % SIDE) as u8, (i / SIDE) as u8, 8])
+        .collect();
+    g.bench_function("paper model", |b| {
+        b.iter(|| {
+            codes
+                .iter()
+                .map(|&c| model.eval_codes(black_box(c)))
+                .sum::<f64>()
+        })
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);

@@ -79,7 +79,9 @@ pub enum Error {
         message: String,
     },
     /// Reading a texture back to the host failed.
-    #[error("reading back a texture failed: {0}; the device may have been lost, create a new Context")]
+    #[error(
+        "reading back a texture failed: {0}; the device may have been lost, create a new Context"
+    )]
     Readback(String),
     /// A method name the slices tool does not know.
     #[error("unknown method {name:?}; choose one of: {known}")]

@@ -6,7 +6,9 @@
 //! ([`Method::unit_map`]), never by per-image min/max, so neighbouring tiles match.
 
 use crate::fixed::FixedPoint;
-use crate::reference::{Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale};
+use crate::reference::{
+    Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale,
+};
 use crate::{Error, Result};
 use glam::DVec3;
 use std::path::Path;
@@ -153,7 +155,11 @@ pub fn render(spec: &SliceSpec) -> Result<Slice> {
             Box::new(move |p| n.noise3(p))
         }
         Method::Model => {
-            let m = PaperModel::new(spec.format, LatticeTables::default(), WeightScale::Fracshift);
+            let m = PaperModel::new(
+                spec.format,
+                LatticeTables::default(),
+                WeightScale::Fracshift,
+            );
             let f = spec.format;
             let r = f.encode_wrapping(spec.r)?;
             // Pixel x is the code x (mod 256) by construction of the domain.

@@ -57,7 +57,9 @@ fn transfer_copy_and_readback_match_the_8bit_rule() {
     // The parameters must put some inputs exactly on a rounding tie.
     let ties = params()
         .iter()
-        .flat_map(|p| (0..=255u8).map(move |c| (c as f32 * (1.0f32 / 255.0)) * p.scale[0] + p.bias[0]))
+        .flat_map(|p| {
+            (0..=255u8).map(move |c| (c as f32 * (1.0f32 / 255.0)) * p.scale[0] + p.bias[0])
+        })
         .filter(|v| (0.0..=1.0).contains(v) && (v * 255.0).fract() == 0.5)
         .count();
     assert!(ties > 10, "only {ties} ties");
@@ -109,11 +111,20 @@ fn soft_rule_is_the_same_rule() {
 fn bad_sizes_and_lengths_are_typed_errors() {
     let Some(ctx) = common::gpu() else { return };
     let max = ctx.max_side();
-    assert!(matches!(ctx.create_texture("t", 0, 4), Err(Error::InvalidSize { .. })));
-    assert!(matches!(ctx.create_texture("t", max + 1, 1), Err(Error::InvalidSize { .. })));
+    assert!(matches!(
+        ctx.create_texture("t", 0, 4),
+        Err(Error::InvalidSize { .. })
+    ));
+    assert!(matches!(
+        ctx.create_texture("t", max + 1, 1),
+        Err(Error::InvalidSize { .. })
+    ));
     let a = ctx.create_texture("a", 4, 4).unwrap();
     let b = ctx.create_texture("b", 5, 4).unwrap();
-    assert!(matches!(ctx.upload(&a, &[0; 10]), Err(Error::DataLength { .. })));
+    assert!(matches!(
+        ctx.upload(&a, &[0; 10]),
+        Err(Error::DataLength { .. })
+    ));
     let pass = TransferPass::new(&ctx).unwrap();
     let e = pass.transfer_and_save(&ctx, &a, &b, &b, TransferParams::default());
     assert!(matches!(e, Err(Error::SizeMismatch { .. })), "{e:?}");
@@ -126,24 +137,33 @@ fn validation_errors_are_returned_not_printed() {
     let src = ctx.create_texture("src", 8, 8).unwrap();
     let not_a_target = ctx.device().create_texture(&wgpu::TextureDescriptor {
         label: Some("test sample-only texture"),
-        size: wgpu::Extent3d { width: 8, height: 8, depth_or_array_layers: 1 },
+        size: wgpu::Extent3d {
+            width: 8,
+            height: 8,
+            depth_or_array_layers: 1,
+        },
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     let pass = TransferPass::new(&ctx).unwrap();
     let e = pass.transfer_and_save(&ctx, &src, &not_a_target, &src, TransferParams::default());
     match e {
-        Err(Error::Gpu { kind: "validation", .. }) => {}
+        Err(Error::Gpu {
+            kind: "validation", ..
+        }) => {}
         other => panic!("expected a captured validation error, got {other:?}"),
     }
     // The device still works afterwards.
     let fb = ctx.create_texture("fb", 8, 8).unwrap();
     let saved = ctx.create_texture("saved", 8, 8).unwrap();
-    pass.transfer_and_save(&ctx, &src, &fb, &saved, TransferParams::default()).unwrap();
+    pass.transfer_and_save(&ctx, &src, &fb, &saved, TransferParams::default())
+        .unwrap();
 }
 
 #[test]
@@ -157,7 +177,8 @@ fn borrowed_device_works_too() {
     let saved = ctx.create_texture("saved", 3, 2).unwrap();
     let data = input(3, 2);
     ctx.upload(&src, &data).unwrap();
-    pass.transfer_and_save(&ctx, &src, &fb, &saved, TransferParams::uniform(0.5, 0.0)).unwrap();
+    pass.transfer_and_save(&ctx, &src, &fb, &saved, TransferParams::uniform(0.5, 0.0))
+        .unwrap();
     let out = ctx.read_texture(&saved).unwrap();
     let want: Vec<u8> = data.iter().map(|&c| expected(c, 0.5, 0.0)).collect();
     assert_eq!(out, want);

@@ -46,7 +46,14 @@ struct Row {
 }
 
 const NAMES: [&str; 8] = [
-    "noise3", "dnoise3_x", "dnoise3_y", "dnoise3_z", "chaos6", "pachaos6", "fbm", "marble",
+    "noise3",
+    "dnoise3_x",
+    "dnoise3_y",
+    "dnoise3_z",
+    "chaos6",
+    "pachaos6",
+    "fbm",
+    "marble",
 ];
 
 fn rows() -> Vec<Row> {
@@ -119,7 +126,8 @@ fn lattice_points_are_half_r() {
     let (hash, r) = common::rayshade_tables();
     let h = |i: i64| hash[(i & 0xfff) as usize] as i64;
     for (x, y, z) in [(0i64, 0i64, 0i64), (3, 5, 7), (4095, 1, 2), (-2, 10, 4096)] {
-        let m = (h(h(h(x + 1_000_000) ^ ((y + 1_000_000) & 0xfff)) ^ ((z + 1_000_000) & 0xfff)) & 0xff) as usize;
+        let m = (h(h(h(x + 1_000_000) ^ ((y + 1_000_000) & 0xfff)) ^ ((z + 1_000_000) & 0xfff))
+            & 0xff) as usize;
         let p = DVec3::new(x as f64, y as f64, z as f64);
         assert_eq!(n.noise3(p), 0.5 * r[m], "{p:?}");
     }

@@ -193,8 +193,8 @@ impl Context {
     pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<Vec<u8>> {
         let (width, height) = (texture.width(), texture.height());
         let row = width * TEXEL_BYTES;
-        let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = self.scoped("readback", || {
             let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("mpnoise readback"),

@@ -184,11 +184,11 @@ impl TransferPass {
         same_size(src, framebuffer)?;
         same_size(framebuffer, saved)?;
         ctx.scoped("transfer", || -> Result<()> {
-            let mut encoder = ctx
-                .device()
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("mpnoise transfer encoder"),
-                });
+            let mut encoder =
+                ctx.device()
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("mpnoise transfer encoder"),
+                    });
             self.encode(ctx, &mut encoder, src, framebuffer, params)?;
             ctx.encode_copy(&mut encoder, framebuffer, saved)?;
             ctx.queue().submit([encoder.finish()]);

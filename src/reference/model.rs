@@ -82,9 +82,8 @@ impl LatticeTables {
     /// (`floor(drand48() * 86)`) then `nran` (`floor(drand48() * 256)`).
     pub fn new(seed: u32) -> Self {
         let mut rng = Drand48::new(seed);
-        let mut table = |levels: f64| -> [u8; 256] {
-            std::array::from_fn(|_| (rng.next_f64() * levels) as u8)
-        };
+        let mut table =
+            |levels: f64| -> [u8; 256] { std::array::from_fn(|_| (rng.next_f64() * levels) as u8) };
         let levels = f64::from(COMPONENT_MAX) + 1.0;
         let sran = table(levels);
         let tran = table(levels);

@@ -71,7 +71,11 @@ fn crc16_table() -> [u16; 256] {
     for (i, slot) in table.iter_mut().enumerate() {
         let mut c = i as u16;
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xA001 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xA001
+            } else {
+                c >> 1
+            };
         }
         *slot = c;
     }

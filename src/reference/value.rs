@@ -1,7 +1,7 @@
 //! The paper's Figure 2: value noise on the integer lattice.
 //!
-//! `noise(s,t,r) = sum_{i,j,k in {0,1}} V(Hash3d(floor s + i, floor t + j, floor r + k))
-//! * w(s,i) w(t,j) w(r,k)` with `w(s,1) = S(s - floor s)`, `w(s,0) = 1 - S(s - floor s)`
+//! `noise(s,t,r) = sum_{i,j,k in {0,1}} V(Hash3d(floor s + i, floor t + j, floor r + k)) w(s,i) w(t,j) w(r,k)`
+//! with `w(s,1) = S(s - floor s)`, `w(s,0) = 1 - S(s - floor s)`
 //! and `S` either Rayshade's `SCURVE` (Figure 2a) or the identity (Figure 2b). The lattice
 //! values `V` are 256 `drand48()` draws in [0, 1), picked by `Hash3d & 0xff` with
 //! Rayshade's hash table. The output is in [0, 1).
@@ -68,7 +68,12 @@ impl ValueNoise {
     /// The random value at an integer lattice point, in [0, 1).
     pub fn lattice(&self, i: i64, j: i64, k: i64) -> f64 {
         // Only the low 12 bits matter to Hash3d, so the narrowing is exact.
-        let m = hash3d(&self.hash, (i & 0xfff) as i32, (j & 0xfff) as i32, (k & 0xfff) as i32);
+        let m = hash3d(
+            &self.hash,
+            (i & 0xfff) as i32,
+            (j & 0xfff) as i32,
+            (k & 0xfff) as i32,
+        );
         self.values[usize::from(m & 0xff)]
     }
 

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 /// `tests/data/<name>`.
 pub fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 /// Rayshade's tables parsed from `tests/data/tables.txt`: (hashTable, RTable).

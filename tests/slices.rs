@@ -1,0 +1,237 @@
+//! The slices tool, run as a user runs it, and the slice module it is built on.
+
+use glam::DVec3;
+use mpnoise::reference::Rayshade;
+use mpnoise::slice::{self, Method, SliceSpec};
+use mpnoise::FixedPoint;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The example binary, built by `cargo test` next to the test binaries.
+fn tool() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir
+        .join("examples")
+        .join(format!("slices{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} missing: run the tests with `cargo test` (which builds examples)",
+        bin.display()
+    );
+    bin
+}
+
+fn fresh_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mpnoise-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(tool()).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+fn read_exr(path: &Path) -> (usize, usize, Vec<f32>) {
+    let img = exr::prelude::read_first_flat_layer_from_file(path).unwrap();
+    let size = img.layer_data.size;
+    let ch = &img.layer_data.channel_data.list[0];
+    assert_eq!(ch.name.to_string(), "Y");
+    (size.0, size.1, ch.sample_data.values_as_f32().collect())
+}
+
+#[test]
+fn rayshade_slice_files_hold_the_reference() {
+    let dir = fresh_dir("rayshade");
+    let d = dir.to_str().unwrap();
+    let (code, stdout, stderr) = run(&[
+        "--method",
+        "rayshade",
+        "--size",
+        "40",
+        "--r",
+        "0.5",
+        "--frac-bits",
+        "3",
+        "--out",
+        d,
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let line = stdout.trim();
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    for field in [
+        "\"method\":\"rayshade\"",
+        "\"width\":40",
+        "\"height\":40",
+        "\"r\":0.5",
+        "\"frac_bits\":3",
+        "\"backend\":",
+        "\"adapter\":",
+        "\"files\":[",
+        "\"ms\":",
+    ] {
+        assert!(line.contains(field), "{field} not in {line}");
+    }
+    assert!(line.starts_with('{') && line.ends_with('}'));
+    assert_eq!(files_in(&dir), ["rayshade.exr", "rayshade.png"]);
+
+    let n = Rayshade::new();
+    let png = image::open(dir.join("rayshade.png")).unwrap();
+    assert_eq!(png.color(), image::ColorType::L8);
+    let png = png.to_luma8();
+    let (w, h, exr) = read_exr(&dir.join("rayshade.exr"));
+    assert_eq!((png.width(), png.height(), w, h), (40, 40, 40, 40));
+    for y in 0..40u32 {
+        for x in 0..40u32 {
+            // s = x 2^-3, t = y 2^-3; the documented map is 0.5 v + 0.5.
+            let v = n.noise3(DVec3::new(x as f64 / 8.0, y as f64 / 8.0, 0.5));
+            let grey = ((0.5 * v + 0.5).clamp(0.0, 1.0) * 255.0).round_ties_even() as u8;
+            assert_eq!(png.get_pixel(x, y).0[0], grey, "({x},{y})");
+            assert_eq!(exr[(y * 40 + x) as usize], v as f32, "({x},{y})");
+        }
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn every_method_writes_and_volume_writes_k_slices() {
+    for m in Method::ALL {
+        let dir = fresh_dir(m.name());
+        let (code, stdout, stderr) = run(&[
+            "--method",
+            m.name(),
+            "--size",
+            "16",
+            "--out",
+            dir.to_str().unwrap(),
+            "--volume",
+            "3",
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stdout.contains(&format!("\"method\":\"{}\"", m.name())));
+        let files = files_in(&dir);
+        assert_eq!(files.len(), 6, "{files:?}");
+        assert!(
+            files.contains(&format!("{}_r0002.png", m.name())),
+            "{files:?}"
+        );
+        assert!(stderr.contains("3/3"), "progress: {stderr}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+#[test]
+fn bad_arguments_fail_with_one_line_and_no_file() {
+    let blocker = std::env::temp_dir().join(format!("mpnoise-test-blocker-{}", std::process::id()));
+    std::fs::write(&blocker, b"a file, not a folder").unwrap();
+    let unwritable = blocker.join("out");
+    let dir = fresh_dir("bad");
+    let d = dir.to_str().unwrap().to_string();
+    let cases: Vec<Vec<String>> = vec![
+        vec!["--size".into(), "0".into(), "--out".into(), d.clone()],
+        vec!["--frac-bits".into(), "9".into(), "--out".into(), d.clone()],
+        vec![
+            "--method".into(),
+            "perlin".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec!["--size".into(), "abc".into(), "--out".into(), d.clone()],
+        vec!["--r".into(), "nan".into(), "--out".into(), d.clone()],
+        vec!["--volume".into(), "0".into(), "--out".into(), d.clone()],
+        vec!["--bogus".into()],
+        vec!["--out".into(), unwritable.to_str().unwrap().into()],
+    ];
+    for args in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, stdout, stderr) = run(&args);
+        assert_ne!(code, 0, "{args:?} succeeded");
+        assert!(stdout.is_empty(), "{args:?}: {stdout}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(stderr.starts_with("error: "), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
+    assert!(!unwritable.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::remove_file(blocker).unwrap();
+}
+
+#[test]
+fn a_failed_write_leaves_no_file() {
+    let dir = fresh_dir("atomic");
+    std::fs::create_dir_all(&dir).unwrap();
+    let target = dir.join("x.png");
+    let e = slice::write_atomic(&target, |tmp| {
+        std::fs::write(tmp, b"half").unwrap();
+        Err("disk full".into())
+    });
+    assert!(matches!(e, Err(mpnoise::Error::Write { .. })));
+    assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
+    // A wrong data length is refused before anything is written.
+    assert!(slice::write_png(&target, 4, 4, &[0; 15]).is_err());
+    assert!(files_in(&dir).is_empty());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn tiles_match_without_per_image_normalization() {
+    for m in Method::ALL {
+        let spec = |n| SliceSpec {
+            method: m,
+            width: n,
+            height: n,
+            r: 1.25,
+            format: FixedPoint::new(4).unwrap(),
+        };
+        let small = slice::render(&spec(24)).unwrap();
+        let large = slice::render(&spec(80)).unwrap();
+        for y in 0..24 {
+            for x in 0..24 {
+                assert_eq!(
+                    small.grey[y * 24 + x],
+                    large.grey[y * 80 + x],
+                    "{m} ({x},{y})"
+                );
+                assert_eq!(small.values[y * 24 + x], large.values[y * 80 + x]);
+            }
+        }
+    }
+}
+
+#[test]
+fn slice_spec_validation() {
+    let mut s = SliceSpec {
+        method: Method::Model,
+        width: 0,
+        height: 1,
+        r: 0.0,
+        format: FixedPoint::default(),
+    };
+    assert!(slice::render(&s).is_err());
+    s.width = slice::MAX_REFERENCE_SIDE + 1;
+    assert!(slice::render(&s).is_err());
+    s.width = 2;
+    s.r = f64::INFINITY;
+    assert!(slice::render(&s).is_err());
+    assert!("nope".parse::<Method>().is_err());
+    for m in Method::ALL {
+        assert_eq!(m.name().parse::<Method>().unwrap(), m);
+    }
+}
