@@ -1,13 +1,16 @@
-// PixelTransfer: a per-channel scale and bias of one texture, `src * scale + bias`.
-// Keep in sync with `TransferParams` in src/gpu/transfer.rs and `fb::transfer`.
+// PixelTransfer draw: one texture, per-channel `src * scale + bias`.
+// Used by draws and CopyPixels without a PixelMap.
+// Keep `DrawParams` in sync with `DrawParams` in src/gpu/machine.rs and with
+// `fb::transfer` (a multiply, then an add, each rounded to f32).
 
-struct TransferParams {
+struct DrawParams {
     scale: vec4<f32>,
     bias: vec4<f32>,
+    map_row: u32,
 }
 
 @group(0) @binding(0) var src: texture_2d<f32>;
-@group(0) @binding(1) var<uniform> params: TransferParams;
+@group(0) @binding(1) var<uniform> params: DrawParams;
 
 @fragment
 fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {

@@ -91,6 +91,45 @@ pub enum Error {
         /// The names that are known, comma separated.
         known: String,
     },
+    /// A program draws from a texture that is neither an input nor saved before.
+    #[error("the program reads texture {name:?} (op {op}) before anything is saved into it; savetex it first or declare it as an input")]
+    UnsavedTexture {
+        /// The texture's name.
+        name: String,
+        /// The index of the op that reads it.
+        op: usize,
+    },
+    /// A program refers to a texture or lookup table it does not declare.
+    #[error("op {op} refers to {what} {index}, which the program does not declare; create it with the program's builder")]
+    UnknownId {
+        /// `texture` or `lookup table`.
+        what: &'static str,
+        /// The id's index.
+        index: usize,
+        /// The index of the op.
+        op: usize,
+    },
+    /// A PixelMap lookup table that does not have one entry per byte.
+    #[error(
+        "a PixelMap table has {got} entries; it needs exactly 256 (one output byte per input byte)"
+    )]
+    MapLength {
+        /// The rejected length.
+        got: usize,
+    },
+    /// A run given the wrong number of input images.
+    #[error("the program takes {expected} input images ({names}) but was given {got}")]
+    InputCount {
+        /// How many inputs the program declares.
+        expected: usize,
+        /// How many were given.
+        got: usize,
+        /// The inputs' names.
+        names: String,
+    },
+    /// A machine was asked to read back before running a program.
+    #[error("nothing to read: run a program on this machine first")]
+    NotRun,
     /// Writing an output file failed.
     #[error("could not write {path}: {message}; check that the folder exists and is writable")]
     Write {

@@ -1,10 +1,14 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+pub mod accuracy;
 pub mod error;
 pub mod fb;
 pub mod fixed;
 pub mod gpu;
+pub mod machine;
+pub mod pass;
+pub mod programs;
 pub mod reference;
 pub mod slice;
 

@@ -3,7 +3,9 @@
 
 mod common;
 
-use mpnoise::gpu::{Context, TransferParams, TransferPass};
+use mpnoise::gpu::{Context, GpuMachine};
+use mpnoise::machine::{Machine, Target};
+use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
 use mpnoise::Error;
 
 /// The rule written out independently of `mpnoise::fb`: the texel read `c / 255` in
@@ -26,8 +28,8 @@ fn input(width: u32, height: u32) -> Vec<u8> {
 
 /// (scale, bias) pairs: identity, the paper's shifts with and without the -0.5/255
 /// bias, halving (ties at every odd byte), fracshift, saturation and negative values.
-fn params() -> Vec<TransferParams> {
-    let mut p: Vec<TransferParams> = [
+fn params() -> Vec<Transfer> {
+    let mut p: Vec<Transfer> = [
         (1.0, 0.0),
         (1.0 / 16.0, 0.0),
         (1.0 / 16.0, -0.5 / 255.0),
@@ -40,12 +42,29 @@ fn params() -> Vec<TransferParams> {
         (0.25, 0.5 / 255.0),
     ]
     .into_iter()
-    .map(|(a, b)| TransferParams::uniform(a, b))
+    .map(|(a, b)| Transfer::uniform(a, b))
     .collect();
-    p.push(TransferParams {
+    p.push(Transfer {
         scale: [1.0 / 2.0, 1.0 / 4.0, 1.0 / 8.0, 3.0],
         bias: [0.0, -0.5 / 255.0, 0.5 / 255.0, -1.0],
     });
+    p
+}
+
+/// `setPixelTransfer(a, b); draw(src); savetex(saved)`: one render pass and one
+/// explicit texture copy.
+fn transfer_program(w: u32, h: u32, t: Transfer) -> Program {
+    let mut p = Program::new(w, h);
+    let src = p.input("src");
+    let saved = p.texture("saved");
+    p.push(Op::Draw {
+        src,
+        transfer: t,
+        map: None,
+        blend: Blend::Replace,
+        mask: ColorMask::ALL,
+    });
+    p.push(Op::Save { dst: saved });
     p
 }
 
@@ -53,7 +72,6 @@ fn params() -> Vec<TransferParams> {
 fn transfer_copy_and_readback_match_the_8bit_rule() {
     let Some(ctx) = common::gpu() else { return };
     println!("adapter: {} ({})", ctx.adapter_name(), ctx.backend());
-    let pass = TransferPass::new(&ctx).unwrap();
     // The parameters must put some inputs exactly on a rounding tie.
     let ties = params()
         .iter()
@@ -63,29 +81,29 @@ fn transfer_copy_and_readback_match_the_8bit_rule() {
         .filter(|v| (0.0..=1.0).contains(v) && (v * 255.0).fract() == 0.5)
         .count();
     assert!(ties > 10, "only {ties} ties");
+    let mut gpu = GpuMachine::new(&ctx).unwrap();
     for (w, h) in [(1, 1), (37, 5), (256, 256), (1000, 3)] {
         let data = input(w, h);
-        let src = ctx.create_texture("test src", w, h).unwrap();
-        let fb = ctx.create_texture("test framebuffer", w, h).unwrap();
-        let saved = ctx.create_texture("test saved", w, h).unwrap();
-        ctx.upload(&src, &data).unwrap();
-        // The identity readback of the upload itself.
-        assert_eq!(ctx.read_texture(&src).unwrap(), data, "{w}x{h} upload");
-        for p in params() {
-            pass.transfer_and_save(&ctx, &src, &fb, &saved, p).unwrap();
-            let out = ctx.read_texture(&saved).unwrap();
-            assert_eq!(out.len(), data.len());
+        let image = Image::new(w, h, data.clone()).unwrap();
+        for t in params() {
+            let p = transfer_program(w, h, t);
+            assert_eq!((p.passes(), p.copies()), (1, 1));
+            gpu.run(&p, &[&image]).unwrap();
+            // The input itself reads back unchanged (row alignment of the readback).
+            assert_eq!(gpu.read(Target::Texture(p.inputs()[0])).unwrap().rgba, data);
+            let out = gpu.read(Target::Texture(p.find("saved").unwrap())).unwrap();
+            assert_eq!((out.width, out.height), (w, h));
             let mut bad = Vec::new();
-            for (i, (&c, &o)) in data.iter().zip(&out).enumerate() {
+            for (i, (&c, &o)) in data.iter().zip(&out.rgba).enumerate() {
                 let ch = i % 4;
-                let e = expected(c, p.scale[ch], p.bias[ch]);
+                let e = expected(c, t.scale[ch], t.bias[ch]);
                 if e != o {
                     bad.push((c, ch, o, e));
                 }
             }
             assert!(
                 bad.is_empty(),
-                "{w}x{h} {p:?}: {} bytes differ, first (input, channel, gpu, expected): {:?}",
+                "{w}x{h} {t:?}: {} bytes differ, first (input, channel, gpu, expected): {:?}",
                 bad.len(),
                 &bad[..bad.len().min(8)]
             );
@@ -108,7 +126,7 @@ fn soft_rule_is_the_same_rule() {
 }
 
 #[test]
-fn bad_sizes_and_lengths_are_typed_errors() {
+fn bad_input_is_a_typed_error_before_any_gpu_work() {
     let Some(ctx) = common::gpu() else { return };
     let max = ctx.max_side();
     assert!(matches!(
@@ -120,50 +138,98 @@ fn bad_sizes_and_lengths_are_typed_errors() {
         Err(Error::InvalidSize { .. })
     ));
     let a = ctx.create_texture("a", 4, 4).unwrap();
-    let b = ctx.create_texture("b", 5, 4).unwrap();
     assert!(matches!(
         ctx.upload(&a, &[0; 10]),
         Err(Error::DataLength { .. })
     ));
-    let pass = TransferPass::new(&ctx).unwrap();
-    let e = pass.transfer_and_save(&ctx, &a, &b, &b, TransferParams::default());
-    assert!(matches!(e, Err(Error::SizeMismatch { .. })), "{e:?}");
+
+    let mut gpu = GpuMachine::new(&ctx).unwrap();
+    let small = Image::zeroed(4, 4);
+    // Mismatched sizes.
+    let p = transfer_program(5, 4, Transfer::IDENTITY);
+    assert!(matches!(
+        gpu.run(&p, &[&small]),
+        Err(Error::SizeMismatch { .. })
+    ));
+    // The wrong number of inputs.
+    let p = transfer_program(4, 4, Transfer::IDENTITY);
+    assert!(matches!(gpu.run(&p, &[]), Err(Error::InputCount { .. })));
+    // A texture read before it is saved.
+    let mut p = Program::new(4, 4);
+    let never = p.texture("never_saved");
+    p.push(Op::Draw {
+        src: never,
+        transfer: Transfer::IDENTITY,
+        map: None,
+        blend: Blend::Add,
+        mask: ColorMask::ALL,
+    });
+    match gpu.run(&p, &[]) {
+        Err(e @ Error::UnsavedTexture { .. }) => assert!(e.to_string().contains("never_saved")),
+        other => panic!("{other:?}"),
+    }
+    // A size above the device's limit.
+    let p = transfer_program(max + 1, 1, Transfer::IDENTITY);
+    let huge = Image::zeroed(max + 1, 1);
+    assert!(matches!(
+        gpu.run(&p, &[&huge]),
+        Err(Error::InvalidSize { .. })
+    ));
+    // A lookup table of the wrong length.
+    assert!(matches!(
+        PixelMap::luminance(&[0; 255]),
+        Err(Error::MapLength { got: 255 })
+    ));
+    assert!(matches!(
+        PixelMap::new(&[0; 256], &[0; 256], &[0; 257], &[0; 256]),
+        Err(Error::MapLength { got: 257 })
+    ));
+    // Reading before any run.
+    assert!(matches!(
+        GpuMachine::new(&ctx).unwrap().read(Target::Framebuffer),
+        Err(Error::NotRun)
+    ));
+    // None of it broke the machine.
+    gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
+        .unwrap();
 }
 
 #[test]
 fn validation_errors_are_returned_not_printed() {
     let Some(ctx) = common::gpu() else { return };
-    // A texture that cannot be a render target: drawing into it is a validation error.
-    let src = ctx.create_texture("src", 8, 8).unwrap();
-    let not_a_target = ctx.device().create_texture(&wgpu::TextureDescriptor {
-        label: Some("test sample-only texture"),
-        size: wgpu::Extent3d {
-            width: 8,
-            height: 8,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC
-            | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
+    let e = ctx.scoped("a deliberately invalid texture", || {
+        ctx.device().create_texture(&wgpu::TextureDescriptor {
+            label: Some("mpnoise test invalid texture"),
+            size: wgpu::Extent3d {
+                width: 8,
+                height: 8,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 0,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
     });
-    let pass = TransferPass::new(&ctx).unwrap();
-    let e = pass.transfer_and_save(&ctx, &src, &not_a_target, &src, TransferParams::default());
     match e {
         Err(Error::Gpu {
-            kind: "validation", ..
-        }) => {}
+            kind: "validation",
+            during,
+            ..
+        }) => {
+            assert_eq!(during, "a deliberately invalid texture")
+        }
         other => panic!("expected a captured validation error, got {other:?}"),
     }
     // The device still works afterwards.
-    let fb = ctx.create_texture("fb", 8, 8).unwrap();
-    let saved = ctx.create_texture("saved", 8, 8).unwrap();
-    pass.transfer_and_save(&ctx, &src, &fb, &saved, TransferParams::default())
-        .unwrap();
+    let mut gpu = GpuMachine::new(&ctx).unwrap();
+    gpu.run(
+        &transfer_program(8, 8, Transfer::IDENTITY),
+        &[&Image::zeroed(8, 8)],
+    )
+    .unwrap();
 }
 
 #[test]
@@ -171,15 +237,19 @@ fn borrowed_device_works_too() {
     let Some(own) = common::gpu() else { return };
     // An application's device and queue, shared with the crate.
     let ctx = Context::from_device(own.device(), own.queue(), own.adapter_name());
-    let pass = TransferPass::new(&ctx).unwrap();
-    let src = ctx.create_texture("src", 3, 2).unwrap();
-    let fb = ctx.create_texture("fb", 3, 2).unwrap();
-    let saved = ctx.create_texture("saved", 3, 2).unwrap();
+    let mut gpu = GpuMachine::new(&ctx).unwrap();
     let data = input(3, 2);
-    ctx.upload(&src, &data).unwrap();
-    pass.transfer_and_save(&ctx, &src, &fb, &saved, TransferParams::uniform(0.5, 0.0))
+    let p = transfer_program(3, 2, Transfer::uniform(0.5, 0.0));
+    gpu.run(&p, &[&Image::new(3, 2, data.clone()).unwrap()])
         .unwrap();
-    let out = ctx.read_texture(&saved).unwrap();
+    let out = gpu.read(Target::Texture(p.find("saved").unwrap())).unwrap();
     let want: Vec<u8> = data.iter().map(|&c| expected(c, 0.5, 0.0)).collect();
-    assert_eq!(out, want);
+    assert_eq!(out.rgba, want);
+    // The application's own device is still usable.
+    let _ = own.device().create_buffer(&wgpu::BufferDescriptor {
+        label: Some("mpnoise test app buffer"),
+        size: 16,
+        usage: wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
 }

@@ -1,8 +1,8 @@
-//! The wgpu side: a device [`Context`], the op shaders and their passes.
+//! The wgpu side: a device [`Context`] and the [`GpuMachine`] that runs pass programs.
 
 pub mod context;
+pub mod machine;
 pub mod shaders;
-pub mod transfer;
 
 pub use context::{Context, FORMAT};
-pub use transfer::{TransferParams, TransferPass};
+pub use machine::GpuMachine;

@@ -1,0 +1,64 @@
+//! Error of 8-bit results against f64 expected values, in LSBs (1/255).
+
+use std::collections::BTreeMap;
+
+/// Error statistics of bytes against expected values in [0, 1].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LsbError {
+    /// Samples compared.
+    pub count: usize,
+    /// Root mean square of `byte - 255 * expected`.
+    pub rms: f64,
+    /// Largest `|byte - 255 * expected|`.
+    pub max: f64,
+    /// Mean of `byte - 255 * expected` (the bias).
+    pub mean: f64,
+    /// How many samples have each error rounded to a whole LSB.
+    pub histogram: BTreeMap<i32, usize>,
+}
+
+impl LsbError {
+    /// Compares `bytes` with `expected` (pairwise; the shorter one sets the count).
+    pub fn measure(bytes: &[u8], expected: &[f64]) -> Self {
+        let mut out = LsbError::default();
+        let (mut sum, mut sum2) = (0.0, 0.0);
+        for (&b, &e) in bytes.iter().zip(expected) {
+            let d = f64::from(b) - 255.0 * e;
+            sum += d;
+            sum2 += d * d;
+            out.max = out.max.max(d.abs());
+            *out.histogram.entry(d.round() as i32).or_default() += 1;
+            out.count += 1;
+        }
+        if out.count > 0 {
+            out.rms = (sum2 / out.count as f64).sqrt();
+            out.mean = sum / out.count as f64;
+        }
+        out
+    }
+
+    /// Merges another measurement into this one.
+    pub fn merge(&mut self, other: &LsbError) {
+        let n = (self.count + other.count) as f64;
+        if n == 0.0 {
+            return;
+        }
+        let (a, b) = (self.count as f64, other.count as f64);
+        self.rms = ((self.rms.powi(2) * a + other.rms.powi(2) * b) / n).sqrt();
+        self.mean = (self.mean * a + other.mean * b) / n;
+        self.max = self.max.max(other.max);
+        self.count += other.count;
+        for (k, v) in &other.histogram {
+            *self.histogram.entry(*k).or_default() += v;
+        }
+    }
+
+    /// The histogram as `error:count` pairs, e.g. `-1:120 0:6000 1:80`.
+    pub fn histogram_line(&self) -> String {
+        self.histogram
+            .iter()
+            .map(|(k, v)| format!("{k}:{v}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}

@@ -1,0 +1,547 @@
+//! [`GpuMachine`]: runs a [`Program`] with wgpu, one render pass per op.
+//!
+//! - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`) and per
+//!   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
+//!   mask), created lazily and cached;
+//! - every save is an explicit `copy_texture_to_texture`, never elided;
+//! - `CopyPixels` draws the framebuffer into a second framebuffer texture, which
+//!   becomes the framebuffer (ping-pong), so it needs no hidden copy;
+//! - a program is compiled once (textures, bind groups, one uniform buffer holding
+//!   every draw's parameters) and cached while the same program runs again, so the
+//!   steady path only records passes: one command encoder and one submit per run.
+
+use super::context::{extent, Context, FORMAT};
+use super::shaders;
+use crate::machine::{check_run, Machine, Target};
+use crate::pass::{Blend, ColorMask, Image, Op, Program, Transfer};
+use crate::{Error, Result};
+use bytemuck::{Pod, Zeroable};
+use std::collections::HashMap;
+
+/// The uniforms of a draw. Keep in sync with `DrawParams` in `shaders/transfer.wgsl`
+/// and `shaders/lookup.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct DrawParams {
+    transfer: Transfer,
+    map_row: u32,
+    _pad: [u32; 3],
+}
+
+/// Which shader an op runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Kind {
+    Transfer,
+    Lookup,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct PipelineKey {
+    kind: Kind,
+    blend: Blend,
+    mask: ColorMask,
+}
+
+fn blend_state(blend: Blend) -> Option<wgpu::BlendState> {
+    use wgpu::{BlendFactor as F, BlendOperation as O};
+    let c = |src_factor, dst_factor, operation| wgpu::BlendComponent {
+        src_factor,
+        dst_factor,
+        operation,
+    };
+    let component = match blend {
+        Blend::Replace => return None,
+        Blend::Add => c(F::One, F::One, O::Add),
+        Blend::Subtract => c(F::One, F::One, O::Subtract),
+        Blend::ReverseSubtract => c(F::One, F::One, O::ReverseSubtract),
+        Blend::Modulate => c(F::Zero, F::Src, O::Add),
+        Blend::ModulateInverse => c(F::Zero, F::OneMinusSrc, O::Add),
+    };
+    Some(wgpu::BlendState {
+        color: component,
+        alpha: component,
+    })
+}
+
+/// One recorded step of a compiled program.
+#[derive(Debug)]
+enum Step {
+    Clear {
+        fb: usize,
+        color: wgpu::Color,
+    },
+    Draw {
+        fb: usize,
+        key: PipelineKey,
+        bind_group: usize,
+        offset: u32,
+    },
+    Save {
+        fb: usize,
+        dst: usize,
+    },
+}
+
+/// The GPU objects of one program, made once.
+#[derive(Debug)]
+struct Compiled {
+    program: Program,
+    framebuffers: [wgpu::Texture; 2],
+    fb_views: [wgpu::TextureView; 2],
+    textures: Vec<wgpu::Texture>,
+    bind_groups: Vec<wgpu::BindGroup>,
+    steps: Vec<Step>,
+    final_fb: usize,
+    // Kept alive for the bind groups.
+    _params: wgpu::Buffer,
+    _maps: wgpu::Texture,
+}
+
+/// Runs pass programs on a wgpu device.
+#[derive(Debug)]
+pub struct GpuMachine {
+    ctx: Context,
+    layouts: [wgpu::BindGroupLayout; 2],
+    pipeline_layouts: [wgpu::PipelineLayout; 2],
+    modules: [wgpu::ShaderModule; 2],
+    pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+    compiled: Option<Compiled>,
+    ran: bool,
+}
+
+fn layout_entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty,
+        count: None,
+    }
+}
+
+fn texture_binding() -> wgpu::BindingType {
+    wgpu::BindingType::Texture {
+        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+        view_dimension: wgpu::TextureViewDimension::D2,
+        multisampled: false,
+    }
+}
+
+impl GpuMachine {
+    /// A machine on `ctx`'s device: the shaders and layouts are made here, the
+    /// pipelines when first needed.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let device = ctx.device();
+        ctx.scoped("GPU machine setup", || {
+            let params = wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: true,
+                min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<DrawParams>() as u64),
+            };
+            let transfer = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("mpnoise transfer bind group layout"),
+                entries: &[layout_entry(0, texture_binding()), layout_entry(1, params)],
+            });
+            let lookup = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("mpnoise lookup bind group layout"),
+                entries: &[
+                    layout_entry(0, texture_binding()),
+                    layout_entry(1, params),
+                    layout_entry(2, texture_binding()),
+                ],
+            });
+            let pipeline_layout = |label, layout: &wgpu::BindGroupLayout| {
+                device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: &[Some(layout)],
+                    immediate_size: 0,
+                })
+            };
+            let module = |label, source| {
+                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(label),
+                    source: wgpu::ShaderSource::Wgsl(shaders::module_source(source).into()),
+                })
+            };
+            Self {
+                ctx: ctx.clone(),
+                pipeline_layouts: [
+                    pipeline_layout("mpnoise transfer pipeline layout", &transfer),
+                    pipeline_layout("mpnoise lookup pipeline layout", &lookup),
+                ],
+                layouts: [transfer, lookup],
+                modules: [
+                    module("mpnoise transfer shader", shaders::TRANSFER),
+                    module("mpnoise lookup shader", shaders::LOOKUP),
+                ],
+                pipelines: HashMap::new(),
+                compiled: None,
+                ran: false,
+            }
+        })
+    }
+
+    /// The device context.
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+
+    /// How many render pipelines have been created so far.
+    pub fn pipeline_count(&self) -> usize {
+        self.pipelines.len()
+    }
+
+    fn pipeline(&mut self, key: PipelineKey) {
+        if self.pipelines.contains_key(&key) {
+            return;
+        }
+        let k = key.kind as usize;
+        let label = format!(
+            "mpnoise {:?} pipeline, blend {:?}, mask {:04b}",
+            key.kind, key.blend, key.mask.0
+        );
+        let pipeline = self
+            .ctx
+            .device()
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(&label),
+                layout: Some(&self.pipeline_layouts[k]),
+                vertex: wgpu::VertexState {
+                    module: &self.modules[k],
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &self.modules[k],
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: FORMAT,
+                        blend: blend_state(key.blend),
+                        write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+        self.pipelines.insert(key, pipeline);
+    }
+
+    fn compile(&mut self, program: &Program) -> Result<Compiled> {
+        let ctx = self.ctx.clone();
+        let device = ctx.device();
+        let (w, h) = (program.width(), program.height());
+        let framebuffers = [
+            ctx.create_texture("mpnoise framebuffer 0", w, h)?,
+            ctx.create_texture("mpnoise framebuffer 1", w, h)?,
+        ];
+        let textures = program
+            .textures()
+            .iter()
+            .map(|t| ctx.create_texture(&format!("mpnoise texture {}", t.name), w, h))
+            .collect::<Result<Vec<_>>>()?;
+        // The lookup tables: one 256-wide row per PixelMap (a 1x1 black one if none).
+        let rows = program.maps().len().max(1) as u32;
+        let maps = ctx.scoped("lookup tables", || {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("mpnoise lookup tables"),
+                size: extent(256, rows),
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            })
+        })?;
+        let mut table_bytes = vec![0u8; 256 * 4 * rows as usize];
+        for (i, m) in program.maps().iter().enumerate() {
+            table_bytes[i * 1024..(i + 1) * 1024].copy_from_slice(&m.texels());
+        }
+        ctx.queue().write_texture(
+            maps.as_image_copy(),
+            &table_bytes,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(1024),
+                rows_per_image: Some(rows),
+            },
+            extent(256, rows),
+        );
+
+        let view = |t: &wgpu::Texture, label: &str| {
+            t.create_view(&wgpu::TextureViewDescriptor {
+                label: Some(label),
+                ..Default::default()
+            })
+        };
+        let fb_views = [
+            view(&framebuffers[0], "mpnoise framebuffer 0 view"),
+            view(&framebuffers[1], "mpnoise framebuffer 1 view"),
+        ];
+        let tex_views: Vec<wgpu::TextureView> = textures
+            .iter()
+            .zip(program.textures())
+            .map(|(t, info)| view(t, &format!("mpnoise texture {} view", info.name)))
+            .collect();
+        let maps_view = view(&maps, "mpnoise lookup tables view");
+
+        // Every draw's parameters in one uniform buffer, at aligned offsets.
+        let align = device.limits().min_uniform_buffer_offset_alignment as usize;
+        let stride = std::mem::size_of::<DrawParams>().div_ceil(align) * align;
+        let draws = program
+            .ops()
+            .iter()
+            .filter(|o| matches!(o, Op::Draw { .. } | Op::CopyPixels { .. }))
+            .count()
+            .max(1);
+        let mut params = vec![0u8; draws * stride];
+        let params_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("mpnoise draw parameters"),
+            size: params.len() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+
+        let mut steps = Vec::with_capacity(program.ops().len());
+        let mut bind_groups = Vec::new();
+        let mut fb = 0usize;
+        let mut draw = 0usize;
+        for op in program.ops() {
+            let (src_view, transfer, map, blend, mask, target) = match *op {
+                Op::Clear { color } => {
+                    let c = |i: usize| f64::from(color[i]) / 255.0;
+                    steps.push(Step::Clear {
+                        fb,
+                        color: wgpu::Color {
+                            r: c(0),
+                            g: c(1),
+                            b: c(2),
+                            a: c(3),
+                        },
+                    });
+                    continue;
+                }
+                Op::Save { dst } => {
+                    steps.push(Step::Save {
+                        fb,
+                        dst: usize::from(dst.0),
+                    });
+                    continue;
+                }
+                Op::Draw {
+                    src,
+                    transfer,
+                    map,
+                    blend,
+                    mask,
+                } => (
+                    &tex_views[usize::from(src.0)],
+                    transfer,
+                    map,
+                    blend,
+                    mask,
+                    fb,
+                ),
+                Op::CopyPixels { transfer, map } => {
+                    let src = fb;
+                    fb = 1 - fb;
+                    (
+                        &fb_views[src],
+                        transfer,
+                        map,
+                        Blend::Replace,
+                        ColorMask::ALL,
+                        fb,
+                    )
+                }
+            };
+            let kind = if map.is_some() {
+                Kind::Lookup
+            } else {
+                Kind::Transfer
+            };
+            let offset = draw * stride;
+            let p = DrawParams {
+                transfer,
+                map_row: map.map_or(0, |m| u32::from(m.0)),
+                _pad: [0; 3],
+            };
+            params[offset..offset + std::mem::size_of::<DrawParams>()]
+                .copy_from_slice(bytemuck::bytes_of(&p));
+            let mut entries = vec![
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(src_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &params_buffer,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<DrawParams>() as u64),
+                    }),
+                },
+            ];
+            if kind == Kind::Lookup {
+                entries.push(wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&maps_view),
+                });
+            }
+            bind_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("mpnoise draw bind group"),
+                layout: &self.layouts[kind as usize],
+                entries: &entries,
+            }));
+            let key = PipelineKey { kind, blend, mask };
+            self.pipeline(key);
+            steps.push(Step::Draw {
+                fb: target,
+                key,
+                bind_group: bind_groups.len() - 1,
+                offset: offset as u32,
+            });
+            draw += 1;
+        }
+        ctx.queue().write_buffer(&params_buffer, 0, &params);
+        Ok(Compiled {
+            program: program.clone(),
+            framebuffers,
+            fb_views,
+            textures,
+            bind_groups,
+            steps,
+            final_fb: fb,
+            _params: params_buffer,
+            _maps: maps,
+        })
+    }
+
+    fn record(&self, c: &Compiled) -> wgpu::CommandBuffer {
+        let mut encoder =
+            self.ctx
+                .device()
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("mpnoise program encoder"),
+                });
+        for step in &c.steps {
+            match *step {
+                Step::Clear { fb, color } => {
+                    begin_pass(
+                        &mut encoder,
+                        "mpnoise clear pass",
+                        &c.fb_views[fb],
+                        wgpu::LoadOp::Clear(color),
+                    );
+                }
+                Step::Draw {
+                    fb,
+                    key,
+                    bind_group,
+                    offset,
+                } => {
+                    let mut pass = begin_pass(
+                        &mut encoder,
+                        "mpnoise draw pass",
+                        &c.fb_views[fb],
+                        wgpu::LoadOp::Load,
+                    );
+                    pass.set_pipeline(&self.pipelines[&key]);
+                    pass.set_bind_group(0, &c.bind_groups[bind_group], &[offset]);
+                    pass.draw(0..3, 0..1);
+                }
+                Step::Save { fb, dst } => {
+                    let fb = &c.framebuffers[fb];
+                    encoder.copy_texture_to_texture(
+                        fb.as_image_copy(),
+                        c.textures[dst].as_image_copy(),
+                        extent(fb.width(), fb.height()),
+                    );
+                }
+            }
+        }
+        encoder.finish()
+    }
+}
+
+fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    view: &wgpu::TextureView,
+    load: wgpu::LoadOp<wgpu::Color>,
+) -> wgpu::RenderPass<'e> {
+    let attachments = [Some(wgpu::RenderPassColorAttachment {
+        view,
+        depth_slice: None,
+        resolve_target: None,
+        ops: wgpu::Operations {
+            load,
+            store: wgpu::StoreOp::Store,
+        },
+    })];
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &attachments,
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
+impl Machine for GpuMachine {
+    fn describe(&self) -> String {
+        format!("gpu ({})", self.ctx.adapter_name())
+    }
+
+    fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
+        check_run(program, inputs)?;
+        self.ctx.check_size(program.width(), program.height())?;
+        let ctx = self.ctx.clone();
+        ctx.scoped("program run", || -> Result<()> {
+            if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
+                self.compiled = None;
+                self.compiled = Some(self.compile(program)?);
+            }
+            let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
+            for (tex, image) in program.inputs().into_iter().zip(inputs) {
+                ctx.upload(&c.textures[usize::from(tex.0)], &image.rgba)?;
+            }
+            let commands = self.record(c);
+            ctx.queue().submit([commands]);
+            Ok(())
+        })??;
+        self.ran = true;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.ctx
+            .device()
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| Error::Readback(e.to_string()))
+    }
+
+    fn read(&mut self, target: Target) -> Result<Image> {
+        let c = self
+            .compiled
+            .as_ref()
+            .filter(|_| self.ran)
+            .ok_or(Error::NotRun)?;
+        let texture = match target {
+            Target::Framebuffer => &c.framebuffers[c.final_fb],
+            Target::Texture(t) => c.textures.get(usize::from(t.0)).ok_or(Error::UnknownId {
+                what: "texture",
+                index: usize::from(t.0),
+                op: 0,
+            })?,
+        };
+        let rgba = self.ctx.read_texture(texture)?;
+        Image::new(texture.width(), texture.height(), rgba)
+    }
+}

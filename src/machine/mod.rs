@@ -1,0 +1,64 @@
+//! Machines run [`Program`]s. [`SoftMachine`] is a byte-exact CPU model of the 8-bit
+//! framebuffer; [`GpuMachine`](crate::gpu::GpuMachine) draws with wgpu. Both follow the
+//! rules in [`fb`](crate::fb) and must give the same bytes.
+
+mod soft;
+
+pub use soft::SoftMachine;
+
+use crate::pass::{Image, Program, TexId};
+use crate::{Error, Result};
+
+/// What to read back after a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Target {
+    /// The framebuffer as the last op left it.
+    Framebuffer,
+    /// A texture of the program (an input or a saved one).
+    Texture(TexId),
+}
+
+/// Something that runs pass programs.
+pub trait Machine {
+    /// A short description: `soft`, or `gpu` with the adapter.
+    fn describe(&self) -> String;
+
+    /// Runs `program` on `inputs`, one image per [`Program::inputs`] entry, in order.
+    /// Everything is checked before any work starts.
+    fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()>;
+
+    /// Waits until the last run has finished (a no-op on the soft machine).
+    fn finish(&mut self) -> Result<()>;
+
+    /// Reads a texture or the framebuffer as the last run left it.
+    fn read(&mut self, target: Target) -> Result<Image>;
+}
+
+/// The checks every machine makes before a run: a valid program, and one input image
+/// of the program's size per declared input.
+pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
+    program.validate()?;
+    let declared = program.inputs();
+    if declared.len() != inputs.len() {
+        return Err(Error::InputCount {
+            expected: declared.len(),
+            got: inputs.len(),
+            names: declared
+                .iter()
+                .map(|&t| program.name(t))
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    for image in inputs {
+        if (image.width, image.height) != (program.width(), program.height()) {
+            return Err(Error::SizeMismatch {
+                a_width: image.width,
+                a_height: image.height,
+                b_width: program.width(),
+                b_height: program.height(),
+            });
+        }
+    }
+    Ok(())
+}

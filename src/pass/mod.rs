@@ -1,0 +1,15 @@
+//! Pass programs as data: the paper's "assembly language" of framebuffer operations.
+//!
+//! An [`Op`] draws a texture through a PixelTransfer ([`Transfer`]) and/or a PixelMap
+//! ([`PixelMap`]) with a [`Blend`] and a [`ColorMask`], copies the framebuffer onto
+//! itself through them (`CopyPixels`), saves it into a texture (`savetex`) or clears
+//! it. A [`Program`] is a list of ops over named textures; a
+//! [`Machine`](crate::machine::Machine) runs it.
+
+mod image;
+mod op;
+mod program;
+
+pub use image::Image;
+pub use op::{Blend, ColorMask, MapId, Op, PixelMap, TexId, Transfer};
+pub use program::{Program, Recorder, TextureInfo};

@@ -1,0 +1,211 @@
+//! The ops of the paper's framebuffer "assembly language".
+
+use crate::{Error, Result};
+use bytemuck::{Pod, Zeroable};
+
+/// PixelTransfer: a per-channel `x * scale + bias` (the paper's `setPixelTransfer(a, b)`).
+///
+/// Also the uniform block of `shaders/transfer.wgsl` and `shaders/lookup.wgsl`: keep the
+/// field order in sync with `Transfer` there.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct Transfer {
+    /// Per-channel scale (R, G, B, A).
+    pub scale: [f32; 4],
+    /// Per-channel bias (R, G, B, A).
+    pub bias: [f32; 4],
+}
+
+impl Default for Transfer {
+    /// The identity.
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Transfer {
+    /// `x * 1 + 0`.
+    pub const IDENTITY: Transfer = Transfer {
+        scale: [1.0; 4],
+        bias: [0.0; 4],
+    };
+
+    /// The same scale and bias on all four channels.
+    pub fn uniform(scale: f32, bias: f32) -> Self {
+        Self {
+            scale: [scale; 4],
+            bias: [bias; 4],
+        }
+    }
+
+    /// Whether this is the identity.
+    pub fn is_identity(&self) -> bool {
+        *self == Self::IDENTITY
+    }
+
+    /// A key that is equal exactly when the transfers are bit-identical.
+    pub fn bits(&self) -> [u32; 8] {
+        let mut out = [0u32; 8];
+        for i in 0..4 {
+            out[i] = self.scale[i].to_bits();
+            out[i + 4] = self.bias[i].to_bits();
+        }
+        out
+    }
+}
+
+/// PixelMap: a per-channel 256-entry lookup table of output bytes.
+///
+/// The component after the transfer is quantized to a byte index exactly as the
+/// framebuffer would store it, and replaced by the table's entry.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct PixelMap {
+    tables: [[u8; 256]; 4],
+}
+
+impl PixelMap {
+    /// Four tables, one per channel (R, G, B, A); each must have 256 entries.
+    pub fn new(r: &[u8], g: &[u8], b: &[u8], a: &[u8]) -> Result<Self> {
+        let table = |t: &[u8]| -> Result<[u8; 256]> {
+            t.try_into().map_err(|_| Error::MapLength { got: t.len() })
+        };
+        Ok(Self {
+            tables: [table(r)?, table(g)?, table(b)?, table(a)?],
+        })
+    }
+
+    /// One table for all four channels, as for the paper's luminance textures.
+    pub fn luminance(table: &[u8]) -> Result<Self> {
+        Self::new(table, table, table, table)
+    }
+
+    /// The table of channel `c` (0 = R .. 3 = A).
+    pub fn table(&self, c: usize) -> &[u8; 256] {
+        &self.tables[c]
+    }
+
+    /// The 1024 bytes of the table texture row: texel `i` holds the four channels'
+    /// entries for index `i`.
+    pub fn texels(&self) -> Vec<u8> {
+        (0..256)
+            .flat_map(|i| [0, 1, 2, 3].map(|c| self.tables[c][i]))
+            .collect()
+    }
+}
+
+/// How a drawn texel combines with the framebuffer texel under it (source `s`,
+/// destination `d`, per channel, in 8-bit fixed point).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Blend {
+    /// Blending off: `s`.
+    #[default]
+    Replace,
+    /// `BlendFunc(ONE, ONE)`: `min(s + d, 1)`.
+    Add,
+    /// `BlendEquation(SUBTRACT)`, `BlendFunc(ONE, ONE)`: `max(s - d, 0)`.
+    Subtract,
+    /// `BlendEquation(REVERSE_SUBTRACT)`, `BlendFunc(ONE, ONE)`: `max(d - s, 0)`.
+    ReverseSubtract,
+    /// `BlendFunc(ZERO, SRC)`: `d * s`.
+    Modulate,
+    /// `BlendFunc(ZERO, ONE_MINUS_SRC)`: `d * (1 - s)`.
+    ModulateInverse,
+}
+
+impl Blend {
+    /// Every blend.
+    pub const ALL: [Blend; 6] = [
+        Blend::Replace,
+        Blend::Add,
+        Blend::Subtract,
+        Blend::ReverseSubtract,
+        Blend::Modulate,
+        Blend::ModulateInverse,
+    ];
+}
+
+/// Which channels a draw writes (`ColorMask`); the others keep the framebuffer's bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ColorMask(pub u8);
+
+impl Default for ColorMask {
+    fn default() -> Self {
+        Self::ALL
+    }
+}
+
+impl ColorMask {
+    /// Red.
+    pub const R: ColorMask = ColorMask(1);
+    /// Green.
+    pub const G: ColorMask = ColorMask(2);
+    /// Blue.
+    pub const B: ColorMask = ColorMask(4);
+    /// Alpha.
+    pub const A: ColorMask = ColorMask(8);
+    /// All four channels.
+    pub const ALL: ColorMask = ColorMask(15);
+    /// Red, green and blue.
+    pub const RGB: ColorMask = ColorMask(7);
+
+    /// The paper's `glColorMask(r, g, b, a)`.
+    pub fn new(r: bool, g: bool, b: bool, a: bool) -> Self {
+        Self(u8::from(r) | u8::from(g) << 1 | u8::from(b) << 2 | u8::from(a) << 3)
+    }
+
+    /// Whether channel `c` (0 = R .. 3 = A) is written.
+    pub fn writes(self, c: usize) -> bool {
+        self.0 >> c & 1 == 1
+    }
+}
+
+/// A texture of a [`Program`](super::Program), by index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TexId(pub u16);
+
+/// A PixelMap of a [`Program`](super::Program), by index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct MapId(pub u16);
+
+/// One operation on the framebuffer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Op {
+    /// Clear the framebuffer to a colour (bytes R, G, B, A).
+    Clear {
+        /// The colour.
+        color: [u8; 4],
+    },
+    /// Draw a texture into the framebuffer through a transfer and an optional
+    /// PixelMap, blended and masked.
+    Draw {
+        /// The texture drawn.
+        src: TexId,
+        /// PixelTransfer applied to each texel.
+        transfer: Transfer,
+        /// PixelMap applied after the transfer.
+        map: Option<MapId>,
+        /// How the result combines with the framebuffer.
+        blend: Blend,
+        /// Which channels are written.
+        mask: ColorMask,
+    },
+    /// `CopyPixels`: the framebuffer through a transfer (and PixelMap) onto itself.
+    CopyPixels {
+        /// PixelTransfer applied to each texel.
+        transfer: Transfer,
+        /// PixelMap applied after the transfer.
+        map: Option<MapId>,
+    },
+    /// `savetex`: copy the framebuffer into a texture.
+    Save {
+        /// The texture written.
+        dst: TexId,
+    },
+}
+
+impl Op {
+    /// Whether the op is a render pass (everything but a save).
+    pub fn is_pass(&self) -> bool {
+        !matches!(self, Op::Save { .. })
+    }
+}

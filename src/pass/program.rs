@@ -1,0 +1,329 @@
+//! A [`Program`]: ops over named textures, and a [`Recorder`] that writes one in the
+//! paper's own words.
+
+use super::op::{Blend, ColorMask, MapId, Op, PixelMap, TexId, Transfer};
+use crate::{Error, Result};
+
+/// A texture a program declares.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct TextureInfo {
+    /// Its name, used in labels, figures and errors.
+    pub name: String,
+    /// Whether the caller supplies it (an input) rather than the program saving it.
+    pub input: bool,
+}
+
+/// A pass program: the paper's framebuffer "assembly language" as data.
+///
+/// Textures are declared by name, inputs first or in any order; the ops run in
+/// sequence on one framebuffer of the program's size. Pass and copy counts, validation
+/// and (later) pruning are functions of this data; machines run it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Program {
+    width: u32,
+    height: u32,
+    textures: Vec<TextureInfo>,
+    maps: Vec<PixelMap>,
+    ops: Vec<Op>,
+}
+
+impl Program {
+    /// An empty program over a `width` x `height` framebuffer.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            textures: Vec::new(),
+            maps: Vec::new(),
+            ops: Vec::new(),
+        }
+    }
+
+    /// Framebuffer width.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Framebuffer height.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    fn declare(&mut self, name: &str, input: bool) -> TexId {
+        self.textures.push(TextureInfo {
+            name: name.to_owned(),
+            input,
+        });
+        TexId((self.textures.len() - 1) as u16)
+    }
+
+    /// Declares an input texture, supplied to every run in declaration order.
+    pub fn input(&mut self, name: &str) -> TexId {
+        self.declare(name, true)
+    }
+
+    /// Declares a texture the program saves into.
+    pub fn texture(&mut self, name: &str) -> TexId {
+        self.declare(name, false)
+    }
+
+    /// Adds a PixelMap table set.
+    pub fn map(&mut self, map: PixelMap) -> MapId {
+        self.maps.push(map);
+        MapId((self.maps.len() - 1) as u16)
+    }
+
+    /// Appends an op.
+    pub fn push(&mut self, op: Op) {
+        self.ops.push(op);
+    }
+
+    /// The ops.
+    pub fn ops(&self) -> &[Op] {
+        &self.ops
+    }
+
+    /// The declared textures, indexed by [`TexId`].
+    pub fn textures(&self) -> &[TextureInfo] {
+        &self.textures
+    }
+
+    /// The PixelMaps, indexed by [`MapId`].
+    pub fn maps(&self) -> &[PixelMap] {
+        &self.maps
+    }
+
+    /// The input textures, in the order a run takes their images.
+    pub fn inputs(&self) -> Vec<TexId> {
+        (0..self.textures.len())
+            .filter(|&i| self.textures[i].input)
+            .map(|i| TexId(i as u16))
+            .collect()
+    }
+
+    /// The texture of that name, if declared.
+    pub fn find(&self, name: &str) -> Option<TexId> {
+        self.textures
+            .iter()
+            .position(|t| t.name == name)
+            .map(|i| TexId(i as u16))
+    }
+
+    /// A texture's name (`?` for an undeclared id).
+    pub fn name(&self, id: TexId) -> &str {
+        self.textures
+            .get(usize::from(id.0))
+            .map_or("?", |t| t.name.as_str())
+    }
+
+    /// Render passes: every draw, clear and CopyPixels.
+    pub fn passes(&self) -> usize {
+        self.ops.iter().filter(|o| o.is_pass()).count()
+    }
+
+    /// Framebuffer-to-texture copies: one for every save.
+    pub fn copies(&self) -> usize {
+        self.ops.len() - self.passes()
+    }
+
+    /// Checks the program before any work: a non-empty size, declared ids, and no
+    /// draw from a texture that is neither an input nor saved earlier.
+    pub fn validate(&self) -> Result<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::InvalidSize {
+                width: self.width,
+                height: self.height,
+                max: u32::MAX,
+            });
+        }
+        let mut written: Vec<bool> = self.textures.iter().map(|t| t.input).collect();
+        let tex = |id: TexId, op: usize| -> Result<usize> {
+            let i = usize::from(id.0);
+            if i >= self.textures.len() {
+                return Err(Error::UnknownId {
+                    what: "texture",
+                    index: i,
+                    op,
+                });
+            }
+            Ok(i)
+        };
+        let map = |id: Option<MapId>, op: usize| -> Result<()> {
+            match id {
+                Some(MapId(m)) if usize::from(m) >= self.maps.len() => Err(Error::UnknownId {
+                    what: "lookup table",
+                    index: usize::from(m),
+                    op,
+                }),
+                _ => Ok(()),
+            }
+        };
+        for (n, op) in self.ops.iter().enumerate() {
+            match *op {
+                Op::Clear { .. } => {}
+                Op::Draw { src, map: m, .. } => {
+                    let i = tex(src, n)?;
+                    map(m, n)?;
+                    if !written[i] {
+                        return Err(Error::UnsavedTexture {
+                            name: self.textures[i].name.clone(),
+                            op: n,
+                        });
+                    }
+                }
+                Op::CopyPixels { map: m, .. } => map(m, n)?,
+                Op::Save { dst } => written[tex(dst, n)?] = true,
+            }
+        }
+        Ok(())
+    }
+
+    /// A one-line summary per op, for logs and figures.
+    pub fn listing(&self) -> String {
+        let mut out = String::new();
+        for (n, op) in self.ops.iter().enumerate() {
+            let line = match op {
+                Op::Clear { color } => format!("clear {color:?}"),
+                Op::Draw {
+                    src,
+                    transfer,
+                    map,
+                    blend,
+                    mask,
+                } => format!(
+                    "draw {} transfer {:?}/{:?} map {map:?} blend {blend:?} mask {:04b}",
+                    self.name(*src),
+                    transfer.scale,
+                    transfer.bias,
+                    mask.0
+                ),
+                Op::CopyPixels { transfer, map } => format!(
+                    "copypixels transfer {:?}/{:?} map {map:?}",
+                    transfer.scale, transfer.bias
+                ),
+                Op::Save { dst } => format!("savetex {}", self.name(*dst)),
+            };
+            out.push_str(&format!("{n:4} {line}\n"));
+        }
+        out
+    }
+}
+
+/// Writes a [`Program`] the way the paper's listings read: state set by
+/// `set_pixel_transfer`, `set_pixel_map`, `blend` and `color_mask`, then `blendtex`,
+/// `copy_pixels` and `savetex`.
+///
+/// - `blendtex` draws a texture as a textured quad: like OpenGL's, it does not go
+///   through the pixel transfer or map, only through the blend and mask.
+/// - `copy_pixels` goes through the transfer and map and replaces every channel.
+/// - `savetex` is OpenGL's `CopyTexSubImage`, which also goes through the pixel
+///   transfer. With a transfer or map set, it is recorded as a CopyPixels through
+///   them followed by a plain save, so every save stays one explicit texture copy. The
+///   framebuffer then holds the transferred values afterwards, where OpenGL's would
+///   not; the paper's programs draw over it next, so their output is the same.
+#[derive(Debug)]
+pub struct Recorder<'a> {
+    program: &'a mut Program,
+    transfer: Transfer,
+    map: Option<MapId>,
+    blend: Blend,
+    mask: ColorMask,
+}
+
+impl<'a> Recorder<'a> {
+    /// Starts recording at the end of `program`, with all state reset.
+    pub fn new(program: &'a mut Program) -> Self {
+        Self {
+            program,
+            transfer: Transfer::IDENTITY,
+            map: None,
+            blend: Blend::Replace,
+            mask: ColorMask::ALL,
+        }
+    }
+
+    /// `setPixelTransfer(scale, bias)` on all channels.
+    pub fn set_pixel_transfer(&mut self, scale: f32, bias: f32) -> &mut Self {
+        self.transfer = Transfer::uniform(scale, bias);
+        self
+    }
+
+    /// A per-channel PixelTransfer.
+    pub fn set_transfer(&mut self, transfer: Transfer) -> &mut Self {
+        self.transfer = transfer;
+        self
+    }
+
+    /// `setPixelMap(table)`.
+    pub fn set_pixel_map(&mut self, map: MapId) -> &mut Self {
+        self.map = Some(map);
+        self
+    }
+
+    /// `resetPixelTransfer()`: identity transfer, no map.
+    pub fn reset_pixel_transfer(&mut self) -> &mut Self {
+        self.transfer = Transfer::IDENTITY;
+        self.map = None;
+        self
+    }
+
+    /// The blend of the following draws ([`Blend::Replace`] is blending off).
+    pub fn blend(&mut self, blend: Blend) -> &mut Self {
+        self.blend = blend;
+        self
+    }
+
+    /// `glColorMask`.
+    pub fn color_mask(&mut self, mask: ColorMask) -> &mut Self {
+        self.mask = mask;
+        self
+    }
+
+    /// `blendtex(tex)`: draw a texture, blended and masked.
+    pub fn blendtex(&mut self, tex: TexId) -> &mut Self {
+        self.program.push(Op::Draw {
+            src: tex,
+            transfer: Transfer::IDENTITY,
+            map: None,
+            blend: self.blend,
+            mask: self.mask,
+        });
+        self
+    }
+
+    /// `DrawPixels`: draw a texture through the transfer and map, blended and masked.
+    pub fn draw_pixels(&mut self, tex: TexId) -> &mut Self {
+        self.program.push(Op::Draw {
+            src: tex,
+            transfer: self.transfer,
+            map: self.map,
+            blend: self.blend,
+            mask: self.mask,
+        });
+        self
+    }
+
+    /// `CopyPixels`: the framebuffer through the transfer and map onto itself.
+    pub fn copy_pixels(&mut self) -> &mut Self {
+        self.program.push(Op::CopyPixels {
+            transfer: self.transfer,
+            map: self.map,
+        });
+        self
+    }
+
+    /// `savetex(tex)`: save the framebuffer (through the transfer and map, if set).
+    pub fn savetex(&mut self, tex: TexId) -> &mut Self {
+        if !self.transfer.is_identity() || self.map.is_some() {
+            self.copy_pixels();
+        }
+        self.program.push(Op::Save { dst: tex });
+        self
+    }
+
+    /// Clear the framebuffer.
+    pub fn clear(&mut self, color: [u8; 4]) -> &mut Self {
+        self.program.push(Op::Clear { color });
+        self
+    }
+}

@@ -1,0 +1,3 @@
+//! Pass programs of the paper, built as [`Program`](crate::pass::Program) data.
+
+pub mod sgi;

@@ -1,0 +1,208 @@
+//! Section 4 of the paper as written: the SGI PixelTransfer/PixelMap program.
+//!
+//! Three luminance textures `tex_s`, `tex_t`, `tex_r` hold the 8-bit fixed-point
+//! coordinates. Each is decomposed (section 4.2) by a shift right by `b_f` (a
+//! PixelTransfer scale of `1/shift`, saved as `tex_si`), a shift back left (CopyPixels
+//! with scale `shift`), a subtract blend of the original (the fraction) and a
+//! `fracshift` scaling into a weight (`tex_sf`). Then for each of the eight corners
+//! (section 4.3) the integer parts, biased by `1/255` where the corner takes the
+//! successor, index the tables `sran`, `tran`, `rran` by PixelMap; the three are
+//! summed by additive blends, re-randomized through `nran` by CopyPixels, weighted by
+//! modulate blends with the weights (src or 1 - src) and added into `tex_noise`.
+//!
+//! The texture `tex_noise` starts black (a clear and a save). Every `savetex` that the
+//! paper makes through a PixelTransfer or PixelMap becomes a CopyPixels through it
+//! and a plain save (see [`Recorder`]). That makes 131 passes and 39 copies.
+//!
+//! # The rounding hard case
+//!
+//! The shift right computes `c * 2^-b_f` and stores it: the store rounds to nearest,
+//! so a floor needs a bias. The paper's bias of `-0.5/255` puts every `c` whose
+//! fraction is zero exactly on a rounding tie, which round-half-to-even resolves
+//! downward for odd integer parts. [`ShiftRounding::Margin`] (the default) uses
+//! `(-0.5 + 2^-(b_f + 1)) / 255` instead, halfway between the two values that would
+//! break the floor, so every input is at least `2^-(b_f+1)` LSB from a tie.
+
+use crate::fixed::FixedPoint;
+use crate::pass::{Blend, Image, PixelMap, Program, Recorder, TexId};
+use crate::reference::{LatticeTables, WeightScale};
+use crate::Result;
+
+/// The bias of the shift right that turns the store's rounding into a floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum ShiftRounding {
+    /// `(-0.5 + 2^-(b_f+1)) / 255`: a floor with a margin from every tie.
+    #[default]
+    Margin,
+    /// The paper's `-0.5 / 255`: inputs with a zero fraction land on exact ties.
+    Paper,
+    /// No bias (the paper's other listed choice): rounds to nearest, not a floor.
+    Zero,
+}
+
+impl ShiftRounding {
+    /// The PixelTransfer bias for a shift right by `b_f`.
+    pub fn bias(self, format: FixedPoint) -> f32 {
+        match self {
+            Self::Margin => ((-0.5 + 0.5 / f64::from(format.shift())) / 255.0) as f32,
+            Self::Paper => -0.5 / 255.0,
+            Self::Zero => 0.0,
+        }
+    }
+}
+
+/// What the SGI program is built with.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SgiOptions {
+    /// The fixed-point split of the coordinates.
+    pub format: FixedPoint,
+    /// The lattice tables (the same as [`PaperModel`](crate::reference::PaperModel)'s).
+    pub tables: LatticeTables,
+    /// `fracshift` (the paper's) or exact weights.
+    pub weights: WeightScale,
+    /// The bias of the shift right.
+    pub rounding: ShiftRounding,
+}
+
+impl SgiOptions {
+    /// The PixelTransfer scale that turns a fraction code into a weight:
+    /// `fracshift = 255 / (2^b_f - 1)`, or `255 / 2^b_f` for exact weights; 0 at
+    /// `b_f = 0`, where there is no fraction.
+    pub fn weight_scale(&self) -> f32 {
+        let f = self.format;
+        match (f.frac_bits(), self.weights) {
+            (0, _) => 0.0,
+            (_, WeightScale::Fracshift) => (255.0 / f64::from(f.frac_mask())) as f32,
+            (_, WeightScale::Exact) => (255.0 / f64::from(f.shift())) as f32,
+        }
+    }
+}
+
+/// The textures of the SGI program, per axis s, t, r.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SgiTextures {
+    /// The inputs `tex_s`, `tex_t`, `tex_r`.
+    pub coords: [TexId; 3],
+    /// The integer parts `tex_si`, `tex_ti`, `tex_ri`.
+    pub int: [TexId; 3],
+    /// The weights `tex_sf`, `tex_tf`, `tex_rf`.
+    pub weight: [TexId; 3],
+    /// The corner's random components `tex_sin`, `tex_tin`, `tex_rin`.
+    pub random: [TexId; 3],
+    /// The accumulated noise `tex_noise`.
+    pub noise: TexId,
+}
+
+/// The SGI program and its textures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SgiProgram {
+    /// The program.
+    pub program: Program,
+    /// Its textures.
+    pub textures: SgiTextures,
+}
+
+const AXES: [&str; 3] = ["s", "t", "r"];
+
+/// Builds the program for a `width` x `height` framebuffer.
+pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgram> {
+    let f = options.format;
+    let mut p = Program::new(width, height);
+    let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+    let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
+    let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
+    let random = AXES.map(|a| p.texture(&format!("tex_{a}in")));
+    let noise = p.texture("tex_noise");
+    let t = &options.tables;
+    let ran = [
+        p.map(PixelMap::luminance(&t.sran)?),
+        p.map(PixelMap::luminance(&t.tran)?),
+        p.map(PixelMap::luminance(&t.rran)?),
+    ];
+    let nran = p.map(PixelMap::luminance(&t.nran)?);
+    let shift = f.shift() as f32;
+    let bias = options.rounding.bias(f);
+    let fracshift = options.weight_scale();
+
+    let mut rec = Recorder::new(&mut p);
+    // Initialize texture noise = black.
+    rec.clear([0, 0, 0, 0]).savetex(noise);
+    for a in 0..3 {
+        // Shift right to remove the fractional part, save as the integer part.
+        rec.blendtex(coords[a])
+            .set_pixel_transfer(1.0 / shift, bias)
+            .savetex(int[a])
+            .reset_pixel_transfer();
+        // Shift it back left.
+        rec.blendtex(int[a])
+            .set_pixel_transfer(shift, 0.0)
+            .copy_pixels()
+            .reset_pixel_transfer();
+        // Subtract it from the coordinate to get the fractional part.
+        rec.blend(Blend::Subtract)
+            .blendtex(coords[a])
+            .blend(Blend::Replace);
+        // Scale the fraction into a normalized weight.
+        rec.set_pixel_transfer(fracshift, 0.0)
+            .savetex(weight[a])
+            .reset_pixel_transfer();
+    }
+    for k in 0..8u32 {
+        let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        for a in 0..3 {
+            // tex_ain = random(ai) or random(ai + 1).
+            rec.blendtex(int[a])
+                .set_pixel_transfer(1.0, if hi[a] { 1.0 / 255.0 } else { 0.0 })
+                .set_pixel_map(ran[a])
+                .savetex(random[a])
+                .reset_pixel_transfer();
+        }
+        // Add them up into a single random number.
+        rec.blendtex(random[0])
+            .blend(Blend::Add)
+            .blendtex(random[1])
+            .blendtex(random[2])
+            .blend(Blend::Replace);
+        // One more randomization, in place.
+        rec.set_pixel_map(nran).copy_pixels().reset_pixel_transfer();
+        // Weight by the fractional parts (or their complements).
+        for a in 0..3 {
+            rec.blend(if hi[a] {
+                Blend::Modulate
+            } else {
+                Blend::ModulateInverse
+            })
+            .blendtex(weight[a]);
+        }
+        // Add into the noise sum and keep track of it.
+        rec.blend(Blend::Add)
+            .blendtex(noise)
+            .blend(Blend::Replace)
+            .savetex(noise);
+    }
+    Ok(SgiProgram {
+        program: p,
+        textures: SgiTextures {
+            coords,
+            int,
+            weight,
+            random,
+            noise,
+        },
+    })
+}
+
+/// The three coordinate textures of a slice: pixel `(x, y)` holds the codes
+/// `s = x mod 256`, `t = y mod 256` (so `s = x 2^-b_f`, wrapping at `2^b_i`) and the
+/// constant `r_code`.
+pub fn slice_inputs(width: u32, height: u32, r_code: u8) -> Result<[Image; 3]> {
+    let n = width as usize * height as usize;
+    let s: Vec<u8> = (0..n).map(|i| (i % width as usize) as u8).collect();
+    let t: Vec<u8> = (0..n).map(|i| (i / width as usize) as u8).collect();
+    let r = vec![r_code; n];
+    Ok([
+        Image::luminance(width, height, &s)?,
+        Image::luminance(width, height, &t)?,
+        Image::luminance(width, height, &r)?,
+    ])
+}

@@ -1,0 +1,246 @@
+//! The SGI program (section 4): GPU = soft byte for byte, integer parts exact, the
+//! error against the f64 model, and the rounding hard case.
+
+mod common;
+
+use mpnoise::accuracy::LsbError;
+use mpnoise::gpu::GpuMachine;
+use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::pass::Image;
+use mpnoise::programs::sgi::{self, SgiOptions, SgiProgram, ShiftRounding};
+use mpnoise::reference::{LatticeTables, PaperModel, WeightScale};
+use mpnoise::FixedPoint;
+
+fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> SgiOptions {
+    SgiOptions {
+        format: FixedPoint::new(frac_bits).unwrap(),
+        tables: LatticeTables::default(),
+        weights,
+        rounding,
+    }
+}
+
+fn run(m: &mut dyn Machine, p: &SgiProgram, inputs: &[Image; 3]) {
+    let refs: Vec<&Image> = inputs.iter().collect();
+    m.run(&p.program, &refs).unwrap();
+}
+
+/// The expected noise of a slice from the f64 model.
+fn model_slice(o: &SgiOptions, w: u32, h: u32, r_code: u8) -> Vec<f64> {
+    let m = PaperModel::new(o.format, o.tables.clone(), o.weights);
+    (0..w * h)
+        .map(|i| m.eval_codes([(i % w) as u8, (i / w) as u8, r_code]))
+        .collect()
+}
+
+#[test]
+fn counts_of_the_program_as_written() {
+    let p = sgi::program(256, 256, &SgiOptions::default()).unwrap();
+    assert_eq!(p.program.passes(), 131);
+    assert_eq!(p.program.copies(), 39);
+    p.program.validate().unwrap();
+}
+
+#[test]
+fn gpu_equals_soft_byte_for_byte() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuMachine::new(&ctx).unwrap();
+    let mut soft = SoftMachine::new();
+    let cases = [
+        (
+            4,
+            WeightScale::Fracshift,
+            ShiftRounding::Margin,
+            256,
+            256,
+            8u8,
+        ),
+        (4, WeightScale::Exact, ShiftRounding::Paper, 256, 256, 77),
+        (0, WeightScale::Fracshift, ShiftRounding::Margin, 64, 40, 3),
+        (3, WeightScale::Fracshift, ShiftRounding::Zero, 37, 5, 200),
+        (8, WeightScale::Exact, ShiftRounding::Margin, 256, 3, 255),
+        (5, WeightScale::Fracshift, ShiftRounding::Paper, 300, 7, 31),
+    ];
+    for (bf, weights, rounding, w, h, r) in cases {
+        let o = options(bf, weights, rounding);
+        let p = sgi::program(w, h, &o).unwrap();
+        let inputs = sgi::slice_inputs(w, h, r).unwrap();
+        run(&mut gpu, &p, &inputs);
+        run(&mut soft, &p, &inputs);
+        for (i, t) in p.program.textures().iter().enumerate() {
+            let id = mpnoise::pass::TexId(i as u16);
+            let (g, s) = (
+                gpu.read(Target::Texture(id)).unwrap(),
+                soft.read(Target::Texture(id)).unwrap(),
+            );
+            let diff = g.rgba.iter().zip(&s.rgba).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                diff, 0,
+                "b_f {bf} {weights:?} {rounding:?} {w}x{h} r {r}: {} differs in {diff} bytes",
+                t.name
+            );
+        }
+        assert_eq!(
+            gpu.read(Target::Framebuffer).unwrap(),
+            soft.read(Target::Framebuffer).unwrap()
+        );
+    }
+}
+
+#[test]
+fn integer_parts_are_exact_for_every_input_and_split() {
+    let mut soft = SoftMachine::new();
+    for f in FixedPoint::all() {
+        let o = options(f.frac_bits(), WeightScale::Fracshift, ShiftRounding::Margin);
+        // All 256 codes along s, t and r alike.
+        let p = sgi::program(256, 1, &o).unwrap();
+        let codes: Vec<u8> = (0..=255).collect();
+        let img = Image::luminance(256, 1, &codes).unwrap();
+        soft.run(&p.program, &[&img, &img, &img]).unwrap();
+        for a in 0..3 {
+            let int = soft
+                .read(Target::Texture(p.textures.int[a]))
+                .unwrap()
+                .channel(0);
+            let weight = soft
+                .read(Target::Texture(p.textures.weight[a]))
+                .unwrap()
+                .channel(0);
+            for c in 0..=255u8 {
+                assert_eq!(
+                    int[c as usize],
+                    f.int_part(c),
+                    "b_f {} axis {a} code {c}",
+                    f.frac_bits()
+                );
+                // The weight: the fraction times fracshift, to the nearest byte.
+                let want = if f.frac_bits() == 0 {
+                    0
+                } else {
+                    (f64::from(f.frac_part(c)) * 255.0 / f64::from(f.frac_mask())).round() as u8
+                };
+                assert_eq!(
+                    weight[c as usize],
+                    want,
+                    "b_f {} axis {a} code {c}",
+                    f.frac_bits()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_papers_rounding_recipe_and_what_it_breaks() {
+    let mut soft = SoftMachine::new();
+    let codes: Vec<u8> = (0..=255).collect();
+    let img = Image::luminance(256, 1, &codes).unwrap();
+    let mut total_wrong = 0;
+    for f in FixedPoint::all() {
+        let o = options(f.frac_bits(), WeightScale::Fracshift, ShiftRounding::Paper);
+        let p = sgi::program(256, 1, &o).unwrap();
+        soft.run(&p.program, &[&img, &img, &img]).unwrap();
+        let int = soft
+            .read(Target::Texture(p.textures.int[0]))
+            .unwrap()
+            .channel(0);
+        let wrong: Vec<u8> = (0..=255u8)
+            .filter(|&c| int[c as usize] != f.int_part(c))
+            .collect();
+        println!(
+            "b_f = {}: the paper's -0.5/255 bias gets {} of 256 integer parts wrong: {wrong:?}",
+            f.frac_bits(),
+            wrong.len()
+        );
+        // Every wrong one sits on a tie: a zero fraction, rounded down to the even integer below.
+        for &c in &wrong {
+            assert_eq!(f.frac_part(c), 0, "b_f {} code {c}", f.frac_bits());
+            assert_eq!(int[c as usize] + 1, f.int_part(c));
+        }
+        total_wrong += wrong.len();
+    }
+    assert!(total_wrong > 0, "the recipe was expected to break on ties");
+
+    // Does the final noise differ because of them? A wrong floor leaves the fraction
+    // 2^b_f, whose weight saturates to 1 on the successor corner, which is the right
+    // lattice point: the bytes are identical. Only at b_f = 0 (no fraction to absorb
+    // it, the weight scale is 0) does the noise change.
+    let (w, h) = (256, 64);
+    for f in FixedPoint::all() {
+        let mut out = Vec::new();
+        for rounding in [ShiftRounding::Margin, ShiftRounding::Paper] {
+            let o = options(f.frac_bits(), WeightScale::Fracshift, rounding);
+            let p = sgi::program(w, h, &o).unwrap();
+            let mut noise = Vec::new();
+            // r codes on ties (multiples of 16 at b_f = 4) and off them.
+            for r in [16u8, 80, 1, 128, 255] {
+                run(&mut soft, &p, &sgi::slice_inputs(w, h, r).unwrap());
+                noise.extend(
+                    soft.read(Target::Texture(p.textures.noise))
+                        .unwrap()
+                        .channel(0),
+                );
+            }
+            out.push(noise);
+        }
+        let differing = out[0].iter().zip(&out[1]).filter(|(a, b)| a != b).count();
+        println!("b_f = {}: {differing} of {} noise bytes differ between the margin and the paper's bias", f.frac_bits(), out[0].len());
+        if f.frac_bits() == 0 {
+            assert!(differing > 0);
+        } else {
+            assert_eq!(differing, 0, "b_f = {}", f.frac_bits());
+        }
+    }
+}
+
+#[test]
+fn error_against_the_model_at_bf4_for_every_r() {
+    let mut soft = SoftMachine::new();
+    let o = options(4, WeightScale::Fracshift, ShiftRounding::Margin);
+    let (w, h) = (256, 256);
+    let p = sgi::program(w, h, &o).unwrap();
+    let mut all = LsbError::default();
+    let mut over = Vec::new();
+    for r in 0..=255u8 {
+        let inputs = sgi::slice_inputs(w, h, r).unwrap();
+        run(&mut soft, &p, &inputs);
+        let noise = soft
+            .read(Target::Texture(p.textures.noise))
+            .unwrap()
+            .channel(0);
+        let e = LsbError::measure(&noise, &model_slice(&o, w, h, r));
+        // RMS within 1 LSB at every r.
+        assert!(e.rms <= 1.0, "r code {r}: rms {}", e.rms);
+        if e.max > 4.0 {
+            over.push((r, e.max));
+        }
+        // Where r has no fraction, its weights are exact and only two of the three
+        // modulates round: within 4 LSB.
+        if r % 16 == 0 {
+            assert!(e.max <= 4.0, "r code {r}: max {}", e.max);
+        }
+        all.merge(&e);
+    }
+    println!(
+        "SGI vs PaperModel, b_f = 4, fracshift, 256 slices of 256x256: rms {:.4} LSB, max {:.3} LSB, mean {:+.4} LSB; histogram {}",
+        all.rms, all.max, all.mean, all.histogram_line()
+    );
+    println!(
+        "{} of 256 r codes have a texel beyond 4 LSB: {over:?}",
+        over.len()
+    );
+    // 24 roundings to nearest per texel: beyond 4 LSB is a tail event, and nothing is
+    // beyond 5.
+    let beyond4: usize = all
+        .histogram
+        .iter()
+        .filter(|(k, _)| k.abs() > 4)
+        .map(|(_, v)| v)
+        .sum();
+    assert!(all.max < 5.0, "max {}", all.max);
+    assert!(
+        (beyond4 as f64) < 1e-5 * all.count as f64,
+        "{beyond4} samples beyond 4.5 LSB"
+    );
+    assert!(all.mean.abs() < 0.01, "bias {}", all.mean);
+}
