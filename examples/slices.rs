@@ -1,12 +1,16 @@
 //! Dumps slices of a noise method as 8-bit grey PNG and f32 EXR.
 //!
 //! ```text
-//! cargo run --release --example slices -- --method M --size N --r R --frac-bits F --out DIR [--volume K]
+//! cargo run --release --example slices -- --method M --backend B --size N --r R --frac-bits F --out DIR [--volume K]
 //! ```
 //!
-//! Ends by printing one JSON line on stdout. Bad arguments exit with status 2 and one
-//! line on stderr; nothing is written then.
+//! With no `--method` it runs the SGI pass program on the GPU, falling back to the soft
+//! machine (with a notice on stderr) where no adapter exists. Ends by printing one JSON
+//! line on stdout. Bad arguments exit with status 2 and one line on stderr; nothing is
+//! written then.
 
+use mpnoise::accuracy::LsbError;
+use mpnoise::machine::{Machine, SoftMachine};
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
 use std::io::Write;
@@ -14,11 +18,21 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-const USAGE: &str = "usage: slices [--method rayshade|value-linear|value-cubic|model] [--size N] \
-[--r R] [--frac-bits F] [--out DIR] [--volume K]";
+const USAGE: &str = "usage: slices [--method sgi|rayshade|value-linear|value-cubic|model] \
+[--backend gpu|soft] [--size N] [--r R] [--frac-bits F] [--out DIR] [--volume K]";
+
+/// Where a pass program runs.
+#[derive(Clone, Copy, PartialEq)]
+enum Backend {
+    /// The GPU if there is one, else the soft machine.
+    Auto,
+    Gpu,
+    Soft,
+}
 
 struct Args {
     method: Method,
+    backend: Backend,
     size: u32,
     r: f64,
     format: FixedPoint,
@@ -28,7 +42,8 @@ struct Args {
 
 fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, String> {
     let mut a = Args {
-        method: Method::Model,
+        method: Method::Sgi,
+        backend: Backend::Auto,
         size: 256,
         r: 0.0,
         format: FixedPoint::default(),
@@ -45,6 +60,13 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, St
         };
         match flag.as_str() {
             "--method" => a.method = value()?.parse().map_err(|e| format!("{e}"))?,
+            "--backend" => {
+                a.backend = match value()?.as_str() {
+                    "gpu" => Backend::Gpu,
+                    "soft" => Backend::Soft,
+                    other => return Err(format!("unknown backend {other:?}; choose gpu or soft")),
+                }
+            }
             "--size" => a.size = number(&flag, &value()?)?,
             "--r" => {
                 let v = value()?;
@@ -124,8 +146,41 @@ fn prepare_dir(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The machine a pass program runs on, its backend name and adapter.
+fn machine(backend: Backend) -> Result<(Box<dyn Machine>, &'static str, String), String> {
+    let soft = || -> (Box<dyn Machine>, &'static str, String) {
+        let m = SoftMachine::new();
+        let d = m.describe();
+        (Box::new(m), "soft", d)
+    };
+    if backend == Backend::Soft {
+        return Ok(soft());
+    }
+    let gpu = mpnoise::gpu::Context::new_headless()
+        .and_then(|ctx| mpnoise::gpu::GpuMachine::new(&ctx).map(|m| (ctx, m)));
+    match (gpu, backend) {
+        (Ok((ctx, m)), _) => Ok((Box::new(m), "gpu", ctx.adapter_name().to_owned())),
+        (Err(e), Backend::Gpu) => Err(e.to_string()),
+        (Err(e), _) => {
+            eprintln!("notice: {e}; running on the soft machine instead");
+            Ok(soft())
+        }
+    }
+}
+
 fn run(a: Args) -> Result<String, String> {
     prepare_dir(&a.out)?;
+    let (mut m, backend, adapter) = if a.method.is_program() {
+        machine(a.backend)?
+    } else {
+        (
+            Box::new(SoftMachine::new()) as Box<dyn Machine>,
+            "cpu",
+            "reference".to_owned(),
+        )
+    };
+    let mut error = LsbError::default();
+    let (mut passes, mut copies) = (0, 0);
     let start = Instant::now();
     let mut files = Vec::new();
     let step = 1.0 / f64::from(a.format.shift());
@@ -138,7 +193,11 @@ fn run(a: Args) -> Result<String, String> {
             r: a.r + f64::from(k) * step,
             format: a.format,
         };
-        let s = slice::render(&spec).map_err(|e| e.to_string())?;
+        let (s, stats) = slice::render_on(&spec, m.as_mut()).map_err(|e| e.to_string())?;
+        if let Some(stats) = stats {
+            error.merge(&stats.error);
+            (passes, copies) = (stats.passes, stats.copies);
+        }
         let stem = if a.volume == 1 {
             a.method.name().to_string()
         } else {
@@ -154,9 +213,18 @@ fn run(a: Args) -> Result<String, String> {
     }
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let files: Vec<String> = files.iter().map(|f| json_str(f)).collect();
+    // The error against the f64 model: measured for pass programs, 0 for the model
+    // itself, not defined for the other references.
+    let (rms, max) = match a.method {
+        _ if a.method.is_program() => (format!("{:.4}", error.rms), format!("{:.4}", error.max)),
+        Method::Model => ("0".to_owned(), "0".to_owned()),
+        _ => ("null".to_owned(), "null".to_owned()),
+    };
     Ok(format!(
-        "{{\"method\":{},\"backend\":\"cpu\",\"adapter\":\"reference\",\"width\":{},\"height\":{},\"r\":{},\"frac_bits\":{},\"files\":[{}],\"ms\":{:.3}}}",
+        "{{\"method\":{},\"backend\":{},\"adapter\":{},\"width\":{},\"height\":{},\"r\":{},\"frac_bits\":{},\"passes\":{passes},\"copies\":{copies},\"rms_lsb\":{rms},\"max_lsb\":{max},\"files\":[{}],\"ms\":{:.3}}}",
         json_str(a.method.name()),
+        json_str(backend),
+        json_str(&adapter),
         a.size,
         a.size,
         a.r,

@@ -5,7 +5,10 @@
 //! (f32, written to EXR) maps to a grey level by a fixed affine map
 //! ([`Method::unit_map`]), never by per-image min/max, so neighbouring tiles match.
 
+use crate::accuracy::LsbError;
 use crate::fixed::FixedPoint;
+use crate::machine::{Machine, SoftMachine, Target};
+use crate::programs::sgi::{self, SgiOptions};
 use crate::reference::{
     Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale,
 };
@@ -27,16 +30,24 @@ pub enum Method {
     ValueCubic,
     /// The f64 model of the paper's algorithm (default tables, fracshift weights).
     Model,
+    /// The SGI pass program (section 4) on a machine, 8 bits throughout.
+    Sgi,
 }
 
 impl Method {
     /// Every method, in the order of the README's picture.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Rayshade,
         Method::ValueCubic,
         Method::ValueLinear,
         Method::Model,
+        Method::Sgi,
     ];
+
+    /// Whether the method is a pass program run on a machine.
+    pub fn is_program(self) -> bool {
+        self == Method::Sgi
+    }
 
     /// The method's command-line name.
     pub fn name(self) -> &'static str {
@@ -45,6 +56,7 @@ impl Method {
             Self::ValueLinear => "value-linear",
             Self::ValueCubic => "value-cubic",
             Self::Model => "model",
+            Self::Sgi => "sgi",
         }
     }
 
@@ -137,10 +149,68 @@ pub fn to_grey(v: f64, (a, b): (f64, f64)) -> u8 {
     (u * 255.0).round_ties_even() as u8
 }
 
-/// Renders a slice on the CPU references.
+/// What a pass program's slice cost and how far it is from the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProgramStats {
+    /// Render passes of the program.
+    pub passes: usize,
+    /// Texture copies of the program.
+    pub copies: usize,
+    /// The error of the 8-bit result against [`PaperModel`] (same tables and weights).
+    pub error: LsbError,
+}
+
+/// Renders a slice: the references on the CPU, a pass program on a [`SoftMachine`].
 pub fn render(spec: &SliceSpec) -> Result<Slice> {
+    render_on(spec, &mut SoftMachine::new()).map(|(s, _)| s)
+}
+
+/// Renders a pass-program slice on `machine`; the reference methods ignore the
+/// machine and report no program statistics.
+pub fn render_on(
+    spec: &SliceSpec,
+    machine: &mut dyn Machine,
+) -> Result<(Slice, Option<ProgramStats>)> {
     spec.validate()?;
-    let eval: Box<dyn Fn(DVec3) -> f64> = match spec.method {
+    if let Some(eval) = reference(spec)? {
+        return Ok((sample(spec, eval), None));
+    }
+    let options = SgiOptions {
+        format: spec.format,
+        ..SgiOptions::default()
+    };
+    let p = sgi::program(spec.width, spec.height, &options)?;
+    let r = spec.format.encode_wrapping(spec.r)?;
+    let inputs = sgi::slice_inputs(spec.width, spec.height, r)?;
+    machine.run(&p.program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+    let grey = machine.read(Target::Texture(p.textures.noise))?.channel(0);
+    let model = PaperModel::new(options.format, options.tables.clone(), options.weights);
+    let w = spec.width as usize;
+    let expected: Vec<f64> = (0..grey.len())
+        .map(|i| model.eval_codes([(i % w) as u8, (i / w) as u8, r]))
+        .collect();
+    let stats = ProgramStats {
+        passes: p.program.passes(),
+        copies: p.program.copies(),
+        error: LsbError::measure(&grey, &expected),
+    };
+    let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
+    Ok((
+        Slice {
+            width: spec.width,
+            height: spec.height,
+            values,
+            grey,
+        },
+        Some(stats),
+    ))
+}
+
+/// A reference method's value at a solid point; `None` for a pass program.
+type Eval = Box<dyn Fn(DVec3) -> f64>;
+
+fn reference(spec: &SliceSpec) -> Result<Option<Eval>> {
+    Ok(Some(match spec.method {
         Method::Rayshade => {
             let n = Rayshade::new();
             Box::new(move |p| n.noise3(p))
@@ -169,7 +239,11 @@ pub fn render(spec: &SliceSpec) -> Result<Slice> {
                 m.eval_codes([s, t, r])
             })
         }
-    };
+        Method::Sgi => return Ok(None),
+    }))
+}
+
+fn sample(spec: &SliceSpec, eval: Eval) -> Slice {
     let map = spec.method.unit_map();
     let n = (spec.width * spec.height) as usize;
     let mut values = Vec::with_capacity(n);
@@ -181,12 +255,12 @@ pub fn render(spec: &SliceSpec) -> Result<Slice> {
             grey.push(to_grey(v, map));
         }
     }
-    Ok(Slice {
+    Slice {
         width: spec.width,
         height: spec.height,
         values,
         grey,
-    })
+    }
 }
 
 /// Writes `path` by writing a temporary file beside it and renaming it into place,
@@ -215,17 +289,35 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>
 
 /// Writes 8-bit grey levels as a PNG, atomically.
 pub fn write_png(path: &Path, width: u32, height: u32, grey: &[u8]) -> Result<()> {
-    check_len("PNG data", grey.len(), width, height)?;
-    write_atomic(path, |tmp| {
-        image::save_buffer_with_format(
-            tmp,
-            grey,
+    write_png_as(path, width, height, grey, image::ExtendedColorType::L8)
+}
+
+/// Writes 8-bit RGB texels as a PNG, atomically.
+pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    write_png_as(path, width, height, rgb, image::ExtendedColorType::Rgb8)
+}
+
+fn write_png_as(
+    path: &Path,
+    width: u32,
+    height: u32,
+    data: &[u8],
+    color: image::ExtendedColorType,
+) -> Result<()> {
+    let channels = usize::from(color.channel_count());
+    check_len("PNG data", data.len() / channels, width, height)?;
+    if data.len() % channels != 0 {
+        return Err(Error::DataLength {
+            what: "PNG data",
+            got: data.len(),
+            expected: width as usize * height as usize * channels,
             width,
             height,
-            image::ExtendedColorType::L8,
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| e.to_string())
+        });
+    }
+    write_atomic(path, |tmp| {
+        image::save_buffer_with_format(tmp, data, width, height, color, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
     })
 }
 

@@ -136,6 +136,80 @@ fn every_method_writes_and_volume_writes_k_slices() {
     }
 }
 
+/// The value of a numeric field of the JSON line.
+fn field(line: &str, name: &str) -> f64 {
+    let key = format!("\"{name}\":");
+    let start = line
+        .find(&key)
+        .unwrap_or_else(|| panic!("{name} not in {line}"))
+        + key.len();
+    let rest = &line[start..];
+    let end = rest.find([',', '}']).unwrap();
+    rest[..end]
+        .parse()
+        .unwrap_or_else(|_| panic!("{name}: {}", &rest[..end]))
+}
+
+#[test]
+fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
+    let mut pngs = Vec::new();
+    for backend in ["soft", "gpu"] {
+        if backend == "gpu" && std::env::var("MPNOISE_REQUIRE_GPU").as_deref() != Ok("1") {
+            continue;
+        }
+        let dir = fresh_dir(&format!("sgi-{backend}"));
+        let (code, stdout, stderr) = run(&[
+            "--method",
+            "sgi",
+            "--backend",
+            backend,
+            "--size",
+            "96",
+            "--r",
+            "0.5",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        let line = stdout.trim();
+        assert!(
+            line.contains(&format!("\"backend\":\"{backend}\"")),
+            "{line}"
+        );
+        assert_eq!(field(line, "passes"), 131.0);
+        assert_eq!(field(line, "copies"), 39.0);
+        let (rms, max) = (field(line, "rms_lsb"), field(line, "max_lsb"));
+        assert!(
+            rms > 0.0 && rms <= 1.0 && max <= 4.0 && max >= rms,
+            "{line}"
+        );
+        pngs.push(
+            image::open(dir.join("sgi.png"))
+                .unwrap()
+                .to_luma8()
+                .into_raw(),
+        );
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+    if pngs.len() == 2 {
+        assert_eq!(pngs[0], pngs[1], "GPU and soft slices differ");
+    }
+}
+
+#[test]
+fn no_method_runs_sgi() {
+    let dir = fresh_dir("default");
+    let (code, stdout, stderr) = run(&["--size", "32", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("\"method\":\"sgi\""), "{stdout}");
+    // Either a GPU ran it, or the soft machine did and said so on stderr.
+    assert!(
+        stdout.contains("\"backend\":\"gpu\"") || stderr.contains("soft machine"),
+        "{stdout} {stderr}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 #[test]
 fn bad_arguments_fail_with_one_line_and_no_file() {
     let blocker = std::env::temp_dir().join(format!("mpnoise-test-blocker-{}", std::process::id()));
@@ -156,6 +230,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--r".into(), "nan".into(), "--out".into(), d.clone()],
         vec!["--volume".into(), "0".into(), "--out".into(), d.clone()],
         vec!["--bogus".into()],
+        vec!["--backend".into(), "cuda".into(), "--out".into(), d.clone()],
         vec!["--out".into(), unwritable.to_str().unwrap().into()],
     ];
     for args in cases {

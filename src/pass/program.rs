@@ -178,6 +178,14 @@ impl Program {
         Ok(())
     }
 
+    /// The same program cut after its first `n` ops (all of it if `n` is larger): the
+    /// framebuffer after running it is the framebuffer at that point of the whole.
+    pub fn prefix(&self, n: usize) -> Program {
+        let mut p = self.clone();
+        p.ops.truncate(n);
+        p
+    }
+
     /// A one-line summary per op, for logs and figures.
     pub fn listing(&self) -> String {
         let mut out = String::new();
@@ -319,6 +327,16 @@ impl<'a> Recorder<'a> {
         }
         self.program.push(Op::Save { dst: tex });
         self
+    }
+
+    /// How many ops the program has so far.
+    pub fn len(&self) -> usize {
+        self.program.ops.len()
+    }
+
+    /// Whether the program has no ops yet.
+    pub fn is_empty(&self) -> bool {
+        self.program.ops.is_empty()
     }
 
     /// Clear the framebuffer.

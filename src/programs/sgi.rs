@@ -100,6 +100,18 @@ pub struct SgiProgram {
     pub program: Program,
     /// Its textures.
     pub textures: SgiTextures,
+    /// Named points of the program, as the number of ops run by then, for showing
+    /// the framebuffer there: `corner{k}/sum` (the three random components added),
+    /// `corner{k}/random` (after `nran`), `corner{k}/weighted_st` (after the s and t
+    /// weights) and `corner{k}/weighted` (after all three).
+    pub marks: Vec<(String, usize)>,
+}
+
+impl SgiProgram {
+    /// The op count at a mark, if the program has it.
+    pub fn mark(&self, name: &str) -> Option<usize> {
+        self.marks.iter().find(|(n, _)| n == name).map(|&(_, i)| i)
+    }
 }
 
 const AXES: [&str; 3] = ["s", "t", "r"];
@@ -124,6 +136,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
     let bias = options.rounding.bias(f);
     let fracshift = options.weight_scale();
 
+    let mut marks = Vec::new();
     let mut rec = Recorder::new(&mut p);
     // Initialize texture noise = black.
     rec.clear([0, 0, 0, 0]).savetex(noise);
@@ -163,6 +176,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             .blendtex(random[1])
             .blendtex(random[2])
             .blend(Blend::Replace);
+        marks.push((format!("corner{k}/sum"), rec.len()));
         // One more randomization, in place.
         rec.set_pixel_map(nran).copy_pixels().reset_pixel_transfer();
         // Weight by the fractional parts (or their complements).
@@ -173,7 +187,11 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
                 Blend::ModulateInverse
             })
             .blendtex(weight[a]);
+            if a == 1 {
+                marks.push((format!("corner{k}/weighted_st"), rec.len()));
+            }
         }
+        marks.push((format!("corner{k}/weighted"), rec.len()));
         // Add into the noise sum and keep track of it.
         rec.blend(Blend::Add)
             .blendtex(noise)
@@ -189,6 +207,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             random,
             noise,
         },
+        marks,
     })
 }
 
