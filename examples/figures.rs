@@ -136,7 +136,10 @@ fn main() -> Result<()> {
 
     // Figure 7: the random values of the four (s, t) corners.
     let corners: Vec<Panel> = (0..4)
-        .map(|k| run.at_mark(&format!("corner{k}/random"), None).map(|v| grey(&v)))
+        .map(|k| {
+            run.at_mark(&format!("corner{k}/random"), None)
+                .map(|v| grey(&v))
+        })
         .collect::<Result<_>>()?;
     write_row(&out.join("fig7.png"), &corners)?;
 

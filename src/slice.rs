@@ -305,12 +305,12 @@ fn write_png_as(
     color: image::ExtendedColorType,
 ) -> Result<()> {
     let channels = usize::from(color.channel_count());
-    check_len("PNG data", data.len() / channels, width, height)?;
-    if data.len() % channels != 0 {
+    let expected = width as usize * height as usize * channels;
+    if data.len() != expected {
         return Err(Error::DataLength {
             what: "PNG data",
             got: data.len(),
-            expected: width as usize * height as usize * channels,
+            expected,
             width,
             height,
         });

@@ -4,7 +4,7 @@
 mod common;
 
 use mpnoise::accuracy::LsbError;
-use mpnoise::gpu::GpuMachine;
+use mpnoise::gpu::{GpuMachine, GpuOptions, PassGrouping};
 use mpnoise::machine::{Machine, SoftMachine, Target};
 use mpnoise::pass::Image;
 use mpnoise::programs::sgi::{self, SgiOptions, SgiProgram, ShiftRounding};
@@ -17,6 +17,7 @@ fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> Sgi
         tables: LatticeTables::default(),
         weights,
         rounding,
+        fold_transfers: false,
     }
 }
 
@@ -44,7 +45,11 @@ fn counts_of_the_program_as_written() {
 #[test]
 fn gpu_equals_soft_byte_for_byte() {
     let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
+    let mut merged = GpuMachine::new(&ctx).unwrap();
+    let literal = GpuOptions {
+        grouping: PassGrouping::OnePerOp,
+    };
+    let mut one_per_op = GpuMachine::with_options(&ctx, literal).unwrap();
     let mut soft = SoftMachine::new();
     let cases = [
         (
@@ -61,11 +66,18 @@ fn gpu_equals_soft_byte_for_byte() {
         (8, WeightScale::Exact, ShiftRounding::Margin, 256, 3, 255),
         (5, WeightScale::Fracshift, ShiftRounding::Paper, 300, 7, 31),
     ];
-    for (bf, weights, rounding, w, h, r) in cases {
-        let o = options(bf, weights, rounding);
+    for (n, (bf, weights, rounding, w, h, r)) in cases.into_iter().enumerate() {
+        let mut o = options(bf, weights, rounding);
+        o.fold_transfers = n % 2 == 1;
         let p = sgi::program(w, h, &o).unwrap();
         let inputs = sgi::slice_inputs(w, h, r).unwrap();
-        run(&mut gpu, &p, &inputs);
+        // Both pass groupings, alternating, against the soft machine.
+        let gpu = if n % 3 == 0 {
+            &mut one_per_op
+        } else {
+            &mut merged
+        };
+        run(gpu, &p, &inputs);
         run(&mut soft, &p, &inputs);
         for (i, t) in p.program.textures().iter().enumerate() {
             let id = mpnoise::pass::TexId(i as u16);
@@ -84,6 +96,67 @@ fn gpu_equals_soft_byte_for_byte() {
             gpu.read(Target::Framebuffer).unwrap(),
             soft.read(Target::Framebuffer).unwrap()
         );
+    }
+    // Merging draws into render passes leaves 80 wgpu render passes of the 131.
+    let p = sgi::program(16, 16, &SgiOptions::default()).unwrap();
+    let inputs = sgi::slice_inputs(16, 16, 3).unwrap();
+    run(&mut merged, &p, &inputs);
+    run(&mut one_per_op, &p, &inputs);
+    assert_eq!(one_per_op.render_passes(), 131);
+    assert_eq!(merged.render_passes(), 80);
+    let noise = Target::Texture(p.textures.noise);
+    assert_eq!(merged.read(noise).unwrap(), one_per_op.read(noise).unwrap());
+}
+
+#[test]
+fn folding_transfers_keeps_every_byte() {
+    let mut soft = SoftMachine::new();
+    for f in FixedPoint::all() {
+        for weights in [WeightScale::Fracshift, WeightScale::Exact] {
+            let plain = options(f.frac_bits(), weights, ShiftRounding::Margin);
+            let folded = SgiOptions {
+                fold_transfers: true,
+                ..plain.clone()
+            };
+            let (a, b) = (
+                sgi::program(96, 17, &plain).unwrap(),
+                sgi::program(96, 17, &folded).unwrap(),
+            );
+            // Where a transfer is the identity (the shift at b_f = 0, fracshift at
+            // b_f = 8) its savetex needs no CopyPixels, so the counts vary with b_f.
+            assert!(b.program.passes() + 27 <= a.program.passes());
+            if f.frac_bits() == 4 {
+                assert_eq!((a.program.passes(), b.program.passes()), (131, 101));
+            }
+            assert_eq!(a.program.copies(), b.program.copies());
+            for r in [0u8, 9, 130] {
+                let inputs = sgi::slice_inputs(96, 17, r).unwrap();
+                let mut outs = Vec::new();
+                for p in [&a, &b] {
+                    run(&mut soft, p, &inputs);
+                    outs.push(
+                        (0..p.program.textures().len())
+                            .map(|i| {
+                                soft.read(Target::Texture(mpnoise::pass::TexId(i as u16)))
+                                    .unwrap()
+                            })
+                            .collect::<Vec<_>>(),
+                    );
+                }
+                assert_eq!(outs[0], outs[1], "b_f {} {weights:?} r {r}", f.frac_bits());
+            }
+            // The marks still point at the same framebuffers.
+            for (name, _) in &a.marks {
+                let inputs = sgi::slice_inputs(96, 17, 9).unwrap();
+                let refs = [&inputs[0], &inputs[1], &inputs[2]];
+                soft.run(&a.program.prefix(a.mark(name).unwrap()), &refs)
+                    .unwrap();
+                let fa = soft.read(Target::Framebuffer).unwrap();
+                soft.run(&b.program.prefix(b.mark(name).unwrap()), &refs)
+                    .unwrap();
+                assert_eq!(fa, soft.read(Target::Framebuffer).unwrap(), "{name}");
+            }
+        }
     }
 }
 

@@ -6,6 +6,8 @@
 //! - every save is an explicit `copy_texture_to_texture`, never elided;
 //! - `CopyPixels` draws the framebuffer into a second framebuffer texture, which
 //!   becomes the framebuffer (ping-pong), so it needs no hidden copy;
+//! - consecutive draws into one framebuffer share a wgpu render pass by default
+//!   ([`PassGrouping`]); each op stays its own draw with its own fixed-function state;
 //! - a program is compiled once (textures, bind groups, one uniform buffer holding
 //!   every draw's parameters) and cached while the same program runs again, so the
 //!   steady path only records passes: one command encoder and one submit per run.
@@ -63,23 +65,47 @@ fn blend_state(blend: Blend) -> Option<wgpu::BlendState> {
     })
 }
 
-/// One recorded step of a compiled program.
+/// One draw of a compiled program.
+#[derive(Debug, Clone, Copy)]
+struct DrawCmd {
+    key: PipelineKey,
+    bind_group: usize,
+    offset: u32,
+}
+
+/// One recorded step of a compiled program: a wgpu render pass holding one or more
+/// draws (or none: a clear), or a save.
 #[derive(Debug)]
 enum Step {
-    Clear {
+    Pass {
         fb: usize,
-        color: wgpu::Color,
-    },
-    Draw {
-        fb: usize,
-        key: PipelineKey,
-        bind_group: usize,
-        offset: u32,
+        clear: Option<wgpu::Color>,
+        draws: Vec<DrawCmd>,
     },
     Save {
         fb: usize,
         dst: usize,
     },
+}
+
+/// How the GPU machine groups a program's draws into wgpu render passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum PassGrouping {
+    /// Consecutive draws into the same framebuffer share one wgpu render pass (a clear
+    /// starts one). Each op is still its own draw with its own fixed-function state,
+    /// blended in order, so the bytes are the same; lavapipe spends about 0.14 ms per
+    /// render pass at 256x256 even when it draws nothing.
+    #[default]
+    Merged,
+    /// Every op its own wgpu render pass, the most literal reading of the paper.
+    OnePerOp,
+}
+
+/// Settings of a [`GpuMachine`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct GpuOptions {
+    /// How draws are grouped into wgpu render passes.
+    pub grouping: PassGrouping,
 }
 
 /// The GPU objects of one program, made once.
@@ -101,6 +127,7 @@ struct Compiled {
 #[derive(Debug)]
 pub struct GpuMachine {
     ctx: Context,
+    options: GpuOptions,
     layouts: [wgpu::BindGroupLayout; 2],
     pipeline_layouts: [wgpu::PipelineLayout; 2],
     modules: [wgpu::ShaderModule; 2],
@@ -127,9 +154,14 @@ fn texture_binding() -> wgpu::BindingType {
 }
 
 impl GpuMachine {
-    /// A machine on `ctx`'s device: the shaders and layouts are made here, the
-    /// pipelines when first needed.
+    /// A machine on `ctx`'s device with the default options: the shaders and layouts
+    /// are made here, the pipelines when first needed.
     pub fn new(ctx: &Context) -> Result<Self> {
+        Self::with_options(ctx, GpuOptions::default())
+    }
+
+    /// A machine with the given options.
+    pub fn with_options(ctx: &Context, options: GpuOptions) -> Result<Self> {
         let device = ctx.device();
         ctx.scoped("GPU machine setup", || {
             let params = wgpu::BindingType::Buffer {
@@ -164,6 +196,7 @@ impl GpuMachine {
             };
             Self {
                 ctx: ctx.clone(),
+                options,
                 pipeline_layouts: [
                     pipeline_layout("mpnoise transfer pipeline layout", &transfer),
                     pipeline_layout("mpnoise lookup pipeline layout", &lookup),
@@ -183,6 +216,21 @@ impl GpuMachine {
     /// The device context.
     pub fn context(&self) -> &Context {
         &self.ctx
+    }
+
+    /// The options.
+    pub fn options(&self) -> GpuOptions {
+        self.options
+    }
+
+    /// How many wgpu render passes the last program run records.
+    pub fn render_passes(&self) -> usize {
+        self.compiled.as_ref().map_or(0, |c| {
+            c.steps
+                .iter()
+                .filter(|s| matches!(s, Step::Pass { .. }))
+                .count()
+        })
     }
 
     /// How many render pipelines have been created so far.
@@ -314,14 +362,15 @@ impl GpuMachine {
             let (src_view, transfer, map, blend, mask, target) = match *op {
                 Op::Clear { color } => {
                     let c = |i: usize| f64::from(color[i]) / 255.0;
-                    steps.push(Step::Clear {
+                    steps.push(Step::Pass {
                         fb,
-                        color: wgpu::Color {
+                        clear: Some(wgpu::Color {
                             r: c(0),
                             g: c(1),
                             b: c(2),
                             a: c(3),
-                        },
+                        }),
+                        draws: Vec::new(),
                     });
                     continue;
                 }
@@ -399,12 +448,23 @@ impl GpuMachine {
             }));
             let key = PipelineKey { kind, blend, mask };
             self.pipeline(key);
-            steps.push(Step::Draw {
-                fb: target,
+            let cmd = DrawCmd {
                 key,
                 bind_group: bind_groups.len() - 1,
                 offset: offset as u32,
-            });
+            };
+            match steps.last_mut() {
+                Some(Step::Pass {
+                    fb: open, draws, ..
+                }) if *open == target && self.options.grouping == PassGrouping::Merged => {
+                    draws.push(cmd)
+                }
+                _ => steps.push(Step::Pass {
+                    fb: target,
+                    clear: None,
+                    draws: vec![cmd],
+                }),
+            }
             draw += 1;
         }
         ctx.queue().write_buffer(&params_buffer, 0, &params);
@@ -429,36 +489,21 @@ impl GpuMachine {
                     label: Some("mpnoise program encoder"),
                 });
         for step in &c.steps {
-            match *step {
-                Step::Clear { fb, color } => {
-                    begin_pass(
-                        &mut encoder,
-                        "mpnoise clear pass",
-                        &c.fb_views[fb],
-                        wgpu::LoadOp::Clear(color),
-                    );
-                }
-                Step::Draw {
-                    fb,
-                    key,
-                    bind_group,
-                    offset,
-                } => {
-                    let mut pass = begin_pass(
-                        &mut encoder,
-                        "mpnoise draw pass",
-                        &c.fb_views[fb],
-                        wgpu::LoadOp::Load,
-                    );
-                    pass.set_pipeline(&self.pipelines[&key]);
-                    pass.set_bind_group(0, &c.bind_groups[bind_group], &[offset]);
-                    pass.draw(0..3, 0..1);
+            match step {
+                Step::Pass { fb, clear, draws } => {
+                    let load = clear.map_or(wgpu::LoadOp::Load, wgpu::LoadOp::Clear);
+                    let mut pass = begin_pass(&mut encoder, "mpnoise pass", &c.fb_views[*fb], load);
+                    for d in draws {
+                        pass.set_pipeline(&self.pipelines[&d.key]);
+                        pass.set_bind_group(0, &c.bind_groups[d.bind_group], &[d.offset]);
+                        pass.draw(0..3, 0..1);
+                    }
                 }
                 Step::Save { fb, dst } => {
-                    let fb = &c.framebuffers[fb];
+                    let fb = &c.framebuffers[*fb];
                     encoder.copy_texture_to_texture(
                         fb.as_image_copy(),
-                        c.textures[dst].as_image_copy(),
+                        c.textures[*dst].as_image_copy(),
                         extent(fb.width(), fb.height()),
                     );
                 }

@@ -5,4 +5,4 @@ pub mod machine;
 pub mod shaders;
 
 pub use context::{Context, FORMAT};
-pub use machine::GpuMachine;
+pub use machine::{GpuMachine, GpuOptions, PassGrouping};

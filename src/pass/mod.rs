@@ -8,6 +8,7 @@
 
 mod image;
 mod op;
+pub mod optimize;
 mod program;
 
 pub use image::Image;

@@ -24,6 +24,7 @@
 //! break the floor, so every input is at least `2^-(b_f+1)` LSB from a tie.
 
 use crate::fixed::FixedPoint;
+use crate::pass::optimize::fold_transfers;
 use crate::pass::{Blend, Image, PixelMap, Program, Recorder, TexId};
 use crate::reference::{LatticeTables, WeightScale};
 use crate::Result;
@@ -62,6 +63,10 @@ pub struct SgiOptions {
     pub weights: WeightScale,
     /// The bias of the shift right.
     pub rounding: ShiftRounding,
+    /// Fold each CopyPixels that follows a plain draw into the draw
+    /// ([`fold_transfers`]): 101 passes instead of 131, the same bytes. Off by default,
+    /// so the program is the paper's as written.
+    pub fold_transfers: bool,
 }
 
 impl SgiOptions {
@@ -197,6 +202,13 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             .blendtex(noise)
             .blend(Blend::Replace)
             .savetex(noise);
+    }
+    if options.fold_transfers {
+        let (folded, positions) = fold_transfers(&p);
+        p = folded;
+        for (_, at) in &mut marks {
+            *at = positions[*at];
+        }
     }
     Ok(SgiProgram {
         program: p,
