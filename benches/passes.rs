@@ -145,11 +145,15 @@ fn sgi_frames(c: &mut Criterion) {
     let mut g = c.benchmark_group("sgi program");
     g.throughput(Throughput::Elements(1));
     for (name, mut m) in machines(&ctx) {
-        for fold in [false, true] {
-            let variant = if fold { "folded" } else { "as-written" };
+        for (variant, fold, share) in [
+            ("as-written", false, false),
+            ("folded", true, false),
+            ("folded-shared", true, true),
+        ] {
             for side in [64u32, 256, 1024] {
                 let o = SgiOptions {
                     fold_transfers: fold,
+                    share_lookups: share,
                     ..SgiOptions::default()
                 };
                 let p = sgi::program(side, side, &o).unwrap();

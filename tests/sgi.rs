@@ -18,6 +18,7 @@ fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> Sgi
         weights,
         rounding,
         fold_transfers: false,
+        share_lookups: false,
     }
 }
 
@@ -69,6 +70,7 @@ fn gpu_equals_soft_byte_for_byte() {
     for (n, (bf, weights, rounding, w, h, r)) in cases.into_iter().enumerate() {
         let mut o = options(bf, weights, rounding);
         o.fold_transfers = n % 2 == 1;
+        o.share_lookups = n % 4 >= 2;
         let p = sgi::program(w, h, &o).unwrap();
         let inputs = sgi::slice_inputs(w, h, r).unwrap();
         // Both pass groupings, alternating, against the soft machine.
@@ -155,6 +157,47 @@ fn folding_transfers_keeps_every_byte() {
                 soft.run(&b.program.prefix(b.mark(name).unwrap()), &refs)
                     .unwrap();
                 assert_eq!(fa, soft.read(Target::Framebuffer).unwrap(), "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn shared_lookups_give_the_same_noise() {
+    let mut soft = SoftMachine::new();
+    for f in FixedPoint::all() {
+        let plain = options(f.frac_bits(), WeightScale::Fracshift, ShiftRounding::Margin);
+        let variants = [
+            SgiOptions {
+                share_lookups: true,
+                ..plain.clone()
+            },
+            SgiOptions {
+                share_lookups: true,
+                fold_transfers: true,
+                ..plain.clone()
+            },
+        ];
+        let base = sgi::program(80, 9, &plain).unwrap();
+        for o in &variants {
+            let p = sgi::program(80, 9, o).unwrap();
+            assert!(p.program.passes() + 18 <= base.program.passes());
+            assert_eq!(p.program.copies() + 18, base.program.copies());
+            if f.frac_bits() == 4 {
+                let want = if o.fold_transfers { (83, 21) } else { (95, 21) };
+                assert_eq!((p.program.passes(), p.program.copies()), want);
+            }
+            for r in [0u8, 7, 255] {
+                let inputs = sgi::slice_inputs(80, 9, r).unwrap();
+                run(&mut soft, &base, &inputs);
+                let want = soft.read(Target::Texture(base.textures.noise)).unwrap();
+                run(&mut soft, &p, &inputs);
+                assert_eq!(
+                    soft.read(Target::Texture(p.textures.noise)).unwrap(),
+                    want,
+                    "b_f {} r {r}",
+                    f.frac_bits()
+                );
             }
         }
     }

@@ -67,6 +67,11 @@ pub struct SgiOptions {
     /// ([`fold_transfers`]): 101 passes instead of 131, the same bytes. Off by default,
     /// so the program is the paper's as written.
     pub fold_transfers: bool,
+    /// Look each axis's two random components (`random(i)` and `random(i + 1)`) up
+    /// once, into six textures, instead of once per corner: the eight corners only
+    /// ever use these six, so the noise is the same bytes with 36 passes (18 once
+    /// folded) and 18 copies fewer. Off by default (as written).
+    pub share_lookups: bool,
 }
 
 impl SgiOptions {
@@ -92,8 +97,12 @@ pub struct SgiTextures {
     pub int: [TexId; 3],
     /// The weights `tex_sf`, `tex_tf`, `tex_rf`.
     pub weight: [TexId; 3],
-    /// The corner's random components `tex_sin`, `tex_tin`, `tex_rin`.
+    /// The corner's random components `tex_sin`, `tex_tin`, `tex_rin` (as written,
+    /// overwritten by every corner); with shared lookups, those of the integer parts.
     pub random: [TexId; 3],
+    /// With shared lookups, the components of the successors (`tex_sin1`, ...);
+    /// otherwise the same textures as `random`.
+    pub random_succ: [TexId; 3],
     /// The accumulated noise `tex_noise`.
     pub noise: TexId,
 }
@@ -129,6 +138,11 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
     let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
     let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
     let random = AXES.map(|a| p.texture(&format!("tex_{a}in")));
+    let random_succ = if options.share_lookups {
+        AXES.map(|a| p.texture(&format!("tex_{a}in1")))
+    } else {
+        random
+    };
     let noise = p.texture("tex_noise");
     let t = &options.tables;
     let ran = [
@@ -165,21 +179,33 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             .savetex(weight[a])
             .reset_pixel_transfer();
     }
+    // tex_ain = random(ai) or random(ai + 1), into `into[a]`.
+    let lookup = |rec: &mut Recorder, a: usize, succ: bool, into: TexId| {
+        rec.blendtex(int[a])
+            .set_pixel_transfer(1.0, if succ { 1.0 / 255.0 } else { 0.0 })
+            .set_pixel_map(ran[a])
+            .savetex(into)
+            .reset_pixel_transfer();
+    };
+    if options.share_lookups {
+        for a in 0..3 {
+            lookup(&mut rec, a, false, random[a]);
+            lookup(&mut rec, a, true, random_succ[a]);
+        }
+    }
     for k in 0..8u32 {
         let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
-        for a in 0..3 {
-            // tex_ain = random(ai) or random(ai + 1).
-            rec.blendtex(int[a])
-                .set_pixel_transfer(1.0, if hi[a] { 1.0 / 255.0 } else { 0.0 })
-                .set_pixel_map(ran[a])
-                .savetex(random[a])
-                .reset_pixel_transfer();
+        let component = |a: usize| if hi[a] { random_succ[a] } else { random[a] };
+        if !options.share_lookups {
+            for a in 0..3 {
+                lookup(&mut rec, a, hi[a], random[a]);
+            }
         }
         // Add them up into a single random number.
-        rec.blendtex(random[0])
+        rec.blendtex(component(0))
             .blend(Blend::Add)
-            .blendtex(random[1])
-            .blendtex(random[2])
+            .blendtex(component(1))
+            .blendtex(component(2))
             .blend(Blend::Replace);
         marks.push((format!("corner{k}/sum"), rec.len()));
         // One more randomization, in place.
@@ -217,6 +243,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             int,
             weight,
             random,
+            random_succ,
             noise,
         },
         marks,
