@@ -69,7 +69,14 @@ impl Run<'_> {
     }
 
     fn at_mark(&mut self, mark: &str, tex: Option<TexId>) -> Result<Vec<u8>> {
-        let ops = self.sgi.mark(mark).unwrap_or(self.sgi.program.ops().len());
+        let ops = self
+            .sgi
+            .mark(mark)
+            .ok_or_else(|| mpnoise::Error::UnknownId {
+                what: "mark",
+                index: 0,
+                op: 0,
+            })?;
         self.at(ops, tex)
     }
 }

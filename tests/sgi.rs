@@ -44,6 +44,54 @@ fn counts_of_the_program_as_written() {
 }
 
 #[test]
+fn marks_show_what_they_name() {
+    let (w, h) = (64, 64);
+    let o = SgiOptions::default();
+    let p = sgi::program(w, h, &o).unwrap();
+    let model = PaperModel::new(o.format, o.tables.clone(), o.weights);
+    let inputs = sgi::slice_inputs(w, h, 8).unwrap();
+    let refs = [&inputs[0], &inputs[1], &inputs[2]];
+    let mut soft = SoftMachine::new();
+    let mut last = 0;
+    for k in 0..8u32 {
+        for stage in ["sum", "random", "weighted_st", "weighted"] {
+            let at = p
+                .mark(&format!("corner{k}/{stage}"))
+                .unwrap_or_else(|| panic!("corner{k}/{stage}"));
+            assert!(at > last, "marks in program order");
+            last = at;
+        }
+        // After nran the framebuffer holds corner k's lattice value: exact, per cell.
+        soft.run(
+            &p.program
+                .prefix(p.mark(&format!("corner{k}/random")).unwrap()),
+            &refs,
+        )
+        .unwrap();
+        let fb = soft.read(Target::Framebuffer).unwrap().channel(0);
+        for (i, &v) in fb.iter().enumerate() {
+            let (lattice, _) = model.corner(k, [(i % w as usize) as u8, (i / w as usize) as u8, 8]);
+            assert_eq!(
+                f64::from(v),
+                (lattice * 255.0).round(),
+                "corner {k} texel {i}"
+            );
+        }
+        // After the s and t weights, at a lattice point (both fractions 0) corner 0
+        // keeps its whole value and corners with a successor in s or t have none.
+        let random = fb;
+        let at = p.mark(&format!("corner{k}/weighted_st")).unwrap();
+        soft.run(&p.program.prefix(at), &refs).unwrap();
+        let fb = soft.read(Target::Framebuffer).unwrap().channel(0);
+        for (i, (&v, &r)) in fb.iter().zip(&random).enumerate() {
+            if i % 16 == 0 && (i / w as usize) % 16 == 0 {
+                assert_eq!(v, if k & 3 == 0 { r } else { 0 }, "corner {k} texel {i}");
+            }
+        }
+    }
+}
+
+#[test]
 fn gpu_equals_soft_byte_for_byte() {
     let Some(ctx) = common::gpu() else { return };
     let mut merged = GpuMachine::new(&ctx).unwrap();

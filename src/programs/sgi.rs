@@ -210,6 +210,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
         marks.push((format!("corner{k}/sum"), rec.len()));
         // One more randomization, in place.
         rec.set_pixel_map(nran).copy_pixels().reset_pixel_transfer();
+        marks.push((format!("corner{k}/random"), rec.len()));
         // Weight by the fractional parts (or their complements).
         for a in 0..3 {
             rec.blend(if hi[a] {
