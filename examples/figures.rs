@@ -69,14 +69,11 @@ impl Run<'_> {
     }
 
     fn at_mark(&mut self, mark: &str, tex: Option<TexId>) -> Result<Vec<u8>> {
-        let ops = self
-            .sgi
-            .mark(mark)
-            .ok_or_else(|| mpnoise::Error::UnknownId {
-                what: "mark",
-                index: 0,
-                op: 0,
-            })?;
+        let ops = self.sgi.mark(mark).ok_or(mpnoise::Error::UnknownId {
+            what: "mark",
+            index: 0,
+            op: 0,
+        })?;
         self.at(ops, tex)
     }
 }

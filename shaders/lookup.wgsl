@@ -1,16 +1,8 @@
 // PixelMap draw: `src * scale + bias`, quantized to a byte index per channel exactly
-// as the framebuffer stores a value (clamp, * 255, round half to even), then replaced
-// by that channel's entry in row `map_row` of the 256-wide table texture.
-// Keep `DrawParams` in sync with src/gpu/machine.rs and `fb::lookup_index`.
+// as the framebuffer stores a value (clamp, * 255, round half to even:
+// `fb::lookup_index`), then replaced by that channel's entry in row `map_row` of the
+// 256-wide table texture.
 
-struct DrawParams {
-    scale: vec4<f32>,
-    bias: vec4<f32>,
-    map_row: u32,
-}
-
-@group(0) @binding(0) var src: texture_2d<f32>;
-@group(0) @binding(1) var<uniform> params: DrawParams;
 @group(0) @binding(2) var maps: texture_2d<f32>;
 
 fn entry(v: f32, channel: u32) -> f32 {

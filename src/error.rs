@@ -142,3 +142,25 @@ pub enum Error {
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// An [`Error::DataLength`] unless `got` is `per_texel` elements for each of the
+/// `width * height` texels.
+pub(crate) fn check_data_len(
+    what: &'static str,
+    got: usize,
+    width: u32,
+    height: u32,
+    per_texel: usize,
+) -> Result<()> {
+    let expected = width as usize * height as usize * per_texel;
+    if got != expected {
+        return Err(Error::DataLength {
+            what,
+            got,
+            expected,
+            width,
+            height,
+        });
+    }
+    Ok(())
+}

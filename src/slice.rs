@@ -6,6 +6,7 @@
 //! ([`Method::unit_map`]), never by per-image min/max, so neighbouring tiles match.
 
 use crate::accuracy::LsbError;
+use crate::error::check_data_len;
 use crate::fixed::FixedPoint;
 use crate::machine::{Machine, SoftMachine, Target};
 use crate::programs::sgi::{self, SgiOptions};
@@ -305,16 +306,7 @@ fn write_png_as(
     color: image::ExtendedColorType,
 ) -> Result<()> {
     let channels = usize::from(color.channel_count());
-    let expected = width as usize * height as usize * channels;
-    if data.len() != expected {
-        return Err(Error::DataLength {
-            what: "PNG data",
-            got: data.len(),
-            expected,
-            width,
-            height,
-        });
-    }
+    check_data_len("PNG data", data.len(), width, height, channels)?;
     write_atomic(path, |tmp| {
         image::save_buffer_with_format(tmp, data, width, height, color, image::ImageFormat::Png)
             .map_err(|e| e.to_string())
@@ -324,7 +316,7 @@ fn write_png_as(
 /// Writes f32 values as a one-channel (`Y`) EXR, atomically.
 pub fn write_exr(path: &Path, width: u32, height: u32, values: &[f32]) -> Result<()> {
     use exr::prelude::*;
-    check_len("EXR data", values.len(), width, height)?;
+    check_data_len("EXR data", values.len(), width, height, 1)?;
     write_atomic(path, |tmp| {
         let channel = AnyChannel::new("Y", FlatSamples::F32(values.to_vec()));
         let layer = Layer::new(
@@ -338,18 +330,4 @@ pub fn write_exr(path: &Path, width: u32, height: u32, values: &[f32]) -> Result
             .to_file(tmp)
             .map_err(|e| e.to_string())
     })
-}
-
-fn check_len(what: &'static str, got: usize, width: u32, height: u32) -> Result<()> {
-    let expected = width as usize * height as usize;
-    if got != expected {
-        return Err(Error::DataLength {
-            what,
-            got,
-            expected,
-            width,
-            height,
-        });
-    }
-    Ok(())
 }

@@ -18,14 +18,6 @@ fn expected(c: u8, a: f32, b: f32) -> u8 {
     v.round_ties_even() as u8
 }
 
-/// Input texels covering all 256 bytes in each channel, with the channels offset
-/// from each other so a channel mix-up shows.
-fn input(width: u32, height: u32) -> Vec<u8> {
-    (0..width * height)
-        .flat_map(|i| [0u32, 85, 170, 37].map(|o| ((i + o) % 256) as u8))
-        .collect()
-}
-
 /// (scale, bias) pairs: identity, the paper's shifts with and without the -0.5/255
 /// bias, halving (ties at every odd byte), fracshift, saturation and negative values.
 fn params() -> Vec<Transfer> {
@@ -83,7 +75,7 @@ fn transfer_copy_and_readback_match_the_8bit_rule() {
     assert!(ties > 10, "only {ties} ties");
     let mut gpu = GpuMachine::new(&ctx).unwrap();
     for (w, h) in [(1, 1), (37, 5), (256, 256), (1000, 3)] {
-        let data = input(w, h);
+        let data = common::all_bytes(w, h);
         let image = Image::new(w, h, data.clone()).unwrap();
         for t in params() {
             let p = transfer_program(w, h, t);
@@ -238,7 +230,7 @@ fn borrowed_device_works_too() {
     // An application's device and queue, shared with the crate.
     let ctx = Context::from_device(own.device(), own.queue(), own.adapter_name());
     let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let data = input(3, 2);
+    let data = common::all_bytes(3, 2);
     let p = transfer_program(3, 2, Transfer::uniform(0.5, 0.0));
     gpu.run(&p, &[&Image::new(3, 2, data.clone()).unwrap()])
         .unwrap();

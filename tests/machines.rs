@@ -94,12 +94,9 @@ fn every_blend_on_every_byte_pair() {
     }
 }
 
-/// All 256 bytes in every channel of a `w` x `h` image (offset per channel).
+/// All 256 bytes in every channel of a `w` x `h` image.
 fn all_bytes(w: u32, h: u32) -> Image {
-    let rgba = (0..w * h)
-        .flat_map(|i| [0u32, 85, 170, 37].map(|o| ((i + o) % 256) as u8))
-        .collect();
-    Image::new(w, h, rgba).unwrap()
+    Image::new(w, h, common::all_bytes(w, h)).unwrap()
 }
 
 fn transfers() -> Vec<Transfer> {

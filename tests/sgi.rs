@@ -84,7 +84,7 @@ fn marks_show_what_they_name() {
         soft.run(&p.program.prefix(at), &refs).unwrap();
         let fb = soft.read(Target::Framebuffer).unwrap().channel(0);
         for (i, (&v, &r)) in fb.iter().zip(&random).enumerate() {
-            if i % 16 == 0 && (i / w as usize) % 16 == 0 {
+            if i.is_multiple_of(16) && (i / w as usize).is_multiple_of(16) {
                 assert_eq!(v, if k & 3 == 0 { r } else { 0 }, "corner {k} texel {i}");
             }
         }

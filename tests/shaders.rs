@@ -25,7 +25,7 @@ fn every_shader_file_validates() {
     assert!(files.len() >= 2, "{files:?}");
     for name in &files {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
-        if name == "fullscreen.wgsl" {
+        if name == "common.wgsl" {
             validate(name, &text);
         } else {
             // An op file is compiled after the shared vertex stage, as the crate does.
@@ -36,7 +36,7 @@ fn every_shader_file_validates() {
     let mut known: Vec<String> = mpnoise::gpu::shaders::OPS
         .iter()
         .map(|(n, _)| n.to_string())
-        .chain(["fullscreen.wgsl".to_string()])
+        .chain(["common.wgsl".to_string()])
         .collect();
     known.sort();
     assert_eq!(files, known);

@@ -1,5 +1,6 @@
 //! The device the crate draws with: its own headless one, or an application's.
 
+use crate::error::check_data_len;
 use crate::{Error, Result};
 use std::future::Future;
 
@@ -147,16 +148,7 @@ impl Context {
     /// texture of that size.
     pub fn upload(&self, texture: &wgpu::Texture, rgba: &[u8]) -> Result<()> {
         let (width, height) = (texture.width(), texture.height());
-        let expected = width as usize * height as usize * TEXEL_BYTES as usize;
-        if rgba.len() != expected {
-            return Err(Error::DataLength {
-                what: "upload",
-                got: rgba.len(),
-                expected,
-                width,
-                height,
-            });
-        }
+        check_data_len("upload", rgba.len(), width, height, TEXEL_BYTES as usize)?;
         self.scoped("upload", || {
             self.queue.write_texture(
                 texture.as_image_copy(),

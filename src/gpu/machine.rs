@@ -20,8 +20,7 @@ use crate::{Error, Result};
 use bytemuck::{Pod, Zeroable};
 use std::collections::HashMap;
 
-/// The uniforms of a draw. Keep in sync with `DrawParams` in `shaders/transfer.wgsl`
-/// and `shaders/lookup.wgsl`.
+/// The uniforms of a draw. Keep in sync with `DrawParams` in `shaders/common.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 struct DrawParams {

@@ -1,6 +1,7 @@
 //! Host-side RGBA8 images, the inputs and outputs of machines.
 
-use crate::{Error, Result};
+use crate::error::check_data_len;
+use crate::Result;
 
 /// An RGBA8 image, rows top to bottom.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -16,16 +17,7 @@ pub struct Image {
 impl Image {
     /// An image from RGBA bytes; an error unless there are 4 per texel.
     pub fn new(width: u32, height: u32, rgba: Vec<u8>) -> Result<Self> {
-        let expected = width as usize * height as usize * 4;
-        if rgba.len() != expected {
-            return Err(Error::DataLength {
-                what: "image",
-                got: rgba.len(),
-                expected,
-                width,
-                height,
-            });
-        }
+        check_data_len("image", rgba.len(), width, height, 4)?;
         Ok(Self {
             width,
             height,
@@ -35,16 +27,7 @@ impl Image {
 
     /// A luminance image: `R = G = B = l`, `A = 255`.
     pub fn luminance(width: u32, height: u32, l: &[u8]) -> Result<Self> {
-        let expected = width as usize * height as usize;
-        if l.len() != expected {
-            return Err(Error::DataLength {
-                what: "luminance image",
-                got: l.len(),
-                expected,
-                width,
-                height,
-            });
-        }
+        check_data_len("luminance image", l.len(), width, height, 1)?;
         Ok(Self {
             width,
             height,

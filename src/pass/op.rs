@@ -5,8 +5,8 @@ use bytemuck::{Pod, Zeroable};
 
 /// PixelTransfer: a per-channel `x * scale + bias` (the paper's `setPixelTransfer(a, b)`).
 ///
-/// Also the uniform block of `shaders/transfer.wgsl` and `shaders/lookup.wgsl`: keep the
-/// field order in sync with `Transfer` there.
+/// Also the first two fields of `DrawParams` in `shaders/common.wgsl`: keep the field
+/// order in sync there.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct Transfer {

@@ -46,3 +46,11 @@ pub fn gpu() -> Option<mpnoise::gpu::Context> {
         }
     }
 }
+
+/// RGBA bytes of a `width` x `height` image in which every channel runs through all
+/// 256 values, the channels offset from each other so a channel mix-up shows.
+pub fn all_bytes(width: u32, height: u32) -> Vec<u8> {
+    (0..width * height)
+        .flat_map(|i| [0u32, 85, 170, 37].map(|o| ((i + o) % 256) as u8))
+        .collect()
+}
