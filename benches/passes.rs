@@ -223,7 +223,10 @@ impl Bare {
         });
         let src = ctx.create_texture("bare src", SIDE, SIDE).unwrap();
         let fb = ctx.create_texture("bare fb", SIDE, SIDE).unwrap();
-        let src_view = src.create_view(&Default::default());
+        let src_view = src.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("bare src view"),
+            ..Default::default()
+        });
         let mut bind_groups = Vec::new();
         for t in [Transfer::IDENTITY]
             .into_iter()
@@ -258,7 +261,10 @@ impl Bare {
             pipeline,
             bind_groups,
             src,
-            fb_view: fb.create_view(&Default::default()),
+            fb_view: fb.create_view(&wgpu::TextureViewDescriptor {
+                label: Some("bare fb view"),
+                ..Default::default()
+            }),
             bytes: img.rgba.clone(),
         }
     }
@@ -280,7 +286,7 @@ impl Bare {
                 },
             })];
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: None,
+                label: Some("bare pass"),
                 color_attachments: &attachments,
                 depth_stencil_attachment: None,
                 timestamp_writes: None,

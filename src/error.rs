@@ -10,10 +10,12 @@ pub enum Error {
         /// The rejected number of fraction bits.
         frac_bits: u32,
     },
-    /// A solid coordinate that is NaN or infinite.
-    #[error("solid coordinate {value} is not finite; pass a finite number")]
+    /// A number that must be finite is NaN or infinite.
+    #[error("{what} {value} is not finite; pass a finite number")]
     NonFinite {
-        /// The rejected coordinate.
+        /// What the number is (`solid coordinate`, `PixelTransfer scale or bias`).
+        what: &'static str,
+        /// The rejected number.
         value: f64,
     },
     /// A solid coordinate outside what the 8-bit fixed-point format can hold.
@@ -77,6 +79,12 @@ pub enum Error {
         during: &'static str,
         /// wgpu's own description.
         message: String,
+    },
+    /// Host memory for a machine's textures could not be allocated.
+    #[error("could not allocate {bytes} bytes for the program's textures; use a smaller size")]
+    OutOfMemory {
+        /// The bytes asked for.
+        bytes: u64,
     },
     /// Reading a texture back to the host failed.
     #[error(

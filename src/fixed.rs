@@ -92,7 +92,10 @@ impl FixedPoint {
 
     fn scaled(self, s: f64) -> Result<f64> {
         if !s.is_finite() {
-            return Err(Error::NonFinite { value: s });
+            return Err(Error::NonFinite {
+                what: "solid coordinate",
+                value: s,
+            });
         }
         Ok((s * f64::from(self.shift())).floor())
     }

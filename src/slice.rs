@@ -119,7 +119,10 @@ impl SliceSpec {
             });
         }
         if !self.r.is_finite() {
-            return Err(Error::NonFinite { value: self.r });
+            return Err(Error::NonFinite {
+                what: "slice coordinate r",
+                value: self.r,
+            });
         }
         Ok(())
     }

@@ -245,3 +245,70 @@ fn every_colour_mask() {
         }
     }
 }
+
+#[test]
+fn soft_machine_bad_input_is_a_typed_error() {
+    use mpnoise::Error;
+    let mut soft = SoftMachine::new();
+    // Reading before a run.
+    assert!(matches!(soft.read(Target::Framebuffer), Err(Error::NotRun)));
+    // A side above the limit, and a program whose textures would not fit in memory.
+    let big = mpnoise::machine::soft::MAX_SIDE + 1;
+    let mut p = Program::new(big, 1);
+    p.push(Op::Clear { color: [0; 4] });
+    assert!(matches!(soft.run(&p, &[]), Err(Error::InvalidSize { .. })));
+    let mut p = Program::new(16384, 16384);
+    for i in 0..8 {
+        p.texture(&format!("t{i}"));
+    }
+    p.push(Op::Clear { color: [0; 4] });
+    assert!(matches!(soft.run(&p, &[]), Err(Error::OutOfMemory { .. })));
+    // A NaN transfer.
+    let mut p = Program::new(4, 4);
+    let src = p.input("src");
+    p.push(Op::Draw {
+        src,
+        transfer: Transfer::uniform(f32::NAN, 0.0),
+        map: None,
+        blend: Blend::Replace,
+        mask: ColorMask::ALL,
+    });
+    match soft.run(&p, &[&Image::zeroed(4, 4)]) {
+        Err(e @ Error::NonFinite { .. }) => assert!(e.to_string().contains("PixelTransfer")),
+        other => panic!("{other:?}"),
+    }
+    // An unknown lookup table and texture.
+    let mut p = Program::new(4, 4);
+    p.push(Op::CopyPixels {
+        transfer: Transfer::IDENTITY,
+        map: Some(mpnoise::pass::MapId(3)),
+    });
+    assert!(matches!(
+        soft.run(&p, &[]),
+        Err(Error::UnknownId {
+            what: "lookup table",
+            ..
+        })
+    ));
+    let mut p = Program::new(4, 4);
+    p.push(Op::Save {
+        dst: mpnoise::pass::TexId(9),
+    });
+    assert!(matches!(
+        soft.run(&p, &[]),
+        Err(Error::UnknownId {
+            what: "texture",
+            ..
+        })
+    ));
+    // After all that the machine still runs a good program.
+    let mut p = Program::new(4, 4);
+    p.push(Op::Clear {
+        color: [5, 6, 7, 8],
+    });
+    soft.run(&p, &[]).unwrap();
+    assert_eq!(
+        soft.read(Target::Framebuffer).unwrap().channel(2),
+        vec![7; 16]
+    );
+}

@@ -2,7 +2,7 @@
 //! framebuffer; [`GpuMachine`](crate::gpu::GpuMachine) draws with wgpu. Both follow the
 //! rules in [`fb`](crate::fb) and must give the same bytes.
 
-mod soft;
+pub mod soft;
 
 pub use soft::SoftMachine;
 

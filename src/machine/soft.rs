@@ -11,6 +11,12 @@ use crate::fb;
 use crate::pass::{Blend, ColorMask, Image, Op, Program};
 use crate::{Error, Result};
 
+/// The largest side the soft machine takes, as a GPU's usual texture limit.
+pub const MAX_SIDE: u32 = 16384;
+
+/// The most host memory the soft machine allocates for one program's textures.
+pub const MAX_BYTES: u64 = 8 << 30;
+
 /// Texels per tile: 4 KiB of each texture, so a whole program's tiles stay in cache.
 const TILE_TEXELS: usize = 1024;
 
@@ -208,14 +214,40 @@ impl Machine for SoftMachine {
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
         check_run(program, inputs)?;
+        let max = MAX_SIDE;
+        if program.width() > max || program.height() > max {
+            return Err(Error::InvalidSize {
+                width: program.width(),
+                height: program.height(),
+                max,
+            });
+        }
+        self.ran = false;
         if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
             self.compiled = Some(Self::compile(program));
         }
         let (w, h) = (program.width(), program.height());
         let bytes = w as usize * h as usize * 4;
+        let total = bytes as u64 * (program.textures().len() as u64 + 1);
+        if total > MAX_BYTES {
+            return Err(Error::OutOfMemory { bytes: total });
+        }
         if self.size != (w, h) || self.textures.len() != program.textures().len() {
-            self.framebuffer = vec![0; bytes];
-            self.textures = vec![vec![0; bytes]; program.textures().len()];
+            // Allocate fallibly: a program too large for memory is an error, not an abort.
+            let buffer = || -> Result<Vec<u8>> {
+                let mut v = Vec::new();
+                v.try_reserve_exact(bytes)
+                    .map_err(|_| Error::OutOfMemory { bytes: total })?;
+                v.resize(bytes, 0);
+                Ok(v)
+            };
+            self.size = (0, 0);
+            self.framebuffer = Vec::new();
+            self.textures = Vec::new();
+            self.framebuffer = buffer()?;
+            self.textures = (0..program.textures().len())
+                .map(|_| buffer())
+                .collect::<Result<_>>()?;
             self.size = (w, h);
         }
         for (tex, image) in program.inputs().into_iter().zip(inputs) {

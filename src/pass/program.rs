@@ -126,8 +126,8 @@ impl Program {
         self.ops.len() - self.passes()
     }
 
-    /// Checks the program before any work: a non-empty size, declared ids, and no
-    /// draw from a texture that is neither an input nor saved earlier.
+    /// Checks the program before any work: a non-empty size, declared ids, finite
+    /// transfers, and no draw from a texture that is neither an input nor saved earlier.
     pub fn validate(&self) -> Result<()> {
         if self.width == 0 || self.height == 0 {
             return Err(Error::InvalidSize {
@@ -159,6 +159,19 @@ impl Program {
             }
         };
         for (n, op) in self.ops.iter().enumerate() {
+            if let Op::Draw { transfer, .. } | Op::CopyPixels { transfer, .. } = op {
+                if let Some(&value) = transfer
+                    .scale
+                    .iter()
+                    .chain(&transfer.bias)
+                    .find(|v| !v.is_finite())
+                {
+                    return Err(Error::NonFinite {
+                        what: "PixelTransfer scale or bias",
+                        value: f64::from(value),
+                    });
+                }
+            }
             match *op {
                 Op::Clear { .. } => {}
                 Op::Draw { src, map: m, .. } => {
