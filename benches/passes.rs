@@ -274,7 +274,9 @@ impl Bare {
         let mut enc = self
             .ctx
             .device()
-            .create_command_encoder(&Default::default());
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("bare encoder"),
+            });
         for bg in &self.bind_groups {
             let attachments = [Some(wgpu::RenderPassColorAttachment {
                 view: &self.fb_view,
