@@ -4,6 +4,8 @@
 //! cargo run --release --example slices -- --method M --backend B --size N --r R --frac-bits F --out DIR [--volume K]
 //! ```
 //!
+//! `--variant` picks how the SGI program is built: `as-written` (the paper's listing,
+//! 131 passes), `folded` (101) or `shared` (83); all give the same bytes.
 //! With no `--method` it runs the SGI pass program on the GPU, falling back to the soft
 //! machine (with a notice on stderr) where no adapter exists. Ends by printing one JSON
 //! line on stdout. Bad arguments exit with status 2 and one line on stderr; nothing is
@@ -11,6 +13,7 @@
 
 use mpnoise::accuracy::LsbError;
 use mpnoise::machine::{Machine, SoftMachine};
+use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
 use std::io::Write;
@@ -19,7 +22,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 const USAGE: &str = "usage: slices [--method sgi|rayshade|value-linear|value-cubic|model] \
-[--backend gpu|soft] [--size N] [--r R] [--frac-bits F] [--out DIR] [--volume K]";
+[--backend gpu|soft] [--variant as-written|folded|shared] [--size N] [--r R] [--frac-bits F] \
+[--out DIR] [--volume K]";
 
 /// Where a pass program runs.
 #[derive(Clone, Copy, PartialEq)]
@@ -33,6 +37,8 @@ enum Backend {
 struct Args {
     method: Method,
     backend: Backend,
+    /// How the SGI program is built (all variants give the same bytes).
+    sgi: SgiOptions,
     size: u32,
     r: f64,
     format: FixedPoint,
@@ -44,6 +50,7 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, St
     let mut a = Args {
         method: Method::Sgi,
         backend: Backend::Auto,
+        sgi: SgiOptions::default(),
         size: 256,
         r: 0.0,
         format: FixedPoint::default(),
@@ -66,6 +73,20 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, St
                     "soft" => Backend::Soft,
                     other => return Err(format!("unknown backend {other:?}; choose gpu or soft")),
                 }
+            }
+            "--variant" => {
+                let (fold, share) = match value()?.as_str() {
+                    "as-written" => (false, false),
+                    "folded" => (true, false),
+                    "shared" => (true, true),
+                    other => {
+                        return Err(format!(
+                            "unknown variant {other:?}; choose as-written, folded or shared"
+                        ))
+                    }
+                };
+                a.sgi.fold_transfers = fold;
+                a.sgi.share_lookups = share;
             }
             "--size" => a.size = number(&flag, &value()?)?,
             "--r" => {
@@ -193,7 +214,8 @@ fn run(a: Args) -> Result<String, String> {
             r: a.r + f64::from(k) * step,
             format: a.format,
         };
-        let (s, stats) = slice::render_on(&spec, m.as_mut()).map_err(|e| e.to_string())?;
+        let (s, stats) =
+            slice::render_with(&spec, m.as_mut(), &a.sgi).map_err(|e| e.to_string())?;
         if let Some(stats) = stats {
             error.merge(&stats.error);
             (passes, copies) = (stats.passes, stats.copies);

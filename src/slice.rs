@@ -175,13 +175,23 @@ pub fn render_on(
     spec: &SliceSpec,
     machine: &mut dyn Machine,
 ) -> Result<(Slice, Option<ProgramStats>)> {
+    render_with(spec, machine, &SgiOptions::default())
+}
+
+/// As [`render_on`], with the SGI program built from `options` (its `format` is
+/// replaced by the spec's).
+pub fn render_with(
+    spec: &SliceSpec,
+    machine: &mut dyn Machine,
+    options: &SgiOptions,
+) -> Result<(Slice, Option<ProgramStats>)> {
     spec.validate()?;
     if let Some(eval) = reference(spec)? {
         return Ok((sample(spec, eval), None));
     }
     let options = SgiOptions {
         format: spec.format,
-        ..SgiOptions::default()
+        ..options.clone()
     };
     let p = sgi::program(spec.width, spec.height, &options)?;
     let r = spec.format.encode_wrapping(spec.r)?;

@@ -194,6 +194,35 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
     if pngs.len() == 2 {
         assert_eq!(pngs[0], pngs[1], "GPU and soft slices differ");
     }
+    // The optimized variants: fewer passes, the same PNG.
+    for (variant, passes, copies) in [("folded", 101.0, 39.0), ("shared", 83.0, 21.0)] {
+        let dir = fresh_dir(&format!("sgi-{variant}"));
+        let (code, stdout, stderr) = run(&[
+            "--method",
+            "sgi",
+            "--backend",
+            "soft",
+            "--variant",
+            variant,
+            "--size",
+            "96",
+            "--r",
+            "0.5",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        assert_eq!(
+            (field(&stdout, "passes"), field(&stdout, "copies")),
+            (passes, copies)
+        );
+        let png = image::open(dir.join("sgi.png"))
+            .unwrap()
+            .to_luma8()
+            .into_raw();
+        assert_eq!(png, pngs[0], "{variant}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }
 
 #[test]
@@ -231,6 +260,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--volume".into(), "0".into(), "--out".into(), d.clone()],
         vec!["--bogus".into()],
         vec!["--backend".into(), "cuda".into(), "--out".into(), d.clone()],
+        vec!["--variant".into(), "fast".into(), "--out".into(), d.clone()],
         vec!["--out".into(), unwritable.to_str().unwrap().into()],
     ];
     for args in cases {
