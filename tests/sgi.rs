@@ -408,3 +408,38 @@ fn error_against_the_model_at_bf4_for_every_r() {
     );
     assert!(all.mean.abs() < 0.01, "bias {}", all.mean);
 }
+
+#[test]
+fn coordinates_wrap_at_256_codes() {
+    // A 520-wide slice: column x + 256 holds the code of column x, so the noise repeats,
+    // and the model (which wraps coordinates the same way) still agrees.
+    let o = SgiOptions::default();
+    let (w, h) = (520, 3);
+    let p = sgi::program(w, h, &o).unwrap();
+    let inputs = sgi::slice_inputs(w, h, 40).unwrap();
+    let mut soft = SoftMachine::new();
+    run(&mut soft, &p, &inputs);
+    let noise = soft
+        .read(Target::Texture(p.textures.noise))
+        .unwrap()
+        .channel(0);
+    for y in 0..h as usize {
+        for x in 0..(w as usize - 256) {
+            assert_eq!(
+                noise[y * w as usize + x],
+                noise[y * w as usize + x + 256],
+                "({x}, {y})"
+            );
+        }
+    }
+    let model = PaperModel::new(o.format, o.tables.clone(), o.weights);
+    let expected: Vec<f64> = (0..w * h)
+        .map(|i| {
+            let s = f64::from(i % w) / 16.0;
+            let t = f64::from(i / w) / 16.0;
+            model.eval(glam::DVec3::new(s, t, 2.5)).unwrap()
+        })
+        .collect();
+    let e = LsbError::measure(&noise, &expected);
+    assert!(e.max <= 4.0 && e.rms <= 1.0, "{e:?}");
+}

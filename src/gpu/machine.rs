@@ -545,6 +545,7 @@ impl Machine for GpuMachine {
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
         check_run(program, inputs)?;
         self.ctx.check_size(program.width(), program.height())?;
+        self.ran = false;
         let ctx = self.ctx.clone();
         ctx.scoped("program run", || -> Result<()> {
             if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
