@@ -4,6 +4,9 @@
 //! 256-pixel side spans the 8-bit lattice once at `b_f = 4`. Each method's raw value
 //! (f32, written to EXR) maps to a grey level by a fixed affine map
 //! ([`Method::unit_map`]), never by per-image min/max, so neighbouring tiles match.
+//! The references are evaluated on the CPU; the SGI pass program runs on a
+//! [`Machine`] ([`render_on`], [`render_with`]) and reports its passes, copies and
+//! error against the f64 model ([`ProgramStats`]).
 
 use crate::accuracy::LsbError;
 use crate::error::check_data_len;
@@ -17,7 +20,7 @@ use crate::{Error, Result};
 use glam::DVec3;
 use std::path::Path;
 
-/// The largest side of a slice rendered on the CPU references.
+/// The largest side of a slice.
 pub const MAX_REFERENCE_SIDE: u32 = 16384;
 
 /// What computes a slice.

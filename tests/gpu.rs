@@ -245,3 +245,28 @@ fn borrowed_device_works_too() {
         mapped_at_creation: false,
     });
 }
+
+#[test]
+fn the_result_stays_on_the_gpu_for_the_application() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuMachine::new(&ctx).unwrap();
+    let p = transfer_program(9, 7, Transfer::uniform(0.5, 0.0));
+    let saved = Target::Texture(p.find("saved").unwrap());
+    assert!(gpu.texture(saved).is_none(), "nothing before a run");
+    gpu.run(&p, &[&Image::new(9, 7, common::all_bytes(9, 7)).unwrap()])
+        .unwrap();
+    let texture = gpu.texture(saved).unwrap();
+    assert_eq!((texture.width(), texture.height()), (9, 7));
+    assert_eq!(texture.format(), wgpu::TextureFormat::Rgba8Unorm);
+    assert!(texture
+        .usage()
+        .contains(wgpu::TextureUsages::TEXTURE_BINDING));
+    // The same bytes a readback gives.
+    assert_eq!(
+        ctx.read_texture(texture).unwrap(),
+        gpu.read(saved).unwrap().rgba
+    );
+    assert!(gpu
+        .texture(Target::Texture(mpnoise::pass::TexId(99)))
+        .is_none());
+}

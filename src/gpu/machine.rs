@@ -232,6 +232,18 @@ impl GpuMachine {
         })
     }
 
+    /// The GPU texture behind a target of the last run, for an application to sample
+    /// directly (no readback): `Rgba8Unorm`, usable as a texture binding and as a copy
+    /// source. `None` before a run or for an undeclared texture. The machine reuses it
+    /// when the same program runs again.
+    pub fn texture(&self, target: Target) -> Option<&wgpu::Texture> {
+        let c = self.compiled.as_ref().filter(|_| self.ran)?;
+        match target {
+            Target::Framebuffer => Some(&c.framebuffers[c.final_fb]),
+            Target::Texture(t) => c.textures.get(usize::from(t.0)),
+        }
+    }
+
     /// How many render pipelines have been created so far.
     pub fn pipeline_count(&self) -> usize {
         self.pipelines.len()
@@ -573,19 +585,17 @@ impl Machine for GpuMachine {
     }
 
     fn read(&mut self, target: Target) -> Result<Image> {
-        let c = self
-            .compiled
-            .as_ref()
-            .filter(|_| self.ran)
-            .ok_or(Error::NotRun)?;
-        let texture = match target {
-            Target::Framebuffer => &c.framebuffers[c.final_fb],
-            Target::Texture(t) => c.textures.get(usize::from(t.0)).ok_or(Error::UnknownId {
-                what: "texture",
-                index: usize::from(t.0),
-                op: 0,
-            })?,
-        };
+        if !self.ran {
+            return Err(Error::NotRun);
+        }
+        let texture = self.texture(target).ok_or(Error::UnknownId {
+            what: "texture",
+            index: match target {
+                Target::Texture(t) => usize::from(t.0),
+                Target::Framebuffer => 0,
+            },
+            op: 0,
+        })?;
         let rgba = self.ctx.read_texture(texture)?;
         Image::new(texture.width(), texture.height(), rgba)
     }
