@@ -270,3 +270,38 @@ fn the_result_stays_on_the_gpu_for_the_application() {
         .texture(Target::Texture(mpnoise::pass::TexId(99)))
         .is_none());
 }
+
+#[test]
+fn errors_outside_any_scope_are_returned_later_not_printed() {
+    let Some(ctx) = common::gpu() else { return };
+    // Error scopes are per thread: an invalid call on another thread escapes them.
+    let device = ctx.device().clone();
+    std::thread::spawn(move || {
+        let _ = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("mpnoise test invalid texture on another thread"),
+            size: wgpu::Extent3d {
+                width: 4,
+                height: 4,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 0,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+    })
+    .join()
+    .unwrap();
+    match ctx.scoped("the next call", || ()) {
+        Err(Error::Gpu {
+            kind: "uncaptured",
+            message,
+            ..
+        }) => assert!(!message.is_empty()),
+        other => panic!("expected the escaped error, got {other:?}"),
+    }
+    // Reported once.
+    ctx.scoped("the call after", || ()).unwrap();
+}

@@ -3,6 +3,7 @@
 use crate::error::check_data_len;
 use crate::{Error, Result};
 use std::future::Future;
+use std::sync::{Arc, Mutex};
 
 /// The texture format of every framebuffer and texture the crate uses: the paper's
 /// 8 bits per channel.
@@ -23,6 +24,9 @@ pub struct Context {
     adapter_name: String,
     backend: String,
     device_type: Option<wgpu::DeviceType>,
+    /// On the crate's own device: errors that escaped every error scope (another
+    /// thread's, a lost device), kept to be returned instead of printed.
+    uncaptured: Option<Arc<Mutex<Vec<String>>>>,
 }
 
 /// How an adapter ranks as a choice: real GPUs first, then software rasterizers.
@@ -63,12 +67,26 @@ impl Context {
             ..Default::default()
         }))
         .map_err(|e| Error::RequestDevice(e.to_string()))?;
+        let sink = Arc::new(Mutex::new(Vec::new()));
+        let errors = sink.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut v) = errors.lock() {
+                v.push(e.to_string());
+            }
+        }));
+        let lost = sink.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut v) = lost.lock() {
+                v.push(format!("device lost ({reason:?}): {message}"));
+            }
+        });
         Ok(Self {
             device,
             queue,
             adapter_name: info.name,
             backend: info.backend.to_string(),
             device_type: Some(info.device_type),
+            uncaptured: Some(sink),
         })
     }
 
@@ -81,6 +99,7 @@ impl Context {
             adapter_name: adapter_name.to_owned(),
             backend: "external".to_owned(),
             device_type: None,
+            uncaptured: None,
         }
     }
 
@@ -240,6 +259,20 @@ impl Context {
         Ok(out)
     }
 
+    /// Errors on the crate's own device that no error scope caught (e.g. a lost
+    /// device), joined, and cleared. Always `None` on a shared device, whose
+    /// uncaptured errors go to the application's handler.
+    pub fn take_uncaptured(&self) -> Option<String> {
+        let sink = self.uncaptured.as_ref()?;
+        let mut v = sink.lock().ok()?;
+        if v.is_empty() {
+            return None;
+        }
+        let joined = v.join("; ");
+        v.clear();
+        Some(joined)
+    }
+
     /// Runs `f` inside validation and out-of-memory error scopes and returns the first
     /// error they caught, instead of letting wgpu print it or panic.
     pub fn scoped<T>(&self, during: &'static str, f: impl FnOnce() -> T) -> Result<T> {
@@ -247,10 +280,17 @@ impl Context {
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let value = f();
         let errors = [block_on(validation.pop()), block_on(oom.pop())];
-        match errors.into_iter().flatten().next() {
-            None => Ok(value),
-            Some(e) => Err(gpu_error(during, e)),
+        if let Some(e) = errors.into_iter().flatten().next() {
+            return Err(gpu_error(during, e));
         }
+        if let Some(message) = self.take_uncaptured() {
+            return Err(Error::Gpu {
+                kind: "uncaptured",
+                during,
+                message,
+            });
+        }
+        Ok(value)
     }
 }
 
