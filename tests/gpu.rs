@@ -186,24 +186,29 @@ fn bad_input_is_a_typed_error_before_any_gpu_work() {
         .unwrap();
 }
 
+/// Creates a texture with zero mip levels: a validation error.
+fn invalid_texture(device: &wgpu::Device, label: &str) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: 8,
+            height: 8,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 0,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    })
+}
+
 #[test]
 fn validation_errors_are_returned_not_printed() {
     let Some(ctx) = common::gpu() else { return };
     let e = ctx.scoped("a deliberately invalid texture", || {
-        ctx.device().create_texture(&wgpu::TextureDescriptor {
-            label: Some("mpnoise test invalid texture"),
-            size: wgpu::Extent3d {
-                width: 8,
-                height: 8,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 0,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        })
+        invalid_texture(ctx.device(), "mpnoise test invalid texture")
     });
     match e {
         Err(Error::Gpu {
@@ -277,20 +282,7 @@ fn errors_outside_any_scope_are_returned_later_not_printed() {
     // Error scopes are per thread: an invalid call on another thread escapes them.
     let device = ctx.device().clone();
     std::thread::spawn(move || {
-        let _ = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("mpnoise test invalid texture on another thread"),
-            size: wgpu::Extent3d {
-                width: 4,
-                height: 4,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 0,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
+        let _ = invalid_texture(&device, "mpnoise test invalid texture on another thread");
     })
     .join()
     .unwrap();
