@@ -1,0 +1,163 @@
+//! Programs as data: the Recorder's lowering, counts, validation, prefixes, listing and
+//! the exact folding rewrite (checked by running both forms on the soft machine).
+
+use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::pass::optimize::fold_transfers;
+use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Recorder, TexId, Transfer};
+use mpnoise::Error;
+
+#[test]
+fn recorder_lowers_the_papers_calls() {
+    let mut p = Program::new(8, 8);
+    let src = p.input("tex_s");
+    let out = p.texture("tex_out");
+    let map = p.map(PixelMap::luminance(&[7; 256]).unwrap());
+    let mut rec = Recorder::new(&mut p);
+    // blendtex ignores the pixel transfer, as a textured quad does.
+    rec.set_pixel_transfer(0.5, 0.0).blendtex(src);
+    // draw_pixels goes through it (and the map), with the blend and mask.
+    rec.set_pixel_map(map)
+        .blend(Blend::Add)
+        .color_mask(ColorMask::new(true, false, false, true))
+        .draw_pixels(src);
+    // savetex through a transfer: a CopyPixels, then a plain save.
+    rec.blend(Blend::Replace)
+        .color_mask(ColorMask::ALL)
+        .savetex(out);
+    // After a reset, a plain save.
+    rec.reset_pixel_transfer().savetex(out);
+    assert_eq!(rec.len(), 5);
+    let half = Transfer::uniform(0.5, 0.0);
+    assert_eq!(
+        p.ops(),
+        &[
+            Op::Draw {
+                src,
+                transfer: Transfer::IDENTITY,
+                map: None,
+                blend: Blend::Replace,
+                mask: ColorMask::ALL
+            },
+            Op::Draw {
+                src,
+                transfer: half,
+                map: Some(map),
+                blend: Blend::Add,
+                mask: ColorMask(0b1001)
+            },
+            Op::CopyPixels {
+                transfer: half,
+                map: Some(map)
+            },
+            Op::Save { dst: out },
+            Op::Save { dst: out },
+        ]
+    );
+    assert_eq!((p.passes(), p.copies()), (3, 2));
+    p.validate().unwrap();
+    let listing = p.listing();
+    assert_eq!(listing.lines().count(), 5);
+    assert!(
+        listing.contains("draw tex_s") && listing.contains("savetex tex_out"),
+        "{listing}"
+    );
+    assert_eq!(p.prefix(2).ops(), &p.ops()[..2]);
+    assert_eq!(p.prefix(99).ops(), p.ops());
+    assert_eq!(p.find("tex_out"), Some(out));
+    assert_eq!(p.inputs(), vec![src]);
+}
+
+#[test]
+fn validation_names_the_problem() {
+    let mut p = Program::new(4, 4);
+    let t = p.texture("never");
+    p.push(Op::Save { dst: TexId(0) });
+    p.push(Op::Draw {
+        src: t,
+        transfer: Transfer::IDENTITY,
+        map: None,
+        blend: Blend::Add,
+        mask: ColorMask::ALL,
+    });
+    // Saved before it is drawn: valid.
+    p.validate().unwrap();
+    let mut q = Program::new(4, 4);
+    let u = q.texture("unsaved");
+    q.push(Op::Draw {
+        src: u,
+        transfer: Transfer::IDENTITY,
+        map: None,
+        blend: Blend::Add,
+        mask: ColorMask::ALL,
+    });
+    q.push(Op::Save { dst: u });
+    let e = q.validate().unwrap_err();
+    assert!(matches!(e, Error::UnsavedTexture { op: 0, .. }), "{e}");
+    assert!(e.to_string().contains("unsaved"));
+    assert!(matches!(
+        Program::new(0, 3).validate(),
+        Err(Error::InvalidSize { .. })
+    ));
+}
+
+#[test]
+fn folding_is_exact_on_every_transfer_and_map() {
+    let mut soft = SoftMachine::new();
+    let img = Image::new(
+        256,
+        1,
+        (0..256u32)
+            .flat_map(|i| [i as u8, 255 - i as u8, (i * 3) as u8, 9])
+            .collect(),
+    )
+    .unwrap();
+    let table: Vec<u8> = (0..=255u8).map(|v| v.wrapping_mul(37)).collect();
+    for t in [
+        Transfer::uniform(1.0 / 16.0, -0.5 / 255.0),
+        Transfer::uniform(17.0, 0.0),
+        Transfer::uniform(-1.0, 1.0),
+    ] {
+        for with_map in [false, true] {
+            let mut p = Program::new(256, 1);
+            let src = p.input("src");
+            let out = p.texture("out");
+            let m = p.map(PixelMap::luminance(&table).unwrap());
+            let map = with_map.then_some(m);
+            let plain = |p: &mut Program| {
+                p.push(Op::Draw {
+                    src,
+                    transfer: Transfer::IDENTITY,
+                    map: None,
+                    blend: Blend::Replace,
+                    mask: ColorMask::ALL,
+                })
+            };
+            plain(&mut p);
+            p.push(Op::CopyPixels { transfer: t, map });
+            p.push(Op::Save { dst: out });
+            // A pair that must not fold: the draw before the CopyPixels blends.
+            p.push(Op::Draw {
+                src,
+                transfer: Transfer::IDENTITY,
+                map: None,
+                blend: Blend::Add,
+                mask: ColorMask::ALL,
+            });
+            p.push(Op::CopyPixels { transfer: t, map });
+            let (f, positions) = fold_transfers(&p);
+            assert_eq!((p.passes(), f.passes()), (4, 3));
+            assert_eq!(positions, vec![0, 0, 1, 2, 3, 4]);
+            soft.run(&p, &[&img]).unwrap();
+            let a = (
+                soft.read(Target::Texture(out)).unwrap(),
+                soft.read(Target::Framebuffer).unwrap(),
+            );
+            soft.run(&f, &[&img]).unwrap();
+            let b = (
+                soft.read(Target::Texture(out)).unwrap(),
+                soft.read(Target::Framebuffer).unwrap(),
+            );
+            assert_eq!(a, b, "{t:?} map {with_map}");
+        }
+    }
+}
