@@ -443,3 +443,52 @@ fn coordinates_wrap_at_256_codes() {
     let e = LsbError::measure(&noise, &expected);
     assert!(e.max <= 4.0 && e.rms <= 1.0, "{e:?}");
 }
+
+/// The SGI program's 8-bit arithmetic written out per texel, independently of the
+/// machines, with every product rounded to the nearest byte.
+fn sgi_per_texel_exact(model: &PaperModel, codes: [u8; 3]) -> u8 {
+    let mul = |a: u32, b: u32| -> u32 { (a * b + 127) / 255 };
+    let d = codes.map(|c| model.decompose(c));
+    // fracshift at b_f = 4 is exactly 17: the weight byte is 17 * fraction.
+    let w = d.map(|d| 17 * u32::from(d.frac));
+    let mut noise = 0u32;
+    for k in 0..8 {
+        let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        let idx: Vec<u8> = (0..3)
+            .map(|a| if hi[a] { d[a].succ } else { d[a].int })
+            .collect();
+        let mut v = u32::from(model.tables().lattice_code(idx[0], idx[1], idx[2]));
+        for a in 0..3 {
+            v = mul(v, if hi[a] { w[a] } else { 255 - w[a] });
+        }
+        noise = (noise + v).min(255);
+    }
+    noise as u8
+}
+
+#[test]
+fn the_error_is_the_algorithms_not_the_drivers() {
+    // Every noise byte of the soft machine (= lavapipe) equals the same arithmetic
+    // with exactly rounded products: llvmpipe's approximate `/ 255` never bites here,
+    // so the error against the model is the algorithm's own 8-bit limit.
+    let o = options(4, WeightScale::Fracshift, ShiftRounding::Margin);
+    let model = PaperModel::new(o.format, o.tables.clone(), o.weights);
+    let (w, h) = (256, 256);
+    let p = sgi::program(w, h, &o).unwrap();
+    let mut soft = SoftMachine::new();
+    for r in (0..=255u8).step_by(5) {
+        run(&mut soft, &p, &sgi::slice_inputs(w, h, r).unwrap());
+        let noise = soft
+            .read(Target::Texture(p.textures.noise))
+            .unwrap()
+            .channel(0);
+        for (i, &b) in noise.iter().enumerate() {
+            let codes = [(i % w as usize) as u8, (i / w as usize) as u8, r];
+            assert_eq!(
+                b,
+                sgi_per_texel_exact(&model, codes),
+                "r {r} codes {codes:?}"
+            );
+        }
+    }
+}
