@@ -75,13 +75,7 @@ fn every_blend_on_every_byte_pair() {
         let src = p.input("src");
         let dst = p.input("dst");
         let out = p.texture("out");
-        p.push(Op::Draw {
-            src: dst,
-            transfer: Transfer::IDENTITY,
-            map: None,
-            blend: Blend::Replace,
-            mask: ColorMask::ALL,
-        });
+        p.push(Op::plain(dst));
         p.push(Op::Draw {
             src,
             transfer: Transfer::IDENTITY,
@@ -159,13 +153,7 @@ fn transfers_maps_copypixels_masks_and_clears_at_odd_sizes() {
                 });
                 p.push(Op::Save { dst: a });
                 // CopyPixels of the plain texture through the same, saved.
-                p.push(Op::Draw {
-                    src,
-                    transfer: Transfer::IDENTITY,
-                    map: None,
-                    blend: Blend::Replace,
-                    mask: ColorMask::ALL,
-                });
+                p.push(Op::plain(src));
                 p.push(Op::CopyPixels { transfer: t, map });
                 p.push(Op::Save { dst: b });
                 // Masked draws with blends over a cleared framebuffer.

@@ -123,16 +123,7 @@ fn folding_is_exact_on_every_transfer_and_map() {
             let out = p.texture("out");
             let m = p.map(PixelMap::luminance(&table).unwrap());
             let map = with_map.then_some(m);
-            let plain = |p: &mut Program| {
-                p.push(Op::Draw {
-                    src,
-                    transfer: Transfer::IDENTITY,
-                    map: None,
-                    blend: Blend::Replace,
-                    mask: ColorMask::ALL,
-                })
-            };
-            plain(&mut p);
+            p.push(Op::plain(src));
             p.push(Op::CopyPixels { transfer: t, map });
             p.push(Op::Save { dst: out });
             // A pair that must not fold: the draw before the CopyPixels blends.

@@ -204,6 +204,18 @@ pub enum Op {
 }
 
 impl Op {
+    /// `blendtex(src)` with blending off: a draw that leaves the framebuffer equal to
+    /// `src` (identity transfer, no map, replace, every channel).
+    pub fn plain(src: TexId) -> Op {
+        Op::Draw {
+            src,
+            transfer: Transfer::IDENTITY,
+            map: None,
+            blend: Blend::Replace,
+            mask: ColorMask::ALL,
+        }
+    }
+
     /// Whether the op is a render pass (everything but a save).
     pub fn is_pass(&self) -> bool {
         !matches!(self, Op::Save { .. })
