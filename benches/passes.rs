@@ -232,15 +232,15 @@ impl Bare {
             .into_iter()
             .chain(std::iter::repeat_n(Transfer::uniform(0.5, 0.1), REPEAT))
         {
-            let mut params = [0u8; 48];
-            params[..32].copy_from_slice(bytemuck::bytes_of(&t));
+            let params = mpnoise::gpu::DrawParams::new(t);
             let buffer = d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("bare params"),
-                size: 48,
+                size: std::mem::size_of_val(&params) as u64,
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            ctx.queue().write_buffer(&buffer, 0, &params);
+            ctx.queue()
+                .write_buffer(&buffer, 0, bytemuck::bytes_of(&params));
             bind_groups.push(d.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("bare bind group"),
                 layout: &pipeline.get_bind_group_layout(0),
@@ -265,7 +265,7 @@ impl Bare {
                 label: Some("bare fb view"),
                 ..Default::default()
             }),
-            bytes: img.rgba.clone(),
+            bytes: img.rgba().to_vec(),
         }
     }
 

@@ -12,7 +12,7 @@
 use mpnoise::machine::{Machine, SoftMachine, Target};
 use mpnoise::pass::{Image, TexId};
 use mpnoise::programs::sgi::{self, SgiOptions, SgiProgram};
-use mpnoise::{slice, Result};
+use mpnoise::Result;
 use std::path::{Path, PathBuf};
 
 const SIDE: u32 = 256;
@@ -47,7 +47,7 @@ fn write_row(path: &Path, panels: &[Panel]) -> Result<()> {
                 .copy_from_slice(&p[src..src + (SIDE * 3) as usize]);
         }
     }
-    slice::write_png_rgb(path, width, SIDE, &canvas)?;
+    mpnoise::io::write_png_rgb(path, width, SIDE, &canvas)?;
     println!("{}", path.display());
     Ok(())
 }
@@ -65,15 +65,23 @@ impl Run<'_> {
         let i = &self.inputs;
         self.machine.run(&p, &[&i[0], &i[1], &i[2]])?;
         let target = tex.map_or(Target::Framebuffer, Target::Texture);
-        Ok(self.machine.read(target)?.channel(0))
+        self.machine.read(target)?.channel(0)
     }
 
     fn at_mark(&mut self, mark: &str, tex: Option<TexId>) -> Result<Vec<u8>> {
-        let ops = self.sgi.mark(mark).ok_or(mpnoise::Error::UnknownId {
-            what: "mark",
-            index: 0,
-            op: 0,
-        })?;
+        let ops = self
+            .sgi
+            .mark(mark)
+            .ok_or_else(|| mpnoise::Error::UnknownMark {
+                name: mark.to_owned(),
+                known: self
+                    .sgi
+                    .marks
+                    .iter()
+                    .map(|(n, _)| n.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?;
         self.at(ops, tex)
     }
 }

@@ -31,7 +31,7 @@ fn main() -> Result<(), mpnoise::Error> {
             canvas[dst..dst + SIDE as usize].copy_from_slice(&s.grey[row..row + SIDE as usize]);
         }
     }
-    slice::write_png(&out, width, SIDE, &canvas)?;
+    mpnoise::io::write_png(&out, width, SIDE, &canvas)?;
     println!("{}", out.display());
     Ok(())
 }

@@ -7,11 +7,16 @@
 //! `--variant` picks how the SGI program is built: `as-written` (the paper's listing,
 //! 131 passes), `folded` (101) or `shared` (83); all give the same bytes.
 //! With no `--method` it runs the SGI pass program on the GPU, falling back to the soft
-//! machine (with a notice on stderr) where no adapter exists. Ends by printing one JSON
+//! machine (with a notice on stderr) where no adapter exists. `--adapter NAME` picks
+//! the GPU adapter by a part of its name (as `MPNOISE_ADAPTER` does); `--rules NAME`
+//! the soft machine's rule set (`lavapipe`, `softpipe`, `exact`, `half-up`; default
+//! `exact`), or `probed` for the rules probed on the adapter. Ends by printing one JSON
 //! line on stdout. Bad arguments exit with status 2 and one line on stderr; nothing is
 //! written then.
 
 use mpnoise::accuracy::LsbError;
+use mpnoise::fb::Rules;
+use mpnoise::gpu::Context;
 use mpnoise::machine::{Machine, SoftMachine};
 use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::slice::{self, Method, SliceSpec};
@@ -22,8 +27,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 const USAGE: &str = "usage: slices [--method sgi|rayshade|value-linear|value-cubic|model] \
-[--backend gpu|soft] [--variant as-written|folded|shared] [--size N] [--r R] [--frac-bits F] \
-[--out DIR] [--volume K]";
+[--backend gpu|soft] [--adapter NAME] [--rules lavapipe|softpipe|exact|half-up|probed] \
+[--variant as-written|folded|shared] [--size N] [--r R] [--frac-bits F] [--out DIR] [--volume K]";
 
 /// Where a pass program runs.
 #[derive(Clone, Copy, PartialEq)]
@@ -37,6 +42,10 @@ enum Backend {
 struct Args {
     method: Method,
     backend: Backend,
+    /// The adapter, by a part of its name.
+    adapter: Option<String>,
+    /// The soft machine's rule set; `None` for the adapter's probed rules.
+    rules: Option<Rules>,
     /// How the SGI program is built (all variants give the same bytes).
     sgi: SgiOptions,
     size: u32,
@@ -50,6 +59,8 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, St
     let mut a = Args {
         method: Method::Sgi,
         backend: Backend::Auto,
+        adapter: None,
+        rules: Some(Rules::default()),
         sgi: SgiOptions::default(),
         size: 256,
         r: 0.0,
@@ -66,7 +77,24 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, St
                 .ok_or_else(|| format!("{flag} needs a value; {USAGE}"))
         };
         match flag.as_str() {
-            "--method" => a.method = value()?.parse().map_err(|e| format!("{e}"))?,
+            "--method" => {
+                let v = value()?;
+                a.method = Method::ALL
+                    .into_iter()
+                    .find(|m| m.name() == v)
+                    .ok_or_else(|| {
+                        let known = Method::ALL.map(Method::name).join(", ");
+                        format!("unknown method {v:?}; choose one of: {known}")
+                    })?;
+            }
+            "--adapter" => a.adapter = Some(value()?),
+            "--rules" => {
+                let v = value()?;
+                a.rules = match v.as_str() {
+                    "probed" => None,
+                    name => Some(Rules::named(name).map_err(|e| e.to_string())?),
+                };
+            }
             "--backend" => {
                 a.backend = match value()?.as_str() {
                     "gpu" => Backend::Gpu,
@@ -114,8 +142,12 @@ fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, St
     if a.volume == 0 || a.volume > 4096 {
         return Err(format!("--volume must be in 1..=4096, got {}", a.volume));
     }
-    if !a.r.is_finite() {
-        return Err(format!("--r must be finite, got {}", a.r));
+    // Every slice's r must wrap into the 8-bit format exactly.
+    let last = a.r + f64::from(a.volume - 1) / f64::from(a.format.shift());
+    for r in [a.r, last] {
+        a.format
+            .encode_wrapping(r)
+            .map_err(|e| format!("--r: {e}"))?;
     }
     Ok(Some(a))
 }
@@ -167,37 +199,70 @@ fn prepare_dir(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// The machine a pass program runs on, its backend name and adapter.
-fn machine(backend: Backend) -> Result<(Box<dyn Machine>, &'static str, String), String> {
-    let soft = || -> (Box<dyn Machine>, &'static str, String) {
-        let m = SoftMachine::new();
-        let d = m.describe();
-        (Box::new(m), "soft", d)
-    };
-    if backend == Backend::Soft {
-        return Ok(soft());
+/// The headless context `--adapter` (or `MPNOISE_ADAPTER`) names, else the best one.
+fn context(adapter: &Option<String>) -> mpnoise::Result<Context> {
+    match adapter {
+        Some(name) => Context::named(name),
+        None => Context::new_headless(),
     }
-    let gpu = mpnoise::gpu::Context::new_headless()
-        .and_then(|ctx| mpnoise::gpu::GpuMachine::new(&ctx).map(|m| (ctx, m)));
-    match (gpu, backend) {
-        (Ok((ctx, m)), _) => Ok((Box::new(m), "gpu", ctx.adapter_name().to_owned())),
-        (Err(e), Backend::Gpu) => Err(e.to_string()),
-        (Err(e), _) => {
+}
+
+/// What a pass program runs on: the machine, its backend name, the adapter and the
+/// rule set it follows (`null` where no probe matched one).
+type Chosen = (Box<dyn Machine>, &'static str, String, Option<String>);
+
+fn machine(a: &Args) -> Result<Chosen, String> {
+    let probed = |ctx: &Context| -> Result<Rules, String> {
+        let probe = ctx.probe().map_err(|e| e.to_string())?;
+        probe.rules.ok_or_else(|| {
+            format!(
+                "the rules of {} are not known: {}",
+                probe.adapter,
+                probe.differences.join("; ")
+            )
+        })
+    };
+    if a.backend == Backend::Soft {
+        let rules = match a.rules {
+            Some(r) => r,
+            None => probed(&context(&a.adapter).map_err(|e| e.to_string())?)?,
+        };
+        let m = SoftMachine::with_rules(rules);
+        let d = m.describe();
+        return Ok((Box::new(m), "soft", d, Some(rules.to_string())));
+    }
+    let gpu =
+        context(&a.adapter).and_then(|ctx| mpnoise::gpu::GpuMachine::new(&ctx).map(|m| (ctx, m)));
+    match gpu {
+        Ok((ctx, m)) => {
+            let rules = ctx
+                .probe()
+                .ok()
+                .and_then(|p| p.rules)
+                .map(|r| r.to_string());
+            Ok((Box::new(m), "gpu", ctx.adapter_name().to_owned(), rules))
+        }
+        Err(e) if a.backend == Backend::Gpu || a.adapter.is_some() => Err(e.to_string()),
+        Err(e) => {
             eprintln!("notice: {e}; running on the soft machine instead");
-            Ok(soft())
+            let rules = a.rules.unwrap_or_default();
+            let m = SoftMachine::with_rules(rules);
+            let d = m.describe();
+            Ok((Box::new(m), "soft", d, Some(rules.to_string())))
         }
     }
 }
 
 fn run(a: Args) -> Result<String, String> {
     prepare_dir(&a.out)?;
-    let (mut m, backend, adapter) = if a.method.is_program() {
-        machine(a.backend)?
+    let (mut m, backend, adapter, rules) = if a.method.is_program() {
+        machine(&a)?
     } else {
         (
             Box::new(SoftMachine::new()) as Box<dyn Machine>,
             "cpu",
             "reference".to_owned(),
+            None,
         )
     };
     let mut error = LsbError::default();
@@ -227,8 +292,8 @@ fn run(a: Args) -> Result<String, String> {
         };
         let png = a.out.join(format!("{stem}.png"));
         let exr = a.out.join(format!("{stem}.exr"));
-        slice::write_png(&png, s.width, s.height, &s.grey).map_err(|e| e.to_string())?;
-        slice::write_exr(&exr, s.width, s.height, &s.values).map_err(|e| e.to_string())?;
+        mpnoise::io::write_png(&png, s.width, s.height, &s.grey).map_err(|e| e.to_string())?;
+        mpnoise::io::write_exr(&exr, s.width, s.height, &s.values).map_err(|e| e.to_string())?;
         files.push(png.display().to_string());
         files.push(exr.display().to_string());
         progress(k + 1, a.volume);
@@ -243,10 +308,11 @@ fn run(a: Args) -> Result<String, String> {
         _ => ("null".to_owned(), "null".to_owned()),
     };
     Ok(format!(
-        "{{\"method\":{},\"backend\":{},\"adapter\":{},\"width\":{},\"height\":{},\"r\":{},\"frac_bits\":{},\"passes\":{passes},\"copies\":{copies},\"rms_lsb\":{rms},\"max_lsb\":{max},\"files\":[{}],\"ms\":{:.3}}}",
+        "{{\"method\":{},\"backend\":{},\"adapter\":{},\"rules\":{},\"width\":{},\"height\":{},\"r\":{},\"frac_bits\":{},\"passes\":{passes},\"copies\":{copies},\"rms_lsb\":{rms},\"max_lsb\":{max},\"files\":[{}],\"ms\":{:.3}}}",
         json_str(a.method.name()),
         json_str(backend),
         json_str(&adapter),
+        rules.as_deref().map_or("null".to_owned(), json_str),
         a.size,
         a.size,
         a.r,

@@ -1,18 +1,16 @@
 // What every op shares, prepended to each op's file by the crate (src/gpu/shaders.rs):
 // one triangle that covers the whole target, so the fragment stage runs once per
 // texel, the source texture and the draw's parameters.
-// Keep `DrawParams` in sync with `DrawParams` in src/gpu/machine.rs.
+// `DrawParams` is defined once, in src/gpu/shaders.rs; a test compares this struct
+// with it field by field (name, type, offset).
 
 struct DrawParams {
     // PixelTransfer: per-channel `x * scale + bias`.
     scale: vec4<f32>,
     bias: vec4<f32>,
-    // The PixelMap's row in the table texture (lookup.wgsl only).
-    map_row: u32,
 }
 
 @group(0) @binding(0) var src: texture_2d<f32>;
-@group(0) @binding(1) var<uniform> params: DrawParams;
 
 @vertex
 fn vs_main(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {

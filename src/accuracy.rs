@@ -1,5 +1,6 @@
 //! Error of 8-bit results against f64 expected values, in LSBs (1/255).
 
+use crate::{Error, Result};
 use std::collections::BTreeMap;
 
 /// Error statistics of bytes against expected values in [0, 1].
@@ -18,8 +19,16 @@ pub struct LsbError {
 }
 
 impl LsbError {
-    /// Compares `bytes` with `expected` (pairwise; the shorter one sets the count).
-    pub fn measure(bytes: &[u8], expected: &[f64]) -> Self {
+    /// Compares `bytes` with `expected`, pairwise; [`Error::LengthMismatch`] unless
+    /// they have one length.
+    pub fn measure(bytes: &[u8], expected: &[f64]) -> Result<Self> {
+        if bytes.len() != expected.len() {
+            return Err(Error::LengthMismatch {
+                what: "LsbError::measure",
+                a: bytes.len(),
+                b: expected.len(),
+            });
+        }
         let mut out = LsbError::default();
         let (mut sum, mut sum2) = (0.0, 0.0);
         for (&b, &e) in bytes.iter().zip(expected) {
@@ -34,7 +43,7 @@ impl LsbError {
             out.rms = (sum2 / out.count as f64).sqrt();
             out.mean = sum / out.count as f64;
         }
-        out
+        Ok(out)
     }
 
     /// Merges another measurement into this one.

@@ -28,6 +28,40 @@ pub enum Error {
         /// The format's fraction bits.
         frac_bits: u32,
     },
+    /// A solid coordinate too large for its code to be known exactly: beyond
+    /// `2^(53 - b_f)` an f64 no longer holds the integer `floor(s * 2^b_f)`, so the
+    /// 8-bit code it wraps to would be arbitrary.
+    #[error("solid coordinate {value} is too large to wrap exactly at {frac_bits} fraction bits: |s| must be below {limit}; subtract a multiple of the lattice period {period} first")]
+    CoordinateTooLarge {
+        /// The rejected coordinate.
+        value: f64,
+        /// The bound on `|s|`, `2^(53 - b_f)`.
+        limit: f64,
+        /// The format's fraction bits.
+        frac_bits: u32,
+        /// The period of the codes, `2^b_i` (256 codes).
+        period: f64,
+    },
+    /// A program's PixelTransfer with a NaN or infinite scale or bias.
+    #[error(
+        "op {op} has a PixelTransfer {what} of {value}, which is not finite; pass finite numbers"
+    )]
+    NonFiniteTransfer {
+        /// The index of the op.
+        op: usize,
+        /// `scale` or `bias`.
+        what: &'static str,
+        /// The rejected number.
+        value: f32,
+    },
+    /// A program over a framebuffer with no texels.
+    #[error("a program of size {width}x{height} has no texels; give both sides at least 1")]
+    EmptySize {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+    },
     /// A texture or image size that is zero or above what the device allows.
     #[error("size {width}x{height} is invalid: each side must be in 1..={max}")]
     InvalidSize {
@@ -86,19 +120,16 @@ pub enum Error {
         /// The bytes asked for.
         bytes: u64,
     },
+    /// Waiting for submitted GPU work failed.
+    #[error(
+        "waiting for the GPU failed: {0}; the device may have been lost, create a new Context"
+    )]
+    Wait(String),
     /// Reading a texture back to the host failed.
     #[error(
         "reading back a texture failed: {0}; the device may have been lost, create a new Context"
     )]
     Readback(String),
-    /// A method name the slices tool does not know.
-    #[error("unknown method {name:?}; choose one of: {known}")]
-    UnknownMethod {
-        /// The rejected name.
-        name: String,
-        /// The names that are known, comma separated.
-        known: String,
-    },
     /// A program draws from a texture that is neither an input nor saved before.
     #[error("the program reads texture {name:?} (op {op}) before anything is saved into it; savetex it first or declare it as an input")]
     UnsavedTexture {
@@ -116,6 +147,63 @@ pub enum Error {
         index: usize,
         /// The index of the op.
         op: usize,
+    },
+    /// A read of a texture the program run last does not declare.
+    #[error("texture {index} is not one of the {textures} textures of the program run last; read a texture it declares")]
+    UnknownTarget {
+        /// The id's index.
+        index: usize,
+        /// How many textures the program declares.
+        textures: usize,
+    },
+    /// A named point of a program that it does not have.
+    #[error("the program has no mark {name:?}; use one of: {known}")]
+    UnknownMark {
+        /// The rejected name.
+        name: String,
+        /// The marks it has, comma separated.
+        known: String,
+    },
+    /// A channel index other than 0 (R) to 3 (A).
+    #[error("channel {channel} does not exist; an RGBA image has channels 0 (R) to 3 (A)")]
+    Channel {
+        /// The rejected index.
+        channel: usize,
+    },
+    /// Two sequences compared pairwise have different lengths.
+    #[error("{what}: {a} values against {b}; compare sequences of one length")]
+    LengthMismatch {
+        /// What was compared.
+        what: &'static str,
+        /// The first length.
+        a: usize,
+        /// The second length.
+        b: usize,
+    },
+    /// A rule set name that is not known.
+    #[error("unknown rule set {name:?}; choose one of: {known}")]
+    UnknownRules {
+        /// The rejected name.
+        name: String,
+        /// The known names, comma separated.
+        known: String,
+    },
+    /// An adapter whose probe matched no complete rule set, so no soft machine is its
+    /// exact twin.
+    #[error("the rules of adapter {adapter} match no known candidate ({differences}); choose a rule set by name, or compare within a tolerance")]
+    UnmatchedRules {
+        /// The adapter.
+        adapter: String,
+        /// What differed.
+        differences: String,
+    },
+    /// No adapter of that name.
+    #[error("no GPU adapter matches {wanted:?}; the adapters are: {available}")]
+    UnknownAdapter {
+        /// The name asked for (a part of `backend: name`).
+        wanted: String,
+        /// The adapters there are.
+        available: String,
     },
     /// A PixelMap lookup table that does not have one entry per byte.
     #[error(

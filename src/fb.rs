@@ -1,95 +1,434 @@
-//! The 8-bit framebuffer rules, stated once. Both machines follow them.
+//! The 8-bit framebuffer rules, stated once, as a value per adapter.
 //!
-//! They are what Mesa's lavapipe does on `Rgba8Unorm`, measured by the crate's GPU
-//! tests (Vulkan allows other drivers +-1 LSB):
-//! - a texture read of byte `c` gives `f32(c) * f32(1/255)`: a multiply by the rounded
-//!   reciprocal, as llvmpipe converts unorm8 to float. For 126 of the 256 bytes this is
-//!   one ulp away from the correctly rounded `c / 255`, and it decides exact ties: with
-//!   `c / 255`, `104 * 2^-4` lands on 6.5 and rounds to 6; lavapipe stores 7;
-//! - a fragment output is clamped to [0, 1] and stored as
-//!   `round_half_to_even(f32(v) * 255)`;
-//! - with blending on, the source is first stored as a byte as above, then blended with
-//!   the destination byte in 8-bit fixed point: add and subtract saturate at 0 and
-//!   255, and the modulate blends multiply by [`mul255`], which is llvmpipe's
-//!   approximate `/ 255`.
+//! Vulkan, WebGPU and D3D leave the 8-bit arithmetic of a framebuffer partly open:
+//! how a texel read converts a byte to float, how a fragment output is rounded to a
+//! byte (ties, or a detour through fp16), how the blend unit multiplies two bytes,
+//! and whether a shader's `a * b + c` is fused. A [`Rules`] value names one choice
+//! for each, and the [`SoftMachine`](crate::machine::SoftMachine) computes exactly
+//! what an adapter with those rules computes. [`Rules::probe`] measures them on an
+//! adapter with small probe programs.
+//!
+//! Four sets are known by name ([`Rules::known`]):
+//! - `lavapipe`: what Mesa's llvmpipe does (measured): reads `f32(c) * f32(1/255)`,
+//!   stores round half to even, its modulate `(ab + (ab >> 8) + 128) >> 8`, no fusion;
+//! - `softpipe`: what Mesa's softpipe does through OpenGL (measured): llvmpipe's
+//!   reads and stores, blends of the unquantized f32 source, and a framebuffer that
+//!   is 8 bits only between render passes;
+//! - `exact`: correctly rounded reads, round half to even stores, exactly rounded
+//!   modulate, no fusion;
+//! - `half-up`: as `exact`, but stores add 0.5 and truncate, as D3D documents.
+//!
+//! Whatever the rules, add and subtract saturate at 0 and 255 (the probe checks it on
+//! all 65 536 byte pairs), a PixelMap replaces a byte by its table entry, and a clear
+//! of byte `c` stores `c`.
 
-/// The `f32` a shader sees when it reads byte `c` of an `Rgba8Unorm` texture:
-/// `f32(c) * f32(1/255)`.
-#[inline]
-pub fn read(c: u8) -> f32 {
-    f32::from(c) * (1.0 / 255.0)
+use crate::pass::{Blend, PixelMap, Shade};
+use crate::{Error, Result};
+
+/// How a shader's texel read turns byte `c` of an `Rgba8Unorm` texture into `f32`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Read {
+    /// `f32(c) * f32(1/255)`: a multiply by the rounded reciprocal (llvmpipe). For 126
+    /// of the 256 bytes this is one ulp from `c / 255`, which decides exact ties.
+    Reciprocal,
+    /// `c / 255` correctly rounded to `f32`.
+    Exact,
 }
 
-/// The byte an `Rgba8Unorm` target stores for fragment output `v` (NaN stores 0).
-#[inline]
-pub fn store(v: f32) -> u8 {
-    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-    (v * 255.0).round_ties_even() as u8
+/// How a fragment output `v` is stored into an 8-bit UNORM channel (after clamping to
+/// [0, 1]; NaN stores 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Store {
+    /// `round_half_to_even(f32(v * 255))`.
+    HalfEven,
+    /// `floor(f32(v * 255) + 0.5)`: add a half and truncate (D3D's rule).
+    HalfUp,
+    /// `v` first converted to fp16 rounding toward zero, then stored half to even, as
+    /// some drivers export 8-bit targets: values a fraction of an LSB above a tie fall
+    /// below it.
+    Fp16TowardZero,
 }
 
-/// One channel through a PixelTransfer: `store(read(c) * scale + bias)`, the multiply
-/// and the add rounded separately, as the `transfer` shader computes them.
-#[inline]
-pub fn transfer(c: u8, scale: f32, bias: f32) -> u8 {
-    store(read(c) * scale + bias)
+/// How the shader rounds `clamp(v, 0, 1) * 255` to the byte that indexes a PixelMap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Round {
+    /// Ties to even, as WGSL's `round` is specified.
+    HalfEven,
+    /// Ties up: `floor(x + 0.5)`.
+    HalfUp,
 }
 
-/// The byte index a PixelMap looks up for a transferred value: quantized exactly as
-/// [`store`] quantizes a fragment output.
-#[inline]
-pub fn lookup_index(v: f32) -> u8 {
-    store(v)
+/// How the blend unit computes `a * b / 255` for bytes (the modulate blends).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Modulate {
+    /// llvmpipe's `(ab + (ab >> 8) + 128) >> 8`: the byte below the nearest for 24 of
+    /// the 65 536 pairs (e.g. 152 * 229 gives 136, not 137).
+    Llvmpipe,
+    /// The nearest byte (`ab / 255` is never a tie): `t = ab + 128; (t + (t >> 8)) >> 8`.
+    Nearest,
+    /// The byte below: `floor(ab / 255)`.
+    Floor,
 }
 
-/// One channel of a draw before blending: the texel through the transfer, then
-/// through the PixelMap table if there is one.
-#[inline]
-pub fn source(c: u8, scale: f32, bias: f32, map: Option<&[u8; 256]>) -> u8 {
-    let v = read(c) * scale + bias;
-    match map {
-        Some(table) => table[usize::from(lookup_index(v))],
-        None => store(v),
+/// What the blend unit combines with the destination byte.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BlendSource {
+    /// The source stored as a byte first (by [`Rules::store`]), then blended in 8-bit
+    /// fixed point: add and subtract saturate, modulate multiplies by [`Rules::mul255`].
+    Byte,
+    /// The shader's f32 output, clamped to [0, 1], blended in f32 with the destination
+    /// as read (`read(d)`), then stored (softpipe, measured with a render pass per
+    /// draw; within one pass its framebuffer is wider than 8 bits, see
+    /// [`Rules::merge_draws`]). For sources that are bytes already
+    /// this equals [`BlendSource::Byte`] with a nearest modulate; it differs only for a
+    /// transferred source that falls between bytes.
+    Float,
+}
+
+/// One adapter's 8-bit arithmetic; see the [module](self) documentation.
+///
+/// [`Default`] is the `exact` set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Rules {
+    /// Texel reads.
+    pub read: Read,
+    /// Stores of fragment outputs.
+    pub store: Store,
+    /// The PixelMap index.
+    pub map_index: Round,
+    /// What a blend combines: the stored source byte or the f32 source.
+    pub blend_source: BlendSource,
+    /// The modulate blends of byte sources.
+    pub modulate: Modulate,
+    /// Whether the shader's `read(c) * scale + bias` is one fused multiply-add.
+    pub fused: bool,
+    /// Whether consecutive draws may share a render pass and still meet an 8-bit
+    /// framebuffer between them. `false` where the adapter holds the framebuffer at
+    /// higher precision within a render pass (softpipe's tile cache keeps f32 texels
+    /// until it is flushed): there every draw needs a render pass of its own, and
+    /// [`PassGrouping::Auto`](crate::gpu::PassGrouping::Auto) gives it one.
+    pub merge_draws: bool,
+}
+
+impl Default for Rules {
+    fn default() -> Self {
+        Self::EXACT
     }
 }
 
-/// `min(s + d, 255)`: `BlendFunc(ONE, ONE)` with `FUNC_ADD`.
-#[inline]
-pub fn add(s: u8, d: u8) -> u8 {
-    s.saturating_add(d)
+impl std::fmt::Display for Rules {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.known_name() {
+            Some(name) => f.write_str(name),
+            None => write!(f, "{}", self.describe()),
+        }
+    }
 }
 
-/// `max(s - d, 0)`: `FUNC_SUBTRACT`.
-#[inline]
-pub fn subtract(s: u8, d: u8) -> u8 {
-    s.saturating_sub(d)
+impl Rules {
+    /// Mesa's llvmpipe (lavapipe, and llvmpipe through GL), as measured.
+    pub const LAVAPIPE: Rules = Rules {
+        read: Read::Reciprocal,
+        store: Store::HalfEven,
+        map_index: Round::HalfEven,
+        blend_source: BlendSource::Byte,
+        modulate: Modulate::Llvmpipe,
+        fused: false,
+        merge_draws: true,
+    };
+
+    /// Exact arithmetic: correctly rounded reads, stores and products, no fusion.
+    pub const EXACT: Rules = Rules {
+        read: Read::Exact,
+        store: Store::HalfEven,
+        map_index: Round::HalfEven,
+        blend_source: BlendSource::Byte,
+        modulate: Modulate::Nearest,
+        fused: false,
+        merge_draws: true,
+    };
+
+    /// Mesa's softpipe through OpenGL, as measured: llvmpipe's reads and stores, blends
+    /// of the f32 source (so exactly rounded products of bytes), and an f32 framebuffer
+    /// within a render pass (so one render pass per draw).
+    pub const SOFTPIPE: Rules = Rules {
+        blend_source: BlendSource::Float,
+        modulate: Modulate::Nearest,
+        merge_draws: false,
+        ..Rules::LAVAPIPE
+    };
+
+    /// As [`Rules::EXACT`], with D3D's documented add-a-half-and-truncate store.
+    pub const HALF_UP: Rules = Rules {
+        store: Store::HalfUp,
+        ..Rules::EXACT
+    };
+
+    /// The named sets, in the order the probe tries them.
+    pub fn known() -> [(&'static str, Rules); 4] {
+        [
+            ("lavapipe", Self::LAVAPIPE),
+            ("softpipe", Self::SOFTPIPE),
+            ("exact", Self::EXACT),
+            ("half-up", Self::HALF_UP),
+        ]
+    }
+
+    /// The set of that name; [`Error::UnknownRules`] lists the names otherwise.
+    pub fn named(name: &str) -> Result<Rules> {
+        Self::known()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, r)| r)
+            .ok_or_else(|| Error::UnknownRules {
+                name: name.to_owned(),
+                known: Self::known().map(|(n, _)| n).join(", "),
+            })
+    }
+
+    /// The name of the known set these rules equal, if any.
+    pub fn known_name(&self) -> Option<&'static str> {
+        Self::known()
+            .into_iter()
+            .find(|(_, r)| r == self)
+            .map(|(n, _)| n)
+    }
+
+    /// Every field, e.g. `read exact, store half-even, map index half-even, blend byte
+    /// source, modulate nearest, unfused, draws share passes`.
+    pub fn describe(&self) -> String {
+        let read = match self.read {
+            Read::Reciprocal => "reciprocal",
+            Read::Exact => "exact",
+        };
+        let store = match self.store {
+            Store::HalfEven => "half-even",
+            Store::HalfUp => "half-up",
+            Store::Fp16TowardZero => "fp16-toward-zero",
+        };
+        let index = match self.map_index {
+            Round::HalfEven => "half-even",
+            Round::HalfUp => "half-up",
+        };
+        let modulate = match self.modulate {
+            Modulate::Llvmpipe => "llvmpipe",
+            Modulate::Nearest => "nearest",
+            Modulate::Floor => "floor",
+        };
+        let fused = if self.fused { "fused" } else { "unfused" };
+        let source = match self.blend_source {
+            BlendSource::Byte => "byte",
+            BlendSource::Float => "float",
+        };
+        let passes = if self.merge_draws {
+            "draws share passes"
+        } else {
+            "a pass per draw"
+        };
+        format!("read {read}, store {store}, map index {index}, blend {source} source, modulate {modulate}, {fused}, {passes}")
+    }
+
+    /// The `f32` a shader sees when it reads byte `c`.
+    #[inline]
+    pub fn read(&self, c: u8) -> f32 {
+        match self.read {
+            Read::Reciprocal => f32::from(c) * (1.0 / 255.0),
+            // c / 255 is a repeating binary fraction, never near a midpoint of f32, so
+            // rounding the f64 quotient once more is the correctly rounded f32.
+            Read::Exact => (f64::from(c) / 255.0) as f32,
+        }
+    }
+
+    /// The byte stored for fragment output `v`.
+    #[inline]
+    pub fn store(&self, v: f32) -> u8 {
+        if v.is_nan() {
+            return 0;
+        }
+        match self.store {
+            Store::HalfEven => (v.clamp(0.0, 1.0) * 255.0).round_ties_even() as u8,
+            Store::HalfUp => (v.clamp(0.0, 1.0) * 255.0 + 0.5).floor() as u8,
+            Store::Fp16TowardZero => {
+                (f16_toward_zero(v).clamp(0.0, 1.0) * 255.0).round_ties_even() as u8
+            }
+        }
+    }
+
+    /// The shader's PixelTransfer, `read(c) * scale + bias`, fused or not.
+    #[inline]
+    pub fn transfer_value(&self, c: u8, scale: f32, bias: f32) -> f32 {
+        let x = self.read(c);
+        if self.fused {
+            x.mul_add(scale, bias)
+        } else {
+            x * scale + bias
+        }
+    }
+
+    /// One channel through a PixelTransfer and stored.
+    #[inline]
+    pub fn transfer(&self, c: u8, scale: f32, bias: f32) -> u8 {
+        self.store(self.transfer_value(c, scale, bias))
+    }
+
+    /// The byte index a PixelMap looks up for a transferred value `v`.
+    #[inline]
+    pub fn map_index(&self, v: f32) -> u8 {
+        let x = v.clamp(0.0, 1.0) * 255.0;
+        if x.is_nan() {
+            return 0;
+        }
+        match self.map_index {
+            Round::HalfEven => x.round_ties_even() as u8,
+            Round::HalfUp => (x + 0.5).floor() as u8,
+        }
+    }
+
+    /// `a * b / 255` in the blend unit.
+    #[inline]
+    pub fn mul255(&self, a: u8, b: u8) -> u8 {
+        match self.modulate {
+            Modulate::Llvmpipe => mul255_llvmpipe(a, b),
+            Modulate::Nearest => mul255_nearest(a, b),
+            Modulate::Floor => mul255_floor(a, b),
+        }
+    }
+
+    /// A blend of source byte `s` onto destination byte `d`.
+    #[inline]
+    pub fn blend(&self, blend: Blend, s: u8, d: u8) -> u8 {
+        match blend {
+            Blend::Replace => s,
+            Blend::Add => s.saturating_add(d),
+            Blend::Subtract => s.saturating_sub(d),
+            Blend::ReverseSubtract => d.saturating_sub(s),
+            Blend::Modulate => self.mul255(s, d),
+            Blend::ModulateInverse => self.mul255(255 - s, d),
+        }
+    }
+
+    /// Channel `c` (0 = R .. 3 = A) of a draw's colour before blending, for source
+    /// byte `v`: the per-texel form of every [`Shade`].
+    #[inline]
+    pub fn shade_channel(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> u8 {
+        match shade {
+            Shade::Copy => v,
+            Shade::Transfer(t) => self.transfer(v, t.scale[c], t.bias[c]),
+            Shade::Lookup { transfer: t, map } => {
+                let index = self.map_index(self.transfer_value(v, t.scale[c], t.bias[c]));
+                maps[usize::from(map.0)].table(c)[usize::from(index)]
+            }
+        }
+    }
+
+    /// A draw's colour before blending, for source texel `texel`.
+    #[inline]
+    pub fn shade(&self, shade: &Shade, maps: &[PixelMap], texel: [u8; 4]) -> [u8; 4] {
+        std::array::from_fn(|c| self.shade_channel(shade, maps, c, texel[c]))
+    }
+
+    /// The f32 a shade outputs for channel `c` of source byte `v`, before the store.
+    #[inline]
+    pub fn shade_value(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> f32 {
+        match shade {
+            Shade::Copy => self.read(v),
+            Shade::Transfer(t) => self.transfer_value(v, t.scale[c], t.bias[c]),
+            Shade::Lookup { .. } => self.read(self.shade_channel(shade, maps, c, v)),
+        }
+    }
+
+    /// The per-texel meaning of a draw: the bytes it leaves on destination texel `dst`
+    /// for source texel `src` (before the colour mask).
+    #[inline]
+    pub fn draw_texel(
+        &self,
+        shade: &Shade,
+        maps: &[PixelMap],
+        blend: Blend,
+        src: [u8; 4],
+        dst: [u8; 4],
+    ) -> [u8; 4] {
+        std::array::from_fn(|c| match (self.blend_source, blend) {
+            (BlendSource::Byte, _) | (_, Blend::Replace) => {
+                self.blend(blend, self.shade_channel(shade, maps, c, src[c]), dst[c])
+            }
+            (BlendSource::Float, _) => {
+                let v = self.shade_value(shade, maps, c, src[c]);
+                let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+                let d = self.read(dst[c]);
+                self.store(match blend {
+                    Blend::Replace => v,
+                    Blend::Add => v + d,
+                    Blend::Subtract => v - d,
+                    Blend::ReverseSubtract => d - v,
+                    Blend::Modulate => v * d,
+                    Blend::ModulateInverse => (1.0 - v) * d,
+                })
+            }
+        })
+    }
+
+    /// Whether a draw with this shade and blend is, per channel, a table of the source
+    /// byte followed by a byte blend ([`Rules::table`], [`Rules::blend`]): always with
+    /// byte sources, and with f32 sources where the shade outputs bytes already or
+    /// nothing is blended.
+    pub fn tabulates(&self, shade: &Shade, blend: Blend) -> bool {
+        self.blend_source == BlendSource::Byte
+            || blend == Blend::Replace
+            || !matches!(shade, Shade::Transfer(_))
+    }
+
+    /// The shade as four 256-entry tables, one per channel, where it is a function of
+    /// each channel's byte alone (every shade so far); `None` for the identity.
+    pub fn table(&self, shade: &Shade, maps: &[PixelMap]) -> Option<Box<[[u8; 256]; 4]>> {
+        if matches!(shade, Shade::Copy) {
+            return None;
+        }
+        let mut out = Box::new([[0u8; 256]; 4]);
+        for (c, row) in out.iter_mut().enumerate() {
+            for (v, slot) in row.iter_mut().enumerate() {
+                *slot = self.shade_channel(shade, maps, c, v as u8);
+            }
+        }
+        Some(out)
+    }
 }
 
-/// `max(d - s, 0)`: `FUNC_REVERSE_SUBTRACT`.
+/// llvmpipe's `a * b / 255`: `(ab + (ab >> 8) + 128) >> 8`.
 #[inline]
-pub fn reverse_subtract(s: u8, d: u8) -> u8 {
-    d.saturating_sub(s)
-}
-
-/// `d * s / 255` in 8-bit fixed point, as [`mul255`] rounds it: `BlendFunc(ZERO, SRC)`.
-#[inline]
-pub fn modulate(s: u8, d: u8) -> u8 {
-    mul255(s, d)
-}
-
-/// `d * (255 - s) / 255`: `BlendFunc(ZERO, ONE_MINUS_SRC)`.
-#[inline]
-pub fn modulate_inverse(s: u8, d: u8) -> u8 {
-    mul255(255 - s, d)
-}
-
-/// `a * b / 255` for bytes as llvmpipe's blend computes it:
-/// `(ab + (ab >> 8) + 128) >> 8`.
-///
-/// This is not always the nearest byte: for 24 of the 65 536 pairs (e.g. 191 * 253,
-/// exactly 189.506) it gives the byte below. The exact rounding would be
-/// `t = ab + 128; (t + (t >> 8)) >> 8`.
-#[inline]
-pub fn mul255(a: u8, b: u8) -> u8 {
+pub fn mul255_llvmpipe(a: u8, b: u8) -> u8 {
     let ab = u32::from(a) * u32::from(b);
     ((ab + (ab >> 8) + 128) >> 8) as u8
+}
+
+/// The nearest byte to `a * b / 255` (Blinn's `t = ab + 128; (t + (t >> 8)) >> 8`).
+#[inline]
+pub fn mul255_nearest(a: u8, b: u8) -> u8 {
+    let t = u32::from(a) * u32::from(b) + 128;
+    ((t + (t >> 8)) >> 8) as u8
+}
+
+/// `floor(a * b / 255)`.
+#[inline]
+pub fn mul255_floor(a: u8, b: u8) -> u8 {
+    (u32::from(a) * u32::from(b) / 255) as u8
+}
+
+/// `v` rounded toward zero to the nearest fp16 value, as an `f32` (values beyond the
+/// fp16 range become infinite, as the conversion saturates nothing).
+pub fn f16_toward_zero(v: f32) -> f32 {
+    if !v.is_finite() {
+        return v;
+    }
+    let a = v.abs();
+    if a >= 65520.0 {
+        return f32::INFINITY.copysign(v);
+    }
+    // Below fp16's smallest normal (2^-14) the spacing is 2^-24: truncate to it.
+    if a < 2f32.powi(-14) {
+        let q = 2f32.powi(-24);
+        return ((a / q).trunc() * q).copysign(v);
+    }
+    // A normal fp16 keeps 10 of the f32 mantissa's 23 bits.
+    f32::from_bits(v.to_bits() & !((1 << 13) - 1))
 }

@@ -83,11 +83,33 @@ impl FixedPoint {
     }
 
     /// The code of `s` wrapped into the lattice period: `floor(s * 2^b_f) mod 256`.
-    /// This is what an 8-bit texture holds when coordinates run past `2^b_i`; an
-    /// error only for a non-finite `s`.
+    ///
+    /// This is the wrap-around every program applies: an 8-bit texture holds the code
+    /// modulo 256, so coordinates repeat with the period `2^b_i` (16 at `b_f = 4`) and
+    /// `s` and `s + 2^b_i` give the same noise. Negative coordinates wrap the same way
+    /// (`-1/16` is code 255 at `b_f = 4`).
+    ///
+    /// An error for a non-finite `s`, and for `|s| >= 2^(53 - b_f)`
+    /// ([`Error::CoordinateTooLarge`]), where an f64 no longer holds the integer
+    /// `floor(s * 2^b_f)` exactly and the code would be arbitrary.
     pub fn encode_wrapping(self, s: f64) -> Result<u8> {
+        let limit = self.wrap_limit();
+        if s.is_finite() && s.abs() >= limit {
+            return Err(Error::CoordinateTooLarge {
+                value: s,
+                limit,
+                frac_bits: self.frac_bits,
+                period: f64::from(self.cells()),
+            });
+        }
         let scaled = self.scaled(s)?;
         Ok(scaled.rem_euclid(256.0) as u8)
+    }
+
+    /// The bound on `|s|` below which [`FixedPoint::encode_wrapping`] is exact,
+    /// `2^(53 - b_f)`.
+    pub fn wrap_limit(self) -> f64 {
+        2f64.powi(53 - self.frac_bits as i32)
     }
 
     fn scaled(self, s: f64) -> Result<f64> {

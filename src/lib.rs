@@ -6,6 +6,9 @@ pub mod error;
 pub mod fb;
 pub mod fixed;
 pub mod gpu;
+#[cfg(feature = "io")]
+pub mod io;
+pub mod lattice;
 pub mod machine;
 pub mod pass;
 pub mod programs;

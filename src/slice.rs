@@ -9,16 +9,13 @@
 //! error against the f64 model ([`ProgramStats`]).
 
 use crate::accuracy::LsbError;
-use crate::error::check_data_len;
 use crate::fixed::FixedPoint;
+use crate::lattice::{LatticeTables, WeightScale};
 use crate::machine::{Machine, SoftMachine, Target};
 use crate::programs::sgi::{self, SgiOptions};
-use crate::reference::{
-    Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale,
-};
+use crate::reference::{Interpolation, PaperModel, Rayshade, ValueNoise};
 use crate::{Error, Result};
 use glam::DVec3;
-use std::path::Path;
 
 /// The largest side of a slice.
 pub const MAX_REFERENCE_SIDE: u32 = 16384;
@@ -53,7 +50,7 @@ impl Method {
         self == Method::Sgi
     }
 
-    /// The method's command-line name.
+    /// The method's name, as file names and reports use it.
     pub fn name(self) -> &'static str {
         match self {
             Self::Rayshade => "rayshade",
@@ -78,20 +75,6 @@ impl Method {
 impl std::fmt::Display for Method {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Method {
-    type Err = Error;
-
-    fn from_str(name: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-            .ok_or_else(|| Error::UnknownMethod {
-                name: name.to_owned(),
-                known: Self::ALL.map(Method::name).join(", "),
-            })
     }
 }
 
@@ -200,7 +183,9 @@ pub fn render_with(
     let r = spec.format.encode_wrapping(spec.r)?;
     let inputs = sgi::slice_inputs(spec.width, spec.height, r)?;
     machine.run(&p.program, &[&inputs[0], &inputs[1], &inputs[2]])?;
-    let grey = machine.read(Target::Texture(p.textures.noise))?.channel(0);
+    let grey = machine
+        .read(Target::Texture(p.textures.noise))?
+        .channel(0)?;
     let model = PaperModel::new(options.format, options.tables.clone(), options.weights);
     let w = spec.width as usize;
     let expected: Vec<f64> = (0..grey.len())
@@ -209,7 +194,7 @@ pub fn render_with(
     let stats = ProgramStats {
         passes: p.program.passes(),
         copies: p.program.copies(),
-        error: LsbError::measure(&grey, &expected),
+        error: LsbError::measure(&grey, &expected)?,
     };
     let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
     Ok((
@@ -278,72 +263,4 @@ fn sample(spec: &SliceSpec, eval: Eval) -> Slice {
         values,
         grey,
     }
-}
-
-/// Writes `path` by writing a temporary file beside it and renaming it into place,
-/// so a failure never leaves a half-written file at `path`.
-pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<()> {
-    let err = |message: String| Error::Write {
-        path: path.display().to_string(),
-        message,
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| err("the path has no file name".into()))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    if let Err(e) = write(&tmp) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e.to_string())
-    })
-}
-
-/// Writes 8-bit grey levels as a PNG, atomically.
-pub fn write_png(path: &Path, width: u32, height: u32, grey: &[u8]) -> Result<()> {
-    write_png_as(path, width, height, grey, image::ExtendedColorType::L8)
-}
-
-/// Writes 8-bit RGB texels as a PNG, atomically.
-pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
-    write_png_as(path, width, height, rgb, image::ExtendedColorType::Rgb8)
-}
-
-fn write_png_as(
-    path: &Path,
-    width: u32,
-    height: u32,
-    data: &[u8],
-    color: image::ExtendedColorType,
-) -> Result<()> {
-    let channels = usize::from(color.channel_count());
-    check_data_len("PNG data", data.len(), width, height, channels)?;
-    write_atomic(path, |tmp| {
-        image::save_buffer_with_format(tmp, data, width, height, color, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-    })
-}
-
-/// Writes f32 values as a one-channel (`Y`) EXR, atomically.
-pub fn write_exr(path: &Path, width: u32, height: u32, values: &[f32]) -> Result<()> {
-    use exr::prelude::*;
-    check_data_len("EXR data", values.len(), width, height, 1)?;
-    write_atomic(path, |tmp| {
-        let channel = AnyChannel::new("Y", FlatSamples::F32(values.to_vec()));
-        let layer = Layer::new(
-            (width as usize, height as usize),
-            LayerAttributes::named("slice"),
-            Encoding::FAST_LOSSLESS,
-            AnyChannels::sort(SmallVec::from_vec(vec![channel])),
-        );
-        Image::from_layer(layer)
-            .write()
-            .to_file(tmp)
-            .map_err(|e| e.to_string())
-    })
 }

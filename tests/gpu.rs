@@ -62,8 +62,19 @@ fn transfer_program(w: u32, h: u32, t: Transfer) -> Program {
 
 #[test]
 fn transfer_copy_and_readback_match_the_8bit_rule() {
-    let Some(ctx) = common::gpu() else { return };
-    println!("adapter: {} ({})", ctx.adapter_name(), ctx.backend());
+    for ctx in common::gpus() {
+        transfer_copy_and_readback(&ctx);
+    }
+}
+
+fn transfer_copy_and_readback(ctx: &Context) {
+    println!("adapter: {}", common::name(ctx));
+    // The rule below is llvmpipe's reads and stores, which both software adapters
+    // follow; an adapter with other rules is compared with its probed rules.
+    let probed = ctx.probe().unwrap().rules.unwrap();
+    let independent = probed.read == mpnoise::fb::Read::Reciprocal
+        && probed.store == mpnoise::fb::Store::HalfEven
+        && !probed.fused;
     // The parameters must put some inputs exactly on a rounding tie.
     let ties = params()
         .iter()
@@ -73,7 +84,7 @@ fn transfer_copy_and_readback_match_the_8bit_rule() {
         .filter(|v| (0.0..=1.0).contains(v) && (v * 255.0).fract() == 0.5)
         .count();
     assert!(ties > 10, "only {ties} ties");
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
+    let mut gpu = GpuMachine::new(ctx).unwrap();
     for (w, h) in [(1, 1), (37, 5), (256, 256), (1000, 3)] {
         let data = common::all_bytes(w, h);
         let image = Image::new(w, h, data.clone()).unwrap();
@@ -82,13 +93,20 @@ fn transfer_copy_and_readback_match_the_8bit_rule() {
             assert_eq!((p.passes(), p.copies()), (1, 1));
             gpu.run(&p, &[&image]).unwrap();
             // The input itself reads back unchanged (row alignment of the readback).
-            assert_eq!(gpu.read(Target::Texture(p.inputs()[0])).unwrap().rgba, data);
+            assert_eq!(
+                gpu.read(Target::Texture(p.inputs()[0])).unwrap().rgba(),
+                data
+            );
             let out = gpu.read(Target::Texture(p.find("saved").unwrap())).unwrap();
-            assert_eq!((out.width, out.height), (w, h));
+            assert_eq!((out.width(), out.height()), (w, h));
             let mut bad = Vec::new();
-            for (i, (&c, &o)) in data.iter().zip(&out.rgba).enumerate() {
+            for (i, (&c, &o)) in data.iter().zip(out.rgba()).enumerate() {
                 let ch = i % 4;
-                let e = expected(c, t.scale[ch], t.bias[ch]);
+                let e = if independent {
+                    expected(c, t.scale[ch], t.bias[ch])
+                } else {
+                    probed.transfer(c, t.scale[ch], t.bias[ch])
+                };
                 if e != o {
                     bad.push((c, ch, o, e));
                 }
@@ -109,7 +127,7 @@ fn soft_rule_is_the_same_rule() {
         for c in 0..=255u8 {
             for ch in 0..4 {
                 assert_eq!(
-                    mpnoise::fb::transfer(c, p.scale[ch], p.bias[ch]),
+                    mpnoise::fb::Rules::LAVAPIPE.transfer(c, p.scale[ch], p.bias[ch]),
                     expected(c, p.scale[ch], p.bias[ch])
                 );
             }
@@ -181,6 +199,32 @@ fn bad_input_is_a_typed_error_before_any_gpu_work() {
         GpuMachine::new(&ctx).unwrap().read(Target::Framebuffer),
         Err(Error::NotRun)
     ));
+    // A read of a texture the program does not declare, and a NaN transfer.
+    gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
+        .unwrap();
+    assert!(matches!(
+        gpu.read(Target::Texture(mpnoise::pass::TexId(7))),
+        Err(Error::UnknownTarget {
+            index: 7,
+            textures: 2
+        })
+    ));
+    let p = transfer_program(4, 4, Transfer::uniform(1.0, f32::INFINITY));
+    assert!(matches!(
+        gpu.run(&p, &[&small]),
+        Err(Error::NonFiniteTransfer {
+            op: 0,
+            what: "bias",
+            ..
+        })
+    ));
+    // An adapter that does not exist is named as such, with the ones that do.
+    match Context::named("no-such-adapter") {
+        Err(e @ Error::UnknownAdapter { .. }) => {
+            assert!(e.to_string().contains(ctx.adapter_name()), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
     // None of it broke the machine.
     gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
         .unwrap();
@@ -241,7 +285,7 @@ fn borrowed_device_works_too() {
         .unwrap();
     let out = gpu.read(Target::Texture(p.find("saved").unwrap())).unwrap();
     let want: Vec<u8> = data.iter().map(|&c| expected(c, 0.5, 0.0)).collect();
-    assert_eq!(out.rgba, want);
+    assert_eq!(out.rgba(), want);
     // The application's own device is still usable.
     let _ = own.device().create_buffer(&wgpu::BufferDescriptor {
         label: Some("mpnoise test app buffer"),
@@ -269,7 +313,7 @@ fn the_result_stays_on_the_gpu_for_the_application() {
     // The same bytes a readback gives.
     assert_eq!(
         ctx.read_texture(texture).unwrap(),
-        gpu.read(saved).unwrap().rgba
+        gpu.read(saved).unwrap().rgba()
     );
     assert!(gpu
         .texture(Target::Texture(mpnoise::pass::TexId(99)))
@@ -296,4 +340,39 @@ fn errors_outside_any_scope_are_returned_later_not_printed() {
     }
     // Reported once.
     ctx.scoped("the call after", || ()).unwrap();
+}
+
+#[test]
+fn the_probe_names_each_software_adapter() {
+    for ctx in common::gpus() {
+        let probe = ctx.probe().unwrap();
+        println!("{}", probe.summary());
+        for part in &probe.parts {
+            println!(
+                "  {} ({} values): {:?}",
+                part.name, part.cases, part.matched
+            );
+            assert!(part.cases > 0);
+        }
+        let rules = probe
+            .rules
+            .unwrap_or_else(|| panic!("{}: {:?}", common::name(&ctx), probe.differences));
+        // The fusion cases tell the two candidates apart: exactly one matched.
+        let fused = probe.parts.iter().find(|p| p.name == "fused").unwrap();
+        assert_eq!(fused.matched.len(), 1, "{fused:?}");
+        let name = ctx.adapter_name();
+        if name.contains("llvmpipe") {
+            assert_eq!(probe.known(), Some("lavapipe"), "{}", rules.describe());
+        } else if name.contains("softpipe") {
+            assert_eq!(probe.known(), Some("softpipe"), "{}", rules.describe());
+        }
+        // The soft twin has the probed rules, and the probe is made once per context.
+        assert_eq!(
+            *mpnoise::machine::SoftMachine::matching(&ctx)
+                .unwrap()
+                .rules(),
+            rules
+        );
+        assert_eq!(ctx.probe().unwrap(), probe);
+    }
 }

@@ -5,22 +5,7 @@ mod common;
 use mpnoise::gpu::GpuMachine;
 use mpnoise::machine::{Machine, SoftMachine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
-
-/// Every (source, destination) byte pair: texel (x, y) of a 256x256 image has source x
-/// and destination y in R; the other channels are permuted so channels cannot mix.
-fn pair_images() -> (Image, Image) {
-    let (mut s, mut d) = (Vec::new(), Vec::new());
-    for y in 0..256u32 {
-        for x in 0..256u32 {
-            s.extend([x, 255 - x, (x + 77) % 256, (x * 7) % 256].map(|v| v as u8));
-            d.extend([y, (y + 128) % 256, 255 - y, (y * 3) % 256].map(|v| v as u8));
-        }
-    }
-    (
-        Image::new(256, 256, s).unwrap(),
-        Image::new(256, 256, d).unwrap(),
-    )
-}
+use mpnoise::Error;
 
 fn compare(
     gpu: &mut GpuMachine,
@@ -40,9 +25,9 @@ fn compare(
     ) {
         let (g, s) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
         let bad: Vec<_> = g
-            .rgba
+            .rgba()
             .iter()
-            .zip(&s.rgba)
+            .zip(s.rgba())
             .enumerate()
             .filter(|(_, (a, b))| a != b)
             .map(|(i, (a, b))| {
@@ -66,10 +51,15 @@ fn compare(
 
 #[test]
 fn every_blend_on_every_byte_pair() {
-    let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let mut soft = SoftMachine::new();
-    let (s, d) = pair_images();
+    for ctx in common::gpus() {
+        every_blend(&ctx);
+    }
+}
+
+fn every_blend(ctx: &mpnoise::gpu::Context) {
+    let mut gpu = GpuMachine::new(ctx).unwrap();
+    let mut soft = common::twin(ctx);
+    let (s, d) = mpnoise::gpu::probe::byte_pairs();
     for blend in Blend::ALL {
         let mut p = Program::new(256, 256);
         let src = p.input("src");
@@ -84,7 +74,8 @@ fn every_blend_on_every_byte_pair() {
             mask: ColorMask::ALL,
         });
         p.push(Op::Save { dst: out });
-        compare(&mut gpu, &mut soft, &p, &[&s, &d], &format!("{blend:?}"));
+        let what = format!("{} {blend:?}", common::name(ctx));
+        compare(&mut gpu, &mut soft, &p, &[&s, &d], &what);
     }
 }
 
@@ -121,9 +112,14 @@ fn shuffled_table(seed: u32) -> Vec<u8> {
 
 #[test]
 fn transfers_maps_copypixels_masks_and_clears_at_odd_sizes() {
-    let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let mut soft = SoftMachine::with_threads(2);
+    for ctx in common::gpus() {
+        odd_sizes(&ctx);
+    }
+}
+
+fn odd_sizes(ctx: &mpnoise::gpu::Context) {
+    let mut gpu = GpuMachine::new(ctx).unwrap();
+    let mut soft = common::twin(ctx).threads(2);
     let map = PixelMap::new(
         &shuffled_table(1),
         &shuffled_table(2),
@@ -187,7 +183,7 @@ fn transfers_maps_copypixels_masks_and_clears_at_odd_sizes() {
                     &mut soft,
                     &p,
                     &[&img],
-                    &format!("{w}x{h} {t:?} map {with_map}"),
+                    &format!("{} {w}x{h} {t:?} map {with_map}", common::name(ctx)),
                 );
             }
         }
@@ -198,9 +194,14 @@ fn transfers_maps_copypixels_masks_and_clears_at_odd_sizes() {
 
 #[test]
 fn every_colour_mask() {
-    let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let mut soft = SoftMachine::new();
+    for ctx in common::gpus() {
+        colour_masks(&ctx);
+    }
+}
+
+fn colour_masks(ctx: &mpnoise::gpu::Context) {
+    let mut gpu = GpuMachine::new(ctx).unwrap();
+    let mut soft = common::twin(ctx);
     let img = all_bytes(64, 4);
     for bits in 0..16u8 {
         let mut p = Program::new(64, 4);
@@ -220,13 +221,13 @@ fn every_colour_mask() {
             &mut soft,
             &p,
             &[&img],
-            &format!("mask {bits:04b}"),
+            &format!("{} mask {bits:04b}", common::name(ctx)),
         );
         let out = soft.read(Target::Framebuffer).unwrap();
         for c in 0..4 {
             if !ColorMask(bits).writes(c) {
                 assert!(
-                    out.channel(c).iter().all(|&v| v == c as u8 + 1),
+                    out.channel(c).unwrap().iter().all(|&v| v == c as u8 + 1),
                     "mask {bits:04b} channel {c}"
                 );
             }
@@ -236,7 +237,6 @@ fn every_colour_mask() {
 
 #[test]
 fn soft_machine_bad_input_is_a_typed_error() {
-    use mpnoise::Error;
     let mut soft = SoftMachine::new();
     // Reading before a run.
     assert!(matches!(soft.read(Target::Framebuffer), Err(Error::NotRun)));
@@ -262,7 +262,9 @@ fn soft_machine_bad_input_is_a_typed_error() {
         mask: ColorMask::ALL,
     });
     match soft.run(&p, &[&Image::zeroed(4, 4)]) {
-        Err(e @ Error::NonFinite { .. }) => assert!(e.to_string().contains("PixelTransfer")),
+        Err(e @ Error::NonFiniteTransfer { op: 0, .. }) => {
+            assert!(e.to_string().contains("op 0"), "{e}")
+        }
         other => panic!("{other:?}"),
     }
     // An unknown lookup table and texture.
@@ -296,7 +298,189 @@ fn soft_machine_bad_input_is_a_typed_error() {
     });
     soft.run(&p, &[]).unwrap();
     assert_eq!(
-        soft.read(Target::Framebuffer).unwrap().channel(2),
+        soft.read(Target::Framebuffer).unwrap().channel(2).unwrap(),
         vec![7; 16]
     );
+}
+
+/// A 4x1 program that adds its input onto the framebuffer, without a clear first.
+fn accumulate() -> (Program, Image) {
+    let mut p = Program::new(4, 1);
+    let src = p.input("src");
+    let out = p.texture("out");
+    p.push(Op::Draw {
+        src,
+        transfer: Transfer::IDENTITY,
+        map: None,
+        blend: Blend::Add,
+        mask: ColorMask::ALL,
+    });
+    p.push(Op::Save { dst: out });
+    let l = [10u8, 20, 30, 40];
+    (p, Image::luminance(4, 1, &l).unwrap())
+}
+
+/// Some other program of the same size, leaving bytes in the framebuffer and in a
+/// texture that `accumulate` declares but never saves.
+fn other() -> Program {
+    let mut p = Program::new(4, 1);
+    let src = p.input("src");
+    let never = p.texture("never saved");
+    p.push(Op::Clear { color: [99; 4] });
+    p.push(Op::Save { dst: never });
+    p.push(Op::Draw {
+        src,
+        transfer: Transfer::IDENTITY,
+        map: None,
+        blend: Blend::Add,
+        mask: ColorMask::ALL,
+    });
+    p
+}
+
+#[test]
+fn every_run_starts_from_a_black_framebuffer() {
+    let (p, input) = accumulate();
+    let out = Target::Texture(p.find("out").unwrap());
+    let want = [10u8, 20, 30, 40];
+    let mut machines: Vec<(String, Box<dyn Machine>)> =
+        vec![("soft".into(), Box::new(SoftMachine::new()))];
+    for ctx in common::gpus() {
+        machines.push((common::name(&ctx), Box::new(GpuMachine::new(&ctx).unwrap())));
+    }
+    for (name, m) in &mut machines {
+        // Fresh, again after itself, and after another program.
+        for before in [None, Some(p.clone()), Some(other())] {
+            if let Some(b) = before {
+                m.run(&b, &[&input]).unwrap();
+            }
+            m.run(&p, &[&input]).unwrap();
+            assert_eq!(m.read(out).unwrap().channel(0).unwrap(), want, "{name}");
+            assert_eq!(
+                m.read(Target::Framebuffer).unwrap().channel(3).unwrap(),
+                [255; 4]
+            );
+        }
+        // A texture the program declares but never saves reads as black, even where
+        // the last program saved into it.
+        m.run(&other(), &[&input]).unwrap();
+        let mut r = Program::new(4, 1);
+        r.input("src");
+        let never = r.texture("never saved");
+        r.push(Op::Clear { color: [7; 4] });
+        m.run(&r, &[&input]).unwrap();
+        assert_eq!(
+            m.read(Target::Texture(never)).unwrap().rgba(),
+            [0; 16],
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn the_blend_rules_against_exact_arithmetic() {
+    use mpnoise::fb::{mul255_floor, mul255_llvmpipe, mul255_nearest};
+    let (mut low, mut nearest_wrong, mut floor_wrong) = (0, 0, 0);
+    for a in 0..=255u8 {
+        for b in 0..=255u8 {
+            let exact = f64::from(a) * f64::from(b) / 255.0;
+            // ab / 255 is never a tie: 2ab is even, 255 (2k + 1) odd.
+            assert_ne!(exact.fract(), 0.5);
+            nearest_wrong += usize::from(f64::from(mul255_nearest(a, b)) != exact.round());
+            floor_wrong += usize::from(f64::from(mul255_floor(a, b)) != exact.floor());
+            let l = f64::from(mul255_llvmpipe(a, b));
+            if l != exact.round() {
+                assert_eq!(l + 1.0, exact.round(), "{a} * {b}");
+                low += 1;
+            }
+        }
+    }
+    assert_eq!((nearest_wrong, floor_wrong), (0, 0));
+    // The README's claim: llvmpipe's formula is one below the nearest byte on 24 pairs.
+    assert_eq!(low, 24);
+    assert_eq!(mul255_llvmpipe(152, 229), 136);
+    assert_eq!(mul255_nearest(152, 229), 137);
+}
+
+#[test]
+fn images_and_rules_refuse_bad_input() {
+    assert!(matches!(
+        Image::new(2, 2, vec![0; 15]),
+        Err(Error::DataLength {
+            got: 15,
+            expected: 16,
+            ..
+        })
+    ));
+    let img = Image::new(2, 1, vec![1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+    assert_eq!(img.channel(3).unwrap(), [4, 8]);
+    assert!(matches!(img.channel(4), Err(Error::Channel { channel: 4 })));
+    assert!(matches!(
+        mpnoise::fb::Rules::named("nvidia"),
+        Err(Error::UnknownRules { .. })
+    ));
+    for (name, rules) in mpnoise::fb::Rules::known() {
+        assert_eq!(mpnoise::fb::Rules::named(name).unwrap(), rules);
+        assert_eq!(rules.known_name(), Some(name));
+        assert_eq!(rules.to_string(), name);
+    }
+    // An empty program and a read of a texture the program does not have.
+    let p = Program::new(0, 3);
+    assert!(matches!(
+        SoftMachine::new().run(&p, &[]),
+        Err(Error::EmptySize {
+            width: 0,
+            height: 3
+        })
+    ));
+    let mut soft = SoftMachine::new();
+    let mut p = Program::new(2, 1);
+    p.push(Op::Clear { color: [0; 4] });
+    soft.run(&p, &[]).unwrap();
+    assert!(matches!(
+        soft.read(Target::Texture(mpnoise::pass::TexId(5))),
+        Err(Error::UnknownTarget {
+            index: 5,
+            textures: 0
+        })
+    ));
+    // Measuring an error over sequences of different lengths.
+    assert!(matches!(
+        mpnoise::accuracy::LsbError::measure(&[1, 2, 3], &[0.0, 0.5]),
+        Err(Error::LengthMismatch { a: 3, b: 2, .. })
+    ));
+}
+
+#[test]
+fn store_rules_at_ties_and_just_above() {
+    use mpnoise::fb::{Rules, Store};
+    let even = Rules::EXACT;
+    let up = Rules::HALF_UP;
+    let fp16 = Rules {
+        store: Store::Fp16TowardZero,
+        ..Rules::EXACT
+    };
+    // 0.5 * 255 = 127.5 exactly: even rounds to 128, half-up to 128; 1.5 to 2 and 2.
+    assert_eq!((even.store(0.5), up.store(0.5)), (128, 128));
+    let v = 2.5f32 / 255.0;
+    assert_eq!(v * 255.0, 2.5);
+    assert_eq!((even.store(v), up.store(v)), (2, 3));
+    // 0.05 LSB above a tie: f32 always rounds up; fp16 toward zero falls below the
+    // tie for most (not at 127.5, which fp16 holds exactly, a tie again).
+    let mut fell = 0;
+    for k in 0..255u16 {
+        let above = ((f64::from(k) + 0.55) / 255.0) as f32;
+        assert_eq!(u16::from(even.store(above)), k + 1);
+        let f = u16::from(fp16.store(above));
+        assert!(f == k || f == k + 1, "{k}");
+        fell += usize::from(f == k);
+    }
+    println!("{fell} of 255 fell below the tie");
+    assert!(fell > 50, "{fell}");
+    // Exact byte values store as themselves under every rule.
+    for c in 0..=255u8 {
+        for r in [even, up, fp16, Rules::LAVAPIPE] {
+            assert_eq!(r.store(r.read(c)), c);
+        }
+    }
 }

@@ -94,10 +94,78 @@ fn validation_names_the_problem() {
     let e = q.validate().unwrap_err();
     assert!(matches!(e, Error::UnsavedTexture { op: 0, .. }), "{e}");
     assert!(e.to_string().contains("unsaved"));
-    assert!(matches!(
-        Program::new(0, 3).validate(),
-        Err(Error::InvalidSize { .. })
-    ));
+    let e = Program::new(0, 3).validate().unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::EmptySize {
+                width: 0,
+                height: 3
+            }
+        ),
+        "{e}"
+    );
+    assert!(!e.to_string().contains(&u32::MAX.to_string()), "{e}");
+}
+
+#[test]
+fn lowering_gives_every_op_one_per_texel_meaning() {
+    use mpnoise::pass::{lower, Shade, Source, Step};
+    let mut p = Program::new(4, 4);
+    let src = p.input("src");
+    let saved = p.texture("saved");
+    let never = p.texture("never saved");
+    let m = p.map(mpnoise::pass::PixelMap::luminance(&[7; 256]).unwrap());
+    let half = Transfer::uniform(0.5, 0.0);
+    p.push(Op::plain(src));
+    p.push(Op::CopyPixels {
+        transfer: half,
+        map: Some(m),
+    });
+    p.push(Op::Draw {
+        src,
+        transfer: half,
+        map: None,
+        blend: Blend::Modulate,
+        mask: ColorMask::R,
+    });
+    p.push(Op::Save { dst: saved });
+    let l = lower(&p);
+    // A clear to black first (the program does not begin with one), then one draw or
+    // save per op.
+    assert_eq!(l.steps.len(), 5);
+    assert_eq!(l.steps[0], Step::Clear([0; 4]));
+    let Step::Draw(d) = l.steps[1] else {
+        panic!("{:?}", l.steps[1])
+    };
+    assert_eq!((d.src, d.shade), (Source::Texture(src), Shade::Copy));
+    let Step::Draw(d) = l.steps[2] else {
+        panic!("{:?}", l.steps[2])
+    };
+    assert_eq!(d.src, Source::Framebuffer);
+    assert_eq!(
+        d.shade,
+        Shade::Lookup {
+            transfer: half,
+            map: m
+        }
+    );
+    assert_eq!((d.blend, d.mask), (Blend::Replace, ColorMask::ALL));
+    let Step::Draw(d) = l.steps[3] else {
+        panic!("{:?}", l.steps[3])
+    };
+    assert_eq!(
+        (d.shade, d.blend, d.mask),
+        (Shade::Transfer(half), Blend::Modulate, ColorMask::R)
+    );
+    assert_eq!(l.steps[4], Step::Save(saved));
+    assert_eq!(l.unsaved, [never]);
+    // A program that begins with a clear gets no second one.
+    let mut q = Program::new(1, 1);
+    q.push(Op::Clear {
+        color: [1, 2, 3, 4],
+    });
+    assert_eq!(lower(&q).steps, [Step::Clear([1, 2, 3, 4])]);
 }
 
 #[test]

@@ -68,7 +68,7 @@ fn marks_show_what_they_name() {
             &refs,
         )
         .unwrap();
-        let fb = soft.read(Target::Framebuffer).unwrap().channel(0);
+        let fb = soft.read(Target::Framebuffer).unwrap().channel(0).unwrap();
         for (i, &v) in fb.iter().enumerate() {
             let (lattice, _) = model.corner(k, [(i % w as usize) as u8, (i / w as usize) as u8, 8]);
             assert_eq!(
@@ -82,7 +82,7 @@ fn marks_show_what_they_name() {
         let random = fb;
         let at = p.mark(&format!("corner{k}/weighted_st")).unwrap();
         soft.run(&p.program.prefix(at), &refs).unwrap();
-        let fb = soft.read(Target::Framebuffer).unwrap().channel(0);
+        let fb = soft.read(Target::Framebuffer).unwrap().channel(0).unwrap();
         for (i, (&v, &r)) in fb.iter().zip(&random).enumerate() {
             if i.is_multiple_of(16) && (i / w as usize).is_multiple_of(16) {
                 assert_eq!(v, if k & 3 == 0 { r } else { 0 }, "corner {k} texel {i}");
@@ -91,15 +91,51 @@ fn marks_show_what_they_name() {
     }
 }
 
+/// Every texture and the framebuffer of `p`, on the GPU and on the soft twin.
+fn assert_same_bytes(
+    gpu: &mut dyn Machine,
+    soft: &mut SoftMachine,
+    p: &SgiProgram,
+    inputs: &[Image; 3],
+    what: &str,
+) {
+    run(gpu, p, inputs);
+    run(soft, p, inputs);
+    for (i, t) in p.program.textures().iter().enumerate() {
+        let id = mpnoise::pass::TexId(i as u16);
+        let (g, s) = (
+            gpu.read(Target::Texture(id)).unwrap(),
+            soft.read(Target::Texture(id)).unwrap(),
+        );
+        let diff = g
+            .rgba()
+            .iter()
+            .zip(s.rgba())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(diff, 0, "{what}: {} differs in {diff} bytes", t.name);
+    }
+    assert_eq!(
+        gpu.read(Target::Framebuffer).unwrap(),
+        soft.read(Target::Framebuffer).unwrap(),
+        "{what}: framebuffer"
+    );
+}
+
 #[test]
 fn gpu_equals_soft_byte_for_byte() {
-    let Some(ctx) = common::gpu() else { return };
-    let mut merged = GpuMachine::new(&ctx).unwrap();
+    for ctx in common::gpus() {
+        gpu_equals_soft(&ctx);
+    }
+}
+
+fn gpu_equals_soft(ctx: &mpnoise::gpu::Context) {
+    let mut merged = GpuMachine::new(ctx).unwrap();
     let literal = GpuOptions {
         grouping: PassGrouping::OnePerOp,
     };
-    let mut one_per_op = GpuMachine::with_options(&ctx, literal).unwrap();
-    let mut soft = SoftMachine::new();
+    let mut one_per_op = GpuMachine::with_options(ctx, literal).unwrap();
+    let mut soft = common::twin(ctx);
     let cases = [
         (
             4,
@@ -116,9 +152,7 @@ fn gpu_equals_soft_byte_for_byte() {
         (5, WeightScale::Fracshift, ShiftRounding::Paper, 300, 7, 31),
     ];
     for (n, (bf, weights, rounding, w, h, r)) in cases.into_iter().enumerate() {
-        let mut o = options(bf, weights, rounding);
-        o.fold_transfers = n % 2 == 1;
-        o.share_lookups = n % 4 >= 2;
+        let o = options(bf, weights, rounding);
         let p = sgi::program(w, h, &o).unwrap();
         let inputs = sgi::slice_inputs(w, h, r).unwrap();
         // Both pass groupings, alternating, against the soft machine.
@@ -127,35 +161,69 @@ fn gpu_equals_soft_byte_for_byte() {
         } else {
             &mut merged
         };
-        run(gpu, &p, &inputs);
-        run(&mut soft, &p, &inputs);
-        for (i, t) in p.program.textures().iter().enumerate() {
-            let id = mpnoise::pass::TexId(i as u16);
-            let (g, s) = (
-                gpu.read(Target::Texture(id)).unwrap(),
-                soft.read(Target::Texture(id)).unwrap(),
-            );
-            let diff = g.rgba.iter().zip(&s.rgba).filter(|(a, b)| a != b).count();
-            assert_eq!(
-                diff, 0,
-                "b_f {bf} {weights:?} {rounding:?} {w}x{h} r {r}: {} differs in {diff} bytes",
-                t.name
-            );
-        }
-        assert_eq!(
-            gpu.read(Target::Framebuffer).unwrap(),
-            soft.read(Target::Framebuffer).unwrap()
+        let what = format!(
+            "{} b_f {bf} {weights:?} {rounding:?} {w}x{h} r {r}",
+            common::name(ctx)
         );
+        assert_same_bytes(gpu, &mut soft, &p, &inputs, &what);
     }
-    // Merging draws into render passes leaves 80 wgpu render passes of the 131.
+    // The folded and shared variants at every split, with the paper's bias too.
+    for f in FixedPoint::all() {
+        for (fold, share) in [(true, false), (false, true), (true, true)] {
+            let rounding = if f.frac_bits() % 2 == 0 {
+                ShiftRounding::Margin
+            } else {
+                ShiftRounding::Paper
+            };
+            let mut o = options(f.frac_bits(), WeightScale::Fracshift, rounding);
+            o.fold_transfers = fold;
+            o.share_lookups = share;
+            let (w, h) = (64, 16);
+            let p = sgi::program(w, h, &o).unwrap();
+            let r = (37 * f.frac_bits() + 5) as u8;
+            let inputs = sgi::slice_inputs(w, h, r).unwrap();
+            let what = format!(
+                "{} b_f {} fold {fold} share {share} r {r}",
+                common::name(ctx),
+                f.frac_bits()
+            );
+            assert_same_bytes(&mut merged, &mut soft, &p, &inputs, &what);
+        }
+    }
+    // Merging draws into render passes leaves 80 wgpu render passes of the 131, where
+    // the adapter's rules allow it (softpipe's do not: a pass per draw there).
     let p = sgi::program(16, 16, &SgiOptions::default()).unwrap();
     let inputs = sgi::slice_inputs(16, 16, 3).unwrap();
     run(&mut merged, &p, &inputs);
     run(&mut one_per_op, &p, &inputs);
     assert_eq!(one_per_op.render_passes(), 131);
-    assert_eq!(merged.render_passes(), 80);
+    let rules = ctx.probe().unwrap().rules.unwrap();
+    let want = if rules.merge_draws { 80 } else { 131 };
+    assert_eq!(merged.render_passes(), want);
     let noise = Target::Texture(p.textures.noise);
     assert_eq!(merged.read(noise).unwrap(), one_per_op.read(noise).unwrap());
+}
+
+#[test]
+fn the_per_texel_path_gives_the_tables_bytes() {
+    // Every rule set, every split: the soft machine evaluating each draw texel by
+    // texel (the path draws over two textures will take) equals its table path.
+    for (name, rules) in mpnoise::fb::Rules::known() {
+        for f in FixedPoint::all() {
+            let o = options(f.frac_bits(), WeightScale::Fracshift, ShiftRounding::Paper);
+            let p = sgi::program(48, 5, &o).unwrap();
+            let inputs = sgi::slice_inputs(48, 5, 200).unwrap();
+            let mut tables = SoftMachine::with_rules(rules);
+            let mut texels = SoftMachine::with_rules(rules).per_texel(true);
+            assert_same_bytes(
+                &mut texels,
+                &mut tables,
+                &p,
+                &inputs,
+                &format!("{name} b_f {}", f.frac_bits()),
+            );
+        }
+    }
 }
 
 #[test]
@@ -265,11 +333,13 @@ fn integer_parts_are_exact_for_every_input_and_split() {
             let int = soft
                 .read(Target::Texture(p.textures.int[a]))
                 .unwrap()
-                .channel(0);
+                .channel(0)
+                .unwrap();
             let weight = soft
                 .read(Target::Texture(p.textures.weight[a]))
                 .unwrap()
-                .channel(0);
+                .channel(0)
+                .unwrap();
             for c in 0..=255u8 {
                 assert_eq!(
                     int[c as usize],
@@ -307,7 +377,8 @@ fn the_papers_rounding_recipe_and_what_it_breaks() {
         let int = soft
             .read(Target::Texture(p.textures.int[0]))
             .unwrap()
-            .channel(0);
+            .channel(0)
+            .unwrap();
         let wrong: Vec<u8> = (0..=255u8)
             .filter(|&c| int[c as usize] != f.int_part(c))
             .collect();
@@ -342,7 +413,8 @@ fn the_papers_rounding_recipe_and_what_it_breaks() {
                 noise.extend(
                     soft.read(Target::Texture(p.textures.noise))
                         .unwrap()
-                        .channel(0),
+                        .channel(0)
+                        .unwrap(),
                 );
             }
             out.push(noise);
@@ -371,8 +443,9 @@ fn error_against_the_model_at_bf4_for_every_r() {
         let noise = soft
             .read(Target::Texture(p.textures.noise))
             .unwrap()
-            .channel(0);
-        let e = LsbError::measure(&noise, &model_slice(&o, w, h, r));
+            .channel(0)
+            .unwrap();
+        let e = LsbError::measure(&noise, &model_slice(&o, w, h, r)).unwrap();
         // RMS within 1 LSB at every r.
         assert!(e.rms <= 1.0, "r code {r}: rms {}", e.rms);
         if e.max > 4.0 {
@@ -422,7 +495,8 @@ fn coordinates_wrap_at_256_codes() {
     let noise = soft
         .read(Target::Texture(p.textures.noise))
         .unwrap()
-        .channel(0);
+        .channel(0)
+        .unwrap();
     for y in 0..h as usize {
         for x in 0..(w as usize - 256) {
             assert_eq!(
@@ -440,7 +514,7 @@ fn coordinates_wrap_at_256_codes() {
             model.eval(glam::DVec3::new(s, t, 2.5)).unwrap()
         })
         .collect();
-    let e = LsbError::measure(&noise, &expected);
+    let e = LsbError::measure(&noise, &expected).unwrap();
     assert!(e.max <= 4.0 && e.rms <= 1.0, "{e:?}");
 }
 
@@ -481,7 +555,8 @@ fn the_error_is_the_algorithms_not_the_drivers() {
         let noise = soft
             .read(Target::Texture(p.textures.noise))
             .unwrap()
-            .channel(0);
+            .channel(0)
+            .unwrap();
         for (i, &b) in noise.iter().enumerate() {
             let codes = [(i % w as usize) as u8, (i / w as usize) as u8, r];
             assert_eq!(

@@ -22,6 +22,10 @@ fn tool() -> PathBuf {
     bin
 }
 
+fn gpu_required() -> bool {
+    std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1")
+}
+
 fn fresh_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mpnoise-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -154,15 +158,23 @@ fn field(line: &str, name: &str) -> f64 {
 fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
     let mut pngs = Vec::new();
     for backend in ["soft", "gpu"] {
-        if backend == "gpu" && std::env::var("MPNOISE_REQUIRE_GPU").as_deref() != Ok("1") {
+        if backend == "gpu" && !gpu_required() {
             continue;
         }
         let dir = fresh_dir(&format!("sgi-{backend}"));
+        // The soft machine with the rules probed on the default adapter: its twin.
+        let rules = if backend == "soft" && pngs.is_empty() && gpu_required() {
+            "probed"
+        } else {
+            "exact"
+        };
         let (code, stdout, stderr) = run(&[
             "--method",
             "sgi",
             "--backend",
             backend,
+            "--rules",
+            rules,
             "--size",
             "96",
             "--r",
@@ -176,6 +188,7 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
             line.contains(&format!("\"backend\":\"{backend}\"")),
             "{line}"
         );
+        assert!(line.contains("\"rules\":\""), "{line}");
         assert_eq!(field(line, "passes"), 131.0);
         assert_eq!(field(line, "copies"), 39.0);
         let (rms, max) = (field(line, "rms_lsb"), field(line, "max_lsb"));
@@ -261,6 +274,14 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--bogus".into()],
         vec!["--backend".into(), "cuda".into(), "--out".into(), d.clone()],
         vec!["--variant".into(), "fast".into(), "--out".into(), d.clone()],
+        vec!["--rules".into(), "fast".into(), "--out".into(), d.clone()],
+        vec!["--r".into(), "1e300".into(), "--out".into(), d.clone()],
+        vec![
+            "--adapter".into(),
+            "no-such-adapter".into(),
+            "--out".into(),
+            d.clone(),
+        ],
         vec!["--out".into(), unwritable.to_str().unwrap().into()],
     ];
     for args in cases {
@@ -283,14 +304,14 @@ fn a_failed_write_leaves_no_file() {
     let dir = fresh_dir("atomic");
     std::fs::create_dir_all(&dir).unwrap();
     let target = dir.join("x.png");
-    let e = slice::write_atomic(&target, |tmp| {
+    let e = mpnoise::io::write_atomic(&target, |tmp| {
         std::fs::write(tmp, b"half").unwrap();
         Err("disk full".into())
     });
     assert!(matches!(e, Err(mpnoise::Error::Write { .. })));
     assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
     // A wrong data length is refused before anything is written.
-    assert!(slice::write_png(&target, 4, 4, &[0; 15]).is_err());
+    assert!(mpnoise::io::write_png(&target, 4, 4, &[0; 15]).is_err());
     assert!(files_in(&dir).is_empty());
     std::fs::remove_dir_all(dir).unwrap();
 }
@@ -335,8 +356,10 @@ fn slice_spec_validation() {
     s.width = 2;
     s.r = f64::INFINITY;
     assert!(slice::render(&s).is_err());
-    assert!("nope".parse::<Method>().is_err());
-    for m in Method::ALL {
-        assert_eq!(m.name().parse::<Method>().unwrap(), m);
-    }
+    // An r too large for its code to be known exactly is refused, not wrapped to some code.
+    s.r = 1e300;
+    assert!(matches!(
+        slice::render(&s),
+        Err(mpnoise::Error::CoordinateTooLarge { .. })
+    ));
 }

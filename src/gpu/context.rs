@@ -1,5 +1,6 @@
 //! The device the crate draws with: its own headless one, or an application's.
 
+use super::probe::Probe;
 use crate::error::check_data_len;
 use crate::{Error, Result};
 use std::future::Future;
@@ -27,6 +28,8 @@ pub struct Context {
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
     uncaptured: Option<Arc<Mutex<Vec<String>>>>,
+    /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured.
+    probe: Arc<Mutex<Option<Probe>>>,
 }
 
 /// How an adapter ranks as a choice: real GPUs first, then software rasterizers.
@@ -40,33 +43,123 @@ fn rank(device_type: wgpu::DeviceType) -> u8 {
     }
 }
 
+/// The backends the crate searches for a headless device: the primary ones (Vulkan,
+/// Metal, D3D12) and OpenGL (where Mesa's softpipe and llvmpipe also run).
+pub const BACKENDS: wgpu::Backends = wgpu::Backends::PRIMARY.union(wgpu::Backends::GL);
+
+/// The environment variable that picks an adapter by a part of its name.
+pub const ADAPTER_VAR: &str = "MPNOISE_ADAPTER";
+
+fn instance() -> (wgpu::Instance, wgpu::Backends) {
+    let mut desc = wgpu::InstanceDescriptor {
+        backends: BACKENDS,
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    }
+    .with_env();
+    // The crate draws no indirect calls; validating them needs compute shaders, which
+    // OpenGL 3.3 adapters such as softpipe lack (the device would be lost at creation).
+    desc.flags
+        .remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
+    let backends = desc.backends;
+    (wgpu::Instance::new(desc), backends)
+}
+
+/// `backend: name` of an adapter, as errors and listings show it.
+fn label(info: &wgpu::AdapterInfo) -> String {
+    format!("{}: {}", info.backend, info.name)
+}
+
+/// The adapters there are, best first: real GPUs, then software rasterizers; the
+/// primary backends before OpenGL.
+fn adapters() -> (Vec<wgpu::Adapter>, wgpu::Backends) {
+    let (instance, backends) = instance();
+    let mut adapters = block_on(instance.enumerate_adapters(backends));
+    adapters.sort_by_key(|a| {
+        let info = a.get_info();
+        (rank(info.device_type), info.backend == wgpu::Backend::Gl)
+    });
+    (adapters, backends)
+}
+
+/// The adapters whose `backend: name` contains `wanted` (case-insensitive).
+fn matching(adapters: Vec<wgpu::Adapter>, wanted: &str) -> Vec<wgpu::Adapter> {
+    let wanted = wanted.to_lowercase();
+    adapters
+        .into_iter()
+        .filter(|a| label(&a.get_info()).to_lowercase().contains(&wanted))
+        .collect()
+}
+
+/// The adapter that `MPNOISE_ADAPTER` names, if it is set and not empty.
+fn wanted_adapter() -> Option<String> {
+    std::env::var(ADAPTER_VAR).ok().filter(|v| !v.is_empty())
+}
+
 impl Context {
-    /// A headless device on the best adapter there is: a discrete or integrated GPU
-    /// when one exists, else a software one such as Mesa's lavapipe.
+    /// A headless device on the adapter `MPNOISE_ADAPTER` names (a part of its name,
+    /// e.g. `llvmpipe`, `softpipe` or `gl:`), else on the best adapter there is: a
+    /// discrete or integrated GPU when one exists, else a software one such as Mesa's
+    /// lavapipe.
     ///
     /// `WGPU_BACKEND` (e.g. `vulkan`) limits the backends searched.
     pub fn new_headless() -> Result<Self> {
-        let desc = wgpu::InstanceDescriptor {
-            backends: wgpu::Backends::PRIMARY,
-            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        match wanted_adapter() {
+            Some(name) => Self::named(&name),
+            None => {
+                let (adapters, backends) = adapters();
+                let adapter = adapters
+                    .into_iter()
+                    .next()
+                    .ok_or_else(|| Error::NoAdapter(format!("searched backends {backends:?}")))?;
+                Self::on(adapter)
+            }
         }
-        .with_env();
-        let backends = desc.backends;
-        let instance = wgpu::Instance::new(desc);
-        let mut adapters = block_on(instance.enumerate_adapters(backends));
-        adapters.sort_by_key(|a| rank(a.get_info().device_type));
-        let adapter = adapters
-            .into_iter()
-            .next()
-            .ok_or_else(|| Error::NoAdapter(format!("searched backends {backends:?}")))?;
+    }
+
+    /// A headless device on the first adapter whose `backend: name` contains `name`
+    /// (case-insensitive); [`Error::UnknownAdapter`] lists the adapters otherwise.
+    pub fn named(name: &str) -> Result<Self> {
+        let (all, _) = adapters();
+        let names: Vec<String> = all.iter().map(|a| label(&a.get_info())).collect();
+        let adapter =
+            matching(all, name)
+                .into_iter()
+                .next()
+                .ok_or_else(|| Error::UnknownAdapter {
+                    wanted: name.to_owned(),
+                    available: if names.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        names.join(", ")
+                    },
+                })?;
+        Self::on(adapter)
+    }
+
+    /// A headless device on every adapter there is (only those `MPNOISE_ADAPTER`
+    /// names, if it is set), best first: what the tests run on. An adapter that
+    /// refuses a device is an error.
+    pub fn all_headless() -> Result<Vec<Self>> {
+        let (all, _) = adapters();
+        let chosen = match wanted_adapter() {
+            Some(name) => matching(all, &name),
+            None => all,
+        };
+        chosen.into_iter().map(Self::on).collect()
+    }
+
+    fn on(adapter: wgpu::Adapter) -> Result<Self> {
         let info = adapter.get_info();
-        let limits = wgpu::Limits::default().using_resolution(adapter.limits());
+        let supported = adapter.limits();
+        let limits = wgpu::Limits::downlevel_webgl2_defaults()
+            .using_resolution(supported.clone())
+            .using_alignment(supported);
         let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mpnoise device"),
             required_limits: limits,
             ..Default::default()
         }))
-        .map_err(|e| Error::RequestDevice(e.to_string()))?;
+        .map_err(|e| Error::RequestDevice(format!("{}: {e}", label(&info))))?;
         let sink = Arc::new(Mutex::new(Vec::new()));
         let errors = sink.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -87,6 +180,7 @@ impl Context {
             backend: info.backend.to_string(),
             device_type: Some(info.device_type),
             uncaptured: Some(sink),
+            probe: Arc::default(),
         })
     }
 
@@ -100,6 +194,7 @@ impl Context {
             backend: "external".to_owned(),
             device_type: None,
             uncaptured: None,
+            probe: Arc::default(),
         }
     }
 
@@ -182,28 +277,38 @@ impl Context {
         })
     }
 
-    /// Records the explicit framebuffer-to-texture copy of a `savetex`: the whole of
-    /// `src` into `dst`, which must be the same size.
-    pub fn encode_copy(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        src: &wgpu::Texture,
-        dst: &wgpu::Texture,
-    ) -> Result<()> {
-        same_size(src, dst)?;
-        encoder.copy_texture_to_texture(
-            src.as_image_copy(),
-            dst.as_image_copy(),
-            extent(src.width(), src.height()),
-        );
-        Ok(())
+    /// Waits until all submitted work has finished.
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| Error::Wait(e.to_string()))
     }
 
-    /// Reads a texture back: `4 * width * height` bytes, rows top to bottom, with
-    /// the 256-byte row alignment of the copy removed.
+    /// The rules of this adapter, measured by [`Rules::probe`](crate::fb::Rules::probe)
+    /// on the first call and kept.
+    pub fn probe(&self) -> Result<Probe> {
+        let mut cached = self
+            .probe
+            .lock()
+            .map_err(|_| Error::Wait("a probe panicked".into()))?;
+        if let Some(p) = cached.as_ref() {
+            return Ok(p.clone());
+        }
+        let p = crate::fb::Rules::probe(self)?;
+        *cached = Some(p.clone());
+        Ok(p)
+    }
+
+    /// Reads a texture back: its texels (4 bytes each for [`FORMAT`]), rows top to
+    /// bottom, with the 256-byte row alignment of the copy removed.
     pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<Vec<u8>> {
         let (width, height) = (texture.width(), texture.height());
-        let row = width * TEXEL_BYTES;
+        let texel = texture
+            .format()
+            .block_copy_size(None)
+            .unwrap_or(TEXEL_BYTES);
+        let row = width * texel;
         let padded =
             row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = self.scoped("readback", || {
@@ -239,9 +344,7 @@ impl Context {
             // The receiver lives until the poll below returns; a send error cannot occur.
             let _ = tx.send(r);
         });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Readback(e.to_string()))?;
+        self.wait()?;
         rx.recv()
             .map_err(|e| Error::Readback(e.to_string()))?
             .map_err(|e| Error::Readback(e.to_string()))?;
@@ -305,19 +408,6 @@ fn gpu_error(during: &'static str, e: wgpu::Error) -> Error {
         during,
         message: e.to_string(),
     }
-}
-
-/// An error unless two textures have one size.
-pub fn same_size(a: &wgpu::Texture, b: &wgpu::Texture) -> Result<()> {
-    if (a.width(), a.height()) != (b.width(), b.height()) {
-        return Err(Error::SizeMismatch {
-            a_width: a.width(),
-            a_height: a.height(),
-            b_width: b.width(),
-            b_height: b.height(),
-        });
-    }
-    Ok(())
 }
 
 /// A 2D extent of one layer.

@@ -1,4 +1,5 @@
-//! [`GpuMachine`]: runs a [`Program`] with wgpu, one render pass per op.
+//! [`GpuMachine`]: runs a [`Program`] with wgpu, one draw per op of its
+//! [lowered](crate::pass::lower) form.
 //!
 //! - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`) and per
 //!   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
@@ -14,20 +15,12 @@
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
+use super::shaders::{DrawParams, LookupParams};
 use crate::machine::{check_run, Machine, Target};
-use crate::pass::{Blend, ColorMask, Image, Op, Program, Transfer};
+use crate::pass::{lower, Blend, ColorMask, Image, Program, Shade, Source, Step as LoweredStep};
 use crate::{Error, Result};
-use bytemuck::{Pod, Zeroable};
 use std::collections::HashMap;
-
-/// The uniforms of a draw. Keep in sync with `DrawParams` in `shaders/common.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-struct DrawParams {
-    transfer: Transfer,
-    map_row: u32,
-    _pad: [u32; 3],
-}
+use std::mem::size_of;
 
 /// Which shader an op runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -85,16 +78,27 @@ enum Step {
         fb: usize,
         dst: usize,
     },
+    /// The framebuffer copied into the other one, before a draw that reads the
+    /// framebuffer and blends onto it.
+    Copy {
+        from: usize,
+    },
 }
 
 /// How the GPU machine groups a program's draws into wgpu render passes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum PassGrouping {
+    /// [`PassGrouping::Merged`] where the adapter's probed rules allow it
+    /// ([`Rules::merge_draws`](crate::fb::Rules::merge_draws)), else
+    /// [`PassGrouping::OnePerOp`]: the fastest grouping that keeps an 8-bit
+    /// framebuffer between draws.
+    #[default]
+    Auto,
     /// Consecutive draws into the same framebuffer share one wgpu render pass (a clear
     /// starts one). Each op is still its own draw with its own fixed-function state,
-    /// blended in order, so the bytes are the same; lavapipe spends about 0.14 ms per
-    /// render pass at 256x256 even when it draws nothing.
-    #[default]
+    /// blended in order, so the bytes are the same on adapters that store every draw
+    /// to the 8-bit target; lavapipe spends about 0.14 ms per render pass at 256x256
+    /// even when it draws nothing.
     Merged,
     /// Every op its own wgpu render pass, the most literal reading of the paper.
     OnePerOp,
@@ -119,7 +123,6 @@ struct Compiled {
     final_fb: usize,
     // Kept alive for the bind groups.
     _params: wgpu::Buffer,
-    _maps: wgpu::Texture,
 }
 
 /// Runs pass programs on a wgpu device.
@@ -166,7 +169,12 @@ impl GpuMachine {
             let params = wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Uniform,
                 has_dynamic_offset: true,
-                min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<DrawParams>() as u64),
+                min_binding_size: wgpu::BufferSize::new(size_of::<DrawParams>() as u64),
+            };
+            let lookup_params = wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: true,
+                min_binding_size: wgpu::BufferSize::new(size_of::<LookupParams>() as u64),
             };
             let transfer = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("mpnoise transfer bind group layout"),
@@ -176,8 +184,7 @@ impl GpuMachine {
                 label: Some("mpnoise lookup bind group layout"),
                 entries: &[
                     layout_entry(0, texture_binding()),
-                    layout_entry(1, params),
-                    layout_entry(2, texture_binding()),
+                    layout_entry(1, lookup_params),
                 ],
             });
             let pipeline_layout = |label, layout: &wgpu::BindGroupLayout| {
@@ -302,35 +309,6 @@ impl GpuMachine {
             .iter()
             .map(|t| ctx.create_texture(&format!("mpnoise texture {}", t.name), w, h))
             .collect::<Result<Vec<_>>>()?;
-        // The lookup tables: one 256-wide row per PixelMap (a 1x1 black one if none).
-        let rows = program.maps().len().max(1) as u32;
-        let maps = ctx.scoped("lookup tables", || {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("mpnoise lookup tables"),
-                size: extent(256, rows),
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: FORMAT,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            })
-        })?;
-        let mut table_bytes = vec![0u8; 256 * 4 * rows as usize];
-        for (i, m) in program.maps().iter().enumerate() {
-            table_bytes[i * 1024..(i + 1) * 1024].copy_from_slice(&m.texels());
-        }
-        ctx.queue().write_texture(
-            maps.as_image_copy(),
-            &table_bytes,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(1024),
-                rows_per_image: Some(rows),
-            },
-            extent(256, rows),
-        );
-
         let view = |t: &wgpu::Texture, label: &str| {
             t.create_view(&wgpu::TextureViewDescriptor {
                 label: Some(label),
@@ -346,18 +324,38 @@ impl GpuMachine {
             .zip(program.textures())
             .map(|(t, info)| view(t, &format!("mpnoise texture {} view", info.name)))
             .collect();
-        let maps_view = view(&maps, "mpnoise lookup tables view");
 
-        // Every draw's parameters in one uniform buffer, at aligned offsets.
-        let align = device.limits().min_uniform_buffer_offset_alignment as usize;
-        let stride = std::mem::size_of::<DrawParams>().div_ceil(align) * align;
-        let draws = program
-            .ops()
-            .iter()
-            .filter(|o| matches!(o, Op::Draw { .. } | Op::CopyPixels { .. }))
-            .count()
-            .max(1);
-        let mut params = vec![0u8; draws * stride];
+        // Every draw's parameters in one uniform buffer, at aligned offsets: a lookup's
+        // carry its table.
+        let merge = match self.options.grouping {
+            PassGrouping::Merged => true,
+            PassGrouping::OnePerOp => false,
+            PassGrouping::Auto => ctx.probe()?.rules.is_none_or(|r| r.merge_draws),
+        };
+        let lowered = lower(program);
+        let align = u64::from(device.limits().min_uniform_buffer_offset_alignment);
+        let mut params: Vec<u8> = Vec::new();
+        let mut push_params = |bytes: &[u8]| -> u32 {
+            let at = (params.len() as u64).div_ceil(align) * align;
+            params.resize(at as usize, 0);
+            params.extend_from_slice(bytes);
+            at as u32
+        };
+        let mut offsets = Vec::new();
+        for step in &lowered.steps {
+            if let LoweredStep::Draw(d) = step {
+                let (transfer, map) = d.shade.parts();
+                let draw = DrawParams::new(transfer);
+                offsets.push(match map {
+                    None => push_params(bytemuck::bytes_of(&draw)),
+                    Some(m) => {
+                        let p = LookupParams::new(draw, &program.maps()[usize::from(m.0)]);
+                        push_params(bytemuck::bytes_of(&p))
+                    }
+                });
+            }
+        }
+        params.resize(params.len().max(16), 0);
         let params_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("mpnoise draw parameters"),
             size: params.len() as u64,
@@ -365,13 +363,13 @@ impl GpuMachine {
             mapped_at_creation: false,
         });
 
-        let mut steps = Vec::with_capacity(program.ops().len());
+        let mut steps = Vec::with_capacity(lowered.steps.len());
         let mut bind_groups = Vec::new();
         let mut fb = 0usize;
         let mut draw = 0usize;
-        for op in program.ops() {
-            let (src_view, transfer, map, blend, mask, target) = match *op {
-                Op::Clear { color } => {
+        for step in &lowered.steps {
+            let d = match *step {
+                LoweredStep::Clear(color) => {
                     let c = |i: usize| f64::from(color[i]) / 255.0;
                     steps.push(Step::Pass {
                         fb,
@@ -385,54 +383,38 @@ impl GpuMachine {
                     });
                     continue;
                 }
-                Op::Save { dst } => {
+                LoweredStep::Save(dst) => {
                     steps.push(Step::Save {
                         fb,
                         dst: usize::from(dst.0),
                     });
                     continue;
                 }
-                Op::Draw {
-                    src,
-                    transfer,
-                    map,
-                    blend,
-                    mask,
-                } => (
-                    &tex_views[usize::from(src.0)],
-                    transfer,
-                    map,
-                    blend,
-                    mask,
-                    fb,
-                ),
-                Op::CopyPixels { transfer, map } => {
-                    let src = fb;
+                LoweredStep::Draw(d) => d,
+            };
+            let src_view = match d.src {
+                Source::Texture(t) => &tex_views[usize::from(t.0)],
+                // Draw the framebuffer into the other one, which becomes the framebuffer
+                // (ping-pong). A blend or mask needs the old bytes under it as well.
+                Source::Framebuffer => {
+                    let old = fb;
+                    if d.blend != Blend::Replace || d.mask != ColorMask::ALL {
+                        steps.push(Step::Copy { from: old });
+                    }
                     fb = 1 - fb;
-                    (
-                        &fb_views[src],
-                        transfer,
-                        map,
-                        Blend::Replace,
-                        ColorMask::ALL,
-                        fb,
-                    )
+                    &fb_views[old]
                 }
             };
-            let kind = if map.is_some() {
-                Kind::Lookup
-            } else {
-                Kind::Transfer
+            let kind = match d.shade {
+                Shade::Lookup { .. } => Kind::Lookup,
+                Shade::Copy | Shade::Transfer(_) => Kind::Transfer,
             };
-            let offset = draw * stride;
-            let p = DrawParams {
-                transfer,
-                map_row: map.map_or(0, |m| u32::from(m.0)),
-                _pad: [0; 3],
+            let offset = offsets[draw];
+            let size = match kind {
+                Kind::Transfer => size_of::<DrawParams>(),
+                Kind::Lookup => size_of::<LookupParams>(),
             };
-            params[offset..offset + std::mem::size_of::<DrawParams>()]
-                .copy_from_slice(bytemuck::bytes_of(&p));
-            let mut entries = vec![
+            let entries = [
                 wgpu::BindGroupEntry {
                     binding: 0,
                     resource: wgpu::BindingResource::TextureView(src_view),
@@ -442,36 +424,32 @@ impl GpuMachine {
                     resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                         buffer: &params_buffer,
                         offset: 0,
-                        size: wgpu::BufferSize::new(std::mem::size_of::<DrawParams>() as u64),
+                        size: wgpu::BufferSize::new(size as u64),
                     }),
                 },
             ];
-            if kind == Kind::Lookup {
-                entries.push(wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&maps_view),
-                });
-            }
             bind_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("mpnoise draw bind group"),
                 layout: &self.layouts[kind as usize],
                 entries: &entries,
             }));
-            let key = PipelineKey { kind, blend, mask };
+            let key = PipelineKey {
+                kind,
+                blend: d.blend,
+                mask: d.mask,
+            };
             self.pipeline(key);
             let cmd = DrawCmd {
                 key,
                 bind_group: bind_groups.len() - 1,
-                offset: offset as u32,
+                offset,
             };
             match steps.last_mut() {
                 Some(Step::Pass {
                     fb: open, draws, ..
-                }) if *open == target && self.options.grouping == PassGrouping::Merged => {
-                    draws.push(cmd)
-                }
+                }) if *open == fb && merge => draws.push(cmd),
                 _ => steps.push(Step::Pass {
-                    fb: target,
+                    fb,
                     clear: None,
                     draws: vec![cmd],
                 }),
@@ -488,7 +466,6 @@ impl GpuMachine {
             steps,
             final_fb: fb,
             _params: params_buffer,
-            _maps: maps,
         })
     }
 
@@ -511,17 +488,28 @@ impl GpuMachine {
                     }
                 }
                 Step::Save { fb, dst } => {
-                    let fb = &c.framebuffers[*fb];
-                    encoder.copy_texture_to_texture(
-                        fb.as_image_copy(),
-                        c.textures[*dst].as_image_copy(),
-                        extent(fb.width(), fb.height()),
+                    copy(&mut encoder, &c.framebuffers[*fb], &c.textures[*dst]);
+                }
+                Step::Copy { from } => {
+                    copy(
+                        &mut encoder,
+                        &c.framebuffers[*from],
+                        &c.framebuffers[1 - from],
                     );
                 }
             }
         }
         encoder.finish()
     }
+}
+
+/// The whole of `src` into `dst` (one size): the explicit copy of every save.
+fn copy(encoder: &mut wgpu::CommandEncoder, src: &wgpu::Texture, dst: &wgpu::Texture) {
+    encoder.copy_texture_to_texture(
+        src.as_image_copy(),
+        dst.as_image_copy(),
+        extent(src.width(), src.height()),
+    );
 }
 
 fn begin_pass<'e>(
@@ -566,7 +554,7 @@ impl Machine for GpuMachine {
             }
             let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
             for (tex, image) in program.inputs().into_iter().zip(inputs) {
-                ctx.upload(&c.textures[usize::from(tex.0)], &image.rgba)?;
+                ctx.upload(&c.textures[usize::from(tex.0)], image.rgba())?;
             }
             let commands = self.record(c);
             ctx.queue().submit([commands]);
@@ -577,24 +565,19 @@ impl Machine for GpuMachine {
     }
 
     fn finish(&mut self) -> Result<()> {
-        self.ctx
-            .device()
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map(|_| ())
-            .map_err(|e| Error::Readback(e.to_string()))
+        self.ctx.wait()
     }
 
     fn read(&mut self, target: Target) -> Result<Image> {
         if !self.ran {
             return Err(Error::NotRun);
         }
-        let texture = self.texture(target).ok_or(Error::UnknownId {
-            what: "texture",
+        let texture = self.texture(target).ok_or_else(|| Error::UnknownTarget {
             index: match target {
                 Target::Texture(t) => usize::from(t.0),
                 Target::Framebuffer => 0,
             },
-            op: 0,
+            textures: self.compiled.as_ref().map_or(0, |c| c.textures.len()),
         })?;
         let rgba = self.ctx.read_texture(texture)?;
         Image::new(texture.width(), texture.height(), rgba)

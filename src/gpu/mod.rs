@@ -1,8 +1,12 @@
-//! The wgpu side: a device [`Context`] and the [`GpuMachine`] that runs pass programs.
+//! The wgpu side: a device [`Context`], the [`GpuMachine`] that runs pass programs,
+//! and the [`probe`] that measures an adapter's 8-bit [`Rules`](crate::fb::Rules).
 
 pub mod context;
 pub mod machine;
+pub mod probe;
 pub mod shaders;
 
-pub use context::{Context, FORMAT};
+pub use context::{Context, ADAPTER_VAR, FORMAT};
 pub use machine::{GpuMachine, GpuOptions, PassGrouping};
+pub use probe::{Probe, ProbePart};
+pub use shaders::DrawParams;

@@ -51,10 +51,10 @@ pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
         });
     }
     for image in inputs {
-        if (image.width, image.height) != (program.width(), program.height()) {
+        if (image.width(), image.height()) != (program.width(), program.height()) {
             return Err(Error::SizeMismatch {
-                a_width: image.width,
-                a_height: image.height,
+                a_width: image.width(),
+                a_height: image.height(),
                 b_width: program.width(),
                 b_height: program.height(),
             });

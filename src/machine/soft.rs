@@ -1,14 +1,21 @@
-//! [`SoftMachine`]: a byte-exact CPU model of the 8-bit framebuffer.
+//! [`SoftMachine`]: a byte-exact CPU model of the 8-bit framebuffer of one rule set.
 //!
-//! Every op of the pass language is pointwise (texel `i` of the result depends only on
-//! texel `i` of the framebuffer and of the textures), so a program runs tile by tile:
-//! all ops over one small tile while its bytes stay in cache, the tiles split between
-//! threads. Each draw becomes a 256-entry table per channel (transfer, then PixelMap,
-//! exactly by [`fb::source`]) and a blend from [`fb`]; nothing is allocated per pass.
+//! Every step of a [lowered](crate::pass::lower) program is pointwise (texel `i` of the
+//! result depends only on texel `i` of the framebuffer and of the textures), so a
+//! program runs tile by tile: all steps over one small tile while its bytes stay in
+//! cache, the tiles split between threads. A draw whose shade is a function of each
+//! channel's byte becomes a 256-entry table per channel (built from
+//! [`Rules::shade_channel`], so it is the per-texel arithmetic, tabulated) followed by
+//! the rules' byte blend; a draw that is not ([`Rules::tabulates`]), and every draw
+//! with [`SoftMachine::per_texel`], is evaluated texel by texel by
+//! [`Rules::draw_texel`]. Nothing is allocated per pass.
+//!
+//! Every run starts from the same state: a transparent black framebuffer, and black
+//! in every texture the program never saves.
 
 use super::{check_run, Machine, Target};
-use crate::fb;
-use crate::pass::{Blend, ColorMask, Image, Op, Program};
+use crate::fb::{self, Modulate, Rules};
+use crate::pass::{lower, Blend, ColorMask, Image, PixelMap, Program, Shade, Source, Step};
 use crate::{Error, Result};
 
 /// The largest side the soft machine takes, as a GPU's usual texture limit.
@@ -20,15 +27,24 @@ pub const MAX_BYTES: u64 = 8 << 30;
 /// Texels per tile: 4 KiB of each texture, so a whole program's tiles stay in cache.
 const TILE_TEXELS: usize = 1024;
 
-/// A draw or CopyPixels reduced to tables.
+/// What a draw computes from its source texel.
 #[derive(Debug, Clone)]
-enum SoftOp {
+enum Kernel {
+    /// The bytes as they are.
+    Identity,
+    /// One table per channel.
+    Table(Box<[[u8; 256]; 4]>),
+    /// [`Rules::shade`], texel by texel.
+    Texel(Shade),
+}
+
+#[derive(Debug, Clone)]
+enum SoftStep {
     Clear([u8; 4]),
     Draw {
-        /// `None`: the framebuffer itself (CopyPixels).
+        /// `None`: the framebuffer itself.
         src: Option<usize>,
-        /// `None`: the identity on every channel.
-        lut: Option<Box<[[u8; 256]; 4]>>,
+        kernel: Kernel,
         blend: Blend,
         mask: ColorMask,
     },
@@ -38,13 +54,16 @@ enum SoftOp {
 #[derive(Debug)]
 struct Compiled {
     program: Program,
-    ops: Vec<SoftOp>,
+    steps: Vec<SoftStep>,
+    unsaved: Vec<usize>,
 }
 
-/// Runs pass programs on the CPU, byte for byte as the GPU machine on lavapipe.
+/// Runs pass programs on the CPU, byte for byte as an adapter with its [`Rules`].
 #[derive(Debug)]
 pub struct SoftMachine {
+    rules: Rules,
     threads: usize,
+    per_texel: bool,
     compiled: Option<Compiled>,
     framebuffer: Vec<u8>,
     textures: Vec<Vec<u8>>,
@@ -59,16 +78,18 @@ impl Default for SoftMachine {
 }
 
 impl SoftMachine {
-    /// A machine using every available core.
+    /// A machine with the `exact` rules, using every available core.
     pub fn new() -> Self {
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        Self::with_threads(threads)
+        Self::with_rules(Rules::default())
     }
 
-    /// A machine using `threads` threads (at least 1).
-    pub fn with_threads(threads: usize) -> Self {
+    /// A machine with the given rules, using every available core.
+    pub fn with_rules(rules: Rules) -> Self {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
         Self {
-            threads: threads.max(1),
+            rules,
+            threads,
+            per_texel: false,
             compiled: None,
             framebuffer: Vec::new(),
             textures: Vec::new(),
@@ -77,75 +98,96 @@ impl SoftMachine {
         }
     }
 
-    fn compile(program: &Program) -> Compiled {
-        let lut = |transfer: crate::pass::Transfer, map: Option<crate::pass::MapId>| {
-            if transfer.is_identity() && map.is_none() {
-                return None;
-            }
-            let table = map.map(|m| &program.maps()[usize::from(m.0)]);
-            let mut out = Box::new([[0u8; 256]; 4]);
-            for (c, row) in out.iter_mut().enumerate() {
-                for (v, slot) in row.iter_mut().enumerate() {
-                    *slot = fb::source(
-                        v as u8,
-                        transfer.scale[c],
-                        transfer.bias[c],
-                        table.map(|t| t.table(c)),
-                    );
-                }
-            }
-            Some(out)
-        };
-        let ops = program
-            .ops()
+    /// A machine with the `exact` rules using `threads` threads (at least 1).
+    pub fn with_threads(threads: usize) -> Self {
+        Self::new().threads(threads)
+    }
+
+    /// The twin of an adapter: a machine with the rules [`Rules::probe`] measures on
+    /// it (probed once per context). [`Error::UnknownRules`] if some rule matched no
+    /// candidate, with what differed.
+    pub fn matching(ctx: &crate::gpu::Context) -> Result<Self> {
+        let probe = ctx.probe()?;
+        probe
+            .rules
+            .map(Self::with_rules)
+            .ok_or_else(|| Error::UnmatchedRules {
+                adapter: probe.adapter.clone(),
+                differences: probe.differences.join("; "),
+            })
+    }
+
+    /// The same machine using `threads` threads (at least 1).
+    pub fn threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
+    }
+
+    /// The same machine evaluating every draw texel by texel ([`Rules::shade`])
+    /// instead of through 256-entry tables: slower, the same bytes; the path that
+    /// draws over two textures take.
+    pub fn per_texel(mut self, on: bool) -> Self {
+        self.per_texel = on;
+        self.compiled = None;
+        self
+    }
+
+    /// The rules this machine follows.
+    pub fn rules(&self) -> &Rules {
+        &self.rules
+    }
+
+    fn compile(&self, program: &Program) -> Compiled {
+        let lowered = lower(program);
+        let maps = program.maps();
+        let steps = lowered
+            .steps
             .iter()
-            .map(|op| match *op {
-                Op::Clear { color } => SoftOp::Clear(color),
-                Op::Draw {
-                    src,
-                    transfer,
-                    map,
-                    blend,
-                    mask,
-                } => SoftOp::Draw {
-                    src: Some(usize::from(src.0)),
-                    lut: lut(transfer, map),
-                    blend,
-                    mask,
+            .map(|step| match *step {
+                Step::Clear(color) => SoftStep::Clear(color),
+                Step::Save(t) => SoftStep::Save(usize::from(t.0)),
+                Step::Draw(d) => SoftStep::Draw {
+                    src: match d.src {
+                        Source::Texture(t) => Some(usize::from(t.0)),
+                        Source::Framebuffer => None,
+                    },
+                    kernel: if self.per_texel || !self.rules.tabulates(&d.shade, d.blend) {
+                        Kernel::Texel(d.shade)
+                    } else {
+                        self.rules
+                            .table(&d.shade, maps)
+                            .map_or(Kernel::Identity, Kernel::Table)
+                    },
+                    blend: d.blend,
+                    mask: d.mask,
                 },
-                Op::CopyPixels { transfer, map } => SoftOp::Draw {
-                    src: None,
-                    lut: lut(transfer, map),
-                    blend: Blend::Replace,
-                    mask: ColorMask::ALL,
-                },
-                Op::Save { dst } => SoftOp::Save(usize::from(dst.0)),
             })
             .collect();
         Compiled {
             program: program.clone(),
-            ops,
+            steps,
+            unsaved: lowered.unsaved.iter().map(|t| usize::from(t.0)).collect(),
         }
     }
 }
 
-/// Applies `f(source, destination)` to every written channel of a tile.
+/// Applies `f(shaded source, destination)` to every written channel of a tile.
 #[inline]
-fn blend_tile(
+fn draw_tile(
     dst: &mut [u8],
     src: &[u8],
-    lut: Option<&[[u8; 256]; 4]>,
+    kernel: &Kernel,
     mask: ColorMask,
     f: impl Fn(u8, u8) -> u8,
 ) {
     let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
-    match lut {
-        None if mask == [true; 4] => {
+    match kernel {
+        Kernel::Identity if mask == [true; 4] => {
             for (d, &s) in dst.iter_mut().zip(src) {
                 *d = f(s, *d);
             }
         }
-        None => {
+        Kernel::Identity => {
             for (d, s) in dst.chunks_exact_mut(4).zip(src.chunks_exact(4)) {
                 for c in 0..4 {
                     if mask[c] {
@@ -154,7 +196,7 @@ fn blend_tile(
                 }
             }
         }
-        Some(lut) => {
+        Kernel::Table(lut) => {
             for (d, s) in dst.chunks_exact_mut(4).zip(src.chunks_exact(4)) {
                 for c in 0..4 {
                     if mask[c] {
@@ -163,22 +205,58 @@ fn blend_tile(
                 }
             }
         }
+        // Drawn texel by texel, before any blend is chosen (see `run_tile`).
+        Kernel::Texel(_) => {}
     }
 }
 
-/// Runs every op over one tile: `fb` is the framebuffer's tile, `tex[i]` texture i's.
-fn run_tile(ops: &[SoftOp], fb_tile: &mut [u8], tex: &mut [&mut [u8]], scratch: &mut [u8]) {
-    for op in ops {
-        match op {
-            SoftOp::Clear(color) => {
+/// A draw texel by texel through [`Rules::draw_texel`].
+fn draw_texels(
+    dst: &mut [u8],
+    src: &[u8],
+    shade: &Shade,
+    (rules, maps): (&Rules, &[PixelMap]),
+    blend: Blend,
+    mask: ColorMask,
+) {
+    let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
+    for (d, s) in dst.chunks_exact_mut(4).zip(src.chunks_exact(4)) {
+        let v = rules.draw_texel(
+            shade,
+            maps,
+            blend,
+            [s[0], s[1], s[2], s[3]],
+            [d[0], d[1], d[2], d[3]],
+        );
+        for c in 0..4 {
+            if mask[c] {
+                d[c] = v[c];
+            }
+        }
+    }
+}
+
+/// Runs every step over one tile: `fb_tile` is the framebuffer's tile, `tex[i]`
+/// texture i's.
+fn run_tile(
+    steps: &[SoftStep],
+    ctx: (&Rules, &[PixelMap]),
+    fb_tile: &mut [u8],
+    tex: &mut [&mut [u8]],
+    scratch: &mut [u8],
+) {
+    let modulate = ctx.0.modulate;
+    for step in steps {
+        match step {
+            SoftStep::Clear(color) => {
                 for px in fb_tile.chunks_exact_mut(4) {
                     px.copy_from_slice(color);
                 }
             }
-            SoftOp::Save(dst) => tex[*dst].copy_from_slice(fb_tile),
-            SoftOp::Draw {
+            SoftStep::Save(dst) => tex[*dst].copy_from_slice(fb_tile),
+            SoftStep::Draw {
                 src,
-                lut,
+                kernel,
                 blend,
                 mask,
             } => {
@@ -189,17 +267,36 @@ fn run_tile(ops: &[SoftOp], fb_tile: &mut [u8], tex: &mut [&mut [u8]], scratch: 
                         &scratch[..]
                     }
                 };
-                let lut = lut.as_deref();
-                match blend {
-                    Blend::Replace => blend_tile(fb_tile, src, lut, *mask, |s, _| s),
-                    Blend::Add => blend_tile(fb_tile, src, lut, *mask, fb::add),
-                    Blend::Subtract => blend_tile(fb_tile, src, lut, *mask, fb::subtract),
-                    Blend::ReverseSubtract => {
-                        blend_tile(fb_tile, src, lut, *mask, fb::reverse_subtract)
+                let (m, k) = (*mask, kernel);
+                if let Kernel::Texel(shade) = k {
+                    draw_texels(fb_tile, src, shade, ctx, *blend, m);
+                    continue;
+                }
+                // One monomorphized loop per blend and multiply.
+                match (blend, modulate) {
+                    (Blend::Replace, _) => draw_tile(fb_tile, src, k, m, |s, _| s),
+                    (Blend::Add, _) => draw_tile(fb_tile, src, k, m, u8::saturating_add),
+                    (Blend::Subtract, _) => draw_tile(fb_tile, src, k, m, u8::saturating_sub),
+                    (Blend::ReverseSubtract, _) => {
+                        draw_tile(fb_tile, src, k, m, |s, d| d.saturating_sub(s))
                     }
-                    Blend::Modulate => blend_tile(fb_tile, src, lut, *mask, fb::modulate),
-                    Blend::ModulateInverse => {
-                        blend_tile(fb_tile, src, lut, *mask, fb::modulate_inverse)
+                    (Blend::Modulate, Modulate::Llvmpipe) => {
+                        draw_tile(fb_tile, src, k, m, fb::mul255_llvmpipe)
+                    }
+                    (Blend::Modulate, Modulate::Nearest) => {
+                        draw_tile(fb_tile, src, k, m, fb::mul255_nearest)
+                    }
+                    (Blend::Modulate, Modulate::Floor) => {
+                        draw_tile(fb_tile, src, k, m, fb::mul255_floor)
+                    }
+                    (Blend::ModulateInverse, Modulate::Llvmpipe) => {
+                        draw_tile(fb_tile, src, k, m, |s, d| fb::mul255_llvmpipe(255 - s, d))
+                    }
+                    (Blend::ModulateInverse, Modulate::Nearest) => {
+                        draw_tile(fb_tile, src, k, m, |s, d| fb::mul255_nearest(255 - s, d))
+                    }
+                    (Blend::ModulateInverse, Modulate::Floor) => {
+                        draw_tile(fb_tile, src, k, m, |s, d| fb::mul255_floor(255 - s, d))
                     }
                 }
             }
@@ -209,7 +306,7 @@ fn run_tile(ops: &[SoftOp], fb_tile: &mut [u8], tex: &mut [&mut [u8]], scratch: 
 
 impl Machine for SoftMachine {
     fn describe(&self) -> String {
-        format!("soft ({} threads)", self.threads)
+        format!("soft ({} rules, {} threads)", self.rules, self.threads)
     }
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
@@ -224,7 +321,7 @@ impl Machine for SoftMachine {
         }
         self.ran = false;
         if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
-            self.compiled = Some(Self::compile(program));
+            self.compiled = Some(self.compile(program));
         }
         let (w, h) = (program.width(), program.height());
         let bytes = w as usize * h as usize * 4;
@@ -250,10 +347,16 @@ impl Machine for SoftMachine {
                 .collect::<Result<_>>()?;
             self.size = (w, h);
         }
+        let compiled = self.compiled.as_ref().ok_or(Error::NotRun)?;
         for (tex, image) in program.inputs().into_iter().zip(inputs) {
-            self.textures[usize::from(tex.0)].copy_from_slice(&image.rgba);
+            // check_run made sure every image is the program's size.
+            self.textures[usize::from(tex.0)].copy_from_slice(image.rgba());
         }
-        let ops = &self.compiled.as_ref().ok_or(Error::NotRun)?.ops;
+        for &t in &compiled.unsaved {
+            self.textures[t].fill(0);
+        }
+        let steps = &compiled.steps;
+        let ctx = (&self.rules, program.maps());
         let tile = TILE_TEXELS * 4;
         // Hand each thread a contiguous run of whole tiles of every buffer.
         let tiles = bytes.div_ceil(tile);
@@ -279,7 +382,8 @@ impl Machine for SoftMachine {
                         let mut views: Vec<&mut [u8]> =
                             parts.iter_mut().map(|p| &mut p[start..end]).collect();
                         run_tile(
-                            ops,
+                            steps,
+                            ctx,
                             &mut fb_part[start..end],
                             &mut views,
                             &mut scratch[..end - start],
@@ -312,10 +416,9 @@ impl Machine for SoftMachine {
             Target::Texture(t) => self
                 .textures
                 .get(usize::from(t.0))
-                .ok_or(Error::UnknownId {
-                    what: "texture",
+                .ok_or(Error::UnknownTarget {
                     index: usize::from(t.0),
-                    op: 0,
+                    textures: self.textures.len(),
                 })?
                 .clone(),
         };

@@ -1,21 +1,21 @@
 //! Host-side RGBA8 images, the inputs and outputs of machines.
 
 use crate::error::check_data_len;
-use crate::Result;
+use crate::{Error, Result};
 
 /// An RGBA8 image, rows top to bottom.
+///
+/// The fields are private so that every `Image` holds exactly `4 * width * height`
+/// bytes: the constructors check it, and the machines rely on it.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Image {
-    /// Width in texels.
-    pub width: u32,
-    /// Height in texels.
-    pub height: u32,
-    /// `4 * width * height` bytes.
-    pub rgba: Vec<u8>,
+    width: u32,
+    height: u32,
+    rgba: Vec<u8>,
 }
 
 impl Image {
-    /// An image from RGBA bytes; an error unless there are 4 per texel.
+    /// An image from RGBA bytes; [`Error::DataLength`] unless there are 4 per texel.
     pub fn new(width: u32, height: u32, rgba: Vec<u8>) -> Result<Self> {
         check_data_len("image", rgba.len(), width, height, 4)?;
         Ok(Self {
@@ -44,8 +44,31 @@ impl Image {
         }
     }
 
-    /// One channel's bytes (0 = R .. 3 = A).
-    pub fn channel(&self, c: usize) -> Vec<u8> {
-        self.rgba.iter().skip(c).step_by(4).copied().collect()
+    /// Width in texels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in texels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The `4 * width * height` bytes, R, G, B, A per texel.
+    pub fn rgba(&self) -> &[u8] {
+        &self.rgba
+    }
+
+    /// The bytes, taken out of the image.
+    pub fn into_rgba(self) -> Vec<u8> {
+        self.rgba
+    }
+
+    /// One channel's bytes (0 = R .. 3 = A); [`Error::Channel`] for `c >= 4`.
+    pub fn channel(&self, c: usize) -> Result<Vec<u8>> {
+        if c >= 4 {
+            return Err(Error::Channel { channel: c });
+        }
+        Ok(self.rgba.iter().skip(c).step_by(4).copied().collect())
     }
 }

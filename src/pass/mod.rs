@@ -4,13 +4,15 @@
 //! ([`PixelMap`]) with a [`Blend`] and a [`ColorMask`], copies the framebuffer onto
 //! itself through them (`CopyPixels`), saves it into a texture (`savetex`) or clears
 //! it. A [`Program`] is a list of ops over named textures; a
-//! [`Machine`](crate::machine::Machine) runs it.
+//! [`Machine`](crate::machine::Machine) runs it, through its [`lower`]ed form.
 
 mod image;
+pub mod lower;
 mod op;
 pub mod optimize;
 mod program;
 
 pub use image::Image;
+pub use lower::{lower, Draw, Lowered, Shade, Source, Step};
 pub use op::{Blend, ColorMask, MapId, Op, PixelMap, TexId, Transfer};
 pub use program::{Program, Recorder, TextureInfo};

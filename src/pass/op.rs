@@ -5,8 +5,8 @@ use bytemuck::{Pod, Zeroable};
 
 /// PixelTransfer: a per-channel `x * scale + bias` (the paper's `setPixelTransfer(a, b)`).
 ///
-/// Also the first two fields of `DrawParams` in `shaders/common.wgsl`: keep the field
-/// order in sync there.
+/// Also the first two fields of [`DrawParams`](crate::gpu::DrawParams), the uniforms
+/// of a GPU draw (a test checks them against `shaders/common.wgsl`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct Transfer {
@@ -41,16 +41,6 @@ impl Transfer {
     /// Whether this is the identity.
     pub fn is_identity(&self) -> bool {
         *self == Self::IDENTITY
-    }
-
-    /// A key that is equal exactly when the transfers are bit-identical.
-    pub fn bits(&self) -> [u32; 8] {
-        let mut out = [0u32; 8];
-        for i in 0..4 {
-            out[i] = self.scale[i].to_bits();
-            out[i + 4] = self.bias[i].to_bits();
-        }
-        out
     }
 }
 

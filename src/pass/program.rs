@@ -130,10 +130,9 @@ impl Program {
     /// transfers, and no draw from a texture that is neither an input nor saved earlier.
     pub fn validate(&self) -> Result<()> {
         if self.width == 0 || self.height == 0 {
-            return Err(Error::InvalidSize {
+            return Err(Error::EmptySize {
                 width: self.width,
                 height: self.height,
-                max: u32::MAX,
             });
         }
         let mut written: Vec<bool> = self.textures.iter().map(|t| t.input).collect();
@@ -160,16 +159,10 @@ impl Program {
         };
         for (n, op) in self.ops.iter().enumerate() {
             if let Op::Draw { transfer, .. } | Op::CopyPixels { transfer, .. } = op {
-                if let Some(&value) = transfer
-                    .scale
-                    .iter()
-                    .chain(&transfer.bias)
-                    .find(|v| !v.is_finite())
-                {
-                    return Err(Error::NonFinite {
-                        what: "PixelTransfer scale or bias",
-                        value: f64::from(value),
-                    });
+                let values = transfer.scale.iter().map(|v| ("scale", v));
+                let mut values = values.chain(transfer.bias.iter().map(|v| ("bias", v)));
+                if let Some((what, &value)) = values.find(|(_, v)| !v.is_finite()) {
+                    return Err(Error::NonFiniteTransfer { op: n, what, value });
                 }
             }
             match *op {

@@ -24,9 +24,9 @@
 //! break the floor, so every input is at least `2^-(b_f+1)` LSB from a tie.
 
 use crate::fixed::FixedPoint;
+use crate::lattice::{LatticeTables, WeightScale};
 use crate::pass::optimize::fold_transfers;
 use crate::pass::{Blend, Image, PixelMap, Program, Recorder, TexId};
-use crate::reference::{LatticeTables, WeightScale};
 use crate::Result;
 
 /// The bias of the shift right that turns the store's rounding into a floor.

@@ -32,85 +32,9 @@
 //!   15 interpolates toward entry 16, not back to entry 0.
 
 use crate::fixed::FixedPoint;
-use crate::reference::rayshade::Drand48;
+pub use crate::lattice::{LatticeTables, WeightScale, COMPONENT_MAX};
 use crate::Result;
 use glam::DVec3;
-
-/// The largest code of the component tables `sran`, `tran`, `rran`: 85 / 255 = 1/3,
-/// so the sum of three entries is at most 255 and never clamps.
-pub const COMPONENT_MAX: u8 = 85;
-
-/// How fractions become weights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum WeightScale {
-    /// The paper's `fracshift = 255 / (2^b_f - 1)`: weight `f / (2^b_f - 1)`, so the
-    /// largest fraction has weight 1.
-    #[default]
-    Fracshift,
-    /// The exact fraction `f / 2^b_f`.
-    Exact,
-}
-
-/// The four 256-entry lattice tables of the SGI program, as 8-bit codes.
-///
-/// Every entry is an exact framebuffer value (`code / 255`), so the table sums and the
-/// final lookup index are exact in 8 bits too; only the weighting differs between the
-/// model and a machine.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct LatticeTables {
-    /// `sran`, codes in 0..=85.
-    pub sran: [u8; 256],
-    /// `tran`, codes in 0..=85.
-    pub tran: [u8; 256],
-    /// `rran`, codes in 0..=85.
-    pub rran: [u8; 256],
-    /// `nran`, codes in 0..=255.
-    pub nran: [u8; 256],
-}
-
-impl Default for LatticeTables {
-    fn default() -> Self {
-        Self::new(Self::DEFAULT_SEED)
-    }
-}
-
-impl LatticeTables {
-    /// The seed of [`LatticeTables::default`].
-    pub const DEFAULT_SEED: u32 = 2001;
-
-    /// Tables from `srand48(seed)`: 256 draws each for `sran`, `tran`, `rran`
-    /// (`floor(drand48() * 86)`) then `nran` (`floor(drand48() * 256)`).
-    pub fn new(seed: u32) -> Self {
-        let mut rng = Drand48::new(seed);
-        let mut table =
-            |levels: f64| -> [u8; 256] { std::array::from_fn(|_| (rng.next_f64() * levels) as u8) };
-        let levels = f64::from(COMPONENT_MAX) + 1.0;
-        let sran = table(levels);
-        let tran = table(levels);
-        let rran = table(levels);
-        let nran = table(256.0);
-        Self {
-            sran,
-            tran,
-            rran,
-            nran,
-        }
-    }
-
-    /// The component tables in axis order s, t, r.
-    pub fn components(&self) -> [&[u8; 256]; 3] {
-        [&self.sran, &self.tran, &self.rran]
-    }
-
-    /// The random code of the lattice point `(i, j, k)` (table indices):
-    /// `nran[sran[i] + tran[j] + rran[k]]`.
-    pub fn lattice_code(&self, i: u8, j: u8, k: u8) -> u8 {
-        let sum = u16::from(self.sran[usize::from(i)])
-            + u16::from(self.tran[usize::from(j)])
-            + u16::from(self.rran[usize::from(k)]);
-        self.nran[usize::from(sum)]
-    }
-}
 
 /// One axis of one point, decomposed as the programs decompose it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -202,7 +126,8 @@ impl PaperModel {
     }
 
     /// The noise at a solid point, each coordinate wrapped into the 8-bit format
-    /// ([`FixedPoint::encode_wrapping`]); an error only for a non-finite coordinate.
+    /// ([`FixedPoint::encode_wrapping`]); an error for a non-finite coordinate or one
+    /// too large to wrap exactly.
     pub fn eval(&self, p: DVec3) -> Result<f64> {
         let f = self.format;
         Ok(self.eval_codes([

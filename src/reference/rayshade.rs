@@ -30,33 +30,7 @@ pub const HASH_SIZE: usize = 4096;
 /// Size of `RTable`: 256 hash values plus the 11 further entries `DNoise3` reads.
 pub const RTABLE_SIZE: usize = 267;
 
-/// The 48-bit linear congruential generator of the C library's `drand48`.
-///
-/// `state' = (0x5DEECE66D * state + 0xB) mod 2^48`, result `state' / 2^48`, which is
-/// exactly what glibc's `erand48` builds from the mantissa bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Drand48 {
-    state: u64,
-}
-
-impl Drand48 {
-    const A: u64 = 0x5_DEEC_E66D;
-    const C: u64 = 0xB;
-    const MASK: u64 = (1 << 48) - 1;
-
-    /// `srand48(seed)`: the state becomes `(seed << 16) | 0x330E` (low 32 bits of seed).
-    pub fn new(seed: u32) -> Self {
-        Self {
-            state: ((u64::from(seed)) << 16) | 0x330E,
-        }
-    }
-
-    /// One `drand48()` draw in [0, 1).
-    pub fn next_f64(&mut self) -> f64 {
-        self.state = (Self::A.wrapping_mul(self.state).wrapping_add(Self::C)) & Self::MASK;
-        self.state as f64 / (1u64 << 48) as f64
-    }
-}
+pub use crate::lattice::Drand48;
 
 /// CRC-16 with the reflected polynomial 0xA001 and initial value 0 (CRC-16/ARC).
 pub fn crc16(bytes: &[u8]) -> u16 {

@@ -32,19 +32,71 @@ pub fn rayshade_tables() -> (Vec<u16>, Vec<f64>) {
     (hash, r)
 }
 
-/// A headless GPU context, or `None` (with a notice) when no adapter exists. With
-/// `MPNOISE_REQUIRE_GPU=1` a missing adapter is a test failure instead.
+fn require_gpu() -> bool {
+    std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1")
+}
+
+/// Every adapter's context (only those `MPNOISE_ADAPTER` names, if set), made once
+/// per test binary; empty, with a notice, when there is none. With
+/// `MPNOISE_REQUIRE_GPU=1` no adapter is a test failure, and every name in
+/// `MPNOISE_REQUIRE_ADAPTERS` (comma separated parts of adapter names) must be found.
+pub fn gpus() -> Vec<mpnoise::gpu::Context> {
+    static ALL: std::sync::OnceLock<Vec<mpnoise::gpu::Context>> = std::sync::OnceLock::new();
+    ALL.get_or_init(|| {
+        let all = match mpnoise::gpu::Context::all_headless() {
+            Ok(v) => v,
+            Err(e) if require_gpu() => panic!("MPNOISE_REQUIRE_GPU=1 but {e}"),
+            Err(e) => {
+                eprintln!("skipping GPU tests: {e}");
+                Vec::new()
+            }
+        };
+        if all.is_empty() && require_gpu() {
+            panic!("MPNOISE_REQUIRE_GPU=1 but no GPU adapter was found");
+        }
+        let names: Vec<String> = all
+            .iter()
+            .map(|c| format!("{}: {}", c.backend(), c.adapter_name()))
+            .collect();
+        for wanted in std::env::var("MPNOISE_REQUIRE_ADAPTERS")
+            .unwrap_or_default()
+            .split(',')
+            .filter(|w| !w.is_empty())
+        {
+            assert!(
+                names.iter().any(|n| n.contains(wanted)),
+                "MPNOISE_REQUIRE_ADAPTERS names {wanted:?} but the adapters are {names:?}"
+            );
+        }
+        all
+    })
+    .clone()
+}
+
+/// The first adapter, as `Context::new_headless` picks it, or `None` (see [`gpus`]).
 pub fn gpu() -> Option<mpnoise::gpu::Context> {
     match mpnoise::gpu::Context::new_headless() {
         Ok(ctx) => Some(ctx),
         Err(e) => {
-            if std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1") {
+            if require_gpu() {
                 panic!("MPNOISE_REQUIRE_GPU=1 but no GPU context: {e}");
             }
             eprintln!("skipping GPU test: {e}");
             None
         }
     }
+}
+
+/// The soft machine with the rules probed on `ctx`: its exact twin. An adapter whose
+/// rules match no candidate fails here, with what differed.
+pub fn twin(ctx: &mpnoise::gpu::Context) -> mpnoise::machine::SoftMachine {
+    mpnoise::machine::SoftMachine::matching(ctx)
+        .unwrap_or_else(|e| panic!("{} ({}): {e}", ctx.adapter_name(), ctx.backend()))
+}
+
+/// `backend: adapter`, for messages.
+pub fn name(ctx: &mpnoise::gpu::Context) -> String {
+    format!("{}: {}", ctx.backend(), ctx.adapter_name())
 }
 
 /// RGBA bytes of a `width` x `height` image in which every channel runs through all

@@ -1,0 +1,856 @@
+//! [`Rules::probe`]: an adapter's 8-bit rules, measured with small probe programs.
+//!
+//! Each part measures one rule, with what the parts before it found:
+//! 1. **read**: every byte read by `shaders/probe.wgsl`'s `fs_read`, which writes the
+//!    f32 it saw bit for bit into an `Rgba32Uint` target (no arithmetic);
+//! 2. **store**: chosen f32 values output by `fs_store` into an `Rgba8Unorm` target:
+//!    every exact byte value, every tie `(k + 1/2) / 255` and the f32 values either
+//!    side of it, and values 0.02 to 0.3 LSB above and below each tie (a store
+//!    through fp16 rounding toward zero moves those just above a tie below it);
+//! 3. **fused**: the machine's own transfer pipeline on 32 (byte, scale, bias) cases
+//!    built so that `read(c) * scale + bias` stores a different byte fused than
+//!    unfused, with every other byte of the draws compared as well;
+//! 4. **map index**: the machine's lookup pipeline through an identity table, with
+//!    transfers that put values on exact ties;
+//! 5. **blends**: add, subtract, reverse subtract, modulate and modulate by `1 - src`
+//!    on all 65 536 byte pairs;
+//! 6. **draws in one pass**: every byte modulated twice onto 215 in one render pass
+//!    (where the framebuffer is wider than 8 bits within a pass the products are not
+//!    rounded in between), then with a pass per draw, which must round;
+//! 7. **blend source**: transfers whose results fall between bytes, blended by each
+//!    blend (each draw in its own pass where draws cannot share one): whether the
+//!    blend unit combines the stored byte or the f32 output;
+//! 8. **clear**: 32 clear values, 0, 1, 127, 128, 254 and 255 among them.
+//!
+//! A part matches the candidates (the variants of [`Read`], [`Store`], [`Round`],
+//! [`Modulate`], fused or not) that agree with every case; the first that does is
+//! taken. Where none does, the probe says what differs and gives no rules.
+
+use super::context::{extent, Context, FORMAT};
+use super::machine::{GpuMachine, GpuOptions, PassGrouping};
+use super::shaders;
+use crate::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
+use crate::machine::{Machine, Target};
+use crate::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, TexId, Transfer};
+use crate::Result;
+use std::time::Instant;
+
+/// What [`Rules::probe`] measured on an adapter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Probe {
+    /// The adapter's name.
+    pub adapter: String,
+    /// Its backend.
+    pub backend: String,
+    /// The rules, when every part matched a candidate.
+    pub rules: Option<Rules>,
+    /// Each part of the probe.
+    pub parts: Vec<ProbePart>,
+    /// What matched no candidate, one line per part (empty when `rules` is some).
+    pub differences: Vec<String>,
+    /// How long the probe took, pipelines included, in milliseconds.
+    pub millis: f64,
+}
+
+/// One part of a probe.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ProbePart {
+    /// What it measures (`read`, `store`, `fused`, `map index`, `add and subtract`,
+    /// `modulate`, `clear`).
+    pub name: &'static str,
+    /// The values compared.
+    pub cases: usize,
+    /// The candidates that agree with every case.
+    pub matched: Vec<&'static str>,
+}
+
+impl Probe {
+    /// The name of the known rule set the adapter follows, if any.
+    pub fn known(&self) -> Option<&'static str> {
+        self.rules.and_then(|r| r.known_name())
+    }
+
+    /// One line: the adapter, the rule set (or what differs) and the cost.
+    pub fn summary(&self) -> String {
+        let cases: usize = self.parts.iter().map(|p| p.cases).sum();
+        let rules = match (&self.rules, self.known()) {
+            (Some(_), Some(name)) => format!("rules {name}"),
+            (Some(r), None) => format!("rules of no known set: {}", r.describe()),
+            (None, _) => format!("no complete rule set: {}", self.differences.join("; ")),
+        };
+        format!(
+            "{} ({}): {rules}; {cases} values probed in {:.1} ms",
+            self.adapter, self.backend, self.millis
+        )
+    }
+}
+
+/// Channel offsets of the probe's byte rows, so that a channel mix-up shows.
+const OFFSETS: [usize; 4] = [0, 85, 170, 37];
+
+/// A `256 x 1` image whose channel `c` runs through every byte, offset by `OFFSETS[c]`.
+fn byte_row() -> Image {
+    let rgba = (0..256)
+        .flat_map(|i| OFFSETS.map(|o| ((i + o) % 256) as u8))
+        .collect();
+    Image::new(256, 1, rgba).expect("256 texels of 4 bytes")
+}
+
+/// Every (source, destination) byte pair: texel (x, y) of a 256x256 image has source x
+/// and destination y in R; the other channels are permuted so channels cannot mix.
+pub fn byte_pairs() -> (Image, Image) {
+    let (mut s, mut d) = (Vec::new(), Vec::new());
+    for y in 0..256u32 {
+        for x in 0..256u32 {
+            s.extend([x, 255 - x, (x + 77) % 256, (x * 7) % 256].map(|v| v as u8));
+            d.extend([y, (y + 128) % 256, 255 - y, (y * 3) % 256].map(|v| v as u8));
+        }
+    }
+    (
+        Image::new(256, 256, s).expect("65 536 texels"),
+        Image::new(256, 256, d).expect("65 536 texels"),
+    )
+}
+
+/// Compares each candidate with the measured cases: `wrong(candidate)` is the number
+/// of cases it gets wrong and the first of them, described.
+struct Matcher {
+    parts: Vec<ProbePart>,
+    differences: Vec<String>,
+}
+
+impl Matcher {
+    fn part<T: Copy>(
+        &mut self,
+        name: &'static str,
+        cases: usize,
+        candidates: &[(&'static str, T)],
+        wrong: impl Fn(T) -> (usize, String),
+    ) -> Option<T> {
+        let results: Vec<_> = candidates.iter().map(|&(n, c)| (n, c, wrong(c))).collect();
+        let matched: Vec<&'static str> = results
+            .iter()
+            .filter(|r| r.2 .0 == 0)
+            .map(|r| r.0)
+            .collect();
+        self.parts.push(ProbePart {
+            name,
+            cases,
+            matched: matched.clone(),
+        });
+        if let Some(r) = results.iter().find(|r| r.2 .0 == 0) {
+            return Some(r.1);
+        }
+        let best = results.iter().min_by_key(|r| r.2 .0);
+        if let Some((n, _, (count, example))) = best {
+            self.differences.push(format!(
+                "{name}: no candidate matches all {cases} cases; the closest, {n}, differs on {count} (first: {example})"
+            ));
+        }
+        None
+    }
+}
+
+impl Rules {
+    /// Measures the rules of `ctx`'s adapter (see the [module](super::probe)
+    /// documentation); a few dozen small draws and readbacks.
+    pub fn probe(ctx: &Context) -> Result<Probe> {
+        let start = Instant::now();
+        let mut m = Matcher {
+            parts: Vec::new(),
+            differences: Vec::new(),
+        };
+        let merged = GpuOptions {
+            grouping: PassGrouping::Merged,
+        };
+        let mut gpu = GpuMachine::with_options(ctx, merged)?;
+
+        // 1. Reads.
+        let row = byte_row();
+        let seen = read_bits(ctx, &row)?;
+        let read = m.part(
+            "read",
+            seen.len(),
+            &[("reciprocal", Read::Reciprocal), ("exact", Read::Exact)],
+            |read| {
+                let r = Rules {
+                    read,
+                    ..Rules::EXACT
+                };
+                first_wrong(row.rgba().iter().zip(&seen), |(&c, &bits)| {
+                    (r.read(c).to_bits() != bits)
+                        .then(|| format!("byte {c} read as {}", f32::from_bits(bits)))
+                })
+            },
+        );
+
+        // 2. Stores.
+        let values = store_values();
+        let stored = store_bytes(ctx, &values)?;
+        let store = m.part(
+            "store",
+            values.len(),
+            &[
+                ("half-even", Store::HalfEven),
+                ("half-up", Store::HalfUp),
+                ("fp16-toward-zero", Store::Fp16TowardZero),
+            ],
+            |store| {
+                let r = Rules {
+                    store,
+                    ..Rules::EXACT
+                };
+                first_wrong(values.iter().zip(&stored), |(&v, &b)| {
+                    (r.store(v) != b).then(|| format!("{v:e} = {} LSB stored {b}", v * 255.0))
+                })
+            },
+        );
+        let base = Rules {
+            read: read.unwrap_or(Read::Exact),
+            store: store.unwrap_or(Store::HalfEven),
+            ..Rules::EXACT
+        };
+
+        // 3. Fusion of the transfer's multiply and add.
+        let transfers = fusion_cases(&base);
+        let drawn = run_transfers(&mut gpu, &row, &transfers, None)?;
+        let fused = m.part(
+            "fused",
+            drawn.len() * row.rgba().len(),
+            &[("unfused", false), ("fused", true)],
+            |fused| {
+                let r = Rules { fused, ..base };
+                first_wrong(
+                    transfer_cases(&row, &transfers, &drawn),
+                    |(c, t, ch, got)| {
+                        let want = r.transfer(c, t.scale[ch], t.bias[ch]);
+                        (want != got).then(|| {
+                            format!(
+                                "byte {c} * {:e} + {:e} stored {got}, not {want}",
+                                t.scale[ch], t.bias[ch]
+                            )
+                        })
+                    },
+                )
+            },
+        );
+        let base = Rules {
+            fused: fused.unwrap_or(false),
+            ..base
+        };
+
+        // 4. The PixelMap index, through an identity table.
+        let transfers = tie_transfers();
+        let identity: Vec<u8> = (0..=255).collect();
+        let map = PixelMap::luminance(&identity)?;
+        let looked = run_transfers(&mut gpu, &row, &transfers, Some(map))?;
+        let map_index = m.part(
+            "map index",
+            looked.len() * row.rgba().len(),
+            &[("half-even", Round::HalfEven), ("half-up", Round::HalfUp)],
+            |map_index| {
+                let r = Rules { map_index, ..base };
+                first_wrong(
+                    transfer_cases(&row, &transfers, &looked),
+                    |(c, t, ch, got)| {
+                        let want = r.map_index(r.transfer_value(c, t.scale[ch], t.bias[ch]));
+                        (want != got).then(|| {
+                            format!(
+                                "byte {c} * {:e} + {:e} indexed {got}, not {want}",
+                                t.scale[ch], t.bias[ch]
+                            )
+                        })
+                    },
+                )
+            },
+        );
+
+        // 5. Blends on every byte pair.
+        let (src, dst) = byte_pairs();
+        let blends = [
+            Blend::Add,
+            Blend::Subtract,
+            Blend::ReverseSubtract,
+            Blend::Modulate,
+            Blend::ModulateInverse,
+        ];
+        let blended = run_blends(&mut gpu, &src, &dst, &blends)?;
+        let pairs = |range: std::ops::Range<usize>| {
+            let blended = &blended;
+            let (src, dst) = (&src, &dst);
+            range.flat_map(move |b| {
+                src.rgba()
+                    .iter()
+                    .zip(dst.rgba())
+                    .zip(blended[b].rgba())
+                    .map(move |((&s, &d), &o)| (blends[b], s, d, o))
+            })
+        };
+        let cases = src.rgba().len();
+        m.part("add and subtract", 3 * cases, &[("saturating", ())], |()| {
+            first_wrong(pairs(0..3), |(b, s, d, o)| {
+                let want = Rules::EXACT.blend(b, s, d);
+                (want != o).then(|| format!("{b:?} of {s} onto {d} gave {o}, not {want}"))
+            })
+        });
+        let modulate = m.part(
+            "modulate",
+            2 * cases,
+            &[
+                ("llvmpipe", Modulate::Llvmpipe),
+                ("nearest", Modulate::Nearest),
+                ("floor", Modulate::Floor),
+            ],
+            |modulate| {
+                let r = Rules { modulate, ..base };
+                first_wrong(pairs(3..5), |(b, s, d, o)| {
+                    let want = r.blend(b, s, d);
+                    (want != o).then(|| format!("{b:?} of {s} onto {d} gave {o}, not {want}"))
+                })
+            },
+        );
+
+        // 6. Whether draws in one render pass meet an 8-bit framebuffer: two modulates
+        // of every byte onto 215 in one pass, then in a pass each.
+        let chained = |gpu: &mut GpuMachine| run_modulate_chain(gpu, &row, 215);
+        let want: Vec<u8> = row
+            .rgba()
+            .iter()
+            .map(|&c| base.blend(Blend::Modulate, c, base.blend(Blend::Modulate, c, 215)))
+            .collect();
+        let in_one = chained(&mut gpu)?;
+        let quantized = |got: &Image| {
+            first_wrong(
+                row.rgba().iter().zip(got.rgba()).zip(&want),
+                |((&c, &o), &w)| {
+                    (o != w).then(|| format!("{c} modulated twice onto 215 gave {o}, not {w}"))
+                },
+            )
+        };
+        let one_pass = quantized(&in_one);
+        let merge_draws = m.part(
+            "draws in one pass",
+            want.len(),
+            &[
+                ("8-bit between draws", true),
+                ("wider between draws", false),
+            ],
+            |merge| match (merge, one_pass.0) {
+                (true, _) => one_pass.clone(),
+                (false, 0) => (want.len(), "every product was rounded to 8 bits".into()),
+                (false, _) => (0, String::new()),
+            },
+        );
+        let mut apart = GpuMachine::with_options(
+            ctx,
+            GpuOptions {
+                grouping: PassGrouping::OnePerOp,
+            },
+        )?;
+        let in_each = chained(&mut apart)?;
+        m.part(
+            "draws in passes of their own",
+            want.len(),
+            &[("8-bit between passes", ())],
+            |()| quantized(&in_each),
+        );
+
+        // 7. What the blend combines: transferred sources between bytes, blended, each
+        // draw in a pass of its own where draws cannot share one.
+        let base = Rules {
+            map_index: map_index.unwrap_or(Round::HalfEven),
+            modulate: modulate.unwrap_or(Modulate::Nearest),
+            ..base
+        };
+        let between = [Transfer::uniform(0.75, 0.1), Transfer::uniform(0.3, 0.37)];
+        let under = [200u8, 10, 128, 77];
+        let mut sourced = Vec::new();
+        for &t in &between {
+            for b in blends {
+                let machine = if merge_draws == Some(false) {
+                    &mut apart
+                } else {
+                    &mut gpu
+                };
+                sourced.push((t, b, run_blend_over(machine, &row, t, b, under)?));
+            }
+        }
+        let blend_source = m.part(
+            "blend source",
+            sourced.len() * row.rgba().len(),
+            &[("byte", BlendSource::Byte), ("float", BlendSource::Float)],
+            |blend_source| {
+                let r = Rules { blend_source, ..base };
+                let shade = |t| crate::pass::Shade::Transfer(t);
+                first_wrong(
+                    sourced.iter().flat_map(|(t, b, img)| {
+                        row.rgba()
+                            .chunks_exact(4)
+                            .zip(img.rgba().chunks_exact(4))
+                            .map(move |(s, o)| (*t, *b, [s[0], s[1], s[2], s[3]], [o[0], o[1], o[2], o[3]]))
+                    }),
+                    |(t, b, s, o)| {
+                        let want = r.draw_texel(&shade(t), &[], b, s, under);
+                        (want != o).then(|| format!("{b:?} of {s:?} through {t:?} onto {under:?} gave {o:?}, not {want:?}"))
+                    },
+                )
+            },
+        );
+
+        // 8. Clears.
+        let colors: Vec<[u8; 4]> = (0..8u8)
+            .map(|i| {
+                let base = [0u8, 1, 127, 128, 254, 255, 63, 192][usize::from(i)];
+                [
+                    base,
+                    base.wrapping_add(37),
+                    base.wrapping_add(101),
+                    255 - base,
+                ]
+            })
+            .collect();
+        let cleared = run_clears(&mut gpu, &colors)?;
+        m.part("clear", 4 * colors.len(), &[("exact", ())], |()| {
+            first_wrong(colors.iter().zip(&cleared), |(want, got)| {
+                (want != got).then(|| format!("clear {want:?} stored {got:?}"))
+            })
+        });
+
+        let rules = match (
+            read,
+            store,
+            fused,
+            map_index,
+            modulate,
+            blend_source,
+            merge_draws,
+        ) {
+            (
+                Some(read),
+                Some(store),
+                Some(fused),
+                Some(map_index),
+                Some(modulate),
+                Some(blend_source),
+                Some(merge_draws),
+            ) if m.differences.is_empty() => Some(Rules {
+                read,
+                store,
+                map_index,
+                blend_source,
+                modulate,
+                fused,
+                merge_draws,
+            }),
+            _ => None,
+        };
+        Ok(Probe {
+            adapter: ctx.adapter_name().to_owned(),
+            backend: ctx.backend().to_owned(),
+            rules,
+            parts: m.parts,
+            differences: m.differences,
+            millis: start.elapsed().as_secs_f64() * 1e3,
+        })
+    }
+}
+
+/// How many items `wrong` describes, and the first description.
+fn first_wrong<I: IntoIterator>(
+    items: I,
+    wrong: impl Fn(I::Item) -> Option<String>,
+) -> (usize, String) {
+    let mut count = 0;
+    let mut first = String::new();
+    for item in items {
+        if let Some(w) = wrong(item) {
+            if count == 0 {
+                first = w;
+            }
+            count += 1;
+        }
+    }
+    (count, first)
+}
+
+/// The f32 values of the store probe.
+fn store_values() -> Vec<f32> {
+    let mut v = Vec::new();
+    for k in 0..=255u16 {
+        let k = f64::from(k);
+        v.push((k / 255.0) as f32);
+        v.push(k as f32 * (1.0 / 255.0));
+        if k < 255.0 {
+            let tie = ((k + 0.5) / 255.0) as f32;
+            v.extend([tie.next_down(), tie, tie.next_up()]);
+            for lsb in [0.02, 0.06, 0.1, 0.3] {
+                v.push(((k + 0.5 + lsb) / 255.0) as f32);
+                v.push(((k + 0.5 - lsb) / 255.0) as f32);
+            }
+        }
+    }
+    v.extend([-1.0, -0.0, 1.0, 1.5, 1e-9, 0.5]);
+    v
+}
+
+/// The f32 that `fs_read` saw for each byte of `row`, channel by channel.
+fn read_bits(ctx: &Context, row: &Image) -> Result<Vec<u32>> {
+    let w = row.width();
+    let src = ctx.create_texture("mpnoise probe bytes", w, 1)?;
+    ctx.upload(&src, row.rgba())?;
+    let out = probe_texture(
+        ctx,
+        "mpnoise probe read bits",
+        w,
+        wgpu::TextureFormat::Rgba32Uint,
+    )?;
+    draw_probe(ctx, "fs_read", &src, wgpu::TextureFormat::Rgba32Uint, &out)?;
+    let bytes = ctx.read_texture(&out)?;
+    Ok(bytes
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect())
+}
+
+/// The bytes that `fs_store` stored for each of `values`.
+fn store_bytes(ctx: &Context, values: &[f32]) -> Result<Vec<u8>> {
+    let w = values.len().div_ceil(4) as u32;
+    let src = probe_texture(
+        ctx,
+        "mpnoise probe store values",
+        w,
+        wgpu::TextureFormat::Rgba32Uint,
+    )?;
+    let mut bits: Vec<u8> = values
+        .iter()
+        .flat_map(|v| v.to_bits().to_le_bytes())
+        .collect();
+    bits.resize(w as usize * 16, 0);
+    ctx.scoped("probe upload", || {
+        ctx.queue().write_texture(
+            src.as_image_copy(),
+            &bits,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 16),
+                rows_per_image: Some(1),
+            },
+            extent(w, 1),
+        )
+    })?;
+    let out = ctx.create_texture("mpnoise probe stored bytes", w, 1)?;
+    draw_probe(ctx, "fs_store", &src, FORMAT, &out)?;
+    let mut bytes = ctx.read_texture(&out)?;
+    bytes.truncate(values.len());
+    Ok(bytes)
+}
+
+fn probe_texture(
+    ctx: &Context,
+    label: &str,
+    w: u32,
+    format: wgpu::TextureFormat,
+) -> Result<wgpu::Texture> {
+    ctx.check_size(w, 1)?;
+    ctx.scoped("probe texture", || {
+        ctx.device().create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: extent(w, 1),
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        })
+    })
+}
+
+/// One full-screen draw of a `probe.wgsl` entry point from `src` into `out`.
+fn draw_probe(
+    ctx: &Context,
+    entry: &str,
+    src: &wgpu::Texture,
+    format: wgpu::TextureFormat,
+    out: &wgpu::Texture,
+) -> Result<()> {
+    let device = ctx.device();
+    ctx.scoped("probe draw", || {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("mpnoise probe shader"),
+            source: wgpu::ShaderSource::Wgsl(shaders::module_source(shaders::PROBE).into()),
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("mpnoise probe pipeline"),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let view = |t: &wgpu::Texture, label| {
+            t.create_view(&wgpu::TextureViewDescriptor {
+                label: Some(label),
+                ..Default::default()
+            })
+        };
+        let src_view = view(src, "mpnoise probe source view");
+        let out_view = view(out, "mpnoise probe target view");
+        let binding = if entry == "fs_read" { 0 } else { 1 };
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("mpnoise probe bind group"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding,
+                resource: wgpu::BindingResource::TextureView(&src_view),
+            }],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("mpnoise probe encoder"),
+        });
+        {
+            let attachments = [Some(wgpu::RenderPassColorAttachment {
+                view: &out_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })];
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("mpnoise probe pass"),
+                color_attachments: &attachments,
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        ctx.queue().submit([encoder.finish()]);
+    })
+}
+
+/// Eight transfers, four channels each, whose (byte, scale, bias) cases store one byte
+/// when `read(c) * scale + bias` is fused and another when it is not, under `base`'s
+/// read and store rules.
+fn fusion_cases(base: &Rules) -> Vec<Transfer> {
+    let unfused = Rules {
+        fused: false,
+        ..*base
+    };
+    let fused = Rules {
+        fused: true,
+        ..*base
+    };
+    let mut cases = Vec::new();
+    let mut n = 0u32;
+    while cases.len() < 32 && n < 4096 {
+        n += 1;
+        let c = (37 + 23 * n) % 255 + 1;
+        let scale = 0.618_034_f32 + n as f32 * 0.013_7;
+        let x = base.read(c as u8);
+        let exact = f64::from(x) * f64::from(scale);
+        let rounded = f64::from(x * scale);
+        if exact == rounded {
+            continue;
+        }
+        // The store's flip nearest the product: the first f32 that stores one more.
+        let low = unfused.store(rounded as f32);
+        let mut hi = ((f64::from(low) + 0.5) / 255.0) as f32;
+        while unfused.store(hi) > low {
+            hi = hi.next_down();
+        }
+        while unfused.store(hi) <= low {
+            hi = hi.next_up();
+        }
+        let mid = (f64::from(hi) + f64::from(hi.next_down())) / 2.0;
+        // A bias that puts the exact and the rounded product either side of the flip.
+        let b = (mid - (exact + rounded) / 2.0) as f32;
+        for bias in [b, b.next_up(), b.next_down()] {
+            if unfused.transfer(c as u8, scale, bias) != fused.transfer(c as u8, scale, bias) {
+                cases.push((scale, bias));
+                break;
+            }
+        }
+    }
+    cases
+        .chunks(4)
+        .map(|q| {
+            let mut t = Transfer::IDENTITY;
+            for (ch, &(s, b)) in q.iter().enumerate() {
+                t.scale[ch] = s;
+                t.bias[ch] = b;
+            }
+            t
+        })
+        .collect()
+}
+
+/// Transfers that put many bytes on exact rounding ties: halving and the shifts right
+/// of every split, with and without the paper's biases.
+fn tie_transfers() -> Vec<Transfer> {
+    let mut v: Vec<Transfer> = (1..=8)
+        .map(|k| Transfer::uniform(0.5f32.powi(k), 0.0))
+        .collect();
+    v.push(Transfer {
+        scale: [1.0 / 16.0, 1.0 / 16.0, 0.25, 1.0],
+        bias: [-0.5 / 255.0, 0.5 / 255.0, -0.5 / 255.0, 1.0 / 255.0],
+    });
+    v.push(Transfer::uniform(1.5, -0.25));
+    v
+}
+
+/// Draws `row` through each transfer (and the map, if any) into its own texture;
+/// the textures' bytes, in order.
+fn run_transfers(
+    gpu: &mut GpuMachine,
+    row: &Image,
+    transfers: &[Transfer],
+    map: Option<PixelMap>,
+) -> Result<Vec<Image>> {
+    let mut p = Program::new(row.width(), row.height());
+    let src = p.input("probe bytes");
+    let map = map.map(|m| p.map(m));
+    let outs: Vec<TexId> = (0..transfers.len())
+        .map(|i| p.texture(&format!("probe transfer {i}")))
+        .collect();
+    for (t, &out) in transfers.iter().zip(&outs) {
+        p.push(Op::Draw {
+            src,
+            transfer: *t,
+            map,
+            blend: Blend::Replace,
+            mask: ColorMask::ALL,
+        });
+        p.push(Op::Save { dst: out });
+    }
+    gpu.run(&p, &[row])?;
+    outs.iter().map(|&t| gpu.read(Target::Texture(t))).collect()
+}
+
+/// Every (byte, transfer, channel, result) of [`run_transfers`].
+fn transfer_cases<'a>(
+    row: &'a Image,
+    transfers: &'a [Transfer],
+    out: &'a [Image],
+) -> impl Iterator<Item = (u8, Transfer, usize, u8)> + 'a {
+    transfers.iter().zip(out).flat_map(move |(t, img)| {
+        row.rgba()
+            .iter()
+            .zip(img.rgba())
+            .enumerate()
+            .map(move |(i, (&c, &o))| (c, *t, i % 4, o))
+    })
+}
+
+/// `dst` drawn plainly, then `src` blended onto it, once per blend.
+fn run_blends(
+    gpu: &mut GpuMachine,
+    src: &Image,
+    dst: &Image,
+    blends: &[Blend],
+) -> Result<Vec<Image>> {
+    let mut p = Program::new(src.width(), src.height());
+    let (s, d) = (p.input("probe source"), p.input("probe destination"));
+    let outs: Vec<TexId> = blends
+        .iter()
+        .map(|b| p.texture(&format!("probe {b:?}")))
+        .collect();
+    for (&blend, &out) in blends.iter().zip(&outs) {
+        p.push(Op::plain(d));
+        p.push(Op::Draw {
+            src: s,
+            transfer: Transfer::IDENTITY,
+            map: None,
+            blend,
+            mask: ColorMask::ALL,
+        });
+        p.push(Op::Save { dst: out });
+    }
+    gpu.run(&p, &[src, dst])?;
+    outs.iter().map(|&t| gpu.read(Target::Texture(t))).collect()
+}
+
+/// `row` through `transfer`, blended by `blend` onto a framebuffer cleared to `under`.
+fn run_blend_over(
+    gpu: &mut GpuMachine,
+    row: &Image,
+    transfer: Transfer,
+    blend: Blend,
+    under: [u8; 4],
+) -> Result<Image> {
+    let mut p = Program::new(row.width(), row.height());
+    let src = p.input("probe bytes");
+    p.push(Op::Clear { color: under });
+    p.push(Op::Draw {
+        src,
+        transfer,
+        map: None,
+        blend,
+        mask: ColorMask::ALL,
+    });
+    gpu.run(&p, &[row])?;
+    gpu.read(Target::Framebuffer)
+}
+
+/// `row` modulated twice onto a framebuffer cleared to `under`.
+fn run_modulate_chain(gpu: &mut GpuMachine, row: &Image, under: u8) -> Result<Image> {
+    let mut p = Program::new(row.width(), row.height());
+    let src = p.input("probe bytes");
+    p.push(Op::Clear { color: [under; 4] });
+    for _ in 0..2 {
+        p.push(Op::Draw {
+            src,
+            transfer: Transfer::IDENTITY,
+            map: None,
+            blend: Blend::Modulate,
+            mask: ColorMask::ALL,
+        });
+    }
+    gpu.run(&p, &[row])?;
+    gpu.read(Target::Framebuffer)
+}
+
+/// A 1x1 framebuffer cleared to each colour and saved; the saved texels.
+fn run_clears(gpu: &mut GpuMachine, colors: &[[u8; 4]]) -> Result<Vec<[u8; 4]>> {
+    let mut p = Program::new(1, 1);
+    let outs: Vec<TexId> = (0..colors.len())
+        .map(|i| p.texture(&format!("probe clear {i}")))
+        .collect();
+    for (&color, &out) in colors.iter().zip(&outs) {
+        p.push(Op::Clear { color });
+        p.push(Op::Save { dst: out });
+    }
+    gpu.run(&p, &[])?;
+    outs.iter()
+        .map(|&t| {
+            let img = gpu.read(Target::Texture(t))?;
+            let b = img.rgba();
+            Ok([b[0], b[1], b[2], b[3]])
+        })
+        .collect()
+}

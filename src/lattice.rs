@@ -1,0 +1,109 @@
+//! What the pass programs and the references share: the lattice tables, how
+//! fractions become weights, and the C library's `drand48` that makes the tables.
+//!
+//! This module depends on nothing else in the crate, so the programs can use it
+//! without depending on the references (which never depend on a machine).
+
+/// The 48-bit linear congruential generator of the C library's `drand48`.
+///
+/// `state' = (0x5DEECE66D * state + 0xB) mod 2^48`, result `state' / 2^48`, which is
+/// exactly what glibc's `erand48` builds from the mantissa bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Drand48 {
+    state: u64,
+}
+
+impl Drand48 {
+    const A: u64 = 0x5_DEEC_E66D;
+    const C: u64 = 0xB;
+    const MASK: u64 = (1 << 48) - 1;
+
+    /// `srand48(seed)`: the state becomes `(seed << 16) | 0x330E` (low 32 bits of seed).
+    pub fn new(seed: u32) -> Self {
+        Self {
+            state: ((u64::from(seed)) << 16) | 0x330E,
+        }
+    }
+
+    /// One `drand48()` draw in [0, 1).
+    pub fn next_f64(&mut self) -> f64 {
+        self.state = (Self::A.wrapping_mul(self.state).wrapping_add(Self::C)) & Self::MASK;
+        self.state as f64 / (1u64 << 48) as f64
+    }
+}
+
+/// The largest code of the component tables `sran`, `tran`, `rran`: 85 / 255 = 1/3,
+/// so the sum of three entries is at most 255 and never clamps.
+pub const COMPONENT_MAX: u8 = 85;
+
+/// How fractions become weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum WeightScale {
+    /// The paper's `fracshift = 255 / (2^b_f - 1)`: weight `f / (2^b_f - 1)`, so the
+    /// largest fraction has weight 1.
+    #[default]
+    Fracshift,
+    /// The exact fraction `f / 2^b_f`.
+    Exact,
+}
+
+/// The four 256-entry lattice tables of the SGI program, as 8-bit codes.
+///
+/// Every entry is an exact framebuffer value (`code / 255`), so the table sums and the
+/// final lookup index are exact in 8 bits too; only the weighting differs between the
+/// model and a machine.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct LatticeTables {
+    /// `sran`, codes in 0..=85.
+    pub sran: [u8; 256],
+    /// `tran`, codes in 0..=85.
+    pub tran: [u8; 256],
+    /// `rran`, codes in 0..=85.
+    pub rran: [u8; 256],
+    /// `nran`, codes in 0..=255.
+    pub nran: [u8; 256],
+}
+
+impl Default for LatticeTables {
+    fn default() -> Self {
+        Self::new(Self::DEFAULT_SEED)
+    }
+}
+
+impl LatticeTables {
+    /// The seed of [`LatticeTables::default`].
+    pub const DEFAULT_SEED: u32 = 2001;
+
+    /// Tables from `srand48(seed)`: 256 draws each for `sran`, `tran`, `rran`
+    /// (`floor(drand48() * 86)`) then `nran` (`floor(drand48() * 256)`).
+    pub fn new(seed: u32) -> Self {
+        let mut rng = Drand48::new(seed);
+        let mut table =
+            |levels: f64| -> [u8; 256] { std::array::from_fn(|_| (rng.next_f64() * levels) as u8) };
+        let levels = f64::from(COMPONENT_MAX) + 1.0;
+        let sran = table(levels);
+        let tran = table(levels);
+        let rran = table(levels);
+        let nran = table(256.0);
+        Self {
+            sran,
+            tran,
+            rran,
+            nran,
+        }
+    }
+
+    /// The component tables in axis order s, t, r.
+    pub fn components(&self) -> [&[u8; 256]; 3] {
+        [&self.sran, &self.tran, &self.rran]
+    }
+
+    /// The random code of the lattice point `(i, j, k)` (table indices):
+    /// `nran[sran[i] + tran[j] + rran[k]]`.
+    pub fn lattice_code(&self, i: u8, j: u8, k: u8) -> u8 {
+        let sum = u16::from(self.sran[usize::from(i)])
+            + u16::from(self.tran[usize::from(j)])
+            + u16::from(self.rran[usize::from(k)]);
+        self.nran[usize::from(sum)]
+    }
+}
