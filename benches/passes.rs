@@ -196,31 +196,19 @@ impl Bare {
             label: Some("bare transfer"),
             source: wgpu::ShaderSource::Wgsl(source.into()),
         });
-        let pipeline = d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("bare pipeline"),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: wgpu::TextureFormat::Rgba8Unorm,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let target = wgpu::ColorTargetState {
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        };
+        let pipeline = mpnoise::gpu::shaders::fullscreen_pipeline(
+            d,
+            "bare pipeline",
+            None,
+            &module,
+            "fs_main",
+            target,
+        );
         let src = ctx.create_texture("bare src", SIDE, SIDE).unwrap();
         let fb = ctx.create_texture("bare fb", SIDE, SIDE).unwrap();
         let src_view = src.create_view(&wgpu::TextureViewDescriptor {

@@ -1,25 +1,104 @@
-//! Probes the 8-bit rules of every adapter there is and prints one JSON line each.
+//! Probes the 8-bit rules of every adapter there is, then runs the SGI program under
+//! every known rule set on the soft machine and says what the rule sets change.
 //!
 //! ```text
 //! GALLIUM_DRIVER=softpipe cargo run --release --example rules
 //! ```
 //!
-//! `MPNOISE_ADAPTER=<part of a name>` limits it to the adapters that match.
+//! `MPNOISE_ADAPTER=<part of a name>` limits the probes to the adapters that match;
+//! `--slices K` runs K of the 256 slices `r` (default all 256; the numbers in the
+//! README are of all 256). Prints one JSON line per adapter and per rule set.
 
+use mpnoise::accuracy::LsbError;
+use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
+use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::programs::sgi::{self, SgiOptions, ShiftRounding};
+use mpnoise::reference::PaperModel;
+use mpnoise::FixedPoint;
+
+const SIDE: u32 = 256;
 
 fn main() -> Result<(), mpnoise::Error> {
-    let contexts = Context::all_headless()?;
-    if contexts.is_empty() {
-        return Err(mpnoise::Error::NoAdapter("no adapter to probe".into()));
+    let slices: usize = match std::env::args().skip(1).collect::<Vec<_>>().as_slice() {
+        [] => 256,
+        [flag, k] if flag == "--slices" => k.parse().unwrap_or(0).clamp(1, 256),
+        _ => {
+            eprintln!("usage: rules [--slices K]");
+            std::process::exit(2);
+        }
+    };
+    match Context::all_headless() {
+        Ok(contexts) if !contexts.is_empty() => {
+            for ctx in &contexts {
+                let probe = ctx.probe()?;
+                eprintln!("{}", probe.summary());
+                for part in &probe.parts {
+                    eprintln!(
+                        "  {:<29} {:>7} values, matched {:?}",
+                        part.name, part.cases, part.matched
+                    );
+                }
+                println!(
+                    "{{\"adapter\":{:?},\"backend\":{:?},\"rules\":{},\"probe_ms\":{:.1}}}",
+                    probe.adapter,
+                    probe.backend,
+                    probe
+                        .rules
+                        .map_or("null".into(), |r| format!("{:?}", r.to_string())),
+                    probe.millis
+                );
+            }
+        }
+        Ok(_) => eprintln!("no adapter to probe"),
+        Err(e) => eprintln!("no adapter to probe: {e}"),
     }
-    for ctx in &contexts {
-        let probe = ctx.probe()?;
-        eprintln!("{}", probe.summary());
-        for part in &probe.parts {
-            eprintln!(
-                "  {:<17} {:>7} values, matched {:?}",
-                part.name, part.cases, part.matched
+
+    // The SGI program as written at b_f = 4 under every rule set, with the crate's
+    // shift bias and the paper's; and the paper's at b_f = 0, where ties reach the noise.
+    let step = 256 / slices;
+    let cases = [
+        (4, ShiftRounding::Margin),
+        (4, ShiftRounding::Paper),
+        (0, ShiftRounding::Paper),
+    ];
+    for (frac_bits, rounding) in cases {
+        let o = SgiOptions {
+            format: FixedPoint::new(frac_bits)?,
+            rounding,
+            ..SgiOptions::default()
+        };
+        let p = sgi::program(SIDE, SIDE, &o)?;
+        let model = PaperModel::new(o.format, o.tables.clone(), o.weights);
+        let mut noise: Vec<(&str, Vec<u8>)> = Vec::new();
+        for (name, rules) in Rules::known() {
+            let mut m = SoftMachine::with_rules(rules);
+            let mut all = Vec::new();
+            for r in (0..256).step_by(step) {
+                let inputs = sgi::slice_inputs(SIDE, SIDE, r as u8)?;
+                m.run(&p.program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+                all.extend(m.read(Target::Texture(p.textures.noise))?.channel(0)?);
+            }
+            noise.push((name, all));
+        }
+        let expected: Vec<f64> = (0..256)
+            .step_by(step)
+            .flat_map(|r| {
+                let model = &model;
+                (0..SIDE * SIDE)
+                    .map(move |i| model.eval_codes([(i % SIDE) as u8, (i / SIDE) as u8, r as u8]))
+            })
+            .collect();
+        let base = &noise[0].1;
+        for (name, bytes) in &noise {
+            let e = LsbError::measure(bytes, &expected)?;
+            let differ = bytes.iter().zip(base).filter(|(a, b)| a != b).count();
+            println!(
+                "{{\"program\":\"sgi\",\"frac_bits\":{frac_bits},\"shift_bias\":\"{rounding:?}\",\"rules\":\"{name}\",\"texels\":{},\"differ_from_lavapipe\":{differ},\"rms_lsb\":{:.4},\"max_lsb\":{:.4},\"mean_lsb\":{:.4}}}",
+                bytes.len(),
+                e.rms,
+                e.max,
+                e.mean
             );
         }
     }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use mpnoise::gpu::{Context, GpuMachine};
+use mpnoise::gpu::{Context, GpuMachine, GpuOptions, PassGrouping};
 use mpnoise::machine::{Machine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
 use mpnoise::Error;
@@ -374,5 +374,42 @@ fn the_probe_names_each_software_adapter() {
             rules
         );
         assert_eq!(ctx.probe().unwrap(), probe);
+    }
+}
+
+#[test]
+fn a_render_pass_per_draw_where_the_framebuffer_is_wider_within_one() {
+    // Byte 86 modulated twice onto 215: two 8-bit steps give 73 then 25; softpipe's
+    // f32 tile cache keeps 72.5 between draws in one render pass and gives 24.
+    for ctx in common::gpus() {
+        let rules = ctx.probe().unwrap().rules.unwrap();
+        let mut p = Program::new(4, 1);
+        let src = p.input("src");
+        p.push(Op::Clear { color: [215; 4] });
+        for _ in 0..2 {
+            p.push(Op::Draw {
+                src,
+                transfer: Transfer::IDENTITY,
+                map: None,
+                blend: Blend::Modulate,
+                mask: ColorMask::ALL,
+            });
+        }
+        let img = Image::new(4, 1, vec![86; 16]).unwrap();
+        let mut by_grouping = Vec::new();
+        for grouping in [
+            PassGrouping::Merged,
+            PassGrouping::Auto,
+            PassGrouping::OnePerOp,
+        ] {
+            let mut gpu = GpuMachine::with_options(&ctx, GpuOptions { grouping }).unwrap();
+            gpu.run(&p, &[&img]).unwrap();
+            by_grouping.push(gpu.read(Target::Framebuffer).unwrap().rgba()[0]);
+        }
+        let merged = if rules.merge_draws { 25 } else { 24 };
+        assert_eq!(by_grouping, [merged, 25, 25], "{}", common::name(&ctx));
+        if ctx.adapter_name().contains("softpipe") {
+            assert_eq!(by_grouping[0], 24);
+        }
     }
 }

@@ -98,9 +98,12 @@ fn every_vector_matches() {
                 exact[i] += 1;
             }
             worst[i] = worst[i].max(diff);
+            // Equal to the bit (the file prints 17 significant digits, enough to
+            // round-trip every double); a zero may differ only in its sign.
             assert!(
-                diff <= 1e-12,
-                "{} at {:?}: ours {} original {}",
+                ours[i].to_bits() == row.cols[i].to_bits()
+                    || (ours[i] == 0.0 && row.cols[i] == 0.0),
+                "{} at {:?}: ours {:e} original {:e}",
                 NAMES[i],
                 row.p,
                 ours[i],
@@ -108,9 +111,10 @@ fn every_vector_matches() {
             );
         }
     }
+    assert_eq!(rows.len(), 1891, "the README counts 1891 vectors");
     for i in 0..8 {
         println!(
-            "{:>10}: {}/{} exact, worst difference {:e}",
+            "{:>10}: {}/{} equal to the bit, worst difference {:e}",
             NAMES[i],
             exact[i],
             rows.len(),

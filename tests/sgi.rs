@@ -207,14 +207,16 @@ fn gpu_equals_soft(ctx: &mpnoise::gpu::Context) {
 #[test]
 fn the_per_texel_path_gives_the_tables_bytes() {
     // Every rule set, every split: the soft machine evaluating each draw texel by
-    // texel (the path draws over two textures will take) equals its table path.
+    // texel (the path draws over two textures will take) on one thread equals its
+    // table path on three.
     for (name, rules) in mpnoise::fb::Rules::known() {
         for f in FixedPoint::all() {
             let o = options(f.frac_bits(), WeightScale::Fracshift, ShiftRounding::Paper);
-            let p = sgi::program(48, 5, &o).unwrap();
-            let inputs = sgi::slice_inputs(48, 5, 200).unwrap();
-            let mut tables = SoftMachine::with_rules(rules);
-            let mut texels = SoftMachine::with_rules(rules).per_texel(true);
+            // Ten tiles of 1024 texels, split between the three threads.
+            let p = sgi::program(256, 40, &o).unwrap();
+            let inputs = sgi::slice_inputs(256, 40, 200).unwrap();
+            let mut tables = SoftMachine::with_rules(rules).threads(3);
+            let mut texels = SoftMachine::with_rules(rules).per_texel(true).threads(1);
             assert_same_bytes(
                 &mut texels,
                 &mut tables,
@@ -566,4 +568,48 @@ fn the_error_is_the_algorithms_not_the_drivers() {
             );
         }
     }
+}
+
+#[test]
+fn the_rule_sets_agree_on_the_noise_where_no_tie_reaches_it() {
+    // At b_f = 4 the SGI program meets neither llvmpipe's 24 inexact products nor a
+    // store tie, so every known rule set gives the same noise (the README's claim);
+    // at b_f = 0 the paper's shift bias lands every code on a tie, and a store that
+    // rounds half up gets every integer part right where half-to-even does not.
+    use mpnoise::fb::Rules;
+    let (w, h) = (256, 64);
+    for (bf, rounding) in [(4, ShiftRounding::Margin), (4, ShiftRounding::Paper)] {
+        let o = options(bf, WeightScale::Fracshift, rounding);
+        let p = sgi::program(w, h, &o).unwrap();
+        for r in [0u8, 16, 77, 255] {
+            let inputs = sgi::slice_inputs(w, h, r).unwrap();
+            let mut outs = Vec::new();
+            for (_, rules) in Rules::known() {
+                let mut m = SoftMachine::with_rules(rules);
+                run(&mut m, &p, &inputs);
+                outs.push(m.read(Target::Texture(p.textures.noise)).unwrap());
+            }
+            assert!(
+                outs.windows(2).all(|w| w[0] == w[1]),
+                "b_f {bf} {rounding:?} r {r}"
+            );
+        }
+    }
+    let codes: Vec<u8> = (0..=255).collect();
+    let img = Image::luminance(256, 1, &codes).unwrap();
+    let o = options(0, WeightScale::Fracshift, ShiftRounding::Paper);
+    let p = sgi::program(256, 1, &o).unwrap();
+    let mut wrong = Vec::new();
+    for rules in [Rules::LAVAPIPE, Rules::EXACT, Rules::HALF_UP] {
+        let mut m = SoftMachine::with_rules(rules);
+        m.run(&p.program, &[&img, &img, &img]).unwrap();
+        let int = m
+            .read(Target::Texture(p.textures.int[0]))
+            .unwrap()
+            .channel(0)
+            .unwrap();
+        wrong.push(codes.iter().zip(&int).filter(|(c, i)| c != i).count());
+    }
+    assert_eq!(wrong[2], 0, "half-up gets every integer part right");
+    assert!(wrong[0] > 0 && wrong[1] > 0, "{wrong:?}");
 }

@@ -48,3 +48,89 @@ fn every_shader_file_validates() {
         );
     }
 }
+
+/// A naga type as WGSL spells it (the few kinds the uniforms use).
+fn wgsl_type(module: &naga::Module, ty: naga::Handle<naga::Type>) -> String {
+    use naga::{ArraySize, ScalarKind, TypeInner, VectorSize};
+    let scalar = |s: naga::Scalar| match (s.kind, s.width) {
+        (ScalarKind::Float, 4) => "f32".to_string(),
+        (ScalarKind::Uint, 4) => "u32".to_string(),
+        (ScalarKind::Sint, 4) => "i32".to_string(),
+        other => format!("{other:?}"),
+    };
+    let t = &module.types[ty];
+    match &t.inner {
+        TypeInner::Scalar(s) => scalar(*s),
+        TypeInner::Vector { size, scalar: s } => {
+            let n = match size {
+                VectorSize::Bi => 2,
+                VectorSize::Tri => 3,
+                VectorSize::Quad => 4,
+            };
+            format!("vec{n}<{}>", scalar(*s))
+        }
+        TypeInner::Array {
+            base,
+            size: ArraySize::Constant(n),
+            ..
+        } => format!("array<{}, {n}>", wgsl_type(module, *base)),
+        TypeInner::Struct { .. } => t.name.clone().unwrap_or_default(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// Checks a Rust uniform struct against the WGSL struct of that name: every field's
+/// name, type and offset, and the size.
+fn check_struct(source: &str, name: &str, fields: &[(&str, &str, usize)], size: usize) {
+    let module = naga::front::wgsl::parse_str(source).unwrap();
+    let (members, span) = module
+        .types
+        .iter()
+        .find_map(|(_, t)| match &t.inner {
+            naga::TypeInner::Struct { members, span } if t.name.as_deref() == Some(name) => {
+                Some((members.clone(), *span))
+            }
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("no struct {name} in the WGSL"));
+    let wgsl: Vec<(String, String, usize)> = members
+        .iter()
+        .map(|m| {
+            (
+                m.name.clone().unwrap_or_default(),
+                wgsl_type(&module, m.ty),
+                m.offset as usize,
+            )
+        })
+        .collect();
+    let rust: Vec<(String, String, usize)> = fields
+        .iter()
+        .map(|&(n, t, o)| (n.to_string(), t.to_string(), o))
+        .collect();
+    assert_eq!(wgsl, rust, "{name}: fields (name, type, offset)");
+    assert_eq!(span as usize, size, "{name}: size");
+}
+
+#[test]
+fn draw_params_match_the_wgsl() {
+    use mpnoise::gpu::shaders::{self, LookupParams};
+    use mpnoise::gpu::DrawParams;
+    let transfer = shaders::module_source(shaders::TRANSFER);
+    check_struct(
+        &transfer,
+        "DrawParams",
+        &DrawParams::fields(),
+        std::mem::size_of::<DrawParams>(),
+    );
+    let lookup = shaders::module_source(shaders::LOOKUP);
+    check_struct(
+        &lookup,
+        "LookupParams",
+        &LookupParams::fields(),
+        std::mem::size_of::<LookupParams>(),
+    );
+    // The table packs entry i's channel bytes R, G, B, A from the low byte up.
+    let map = mpnoise::pass::PixelMap::new(&[1; 256], &[2; 256], &[3; 256], &[4; 256]).unwrap();
+    let p = LookupParams::new(DrawParams::new(mpnoise::pass::Transfer::IDENTITY), &map);
+    assert!(p.entries.iter().all(|&e| e == 0x0403_0201));
+}

@@ -1,5 +1,5 @@
 //! [`GpuMachine`]: runs a [`Program`] with wgpu, one draw per op of its
-//! [lowered](crate::pass::lower) form.
+//! [lowered](mod@crate::pass::lower) form.
 //!
 //! - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`) and per
 //!   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
@@ -265,34 +265,18 @@ impl GpuMachine {
             "mpnoise {:?} pipeline, blend {:?}, mask {:04b}",
             key.kind, key.blend, key.mask.0
         );
-        let pipeline = self
-            .ctx
-            .device()
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(&label),
-                layout: Some(&self.pipeline_layouts[k]),
-                vertex: wgpu::VertexState {
-                    module: &self.modules[k],
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: None,
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &self.modules[k],
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: FORMAT,
-                        blend: blend_state(key.blend),
-                        write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+        let pipeline = shaders::fullscreen_pipeline(
+            self.ctx.device(),
+            &label,
+            Some(&self.pipeline_layouts[k]),
+            &self.modules[k],
+            "fs_main",
+            wgpu::ColorTargetState {
+                format: FORMAT,
+                blend: blend_state(key.blend),
+                write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
+            },
+        );
         self.pipelines.insert(key, pipeline);
     }
 
@@ -512,7 +496,7 @@ fn copy(encoder: &mut wgpu::CommandEncoder, src: &wgpu::Texture, dst: &wgpu::Tex
     );
 }
 
-fn begin_pass<'e>(
+pub(crate) fn begin_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
     view: &wgpu::TextureView,

@@ -27,7 +27,7 @@
 //! taken. Where none does, the probe says what differs and gives no rules.
 
 use super::context::{extent, Context, FORMAT};
-use super::machine::{GpuMachine, GpuOptions, PassGrouping};
+use super::machine::{begin_pass, GpuMachine, GpuOptions, PassGrouping};
 use super::shaders;
 use crate::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
 use crate::machine::{Machine, Target};
@@ -583,31 +583,19 @@ fn draw_probe(
             label: Some("mpnoise probe shader"),
             source: wgpu::ShaderSource::Wgsl(shaders::module_source(shaders::PROBE).into()),
         });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mpnoise probe pipeline"),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let target = wgpu::ColorTargetState {
+            format,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        };
+        let pipeline = shaders::fullscreen_pipeline(
+            device,
+            "mpnoise probe pipeline",
+            None,
+            &module,
+            entry,
+            target,
+        );
         let view = |t: &wgpu::Texture, label| {
             t.create_view(&wgpu::TextureViewDescriptor {
                 label: Some(label),
@@ -629,23 +617,8 @@ fn draw_probe(
             label: Some("mpnoise probe encoder"),
         });
         {
-            let attachments = [Some(wgpu::RenderPassColorAttachment {
-                view: &out_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })];
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("mpnoise probe pass"),
-                color_attachments: &attachments,
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let load = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
+            let mut pass = begin_pass(&mut encoder, "mpnoise probe pass", &out_view, load);
             pass.set_pipeline(&pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
             pass.draw(0..3, 0..1);

@@ -31,6 +31,41 @@ pub fn module_source(op: &str) -> String {
     format!("{COMMON}\n{op}")
 }
 
+/// A render pipeline that draws one full-screen triangle (`vs_main` of
+/// `common.wgsl`) with fragment entry point `entry` of `module` into one target of
+/// `target`'s format, blend and write mask. `layout: None` derives the layout from the
+/// shader.
+pub fn fullscreen_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    target: wgpu::ColorTargetState,
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            targets: &[Some(target)],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 /// The uniforms of one draw: `DrawParams` in `shaders/common.wgsl`, defined here once.
 /// The test `draw_params_match_the_wgsl` compares every field's name, type and offset
 /// with naga's layout of the WGSL struct.

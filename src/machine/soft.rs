@@ -1,6 +1,6 @@
 //! [`SoftMachine`]: a byte-exact CPU model of the 8-bit framebuffer of one rule set.
 //!
-//! Every step of a [lowered](crate::pass::lower) program is pointwise (texel `i` of the
+//! Every step of a [lowered](mod@crate::pass::lower) program is pointwise (texel `i` of the
 //! result depends only on texel `i` of the framebuffer and of the textures), so a
 //! program runs tile by tile: all steps over one small tile while its bytes stay in
 //! cache, the tiles split between threads. A draw whose shade is a function of each
@@ -196,7 +196,17 @@ fn draw_tile(
                 }
             }
         }
+        Kernel::Table(lut) if mask == [true; 4] => {
+            let lut: &[[u8; 256]; 4] = lut;
+            for (d, s) in dst.chunks_exact_mut(4).zip(src.chunks_exact(4)) {
+                d[0] = f(lut[0][usize::from(s[0])], d[0]);
+                d[1] = f(lut[1][usize::from(s[1])], d[1]);
+                d[2] = f(lut[2][usize::from(s[2])], d[2]);
+                d[3] = f(lut[3][usize::from(s[3])], d[3]);
+            }
+        }
         Kernel::Table(lut) => {
+            let lut: &[[u8; 256]; 4] = lut;
             for (d, s) in dst.chunks_exact_mut(4).zip(src.chunks_exact(4)) {
                 for c in 0..4 {
                     if mask[c] {

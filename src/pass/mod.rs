@@ -4,7 +4,7 @@
 //! ([`PixelMap`]) with a [`Blend`] and a [`ColorMask`], copies the framebuffer onto
 //! itself through them (`CopyPixels`), saves it into a texture (`savetex`) or clears
 //! it. A [`Program`] is a list of ops over named textures; a
-//! [`Machine`](crate::machine::Machine) runs it, through its [`lower`]ed form.
+//! [`Machine`](crate::machine::Machine) runs it, through its [`lower`](mod@lower)ed form.
 
 mod image;
 pub mod lower;
