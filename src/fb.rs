@@ -333,7 +333,8 @@ impl Rules {
         match shade {
             Shade::Copy => self.read(v),
             Shade::Transfer(t) => self.transfer_value(v, t.scale[c], t.bias[c]),
-            Shade::Lookup { .. } => self.read(self.shade_channel(shade, maps, c, v)),
+            // The shader outputs the entry as the correctly rounded `e / 255`.
+            Shade::Lookup { .. } => Rules::EXACT.read(self.shade_channel(shade, maps, c, v)),
         }
     }
 

@@ -129,8 +129,9 @@ fn draw_params_match_the_wgsl() {
         &LookupParams::fields(),
         std::mem::size_of::<LookupParams>(),
     );
-    // The table packs entry i's channel bytes R, G, B, A from the low byte up.
-    let map = mpnoise::pass::PixelMap::new(&[1; 256], &[2; 256], &[3; 256], &[4; 256]).unwrap();
+    // Entry i holds channel c's byte as c / 255, R to A.
+    let map = mpnoise::pass::PixelMap::new(&[1; 256], &[2; 256], &[3; 256], &[255; 256]).unwrap();
     let p = LookupParams::new(DrawParams::new(mpnoise::pass::Transfer::IDENTITY), &map);
-    assert!(p.entries.iter().all(|&e| e == 0x0403_0201));
+    let want = [1.0f64, 2.0, 3.0, 255.0].map(|b| (b / 255.0) as f32);
+    assert!(p.entries.iter().all(|&e| e == want));
 }

@@ -7,11 +7,15 @@
 //! - every save is an explicit `copy_texture_to_texture`, never elided;
 //! - `CopyPixels` draws the framebuffer into a second framebuffer texture, which
 //!   becomes the framebuffer (ping-pong), so it needs no hidden copy;
-//! - consecutive draws into one framebuffer share a wgpu render pass by default
-//!   ([`PassGrouping`]); each op stays its own draw with its own fixed-function state;
+//! - consecutive draws into one framebuffer share a wgpu render pass where the
+//!   adapter's probed rules allow it ([`PassGrouping::Auto`]); each op stays its own
+//!   draw with its own fixed-function state;
 //! - a program is compiled once (textures, bind groups, one uniform buffer holding
-//!   every draw's parameters) and cached while the same program runs again, so the
-//!   steady path only records passes: one command encoder and one submit per run.
+//!   every draw's parameters, a lookup's with its table) and cached while the same
+//!   program runs again, so the steady path only records passes: one command encoder
+//!   and one submit per run;
+//! - every run starts from a transparent black framebuffer (the lowered program begins
+//!   with a clear), whatever ran before.
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;

@@ -101,8 +101,8 @@ impl DrawParams {
 }
 
 /// The uniforms of a draw through a PixelMap: `LookupParams` in `shaders/lookup.wgsl`,
-/// the draw's [`DrawParams`] followed by its table. Entry `i`'s four channel bytes are
-/// packed into `entries[i]` (R in the low byte), so the shader reads exact bytes.
+/// the draw's [`DrawParams`] followed by its table: entry `i` of channel `c` as the f32
+/// `table[c][i] / 255` (correctly rounded), which every store rule stores as the byte.
 /// (One uniform buffer and one texture per pipeline: OpenGL 3.3 drivers such as
 /// softpipe were seen to read a second resource of a kind through the first's slot.)
 #[repr(C)]
@@ -110,8 +110,8 @@ impl DrawParams {
 pub struct LookupParams {
     /// The transfer before the lookup (`draw: DrawParams`).
     pub draw: DrawParams,
-    /// The table (`entries: array<vec4<u32>, 64>`).
-    pub entries: [u32; 256],
+    /// The table (`entries: array<vec4<f32>, 256>`).
+    pub entries: [[f32; 4]; 256],
 }
 
 impl LookupParams {
@@ -120,7 +120,7 @@ impl LookupParams {
         Self {
             draw,
             entries: std::array::from_fn(|i| {
-                u32::from_le_bytes([0, 1, 2, 3].map(|c| map.table(c)[i]))
+                [0, 1, 2, 3].map(|c| crate::fb::Rules::EXACT.read(map.table(c)[i]))
             }),
         }
     }
@@ -135,7 +135,7 @@ impl LookupParams {
             ),
             (
                 "entries",
-                "array<vec4<u32>, 64>",
+                "array<vec4<f32>, 256>",
                 std::mem::offset_of!(LookupParams, entries),
             ),
         ]
