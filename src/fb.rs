@@ -398,14 +398,16 @@ impl Rules {
 /// llvmpipe's `a * b / 255`: `(ab + (ab >> 8) + 128) >> 8`.
 #[inline]
 pub fn mul255_llvmpipe(a: u8, b: u8) -> u8 {
-    let ab = u32::from(a) * u32::from(b);
+    // At most 65 025 + 254 + 128: u16 arithmetic, which vectorizes 16 lanes wide.
+    let ab = u16::from(a) * u16::from(b);
     ((ab + (ab >> 8) + 128) >> 8) as u8
 }
 
 /// The nearest byte to `a * b / 255` (Blinn's `t = ab + 128; (t + (t >> 8)) >> 8`).
 #[inline]
 pub fn mul255_nearest(a: u8, b: u8) -> u8 {
-    let t = u32::from(a) * u32::from(b) + 128;
+    // At most 65 153 + 254: u16 arithmetic, which vectorizes 16 lanes wide.
+    let t = u16::from(a) * u16::from(b) + 128;
     ((t + (t >> 8)) >> 8) as u8
 }
 
