@@ -24,7 +24,6 @@ pub struct Context {
     queue: wgpu::Queue,
     adapter_name: String,
     backend: String,
-    device_type: Option<wgpu::DeviceType>,
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
     uncaptured: Option<Arc<Mutex<Vec<String>>>>,
@@ -178,7 +177,6 @@ impl Context {
             queue,
             adapter_name: info.name,
             backend: info.backend.to_string(),
-            device_type: Some(info.device_type),
             uncaptured: Some(sink),
             probe: Arc::default(),
         })
@@ -192,7 +190,6 @@ impl Context {
             queue: queue.clone(),
             adapter_name: adapter_name.to_owned(),
             backend: "external".to_owned(),
-            device_type: None,
             uncaptured: None,
             probe: Arc::default(),
         }
@@ -216,11 +213,6 @@ impl Context {
     /// The backend's name (e.g. `vulkan`), or `external` for a shared device.
     pub fn backend(&self) -> &str {
         &self.backend
-    }
-
-    /// Whether the adapter is a software rasterizer, when known.
-    pub fn is_software(&self) -> Option<bool> {
-        self.device_type.map(|t| t == wgpu::DeviceType::Cpu)
     }
 
     /// The largest texture side this device allows.
