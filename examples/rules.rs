@@ -16,6 +16,7 @@ use mpnoise::machine::{Machine, SoftMachine, Target};
 use mpnoise::programs::sgi::{self, SgiOptions, ShiftRounding};
 use mpnoise::reference::PaperModel;
 use mpnoise::FixedPoint;
+use serde_json::json;
 
 const SIDE: u32 = 256;
 
@@ -39,15 +40,14 @@ fn main() -> Result<(), mpnoise::Error> {
                         part.name, part.cases, part.matched
                     );
                 }
-                println!(
-                    "{{\"adapter\":{:?},\"backend\":{:?},\"rules\":{},\"probe_ms\":{:.1}}}",
-                    probe.adapter,
-                    probe.backend,
-                    probe
-                        .rules
-                        .map_or("null".into(), |r| format!("{:?}", r.to_string())),
-                    probe.millis
-                );
+                let line = json!({
+                    "adapter": probe.adapter,
+                    "backend": probe.backend,
+                    "rules": probe.rules.map(|r| r.to_string()),
+                    "differences": probe.differences,
+                    "probe_ms": probe.millis,
+                });
+                println!("{line}");
             }
         }
         Ok(_) => eprintln!("no adapter to probe"),
@@ -93,13 +93,18 @@ fn main() -> Result<(), mpnoise::Error> {
         for (name, bytes) in &noise {
             let e = LsbError::measure(bytes, &expected)?;
             let differ = bytes.iter().zip(base).filter(|(a, b)| a != b).count();
-            println!(
-                "{{\"program\":\"sgi\",\"frac_bits\":{frac_bits},\"shift_bias\":\"{rounding:?}\",\"rules\":\"{name}\",\"texels\":{},\"differ_from_lavapipe\":{differ},\"rms_lsb\":{:.4},\"max_lsb\":{:.4},\"mean_lsb\":{:.4}}}",
-                bytes.len(),
-                e.rms,
-                e.max,
-                e.mean
-            );
+            let line = json!({
+                "program": "sgi",
+                "frac_bits": frac_bits,
+                "shift_bias": format!("{rounding:?}"),
+                "rules": name,
+                "texels": bytes.len(),
+                "differ_from_lavapipe": differ,
+                "rms_lsb": e.rms,
+                "max_lsb": e.max,
+                "mean_lsb": e.mean,
+            });
+            println!("{line}");
         }
     }
     Ok(())

@@ -14,6 +14,8 @@
 //! line on stdout. Bad arguments exit with status 2 and one line on stderr; nothing is
 //! written then.
 
+use clap::{Parser, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
@@ -21,172 +23,110 @@ use mpnoise::machine::{Machine, SoftMachine};
 use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
-use std::io::Write;
+use serde_json::json;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-const USAGE: &str = "usage: slices [--method sgi|rayshade|value-linear|value-cubic|model] \
-[--backend gpu|soft] [--adapter NAME] [--rules lavapipe|softpipe|exact|half-up|probed] \
-[--variant as-written|folded|shared] [--size N] [--r R] [--frac-bits F] [--out DIR] [--volume K]";
+/// What computes the slice (the names of [`Method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    Sgi,
+    Rayshade,
+    ValueLinear,
+    ValueCubic,
+    Model,
+}
+
+impl MethodArg {
+    fn method(self) -> Method {
+        match self {
+            Self::Sgi => Method::Sgi,
+            Self::Rayshade => Method::Rayshade,
+            Self::ValueLinear => Method::ValueLinear,
+            Self::ValueCubic => Method::ValueCubic,
+            Self::Model => Method::Model,
+        }
+    }
+}
 
 /// Where a pass program runs.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Backend {
-    /// The GPU if there is one, else the soft machine.
-    Auto,
     Gpu,
     Soft,
 }
 
+/// How the SGI program is built (all give the same bytes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Variant {
+    /// The paper's listing: 131 passes.
+    AsWritten,
+    /// CopyPixels folded into the draws before them: 101 passes.
+    Folded,
+    /// Folded, and each axis's random components looked up once: 83 passes.
+    Shared,
+}
+
+/// Slices of a noise method as 8-bit grey PNG and f32 EXR, and one JSON line.
+#[derive(Debug, Parser)]
+#[command(name = "slices")]
 struct Args {
-    method: Method,
-    backend: Backend,
-    /// The adapter, by a part of its name.
+    /// The method.
+    #[arg(long, value_enum, default_value = "sgi")]
+    method: MethodArg,
+    /// Where a pass program runs (default: the GPU, else the soft machine).
+    #[arg(long, value_enum)]
+    backend: Option<Backend>,
+    /// The GPU adapter whose `backend: name` contains NAME.
+    #[arg(long, value_name = "NAME")]
     adapter: Option<String>,
-    /// The soft machine's rule set; `None` for the adapter's probed rules.
-    rules: Option<Rules>,
-    /// How the SGI program is built (all variants give the same bytes).
-    sgi: SgiOptions,
+    /// The soft machine's rule set: lavapipe, softpipe, exact, half-up, or probed (the
+    /// adapter's).
+    #[arg(long, value_name = "NAME", default_value = "exact", value_parser = parse_rules)]
+    rules: RulesArg,
+    /// How the SGI program is built.
+    #[arg(long, value_enum, default_value = "as-written")]
+    variant: Variant,
+    /// Width and height in pixels.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=i64::from(slice::MAX_REFERENCE_SIDE)))]
     size: u32,
+    /// The solid coordinate r of the (first) slice.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     r: f64,
-    format: FixedPoint,
+    /// Fraction bits of the 8-bit coordinates.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(0..=8))]
+    frac_bits: u32,
+    /// The output folder.
+    #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// How many slices, stepping r by 2^-b_f.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     volume: u32,
 }
 
-fn parse_args(mut args: impl Iterator<Item = String>) -> Result<Option<Args>, String> {
-    let mut a = Args {
-        method: Method::Sgi,
-        backend: Backend::Auto,
-        adapter: None,
-        rules: Some(Rules::default()),
-        sgi: SgiOptions::default(),
-        size: 256,
-        r: 0.0,
-        format: FixedPoint::default(),
-        out: PathBuf::from("out"),
-        volume: 1,
-    };
-    while let Some(flag) = args.next() {
-        if flag == "--help" || flag == "-h" {
-            return Ok(None);
-        }
-        let mut value = || {
-            args.next()
-                .ok_or_else(|| format!("{flag} needs a value; {USAGE}"))
-        };
-        match flag.as_str() {
-            "--method" => {
-                let v = value()?;
-                a.method = Method::ALL
-                    .into_iter()
-                    .find(|m| m.name() == v)
-                    .ok_or_else(|| {
-                        let known = Method::ALL.map(Method::name).join(", ");
-                        format!("unknown method {v:?}; choose one of: {known}")
-                    })?;
-            }
-            "--adapter" => a.adapter = Some(value()?),
-            "--rules" => {
-                let v = value()?;
-                a.rules = match v.as_str() {
-                    "probed" => None,
-                    name => Some(Rules::named(name).map_err(|e| e.to_string())?),
-                };
-            }
-            "--backend" => {
-                a.backend = match value()?.as_str() {
-                    "gpu" => Backend::Gpu,
-                    "soft" => Backend::Soft,
-                    other => return Err(format!("unknown backend {other:?}; choose gpu or soft")),
-                }
-            }
-            "--variant" => {
-                let (fold, share) = match value()?.as_str() {
-                    "as-written" => (false, false),
-                    "folded" => (true, false),
-                    "shared" => (true, true),
-                    other => {
-                        return Err(format!(
-                            "unknown variant {other:?}; choose as-written, folded or shared"
-                        ))
-                    }
-                };
-                a.sgi.fold_transfers = fold;
-                a.sgi.share_lookups = share;
-            }
-            "--size" => a.size = number(&flag, &value()?)?,
-            "--r" => {
-                let v = value()?;
-                a.r = v
-                    .parse()
-                    .map_err(|_| format!("--r takes a number, got {v:?}"))?;
-            }
-            "--frac-bits" => {
-                let f = number(&flag, &value()?)?;
-                a.format = FixedPoint::new(f).map_err(|e| e.to_string())?;
-            }
-            "--out" => a.out = PathBuf::from(value()?),
-            "--volume" => a.volume = number(&flag, &value()?)?,
-            other => return Err(format!("unknown argument {other:?}; {USAGE}")),
-        }
+/// A named rule set, or the adapter's probed one (`None`).
+#[derive(Debug, Clone, Copy)]
+struct RulesArg(Option<Rules>);
+
+fn parse_rules(name: &str) -> Result<RulesArg, String> {
+    match name {
+        "probed" => Ok(RulesArg(None)),
+        name => Rules::named(name)
+            .map(|r| RulesArg(Some(r)))
+            .map_err(|e| e.to_string()),
     }
-    if a.size == 0 || a.size > slice::MAX_REFERENCE_SIDE {
-        return Err(format!(
-            "--size must be in 1..={}, got {}",
-            slice::MAX_REFERENCE_SIDE,
-            a.size
-        ));
-    }
-    if a.volume == 0 || a.volume > 4096 {
-        return Err(format!("--volume must be in 1..=4096, got {}", a.volume));
-    }
-    // Every slice's r must wrap into the 8-bit format exactly.
-    let last = a.r + f64::from(a.volume - 1) / f64::from(a.format.shift());
+}
+
+/// Checks what clap cannot: every slice's r wraps into the 8-bit format exactly.
+fn check(a: &Args) -> Result<FixedPoint, String> {
+    let format = FixedPoint::new(a.frac_bits).map_err(|e| e.to_string())?;
+    let last = a.r + f64::from(a.volume - 1) / f64::from(format.shift());
     for r in [a.r, last] {
-        a.format
-            .encode_wrapping(r)
-            .map_err(|e| format!("--r: {e}"))?;
+        format.encode_wrapping(r).map_err(|e| format!("--r: {e}"))?;
     }
-    Ok(Some(a))
-}
-
-fn number(flag: &str, v: &str) -> Result<u32, String> {
-    v.parse()
-        .map_err(|_| format!("{flag} takes a whole number, got {v:?}"))
-}
-
-/// A string as a JSON string literal.
-fn json_str(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
-}
-
-fn progress(done: u32, total: u32) {
-    if total < 2 {
-        return;
-    }
-    let width = 30;
-    let filled = (done as usize * width) / total as usize;
-    eprint!(
-        "\r[{}{}] {done}/{total} slices",
-        "#".repeat(filled),
-        ".".repeat(width - filled)
-    );
-    if done == total {
-        eprintln!();
-    }
-    let _ = std::io::stderr().flush();
+    Ok(format)
 }
 
 fn prepare_dir(dir: &Path) -> Result<(), String> {
@@ -208,28 +148,29 @@ fn context(adapter: &Option<String>) -> mpnoise::Result<Context> {
 }
 
 /// What a pass program runs on: the machine, its backend name, the adapter and the
-/// rule set it follows (`null` where no probe matched one).
+/// rule set it follows (`None` where no probe matched one).
 type Chosen = (Box<dyn Machine>, &'static str, String, Option<String>);
+
+fn soft(rules: Rules) -> Chosen {
+    let m = SoftMachine::with_rules(rules);
+    let d = m.describe();
+    (Box::new(m), "soft", d, Some(rules.to_string()))
+}
 
 fn machine(a: &Args) -> Result<Chosen, String> {
     let probed = |ctx: &Context| -> Result<Rules, String> {
         let probe = ctx.probe().map_err(|e| e.to_string())?;
         probe.rules.ok_or_else(|| {
-            format!(
-                "the rules of {} are not known: {}",
-                probe.adapter,
-                probe.differences.join("; ")
-            )
+            let why = probe.differences.join("; ");
+            format!("the rules of {} are not known: {why}", probe.adapter)
         })
     };
-    if a.backend == Backend::Soft {
-        let rules = match a.rules {
+    if a.backend == Some(Backend::Soft) {
+        let rules = match a.rules.0 {
             Some(r) => r,
             None => probed(&context(&a.adapter).map_err(|e| e.to_string())?)?,
         };
-        let m = SoftMachine::with_rules(rules);
-        let d = m.describe();
-        return Ok((Box::new(m), "soft", d, Some(rules.to_string())));
+        return Ok(soft(rules));
     }
     let gpu =
         context(&a.adapter).and_then(|ctx| mpnoise::gpu::GpuMachine::new(&ctx).map(|m| (ctx, m)));
@@ -242,53 +183,64 @@ fn machine(a: &Args) -> Result<Chosen, String> {
                 .map(|r| r.to_string());
             Ok((Box::new(m), "gpu", ctx.adapter_name().to_owned(), rules))
         }
-        Err(e) if a.backend == Backend::Gpu || a.adapter.is_some() => Err(e.to_string()),
+        Err(e) if a.backend == Some(Backend::Gpu) || a.adapter.is_some() => Err(e.to_string()),
         Err(e) => {
             eprintln!("notice: {e}; running on the soft machine instead");
-            let rules = a.rules.unwrap_or_default();
-            let m = SoftMachine::with_rules(rules);
-            let d = m.describe();
-            Ok((Box::new(m), "soft", d, Some(rules.to_string())))
+            Ok(soft(a.rules.0.unwrap_or_default()))
         }
     }
 }
 
-fn run(a: Args) -> Result<String, String> {
+/// A bar on a terminal; elsewhere one line at the end.
+fn progress(total: u32) -> Option<ProgressBar> {
+    if total < 2 || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = ProgressBar::new(u64::from(total));
+    if let Ok(style) = ProgressStyle::with_template("[{bar:30}] {pos}/{len} slices") {
+        bar.set_style(style.progress_chars("#>."));
+    }
+    Some(bar)
+}
+
+fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     prepare_dir(&a.out)?;
-    let (mut m, backend, adapter, rules) = if a.method.is_program() {
+    let method = a.method.method();
+    let (mut m, backend, adapter, rules) = if method.is_program() {
         machine(&a)?
     } else {
-        (
-            Box::new(SoftMachine::new()) as Box<dyn Machine>,
-            "cpu",
-            "reference".to_owned(),
-            None,
-        )
+        let m: Box<dyn Machine> = Box::new(SoftMachine::new());
+        (m, "cpu", "reference".to_owned(), None)
+    };
+    let mut sgi = SgiOptions::default();
+    (sgi.fold_transfers, sgi.share_lookups) = match a.variant {
+        Variant::AsWritten => (false, false),
+        Variant::Folded => (true, false),
+        Variant::Shared => (true, true),
     };
     let mut error = LsbError::default();
     let (mut passes, mut copies) = (0, 0);
     let start = Instant::now();
     let mut files = Vec::new();
-    let step = 1.0 / f64::from(a.format.shift());
-    progress(0, a.volume);
+    let step = 1.0 / f64::from(format.shift());
+    let bar = progress(a.volume);
     for k in 0..a.volume {
         let spec = SliceSpec {
-            method: a.method,
+            method,
             width: a.size,
             height: a.size,
             r: a.r + f64::from(k) * step,
-            format: a.format,
+            format,
         };
-        let (s, stats) =
-            slice::render_with(&spec, m.as_mut(), &a.sgi).map_err(|e| e.to_string())?;
+        let (s, stats) = slice::render_with(&spec, m.as_mut(), &sgi).map_err(|e| e.to_string())?;
         if let Some(stats) = stats {
             error.merge(&stats.error);
             (passes, copies) = (stats.passes, stats.copies);
         }
         let stem = if a.volume == 1 {
-            a.method.name().to_string()
+            method.name().to_string()
         } else {
-            format!("{}_r{k:04}", a.method.name())
+            format!("{}_r{k:04}", method.name())
         };
         let png = a.out.join(format!("{stem}.png"));
         let exr = a.out.join(format!("{stem}.exr"));
@@ -296,51 +248,79 @@ fn run(a: Args) -> Result<String, String> {
         mpnoise::io::write_exr(&exr, s.width, s.height, &s.values).map_err(|e| e.to_string())?;
         files.push(png.display().to_string());
         files.push(exr.display().to_string());
-        progress(k + 1, a.volume);
+        if let Some(bar) = &bar {
+            bar.inc(1);
+        }
     }
-    let ms = start.elapsed().as_secs_f64() * 1e3;
-    let files: Vec<String> = files.iter().map(|f| json_str(f)).collect();
+    match bar {
+        Some(bar) => bar.finish(),
+        None if a.volume > 1 => eprintln!("{}/{} slices", a.volume, a.volume),
+        None => {}
+    }
     // The error against the f64 model: measured for pass programs, 0 for the model
     // itself, not defined for the other references.
-    let (rms, max) = match a.method {
-        _ if a.method.is_program() => (format!("{:.4}", error.rms), format!("{:.4}", error.max)),
-        Method::Model => ("0".to_owned(), "0".to_owned()),
-        _ => ("null".to_owned(), "null".to_owned()),
+    let (rms, max) = match method {
+        _ if method.is_program() => (json!(error.rms), json!(error.max)),
+        Method::Model => (json!(0.0), json!(0.0)),
+        _ => (json!(null), json!(null)),
     };
-    Ok(format!(
-        "{{\"method\":{},\"backend\":{},\"adapter\":{},\"rules\":{},\"width\":{},\"height\":{},\"r\":{},\"frac_bits\":{},\"passes\":{passes},\"copies\":{copies},\"rms_lsb\":{rms},\"max_lsb\":{max},\"files\":[{}],\"ms\":{:.3}}}",
-        json_str(a.method.name()),
-        json_str(backend),
-        json_str(&adapter),
-        rules.as_deref().map_or("null".to_owned(), json_str),
-        a.size,
-        a.size,
-        a.r,
-        a.format.frac_bits(),
-        files.join(","),
-        ms
-    ))
+    let line = json!({
+        "method": method.name(),
+        "backend": backend,
+        "adapter": adapter,
+        "rules": rules,
+        "width": a.size,
+        "height": a.size,
+        "r": a.r,
+        "frac_bits": format.frac_bits(),
+        "passes": passes,
+        "copies": copies,
+        "rms_lsb": rms,
+        "max_lsb": max,
+        "files": files,
+        "ms": start.elapsed().as_secs_f64() * 1e3,
+    });
+    Ok(line.to_string())
 }
 
 fn main() -> ExitCode {
-    match parse_args(std::env::args().skip(1)) {
-        Ok(None) => {
-            println!("{USAGE}");
-            ExitCode::SUCCESS
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version.
+            print!("{e}");
+            return ExitCode::SUCCESS;
         }
-        Ok(Some(a)) => match run(a) {
-            Ok(json) => {
-                println!("{json}");
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        Err(e) => {
+            // One line: clap's first paragraph (the error and the values it takes),
+            // without the usage and hints after it.
+            let text = e.to_string();
+            let first: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let first = first.join(" ");
+            let first = first.strip_prefix("error: ").unwrap_or(&first);
+            eprintln!("error: {first}; see --help");
+            return ExitCode::from(2);
+        }
+    };
+    let format = match check(&args) {
+        Ok(f) => f,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            return ExitCode::from(2);
+        }
+    };
+    match run(args, format) {
+        Ok(json) => {
+            println!("{json}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
         }
     }
 }
