@@ -321,12 +321,6 @@ impl Rules {
         }
     }
 
-    /// A draw's colour before blending, for source texel `texel`.
-    #[inline]
-    pub fn shade(&self, shade: &Shade, maps: &[PixelMap], texel: [u8; 4]) -> [u8; 4] {
-        std::array::from_fn(|c| self.shade_channel(shade, maps, c, texel[c]))
-    }
-
     /// The f32 a shade outputs for channel `c` of source byte `v`, before the store.
     #[inline]
     pub fn shade_value(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> f32 {

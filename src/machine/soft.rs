@@ -34,7 +34,7 @@ enum Kernel {
     Identity,
     /// One table per channel.
     Table(Box<[[u8; 256]; 4]>),
-    /// [`Rules::shade`], texel by texel.
+    /// [`Rules::draw_texel`], texel by texel.
     Texel(Shade),
 }
 
@@ -123,7 +123,7 @@ impl SoftMachine {
         self
     }
 
-    /// The same machine evaluating every draw texel by texel ([`Rules::shade`])
+    /// The same machine evaluating every draw texel by texel ([`Rules::draw_texel`])
     /// instead of through 256-entry tables: slower, the same bytes; the path that
     /// draws over two textures take.
     pub fn per_texel(mut self, on: bool) -> Self {

@@ -4,7 +4,7 @@
 //! through a PixelMap, a `CopyPixels`, a clear, a save). Lowered, there are three
 //! [`Step`]s, and every draw is one [`Draw`]: where its texels come from
 //! ([`Source`]), what it computes from each texel ([`Shade`], evaluated per channel by
-//! [`Rules::shade`](crate::fb::Rules::shade)), and how that colour meets the
+//! [`Rules::draw_texel`](crate::fb::Rules::draw_texel)), and how that colour meets the
 //! framebuffer ([`Blend`], [`ColorMask`]). The soft machine interprets this form (as
 //! tables where a shade is a function of one byte, per texel otherwise), the GPU
 //! machine maps it to pipelines and fixed-function state, and a code generator can
