@@ -21,6 +21,7 @@ use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
 use mpnoise::machine::{Machine, SoftMachine};
 use mpnoise::programs::sgi::SgiOptions;
+use mpnoise::programs::Interp;
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
 use serde_json::json;
@@ -37,6 +38,7 @@ enum MethodArg {
     ValueLinear,
     ValueCubic,
     Model,
+    Combiner,
 }
 
 impl MethodArg {
@@ -47,6 +49,7 @@ impl MethodArg {
             Self::ValueLinear => Method::ValueLinear,
             Self::ValueCubic => Method::ValueCubic,
             Self::Model => Method::Model,
+            Self::Combiner => Method::Combiner,
         }
     }
 }
@@ -69,6 +72,13 @@ enum Variant {
     Shared,
 }
 
+/// How the pass programs interpolate (the names of [`Interp`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum InterpArg {
+    Linear,
+    Cubic,
+}
+
 /// Slices of a noise method as 8-bit grey PNG and f32 EXR, and one JSON line.
 #[derive(Debug, Parser)]
 #[command(name = "slices")]
@@ -89,6 +99,13 @@ struct Args {
     /// How the SGI program is built.
     #[arg(long, value_enum, default_value = "as-written")]
     variant: Variant,
+    /// How the pass programs weight the corners: linear, or the conclusion's cubic.
+    #[arg(long, value_enum, default_value = "linear")]
+    interp: InterpArg,
+    /// General combiner stages per pass of the combiner program (2: the GeForce2's;
+    /// only 2 is built so far).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(2..=2))]
+    stages: u32,
     /// Width and height in pixels.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=i64::from(slice::MAX_REFERENCE_SIDE)))]
     size: u32,
@@ -212,7 +229,13 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         let m: Box<dyn Machine> = Box::new(SoftMachine::new());
         (m, "cpu", "reference".to_owned(), None)
     };
-    let mut sgi = SgiOptions::default();
+    let mut sgi = SgiOptions {
+        interp: match a.interp {
+            InterpArg::Linear => Interp::Linear,
+            InterpArg::Cubic => Interp::Cubic,
+        },
+        ..SgiOptions::default()
+    };
     (sgi.fold_transfers, sgi.share_lookups) = match a.variant {
         Variant::AsWritten => (false, false),
         Variant::Folded => (true, false),
@@ -273,6 +296,8 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "height": a.size,
         "r": a.r,
         "frac_bits": format.frac_bits(),
+        "interp": sgi.interp.name(),
+        "stages": a.stages,
         "passes": passes,
         "copies": copies,
         "rms_lsb": rms,

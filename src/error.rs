@@ -226,6 +226,36 @@ pub enum Error {
     /// A machine was asked to read back before running a program.
     #[error("nothing to read: run a program on this machine first")]
     NotRun,
+    /// A register-combiner setup with too many or too few general stages.
+    #[error("a register-combiner pass has {stages} general stages; use 1 to {max} (2 per pass on the GeForce2, 8 on the GeForce3)")]
+    CombinerStages {
+        /// The stages given.
+        stages: usize,
+        /// The most allowed.
+        max: usize,
+    },
+    /// A register-combiner setup the extension rejects (INVALID_OPERATION).
+    #[error("register combiner stage {stage}, {portion} portion: {what}")]
+    InvalidCombiner {
+        /// The stage (the stage count for the final combiner).
+        stage: usize,
+        /// "RGB", "alpha" or "final".
+        portion: &'static str,
+        /// What is wrong and what to do.
+        what: String,
+    },
+    /// The adapter reads a pipeline's second texture through the first one's binding.
+    #[error("adapter {adapter} reads a second texture through the first one's binding, so register-combiner passes with two textures would be wrong; on Mesa's OpenGL 3.3 drivers (softpipe) set MESA_EXTENSION_OVERRIDE=-GL_ARB_compute_shader, or use another adapter")]
+    SecondTexture {
+        /// The adapter.
+        adapter: String,
+    },
+    /// A split the register-combiner program cannot use.
+    #[error("the register-combiner program needs integer and fraction bits: {frac_bits} fraction bits of 8 leaves none of one; choose frac_bits in 1..=7")]
+    CombinerSplit {
+        /// The fraction bits asked for.
+        frac_bits: u32,
+    },
     /// Writing an output file failed.
     #[error("could not write {path}: {message}; check that the folder exists and is writable")]
     Write {

@@ -22,7 +22,7 @@
 //! all 65 536 byte pairs), a PixelMap replaces a byte by its table entry, and a clear
 //! of byte `c` stores `c`.
 
-use crate::pass::{Blend, PixelMap, Shade};
+use crate::pass::{Blend, Combiner, PixelMap, Shade};
 use crate::{Error, Result};
 
 /// How a shader's texel read turns byte `c` of an `Rgba8Unorm` texture into `f32`.
@@ -312,7 +312,8 @@ impl Rules {
     #[inline]
     pub fn shade_channel(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> u8 {
         match shade {
-            Shade::Copy => v,
+            // The combiners are not a function of one channel: see `draw_combined`.
+            Shade::Copy | Shade::Combine { .. } => v,
             Shade::Transfer(t) => self.transfer(v, t.scale[c], t.bias[c]),
             Shade::Lookup { transfer: t, map } => {
                 let index = self.map_index(self.transfer_value(v, t.scale[c], t.bias[c]));
@@ -325,7 +326,7 @@ impl Rules {
     #[inline]
     pub fn shade_value(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> f32 {
         match shade {
-            Shade::Copy => self.read(v),
+            Shade::Copy | Shade::Combine { .. } => self.read(v),
             Shade::Transfer(t) => self.transfer_value(v, t.scale[c], t.bias[c]),
             // The shader outputs the entry as the correctly rounded `e / 255`.
             Shade::Lookup { .. } => Rules::EXACT.read(self.shade_channel(shade, maps, c, v)),
@@ -349,18 +350,51 @@ impl Rules {
             }
             (BlendSource::Float, _) => {
                 let v = self.shade_value(shade, maps, c, src[c]);
-                let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-                let d = self.read(dst[c]);
-                self.store(match blend {
-                    Blend::Replace => v,
-                    Blend::Add => v + d,
-                    Blend::Subtract => v - d,
-                    Blend::ReverseSubtract => d - v,
-                    Blend::Modulate => v * d,
-                    Blend::ModulateInverse => (1.0 - v) * d,
-                })
+                self.blend_float(
+                    blend,
+                    if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) },
+                    dst[c],
+                )
             }
         })
+    }
+
+    /// The f32 blend of source value `v` onto byte `d`, stored.
+    #[inline]
+    fn blend_float(&self, blend: Blend, v: f32, d: u8) -> u8 {
+        let d = self.read(d);
+        self.store(match blend {
+            Blend::Replace => v,
+            Blend::Add => v + d,
+            Blend::Subtract => v - d,
+            Blend::ReverseSubtract => d - v,
+            Blend::Modulate => v * d,
+            Blend::ModulateInverse => (1.0 - v) * d,
+        })
+    }
+
+    /// The per-texel meaning of a register-combiner draw: texels `t0` and `t1` through
+    /// the combiners ([`Combiner::eval`]), whose output `n / 255` the shader writes
+    /// exactly, blended onto `dst` (before the colour mask).
+    pub fn draw_combined(
+        &self,
+        combiner: &Combiner,
+        blend: Blend,
+        t0: [u8; 4],
+        t1: [u8; 4],
+        dst: [u8; 4],
+    ) -> [u8; 4] {
+        let out = combiner.eval(t0, t1);
+        std::array::from_fn(|c| self.blend_exact(blend, out[c], dst[c]))
+    }
+
+    /// A blend of a source the shader outputs as exactly `s / 255` onto byte `d`.
+    #[inline]
+    pub fn blend_exact(&self, blend: Blend, s: u8, d: u8) -> u8 {
+        match (self.blend_source, blend) {
+            (BlendSource::Byte, _) | (_, Blend::Replace) => self.blend(blend, s, d),
+            (BlendSource::Float, _) => self.blend_float(blend, Rules::EXACT.read(s), d),
+        }
     }
 
     /// Whether a draw with this shade and blend is, per channel, a table of the source
@@ -368,9 +402,10 @@ impl Rules {
     /// byte sources, and with f32 sources where the shade outputs bytes already or
     /// nothing is blended.
     pub fn tabulates(&self, shade: &Shade, blend: Blend) -> bool {
-        self.blend_source == BlendSource::Byte
-            || blend == Blend::Replace
-            || !matches!(shade, Shade::Transfer(_))
+        !matches!(shade, Shade::Combine { .. })
+            && (self.blend_source == BlendSource::Byte
+                || blend == Blend::Replace
+                || !matches!(shade, Shade::Transfer(_)))
     }
 
     /// The shade as four 256-entry tables, one per channel, where it is a function of

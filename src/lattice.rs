@@ -107,3 +107,66 @@ impl LatticeTables {
         self.nran[usize::from(sum)]
     }
 }
+
+/// The random colours of the register-combiner program (section 5.3): for each bit
+/// tested, the luminance shown when it is 0 (`ranzero`) and when it is 1 (`ranone`),
+/// blended in with alpha [`CombinerTables::ALPHA`] (1/8).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct CombinerTables {
+    /// `(ranzero, ranone)` per axis s, t, r and per bit `kk`, the integer part's
+    /// highest bit first (as many bits as the split has integer bits; at most 8).
+    pub first: [[(u8, u8); 8]; 3],
+    /// `(ranzero, ranone)` of the second randomization, per bit of `tex_corran`.
+    pub second: [(u8, u8); 8],
+}
+
+impl Default for CombinerTables {
+    fn default() -> Self {
+        Self::new(LatticeTables::DEFAULT_SEED)
+    }
+}
+
+impl CombinerTables {
+    /// The blend alpha of every random colour: the byte nearest 1/8.
+    pub const ALPHA: u8 = 32;
+
+    /// Tables from `srand48(seed)`: `floor(drand48() * 256)` for `ranzero`, `ranone` of
+    /// each bit of s, t, r in turn, then of the second randomization.
+    pub fn new(seed: u32) -> Self {
+        let mut rng = Drand48::new(seed);
+        let mut byte = || (rng.next_f64() * 256.0) as u8;
+        let mut pair = || (byte(), byte());
+        let first = std::array::from_fn(|_| std::array::from_fn(|_| pair()));
+        let second = std::array::from_fn(|_| pair());
+        Self { first, second }
+    }
+}
+
+/// How the corner randoms are interpolated across a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Interp {
+    /// Trilinear: the weights are the fractions `u` (Figure 3).
+    #[default]
+    Linear,
+    /// The conclusion's cubic: the weights are `SCURVE(u) = 3u² - 2u³`, formed as
+    /// `4 (u u (3/4 - u/2))` in four extra passes per axis.
+    Cubic,
+}
+
+impl Interp {
+    /// The weight of the high corner for fraction weight `u`.
+    pub fn weight(self, u: f64) -> f64 {
+        match self {
+            Interp::Linear => u,
+            Interp::Cubic => u * u * (3.0 - 2.0 * u),
+        }
+    }
+
+    /// The name (`linear`, `cubic`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Interp::Linear => "linear",
+            Interp::Cubic => "cubic",
+        }
+    }
+}

@@ -12,8 +12,9 @@ use crate::accuracy::LsbError;
 use crate::fixed::FixedPoint;
 use crate::lattice::{LatticeTables, WeightScale};
 use crate::machine::{Machine, SoftMachine, Target};
+use crate::programs::combiner::{self, CombinerOptions};
 use crate::programs::sgi::{self, SgiOptions};
-use crate::reference::{Interpolation, PaperModel, Rayshade, ValueNoise};
+use crate::reference::{CombinerModel, Interpolation, PaperModel, Rayshade, ValueNoise};
 use crate::{Error, Result};
 use glam::DVec3;
 
@@ -33,21 +34,24 @@ pub enum Method {
     Model,
     /// The SGI pass program (section 4) on a machine, 8 bits throughout.
     Sgi,
+    /// The GeForce2 register-combiner program (section 5) on a machine.
+    Combiner,
 }
 
 impl Method {
     /// Every method, in the order of the README's picture.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Rayshade,
         Method::ValueCubic,
         Method::ValueLinear,
         Method::Model,
         Method::Sgi,
+        Method::Combiner,
     ];
 
     /// Whether the method is a pass program run on a machine.
     pub fn is_program(self) -> bool {
-        self == Method::Sgi
+        matches!(self, Method::Sgi | Method::Combiner)
     }
 
     /// The method's name, as file names and reports use it.
@@ -58,6 +62,7 @@ impl Method {
             Self::ValueCubic => "value-cubic",
             Self::Model => "model",
             Self::Sgi => "sgi",
+            Self::Combiner => "combiner",
         }
     }
 
@@ -179,21 +184,34 @@ pub fn render_with(
         format: spec.format,
         ..options.clone()
     };
-    let p = sgi::program(spec.width, spec.height, &options)?;
     let r = spec.format.encode_wrapping(spec.r)?;
     let inputs = sgi::slice_inputs(spec.width, spec.height, r)?;
-    machine.run(&p.program, &[&inputs[0], &inputs[1], &inputs[2]])?;
-    let grey = machine
-        .read(Target::Texture(p.textures.noise))?
-        .channel(0)?;
-    let model = PaperModel::new(options.format, options.tables.clone(), options.weights);
     let w = spec.width as usize;
-    let expected: Vec<f64> = (0..grey.len())
-        .map(|i| model.eval_codes([(i % w) as u8, (i / w) as u8, r]))
-        .collect();
+    let codes = |i: usize| [(i % w) as u8, (i / w) as u8, r];
+    let n = (spec.width * spec.height) as usize;
+    let (program, noise, expected): (_, _, Vec<f64>) = if spec.method == Method::Combiner {
+        let o = CombinerOptions {
+            format: spec.format,
+            interp: options.interp,
+            ..CombinerOptions::default()
+        };
+        let p = combiner::program(spec.width, spec.height, &o)?;
+        let model = CombinerModel::new(spec.format, o.tables.clone(), o.interp);
+        let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
+        (p.program, p.textures.noise, expected)
+    } else {
+        let p = sgi::program(spec.width, spec.height, &options)?;
+        let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
+            .with_interp(options.interp);
+        let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
+        (p.program, p.textures.noise, expected)
+    };
+    machine.run(&program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+    let grey = machine.read(Target::Texture(noise))?.channel(0)?;
+    let p = program;
     let stats = ProgramStats {
-        passes: p.program.passes(),
-        copies: p.program.copies(),
+        passes: p.passes(),
+        copies: p.copies(),
         error: LsbError::measure(&grey, &expected)?,
     };
     let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
@@ -241,7 +259,7 @@ fn reference(spec: &SliceSpec) -> Result<Option<Eval>> {
                 m.eval_codes([s, t, r])
             })
         }
-        Method::Sgi => return Ok(None),
+        Method::Sgi | Method::Combiner => return Ok(None),
     }))
 }
 

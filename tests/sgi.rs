@@ -19,6 +19,7 @@ fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> Sgi
         rounding,
         fold_transfers: false,
         share_lookups: false,
+        interp: Default::default(),
     }
 }
 

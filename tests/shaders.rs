@@ -135,3 +135,15 @@ fn draw_params_match_the_wgsl() {
     let want = [1.0f64, 2.0, 3.0, 255.0].map(|b| (b / 255.0) as f32);
     assert!(p.entries.iter().all(|&e| e == want));
 }
+
+#[test]
+fn combiner_params_match_the_wgsl() {
+    use mpnoise::gpu::shaders::{self, CombinerParams};
+    let source = shaders::module_source(shaders::COMBINER);
+    check_struct(
+        &source,
+        "CombinerParams",
+        &CombinerParams::fields(),
+        std::mem::size_of::<CombinerParams>(),
+    );
+}

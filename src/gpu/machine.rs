@@ -1,7 +1,8 @@
 //! [`GpuMachine`]: runs a [`Program`] with wgpu, one draw per op of its
 //! [lowered](mod@crate::pass::lower) form.
 //!
-//! - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`) and per
+//! - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`,
+//!   `combiner.wgsl`, which reads a second texture) and per
 //!   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
 //!   mask), created lazily and cached;
 //! - every save is an explicit `copy_texture_to_texture`, never elided;
@@ -19,7 +20,7 @@
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
-use super::shaders::{DrawParams, LookupParams};
+use super::shaders::{CombinerParams, DrawParams, LookupParams};
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::{lower, Blend, ColorMask, Image, Program, Shade, Source, Step as LoweredStep};
 use crate::{Error, Result};
@@ -31,6 +32,7 @@ use std::mem::size_of;
 enum Kind {
     Transfer,
     Lookup,
+    Combine,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -134,9 +136,11 @@ struct Compiled {
 pub struct GpuMachine {
     ctx: Context,
     options: GpuOptions,
-    layouts: [wgpu::BindGroupLayout; 2],
-    pipeline_layouts: [wgpu::PipelineLayout; 2],
-    modules: [wgpu::ShaderModule; 2],
+    layouts: [wgpu::BindGroupLayout; 3],
+    pipeline_layouts: [wgpu::PipelineLayout; 3],
+    modules: [wgpu::ShaderModule; 3],
+    /// Set for the probe's own machine, which must not wait on the probe.
+    pub(crate) probing: bool,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     compiled: Option<Compiled>,
     ran: bool,
@@ -191,6 +195,19 @@ impl GpuMachine {
                     layout_entry(1, lookup_params),
                 ],
             });
+            let combiner_params = wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: true,
+                min_binding_size: wgpu::BufferSize::new(size_of::<CombinerParams>() as u64),
+            };
+            let combine = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("mpnoise combiner bind group layout"),
+                entries: &[
+                    layout_entry(0, texture_binding()),
+                    layout_entry(1, combiner_params),
+                    layout_entry(2, texture_binding()),
+                ],
+            });
             let pipeline_layout = |label, layout: &wgpu::BindGroupLayout| {
                 device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                     label: Some(label),
@@ -210,12 +227,15 @@ impl GpuMachine {
                 pipeline_layouts: [
                     pipeline_layout("mpnoise transfer pipeline layout", &transfer),
                     pipeline_layout("mpnoise lookup pipeline layout", &lookup),
+                    pipeline_layout("mpnoise combiner pipeline layout", &combine),
                 ],
-                layouts: [transfer, lookup],
+                layouts: [transfer, lookup, combine],
                 modules: [
                     module("mpnoise transfer shader", shaders::TRANSFER),
                     module("mpnoise lookup shader", shaders::LOOKUP),
+                    module("mpnoise combiner shader", shaders::COMBINER),
                 ],
+                probing: false,
                 pipelines: HashMap::new(),
                 compiled: None,
                 ran: false,
@@ -318,9 +338,21 @@ impl GpuMachine {
         let merge = match self.options.grouping {
             PassGrouping::Merged => true,
             PassGrouping::OnePerOp => false,
+            PassGrouping::Auto if self.probing => true,
             PassGrouping::Auto => ctx.probe()?.rules.is_none_or(|r| r.merge_draws),
         };
         let lowered = lower(program);
+        let two_textures = lowered.steps.iter().any(|s| {
+            matches!(
+                s,
+                LoweredStep::Draw(d) if matches!(d.shade, Shade::Combine { tex1: Some(_), .. })
+            )
+        });
+        if two_textures && !self.probing && !ctx.probe()?.second_texture {
+            return Err(Error::SecondTexture {
+                adapter: ctx.adapter_name().to_string(),
+            });
+        }
         let align = u64::from(device.limits().min_uniform_buffer_offset_alignment);
         let mut params: Vec<u8> = Vec::new();
         let mut push_params = |bytes: &[u8]| -> u32 {
@@ -332,6 +364,12 @@ impl GpuMachine {
         let mut offsets = Vec::new();
         for step in &lowered.steps {
             if let LoweredStep::Draw(d) = step {
+                if let Shade::Combine { combiner, tex1 } = d.shade {
+                    let c = &program.combiners()[usize::from(combiner.0)];
+                    let p = CombinerParams::new(c, tex1.is_some());
+                    offsets.push(push_params(bytemuck::bytes_of(&p)));
+                    continue;
+                }
                 let (transfer, map) = d.shade.parts();
                 let draw = DrawParams::new(transfer);
                 offsets.push(match map {
@@ -393,16 +431,20 @@ impl GpuMachine {
                     &fb_views[old]
                 }
             };
-            let kind = match d.shade {
-                Shade::Lookup { .. } => Kind::Lookup,
-                Shade::Copy | Shade::Transfer(_) => Kind::Transfer,
+            let (kind, tex1) = match d.shade {
+                Shade::Lookup { .. } => (Kind::Lookup, None),
+                Shade::Combine { tex1, .. } => (Kind::Combine, Some(tex1)),
+                Shade::Copy | Shade::Transfer(_) => (Kind::Transfer, None),
             };
             let offset = offsets[draw];
             let size = match kind {
                 Kind::Transfer => size_of::<DrawParams>(),
                 Kind::Lookup => size_of::<LookupParams>(),
+                Kind::Combine => size_of::<CombinerParams>(),
             };
-            let entries = [
+            // Without a texture 1 the shader ignores binding 2: texture 0 fills it.
+            let tex1_view = tex1.map(|t| t.map_or(src_view, |t| &tex_views[usize::from(t.0)]));
+            let mut entries = vec![
                 wgpu::BindGroupEntry {
                     binding: 0,
                     resource: wgpu::BindingResource::TextureView(src_view),
@@ -416,6 +458,12 @@ impl GpuMachine {
                     }),
                 },
             ];
+            if let Some(view) = tex1_view {
+                entries.push(wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(view),
+                });
+            }
             bind_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("mpnoise draw bind group"),
                 layout: &self.layouts[kind as usize],

@@ -48,6 +48,11 @@ pub struct Probe {
     pub parts: Vec<ProbePart>,
     /// What matched no candidate, one line per part (empty when `rules` is some).
     pub differences: Vec<String>,
+    /// Whether a pipeline reads its second texture through its own binding (the
+    /// register combiners' texture 1). Mesa's OpenGL 3.3 drivers with compute shaders
+    /// do not, through wgpu 30: it takes the binding layout as written in the shader,
+    /// which GLSL 3.30 cannot say, so every texture reads unit 0.
+    pub second_texture: bool,
     /// How long the probe took, pipelines included, in milliseconds.
     pub millis: f64,
 }
@@ -78,8 +83,13 @@ impl Probe {
             (Some(r), None) => format!("rules of no known set: {}", r.describe()),
             (None, _) => format!("no complete rule set: {}", self.differences.join("; ")),
         };
+        let second = if self.second_texture {
+            ""
+        } else {
+            "; reads a second texture through the first's binding"
+        };
         format!(
-            "{} ({}): {rules}; {cases} values probed in {:.1} ms",
+            "{} ({}): {rules}{second}; {cases} values probed in {:.1} ms",
             self.adapter, self.backend, self.millis
         )
     }
@@ -164,6 +174,7 @@ impl Rules {
             grouping: PassGrouping::Merged,
         };
         let mut gpu = GpuMachine::with_options(ctx, merged)?;
+        gpu.probing = true;
 
         // 1. Reads.
         let row = byte_row();
@@ -444,15 +455,47 @@ impl Rules {
             }),
             _ => None,
         };
+        let second_texture = second_texture(&mut gpu)?;
         Ok(Probe {
             adapter: ctx.adapter_name().to_owned(),
             backend: ctx.backend().to_owned(),
+            second_texture,
             rules,
             parts: m.parts,
             differences: m.differences,
             millis: start.elapsed().as_secs_f64() * 1e3,
         })
     }
+}
+
+/// Whether a register-combiner draw reads texture 1's own texels: texture 0 holds 10,
+/// texture 1 holds 200 and the combiners output texture 1.
+fn second_texture(gpu: &mut GpuMachine) -> Result<bool> {
+    use crate::pass::combiner::{Combiner, FinalCombiner, Input, Portion, Reg, Stage};
+    let mut p = Program::new(4, 1);
+    let a = p.input("texture 0");
+    let b = p.input("texture 1");
+    let c = p.combiner(Combiner {
+        stages: vec![Stage {
+            rgb: Portion::product(Input::rgb(Reg::Texture1), Input::ONE, Reg::Spare0),
+            alpha: Portion::product(Input::alpha(Reg::Texture1), Input::one_alpha(), Reg::Spare0),
+            constants: None,
+        }],
+        final_combiner: FinalCombiner::passing(Reg::Spare0),
+        ..Combiner::default()
+    });
+    p.push(Op::Combine {
+        tex0: a,
+        tex1: Some(b),
+        combiner: c,
+        blend: Blend::Replace,
+        mask: ColorMask::ALL,
+    });
+    let ia = Image::new(4, 1, vec![10; 16])?;
+    let ib = Image::new(4, 1, vec![200; 16])?;
+    gpu.run(&p, &[&ia, &ib])?;
+    let out = gpu.read(Target::Framebuffer)?;
+    Ok(out.rgba().iter().all(|&v| v == 200))
 }
 
 /// How many items `wrong` describes, and the first description.

@@ -19,10 +19,15 @@ pub const LOOKUP: &str = include_str!("../../shaders/lookup.wgsl");
 /// pass a texel read's `f32` out bit for bit and store chosen `f32` values.
 pub const PROBE: &str = include_str!("../../shaders/probe.wgsl");
 
+/// `shaders/combiner.wgsl`: a draw through the register combiners, interpreting
+/// [`CombinerParams`] in integer arithmetic.
+pub const COMBINER: &str = include_str!("../../shaders/combiner.wgsl");
+
 /// Every op shader as `(file name, fragment source)`, for validation and caching.
 pub const OPS: &[(&str, &str)] = &[
     ("transfer.wgsl", TRANSFER),
     ("lookup.wgsl", LOOKUP),
+    ("combiner.wgsl", COMBINER),
     ("probe.wgsl", PROBE),
 ];
 
@@ -137,6 +142,118 @@ impl LookupParams {
                 "entries",
                 "array<vec4<f32>, 256>",
                 std::mem::offset_of!(LookupParams, entries),
+            ),
+        ]
+    }
+}
+
+/// One portion of a general combiner stage in [`CombinerParams`] (`PortionParams` in
+/// `shaders/combiner.wgsl`): per input A..D `(register, part, mapping, 0)`, then
+/// `(A*B register, C*D register, third register, flags)` with [`NO_REG`] for a
+/// discarded output and flags `mux | bias << 1 | scale << 2` (scale 0: x1, 1: x2,
+/// 2: x4, 3: x1/2).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct PortionParams {
+    /// The inputs (`inputs: array<vec4<u32>, 4>`).
+    pub inputs: [[u32; 4]; 4],
+    /// The outputs and flags (`outputs: vec4<u32>`).
+    pub outputs: [u32; 4],
+}
+
+/// The register code of a discarded output.
+pub const NO_REG: u32 = 7;
+
+/// One general stage in [`CombinerParams`] (`StageParams` in `shaders/combiner.wgsl`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct StageParams {
+    /// The stage's constant colours (`constants: array<vec4<i32>, 2>`).
+    pub constants: [[i32; 4]; 2],
+    /// The RGB portion (`rgb: PortionParams`).
+    pub rgb: PortionParams,
+    /// The alpha portion (`alpha: PortionParams`).
+    pub alpha: PortionParams,
+}
+
+/// The uniforms of a register-combiner draw: `CombinerParams` in
+/// `shaders/combiner.wgsl`, which interprets them in integer arithmetic.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct CombinerParams {
+    /// `(stages, texture 1 bound, 0, 0)` (`header: vec4<u32>`).
+    pub header: [u32; 4],
+    /// The final combiner's constant colours (`constants: array<vec4<i32>, 2>`).
+    pub constants: [[i32; 4]; 2],
+    /// The stages, the unused ones zero (`stages: array<StageParams, 8>`).
+    pub stages: [StageParams; 8],
+    /// The final combiner's inputs A, B, C, D, G (`final_inputs: array<vec4<u32>, 5>`).
+    pub final_inputs: [[u32; 4]; 5],
+}
+
+impl CombinerParams {
+    /// The parameters of `combiner`, with or without a texture 1.
+    pub fn new(combiner: &crate::pass::Combiner, tex1: bool) -> Self {
+        use crate::pass::combiner::{Input, Part, Portion, Scale, Third};
+        let input = |i: Input| {
+            let part = match i.part {
+                Part::Rgb => 0,
+                Part::Alpha => 1,
+                Part::Blue => 2,
+            };
+            [i.reg.code(), part, i.mapping as u32, 0]
+        };
+        let portion = |p: &Portion| {
+            let reg = |r: Option<crate::pass::combiner::Reg>| r.map_or(NO_REG, |r| r.code());
+            let scale = match p.scale {
+                Scale::One => 0,
+                Scale::Two => 1,
+                Scale::Four => 2,
+                Scale::Half => 3,
+            };
+            let flags = u32::from(p.kind == Third::Mux) | u32::from(p.bias_half) << 1 | scale << 2;
+            PortionParams {
+                inputs: [p.a, p.b, p.c, p.d].map(input),
+                outputs: [reg(p.ab), reg(p.cd), reg(p.third), flags],
+            }
+        };
+        let constants = |c: [[u8; 4]; 2]| c.map(|v| v.map(i32::from));
+        let mut stages = [StageParams::zeroed(); 8];
+        for (slot, s) in stages.iter_mut().zip(&combiner.stages) {
+            *slot = StageParams {
+                constants: constants(s.constants.unwrap_or(combiner.constants)),
+                rgb: portion(&s.rgb),
+                alpha: portion(&s.alpha),
+            };
+        }
+        let f = &combiner.final_combiner;
+        Self {
+            header: [combiner.stages.len() as u32, u32::from(tex1), 0, 0],
+            constants: constants(combiner.constants),
+            stages,
+            final_inputs: [f.a, f.b, f.c, f.d, f.g].map(input),
+        }
+    }
+
+    /// `(name, WGSL type, byte offset)` of every field, for the layout test.
+    pub fn fields() -> [(&'static str, &'static str, usize); 4] {
+        use std::mem::offset_of;
+        [
+            ("header", "vec4<u32>", offset_of!(CombinerParams, header)),
+            (
+                "constants",
+                "array<vec4<i32>, 2>",
+                offset_of!(CombinerParams, constants),
+            ),
+            (
+                "stages",
+                "array<StageParams, 8>",
+                offset_of!(CombinerParams, stages),
+            ),
+            (
+                "final_inputs",
+                "array<vec4<u32>, 5>",
+                offset_of!(CombinerParams, final_inputs),
             ),
         ]
     }

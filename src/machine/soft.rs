@@ -15,7 +15,9 @@
 
 use super::{check_run, Machine, Target};
 use crate::fb::{self, Modulate, Rules};
-use crate::pass::{lower, Blend, ColorMask, Image, PixelMap, Program, Shade, Source, Step};
+use crate::pass::{
+    lower, Blend, ColorMask, Combiner, Image, PixelMap, Program, Shade, Source, Step,
+};
 use crate::{Error, Result};
 
 /// The largest side the soft machine takes, as a GPU's usual texture limit.
@@ -36,6 +38,8 @@ enum Kernel {
     Table(Box<[[u8; 256]; 4]>),
     /// [`Rules::draw_texel`], texel by texel.
     Texel(Shade),
+    /// [`Rules::draw_combined`], texel by texel: the setup and texture 1.
+    Combine(Box<Combiner>, Option<usize>),
 }
 
 #[derive(Debug, Clone)]
@@ -151,7 +155,12 @@ impl SoftMachine {
                         Source::Texture(t) => Some(usize::from(t.0)),
                         Source::Framebuffer => None,
                     },
-                    kernel: if self.per_texel || !self.rules.tabulates(&d.shade, d.blend) {
+                    kernel: if let Shade::Combine { combiner, tex1 } = d.shade {
+                        Kernel::Combine(
+                            Box::new(program.combiners()[usize::from(combiner.0)].clone()),
+                            tex1.map(|t| usize::from(t.0)),
+                        )
+                    } else if self.per_texel || !self.rules.tabulates(&d.shade, d.blend) {
                         Kernel::Texel(d.shade)
                     } else {
                         self.rules
@@ -216,7 +225,7 @@ fn draw_tile(
             }
         }
         // Drawn texel by texel, before any blend is chosen (see `run_tile`).
-        Kernel::Texel(_) => {}
+        Kernel::Texel(_) | Kernel::Combine(..) => {}
     }
 }
 
@@ -238,6 +247,30 @@ fn draw_texels(
             [s[0], s[1], s[2], s[3]],
             [d[0], d[1], d[2], d[3]],
         );
+        for c in 0..4 {
+            if mask[c] {
+                d[c] = v[c];
+            }
+        }
+    }
+}
+
+/// A register-combiner draw texel by texel through [`Rules::draw_combined`].
+fn draw_combined(
+    dst: &mut [u8],
+    t0: &[u8],
+    t1: Option<&[u8]>,
+    combiner: &Combiner,
+    rules: &Rules,
+    blend: Blend,
+    mask: ColorMask,
+) {
+    let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
+    let texel = |s: &[u8], i: usize| [s[i], s[i + 1], s[i + 2], s[i + 3]];
+    for (n, d) in dst.chunks_exact_mut(4).enumerate() {
+        let i = 4 * n;
+        let b = t1.map_or([0; 4], |t| texel(t, i));
+        let v = rules.draw_combined(combiner, blend, texel(t0, i), b, [d[0], d[1], d[2], d[3]]);
         for c in 0..4 {
             if mask[c] {
                 d[c] = v[c];
@@ -278,6 +311,11 @@ fn run_tile(
                     }
                 };
                 let (m, k) = (*mask, kernel);
+                if let Kernel::Combine(combiner, tex1) = k {
+                    let t1: Option<&[u8]> = tex1.map(|i| &tex[i][..]);
+                    draw_combined(fb_tile, src, t1, combiner, ctx.0, *blend, m);
+                    continue;
+                }
                 if let Kernel::Texel(shade) = k {
                     draw_texels(fb_tile, src, shade, ctx, *blend, m);
                     continue;

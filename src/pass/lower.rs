@@ -14,7 +14,7 @@
 //! black, as if the program began with a clear (one is added unless it does), and
 //! a texture that the program never saves reads as black.
 
-use super::op::{Blend, ColorMask, MapId, Op, TexId, Transfer};
+use super::op::{Blend, ColorMask, CombinerId, MapId, Op, TexId, Transfer};
 use super::program::Program;
 
 /// Where a draw reads its texels.
@@ -40,6 +40,14 @@ pub enum Shade {
         /// The table set.
         map: MapId,
     },
+    /// The register combiners: the source texel is texture 0, `tex1`'s texel
+    /// texture 1 (see [`Combiner::eval`](super::Combiner::eval)).
+    Combine {
+        /// The setup.
+        combiner: CombinerId,
+        /// Texture unit 1.
+        tex1: Option<TexId>,
+    },
 }
 
 impl Shade {
@@ -54,10 +62,11 @@ impl Shade {
         }
     }
 
-    /// The transfer and map this shade applies (the identity and none for a copy).
+    /// The transfer and map this shade applies (the identity and none for a copy or
+    /// the combiners).
     pub fn parts(&self) -> (Transfer, Option<MapId>) {
         match *self {
-            Shade::Copy => (Transfer::IDENTITY, None),
+            Shade::Copy | Shade::Combine { .. } => (Transfer::IDENTITY, None),
             Shade::Transfer(t) => (t, None),
             Shade::Lookup { transfer, map } => (transfer, Some(map)),
         }
@@ -124,6 +133,18 @@ pub fn lower(program: &Program) -> Lowered {
                 shade: Shade::of(transfer, map),
                 blend: Blend::Replace,
                 mask: ColorMask::ALL,
+            }),
+            Op::Combine {
+                tex0,
+                tex1,
+                combiner,
+                blend,
+                mask,
+            } => Step::Draw(Draw {
+                src: Source::Texture(tex0),
+                shade: Shade::Combine { combiner, tex1 },
+                blend,
+                mask,
             }),
             Op::Save { dst } => {
                 if let Some(s) = saved.get_mut(usize::from(dst.0)) {

@@ -6,13 +6,15 @@
 //! it. A [`Program`] is a list of ops over named textures; a
 //! [`Machine`](crate::machine::Machine) runs it, through its [`lower`](mod@lower)ed form.
 
+pub mod combiner;
 mod image;
 pub mod lower;
 mod op;
 pub mod optimize;
 mod program;
 
+pub use combiner::Combiner;
 pub use image::Image;
 pub use lower::{lower, Draw, Lowered, Shade, Source, Step};
-pub use op::{Blend, ColorMask, MapId, Op, PixelMap, TexId, Transfer};
+pub use op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
 pub use program::{Program, Recorder, TextureInfo};

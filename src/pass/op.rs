@@ -157,6 +157,10 @@ pub struct TexId(pub u16);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct MapId(pub u16);
 
+/// A register-combiner setup of a [`Program`](super::Program), by index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct CombinerId(pub u16);
+
 /// One operation on the framebuffer.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Op {
@@ -185,6 +189,21 @@ pub enum Op {
         transfer: Transfer,
         /// PixelMap applied after the transfer.
         map: Option<MapId>,
+    },
+    /// A multitextured draw through the register combiners (`blend2tex`): texture 0
+    /// and, optionally, texture 1 are the combiners' texture registers, the final
+    /// combiner's output is blended and masked onto the framebuffer.
+    Combine {
+        /// Texture unit 0.
+        tex0: TexId,
+        /// Texture unit 1 (its register reads 0 without one).
+        tex1: Option<TexId>,
+        /// The combiner setup.
+        combiner: CombinerId,
+        /// How the result combines with the framebuffer.
+        blend: Blend,
+        /// Which channels are written.
+        mask: ColorMask,
     },
     /// `savetex`: copy the framebuffer into a texture.
     Save {

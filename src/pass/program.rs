@@ -1,7 +1,8 @@
 //! A [`Program`]: ops over named textures, and a [`Recorder`] that writes one in the
 //! paper's own words.
 
-use super::op::{Blend, ColorMask, MapId, Op, PixelMap, TexId, Transfer};
+use super::combiner::Combiner;
+use super::op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
 use crate::{Error, Result};
 
 /// A texture a program declares.
@@ -24,6 +25,7 @@ pub struct Program {
     height: u32,
     textures: Vec<TextureInfo>,
     maps: Vec<PixelMap>,
+    combiners: Vec<Combiner>,
     ops: Vec<Op>,
 }
 
@@ -35,6 +37,7 @@ impl Program {
             height,
             textures: Vec::new(),
             maps: Vec::new(),
+            combiners: Vec::new(),
             ops: Vec::new(),
         }
     }
@@ -71,6 +74,23 @@ impl Program {
     pub fn map(&mut self, map: PixelMap) -> MapId {
         self.maps.push(map);
         MapId((self.maps.len() - 1) as u16)
+    }
+
+    /// Adds a register-combiner setup (the same setup added twice is stored once).
+    pub fn combiner(&mut self, combiner: Combiner) -> CombinerId {
+        let i = match self.combiners.iter().position(|c| *c == combiner) {
+            Some(i) => i,
+            None => {
+                self.combiners.push(combiner);
+                self.combiners.len() - 1
+            }
+        };
+        CombinerId(i as u16)
+    }
+
+    /// The register-combiner setups, indexed by [`CombinerId`].
+    pub fn combiners(&self) -> &[Combiner] {
+        &self.combiners
     }
 
     /// Appends an op.
@@ -178,6 +198,31 @@ impl Program {
                     }
                 }
                 Op::CopyPixels { map: m, .. } => map(m, n)?,
+                Op::Combine {
+                    tex0,
+                    tex1,
+                    combiner,
+                    ..
+                } => {
+                    let c =
+                        self.combiners
+                            .get(usize::from(combiner.0))
+                            .ok_or(Error::UnknownId {
+                                what: "register-combiner setup",
+                                index: usize::from(combiner.0),
+                                op: n,
+                            })?;
+                    c.validate(Combiner::MAX_STAGES)?;
+                    for t in std::iter::once(tex0).chain(tex1) {
+                        let i = tex(t, n)?;
+                        if !written[i] {
+                            return Err(Error::UnsavedTexture {
+                                name: self.textures[i].name.clone(),
+                                op: n,
+                            });
+                        }
+                    }
+                }
                 Op::Save { dst } => written[tex(dst, n)?] = true,
             }
         }
@@ -214,6 +259,22 @@ impl Program {
                 Op::CopyPixels { transfer, map } => format!(
                     "copypixels transfer {:?}/{:?} map {map:?}",
                     transfer.scale, transfer.bias
+                ),
+                Op::Combine {
+                    tex0,
+                    tex1,
+                    combiner,
+                    blend,
+                    mask,
+                } => format!(
+                    "blend2tex {} {} combiner {} ({} stages) blend {blend:?} mask {:04b}",
+                    self.name(*tex0),
+                    tex1.map_or("-", |t| self.name(t)),
+                    combiner.0,
+                    self.combiners
+                        .get(usize::from(combiner.0))
+                        .map_or(0, |c| c.stages.len()),
+                    mask.0
                 ),
                 Op::Save { dst } => format!("savetex {}", self.name(*dst)),
             };
@@ -299,6 +360,23 @@ impl<'a> Recorder<'a> {
             src: tex,
             transfer: Transfer::IDENTITY,
             map: None,
+            blend: self.blend,
+            mask: self.mask,
+        });
+        self
+    }
+
+    /// `blend2tex(tex0, tex1)` through a register-combiner setup, blended and masked.
+    pub fn blend2tex(
+        &mut self,
+        combiner: CombinerId,
+        tex0: TexId,
+        tex1: Option<TexId>,
+    ) -> &mut Self {
+        self.program.push(Op::Combine {
+            tex0,
+            tex1,
+            combiner,
             blend: self.blend,
             mask: self.mask,
         });

@@ -72,6 +72,8 @@ pub struct SgiOptions {
     /// ever use these six, so the noise is the same bytes with 36 passes (18 once
     /// folded) and 18 copies fewer. Off by default (as written).
     pub share_lookups: bool,
+    /// Linear weights (as written) or the conclusion's cubic ones.
+    pub interp: super::Interp,
 }
 
 impl SgiOptions {
@@ -176,8 +178,9 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             .blend(Blend::Replace);
         // Scale the fraction into a normalized weight.
         rec.set_pixel_transfer(fracshift, 0.0)
-            .savetex(weight[a])
+            .copy_pixels()
             .reset_pixel_transfer();
+        super::cubic_weight(&mut rec, options.interp, weight[a]);
     }
     // tex_ain = random(ai) or random(ai + 1), into `into[a]`.
     let lookup = |rec: &mut Recorder, a: usize, succ: bool, into: TexId| {

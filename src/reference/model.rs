@@ -32,7 +32,7 @@
 //!   15 interpolates toward entry 16, not back to entry 0.
 
 use crate::fixed::FixedPoint;
-pub use crate::lattice::{LatticeTables, WeightScale, COMPONENT_MAX};
+pub use crate::lattice::{Interp, LatticeTables, WeightScale, COMPONENT_MAX};
 use crate::Result;
 use glam::DVec3;
 
@@ -55,6 +55,7 @@ pub struct PaperModel {
     format: FixedPoint,
     tables: LatticeTables,
     scale: WeightScale,
+    interp: Interp,
 }
 
 impl PaperModel {
@@ -64,7 +65,19 @@ impl PaperModel {
             format,
             tables,
             scale,
+            interp: Interp::Linear,
         }
+    }
+
+    /// The same model with linear or cubic (`SCURVE`) weights.
+    pub fn with_interp(mut self, interp: Interp) -> Self {
+        self.interp = interp;
+        self
+    }
+
+    /// The interpolation.
+    pub fn interp(&self) -> Interp {
+        self.interp
     }
 
     /// The fixed-point format.
@@ -109,7 +122,8 @@ impl PaperModel {
         for a in 0..3 {
             let hi = k >> a & 1 == 1;
             idx[a] = if hi { d[a].succ } else { d[a].int };
-            w *= if hi { d[a].weight } else { 1.0 - d[a].weight };
+            let u = self.interp.weight(d[a].weight);
+            w *= if hi { u } else { 1.0 - u };
         }
         let v = f64::from(self.tables.lattice_code(idx[0], idx[1], idx[2])) / 255.0;
         (v, w)

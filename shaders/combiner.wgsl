@@ -1,0 +1,144 @@
+// Register-combiner draw (`Combiner::eval` in src/pass/combiner.rs): texture 0 is
+// `src`, texture 1 `tex1`; the general stages and the final combiner come from the
+// draw's uniforms (`CombinerParams` in src/gpu/shaders.rs) and are interpreted here in
+// i32 arithmetic on the 9-bit grid, so every adapter computes the same integers:
+// - a texel byte u is n = round(255 x) = u, exactly, whatever the read rule;
+// - products round to nearest (2ab + 255) floor/ 510, never a tie;
+// - bias and scale work in half-LSB units, the extra bit dropped toward -inf;
+// - outputs clamp to [-255, 255], the final combiner's to [0, 255], written as n / 255.
+// Registers: 0 zero, 1 constant0, 2 constant1, 3 texture0, 4 texture1, 5 spare0,
+// 6 spare1; 7 is a discarded output.
+
+struct PortionParams {
+    // Per input A..D: (register, part: 0 rgb 1 alpha 2 blue, mapping, 0).
+    inputs: array<vec4<u32>, 4>,
+    // (A*B register, C*D register, third register, mux | bias << 1 | scale << 2).
+    outputs: vec4<u32>,
+}
+
+struct StageParams {
+    constants: array<vec4<i32>, 2>,
+    rgb: PortionParams,
+    alpha: PortionParams,
+}
+
+struct CombinerParams {
+    // (stages, texture 1 bound, 0, 0).
+    header: vec4<u32>,
+    constants: array<vec4<i32>, 2>,
+    stages: array<StageParams, 8>,
+    final_inputs: array<vec4<u32>, 5>,
+}
+
+@group(0) @binding(1) var<uniform> params: CombinerParams;
+@group(0) @binding(2) var tex1: texture_2d<f32>;
+
+// floor(a / b) for b in {2, 4, 510} and a >= -1024 b, which every caller keeps to:
+// shifted to a non-negative dividend, where `/` truncates and floors alike. (No `%` of
+// a negative, undefined in GLSL 3.30, and no `select` on integer vectors, whose GLSL
+// 3.30 output does not compile.)
+fn floor_div(a: vec4<i32>, b: i32) -> vec4<i32> {
+    return (a + vec4<i32>(1024 * b)) / b - vec4<i32>(1024);
+}
+
+fn map_input(e: vec4<i32>, mapping: u32) -> vec4<i32> {
+    let u = max(e, vec4<i32>(0));
+    switch mapping {
+        case 0u: { return u; }
+        case 1u: { return vec4<i32>(255) - min(u, vec4<i32>(255)); }
+        case 2u: { return 2 * u - vec4<i32>(255); }
+        case 3u: { return vec4<i32>(255) - 2 * u; }
+        case 4u: { return u - vec4<i32>(128); }
+        case 5u: { return vec4<i32>(127) - u; }
+        case 6u: { return e; }
+        default: { return min(-e, vec4<i32>(255)); }
+    }
+}
+
+fn product(a: vec4<i32>, b: vec4<i32>) -> vec4<i32> {
+    return floor_div(2 * a * b + vec4<i32>(255), 510);
+}
+
+fn output(v: vec4<i32>, flags: u32) -> vec4<i32> {
+    let h = 2 * v - select(vec4<i32>(0), vec4<i32>(255), (flags & 2u) != 0u);
+    var n: vec4<i32>;
+    switch (flags >> 2u) & 3u {
+        case 0u: { n = floor_div(h, 2); }
+        case 1u: { n = h; }
+        case 2u: { n = 2 * h; }
+        default: { n = floor_div(h, 4); }
+    }
+    return clamp(n, vec4<i32>(-255), vec4<i32>(255));
+}
+
+fn part(r: vec4<i32>, p: u32) -> vec4<i32> {
+    switch p {
+        case 0u: { return r; }
+        case 1u: { return vec4<i32>(r.w); }
+        default: { return vec4<i32>(r.z); }
+    }
+}
+
+fn byte(c: vec4<f32>) -> vec4<i32> {
+    return vec4<i32>(round(c * 255.0));
+}
+
+@fragment
+fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let p = vec2<i32>(pos.xy);
+    var regs: array<vec4<i32>, 8>;
+    regs[3] = byte(textureLoad(src, p, 0));
+    if params.header.y != 0u {
+        regs[4] = byte(textureLoad(tex1, p, 0));
+    }
+    regs[5] = vec4<i32>(0, 0, 0, regs[3].w);
+    for (var s = 0u; s < params.header.x; s++) {
+        let stage = params.stages[s];
+        regs[1] = stage.constants[0];
+        regs[2] = stage.constants[1];
+        let before = regs;
+        let test = before[5].w >= 128;
+        for (var q = 0u; q < 2u; q++) {
+            var portion = stage.rgb;
+            if q == 1u {
+                portion = stage.alpha;
+            }
+            var v: array<vec4<i32>, 4>;
+            for (var i = 0u; i < 4u; i++) {
+                let inp = portion.inputs[i];
+                v[i] = map_input(part(before[inp.x], inp.y), inp.z);
+            }
+            let ab = product(v[0], v[1]);
+            let cd = product(v[2], v[3]);
+            let flags = portion.outputs.w;
+            var third = ab + cd;
+            if (flags & 1u) != 0u {
+                third = select(ab, cd, test);
+            }
+            let outs = array<vec4<i32>, 3>(ab, cd, third);
+            for (var o = 0u; o < 3u; o++) {
+                let reg = portion.outputs[o];
+                if reg < 7u {
+                    let n = output(outs[o], flags);
+                    if q == 0u {
+                        regs[reg] = vec4<i32>(n.xyz, regs[reg].w);
+                    } else {
+                        regs[reg].w = n.w;
+                    }
+                }
+            }
+        }
+    }
+    regs[1] = params.constants[0];
+    regs[2] = params.constants[1];
+    var f: array<vec4<i32>, 5>;
+    for (var i = 0u; i < 5u; i++) {
+        let inp = params.final_inputs[i];
+        let r = clamp(regs[inp.x], vec4<i32>(0), vec4<i32>(255));
+        f[i] = map_input(part(r, inp.y), inp.z);
+    }
+    let a = f[0];
+    let rgb = clamp(product(a, f[1]) + product(vec4<i32>(255) - a, f[2]) + f[3], vec4<i32>(0), vec4<i32>(255));
+    let alpha = clamp(f[4].w, 0, 255);
+    return vec4<f32>(vec4<i32>(rgb.xyz, alpha)) / 255.0;
+}

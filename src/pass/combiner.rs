@@ -1,0 +1,552 @@
+//! NV_register_combiners as the paper's section 5 uses them, and the arithmetic the
+//! model assumes for them.
+//!
+//! A [`Combiner`] is the state of the register combiners for one pass: two constant
+//! colours, up to [`Combiner::MAX_STAGES`] general [`Stage`]s (two per pass on the
+//! GeForce2, eight on the GeForce3) and the [`FinalCombiner`]. Each general stage has
+//! an RGB and an alpha [`Portion`]: four [`Input`]s A, B, C, D read from
+//! [`Reg`]isters through an input [`Mapping`], and three outputs A*B, C*D and either
+//! A*B + C*D or the mux (`spare0.a >= 0.5 ? C*D : A*B`), each written to a register
+//! or discarded, after a bias of -1/2 (or none) and a [`Scale`], clamped to [-1, 1].
+//!
+//! # The arithmetic (the model's assumption)
+//!
+//! NV_texture_shader documents the combiners' precision as 9-bit signed fixed point:
+//! a value is `n / 255` for an integer `n` in [-256, 255]. How the hardware rounded
+//! products and the -1/2 bias is not public, so this model states its own, and every
+//! machine computes it in integers (the soft machine here, the GPU in
+//! `shaders/combiner.wgsl`), so they agree to the byte on every adapter:
+//!
+//! - a register holds `n`; a texture or constant byte `u` is `n = u`;
+//! - a product is the nearest value on the grid, `round(a * b / 255)`: never a tie,
+//!   since 255 is odd ([`product`]);
+//! - the bias and scale are applied in half-LSB units and the extra bit dropped by an
+//!   arithmetic shift, so a result half-way between two grid values goes toward -inf:
+//!   `floor(scale * (v - 255/2))`. Only bias -1/2 with scale 1 and scale 1/2 can land
+//!   half-way ([`output`]). With this rule the paper's shift-left routine is exact:
+//!   `u - 1/2` stores `u - 128`, so `2 (u - 128) = (u << 1) & 255`;
+//! - the half-bias mappings are `max(0, e) - 128` and `127 - max(0, e)` by the same
+//!   rule; the others are exact ([`map_input`]);
+//! - the outputs clamp to [-255, 255]; the final combiner's to [0, 255], which is the
+//!   stored byte: `n / 255` stores as `n` under every rule set of [`crate::fb`].
+
+use crate::{Error, Result};
+
+/// A combiner register.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Reg {
+    /// Always 0 (with [`Mapping::UnsignedInvert`], the paper's "one").
+    Zero,
+    /// Constant colour 0 (of the stage, where it has its own).
+    Constant0,
+    /// Constant colour 1.
+    Constant1,
+    /// The texel of texture unit 0 (read/write).
+    Texture0,
+    /// The texel of texture unit 1 (read/write; 0 where the draw binds none).
+    Texture1,
+    /// Scratch register 0: its alpha starts as texture 0's, its RGB as 0.
+    Spare0,
+    /// Scratch register 1: starts as 0.
+    Spare1,
+}
+
+impl Reg {
+    /// Every register, in the order of their codes.
+    pub const ALL: [Reg; 7] = [
+        Reg::Zero,
+        Reg::Constant0,
+        Reg::Constant1,
+        Reg::Texture0,
+        Reg::Texture1,
+        Reg::Spare0,
+        Reg::Spare1,
+    ];
+
+    /// Whether a stage may write it.
+    pub fn writable(self) -> bool {
+        matches!(
+            self,
+            Reg::Texture0 | Reg::Texture1 | Reg::Spare0 | Reg::Spare1
+        )
+    }
+
+    /// Its index in [`Reg::ALL`] (the code the GPU shader reads).
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+}
+
+/// Which components of a register an input reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Part {
+    /// Its RGB (RGB portion only).
+    Rgb,
+    /// Its alpha, on every component.
+    Alpha,
+    /// Its blue (alpha portion only: the paper's `texture0[b]`).
+    Blue,
+}
+
+/// An input mapping.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Mapping {
+    /// `max(0, e)`.
+    #[default]
+    UnsignedIdentity,
+    /// `1 - clamp(e, 0, 1)`.
+    UnsignedInvert,
+    /// `2 max(0, e) - 1`.
+    ExpandNormal,
+    /// `-2 max(0, e) + 1`.
+    ExpandNegate,
+    /// `max(0, e) - 1/2`.
+    HalfBiasNormal,
+    /// `-max(0, e) + 1/2`.
+    HalfBiasNegate,
+    /// `e`.
+    SignedIdentity,
+    /// `-e`.
+    SignedNegate,
+}
+
+impl Mapping {
+    /// Whether the final combiner accepts it.
+    pub fn unsigned(self) -> bool {
+        matches!(self, Mapping::UnsignedIdentity | Mapping::UnsignedInvert)
+    }
+}
+
+/// One input: a register, the part read, the mapping.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Input {
+    /// The register.
+    pub reg: Reg,
+    /// The components read.
+    pub part: Part,
+    /// The mapping.
+    pub mapping: Mapping,
+}
+
+impl Default for Input {
+    /// Zero.
+    fn default() -> Self {
+        Self::ZERO
+    }
+}
+
+impl Input {
+    /// 0.
+    pub const ZERO: Input = Input {
+        reg: Reg::Zero,
+        part: Part::Rgb,
+        mapping: Mapping::UnsignedIdentity,
+    };
+    /// 1: zero through unsigned invert.
+    pub const ONE: Input = Input {
+        reg: Reg::Zero,
+        part: Part::Rgb,
+        mapping: Mapping::UnsignedInvert,
+    };
+
+    /// A register's RGB, unsigned identity.
+    pub fn rgb(reg: Reg) -> Self {
+        Self {
+            reg,
+            part: Part::Rgb,
+            mapping: Mapping::UnsignedIdentity,
+        }
+    }
+
+    /// A register's alpha, unsigned identity.
+    pub fn alpha(reg: Reg) -> Self {
+        Self {
+            part: Part::Alpha,
+            ..Self::rgb(reg)
+        }
+    }
+
+    /// A register's blue (alpha portion), unsigned identity.
+    pub fn blue(reg: Reg) -> Self {
+        Self {
+            part: Part::Blue,
+            ..Self::rgb(reg)
+        }
+    }
+
+    /// The same input through another mapping.
+    pub fn map(self, mapping: Mapping) -> Self {
+        Self { mapping, ..self }
+    }
+
+    /// The constant 1 as the alpha portion reads it.
+    pub fn one_alpha() -> Self {
+        Self {
+            part: Part::Alpha,
+            ..Self::ONE
+        }
+    }
+}
+
+/// The output scale of a portion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Scale {
+    /// x1.
+    #[default]
+    One,
+    /// x2.
+    Two,
+    /// x4.
+    Four,
+    /// x1/2.
+    Half,
+}
+
+/// The third output of a portion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Third {
+    /// `A*B + C*D`.
+    #[default]
+    Sum,
+    /// `spare0.a >= 0.5 ? C*D : A*B`.
+    Mux,
+}
+
+/// The RGB or alpha portion of a general stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Portion {
+    /// Input A.
+    pub a: Input,
+    /// Input B.
+    pub b: Input,
+    /// Input C.
+    pub c: Input,
+    /// Input D.
+    pub d: Input,
+    /// Where A*B goes (`None`: discarded).
+    pub ab: Option<Reg>,
+    /// Where C*D goes.
+    pub cd: Option<Reg>,
+    /// Where the sum or mux goes.
+    pub third: Option<Reg>,
+    /// Sum or mux.
+    pub kind: Third,
+    /// Bias by -1/2 before the scale.
+    pub bias_half: bool,
+    /// The scale.
+    pub scale: Scale,
+}
+
+impl Portion {
+    /// `out = A * B` (scale 1, no bias).
+    pub fn product(a: Input, b: Input, out: Reg) -> Self {
+        Self {
+            a,
+            b,
+            ab: Some(out),
+            ..Self::default()
+        }
+    }
+
+    /// `out = A * B + C * D`.
+    pub fn sum(a: Input, b: Input, c: Input, d: Input, out: Reg) -> Self {
+        Self {
+            a,
+            b,
+            c,
+            d,
+            third: Some(out),
+            ..Self::default()
+        }
+    }
+
+    /// `out = spare0.a >= 0.5 ? C * D : A * B`.
+    pub fn mux(a: Input, b: Input, c: Input, d: Input, out: Reg) -> Self {
+        Self {
+            kind: Third::Mux,
+            ..Self::sum(a, b, c, d, out)
+        }
+    }
+
+    /// The same portion with bias -1/2 (or not) and a scale.
+    pub fn with(self, bias_half: bool, scale: Scale) -> Self {
+        Self {
+            bias_half,
+            scale,
+            ..self
+        }
+    }
+
+    fn inputs(&self) -> [Input; 4] {
+        [self.a, self.b, self.c, self.d]
+    }
+
+    fn outputs(&self) -> [Option<Reg>; 3] {
+        [self.ab, self.cd, self.third]
+    }
+}
+
+/// One general combiner stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Stage {
+    /// The RGB portion.
+    pub rgb: Portion,
+    /// The alpha portion.
+    pub alpha: Portion,
+    /// The stage's own constant colours (NV_register_combiners2), else the
+    /// combiner's.
+    pub constants: Option<[[u8; 4]; 2]>,
+}
+
+/// The final combiner: `RGB = min(A*B + (1 - A)*C + D, 1)`, `alpha = G`, unsigned
+/// mappings only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct FinalCombiner {
+    /// A (also the blend factor of C).
+    pub a: Input,
+    /// B.
+    pub b: Input,
+    /// C.
+    pub c: Input,
+    /// D.
+    pub d: Input,
+    /// The alpha output (read as alpha or blue).
+    pub g: Input,
+}
+
+impl Default for FinalCombiner {
+    /// `RGB = spare0.rgb`, `alpha = spare0.a`.
+    fn default() -> Self {
+        Self::passing(Reg::Spare0)
+    }
+}
+
+impl FinalCombiner {
+    /// Outputs register `reg` as it is (clamped to [0, 1]).
+    pub fn passing(reg: Reg) -> Self {
+        Self {
+            a: Input::ZERO,
+            b: Input::ZERO,
+            c: Input::ZERO,
+            d: Input::rgb(reg),
+            g: Input::alpha(reg),
+        }
+    }
+
+    fn inputs(&self) -> [Input; 5] {
+        [self.a, self.b, self.c, self.d, self.g]
+    }
+}
+
+/// The register-combiner state of one pass.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct Combiner {
+    /// Constant colours 0 and 1 (bytes R, G, B, A).
+    pub constants: [[u8; 4]; 2],
+    /// The general stages, run in order.
+    pub stages: Vec<Stage>,
+    /// The final combiner.
+    pub final_combiner: FinalCombiner,
+}
+
+/// A register file: `n` per component of every register of [`Reg::ALL`].
+type Regs = [[i32; 4]; 7];
+
+/// An input mapping applied to a register value `e` (the model's arithmetic).
+#[inline]
+pub fn map_input(e: i32, mapping: Mapping) -> i32 {
+    let u = e.max(0);
+    match mapping {
+        Mapping::UnsignedIdentity => u,
+        Mapping::UnsignedInvert => 255 - u.min(255),
+        Mapping::ExpandNormal => 2 * u - 255,
+        Mapping::ExpandNegate => 255 - 2 * u,
+        Mapping::HalfBiasNormal => u - 128,
+        Mapping::HalfBiasNegate => 127 - u,
+        Mapping::SignedIdentity => e,
+        Mapping::SignedNegate => (-e).min(255),
+    }
+}
+
+/// `round(a * b / 255)`: the product on the 9-bit grid (never a tie).
+#[inline]
+pub fn product(a: i32, b: i32) -> i32 {
+    (2 * a * b + 255).div_euclid(510)
+}
+
+/// A portion's output from its unscaled value `v`: bias, scale, toward -inf where
+/// half-way, clamped to [-255, 255].
+#[inline]
+pub fn output(v: i32, bias_half: bool, scale: Scale) -> i32 {
+    let h = 2 * v - if bias_half { 255 } else { 0 };
+    let n = match scale {
+        Scale::One => h.div_euclid(2),
+        Scale::Two => h,
+        Scale::Four => 2 * h,
+        Scale::Half => h.div_euclid(4),
+    };
+    n.clamp(-255, 255)
+}
+
+impl Combiner {
+    /// The most general stages of any chip modelled (the GeForce3's).
+    pub const MAX_STAGES: usize = 8;
+    /// The GeForce2's stages per pass.
+    pub const GEFORCE2_STAGES: usize = 2;
+
+    /// Checks the setup as the extension would: 1..=`max_stages` stages, the six legal
+    /// bias and scale pairs, writable and distinct output registers, parts the portion
+    /// can read, unsigned mappings in the final combiner.
+    pub fn validate(&self, max_stages: usize) -> Result<()> {
+        let n = self.stages.len();
+        if n == 0 || n > max_stages.min(Self::MAX_STAGES) {
+            return Err(Error::CombinerStages {
+                stages: n,
+                max: max_stages.min(Self::MAX_STAGES),
+            });
+        }
+        for (s, stage) in self.stages.iter().enumerate() {
+            for (name, portion, alpha) in
+                [("RGB", &stage.rgb, false), ("alpha", &stage.alpha, true)]
+            {
+                let bad = |what: String| Error::InvalidCombiner {
+                    stage: s,
+                    portion: name,
+                    what,
+                };
+                if portion.bias_half && matches!(portion.scale, Scale::Half | Scale::Four) {
+                    return Err(bad(format!(
+                        "bias -1/2 with scale {:?} is INVALID_OPERATION; use scale 1 or 2 with the bias",
+                        portion.scale
+                    )));
+                }
+                for input in portion.inputs() {
+                    // Zero reads the same in every part.
+                    let ok = match input.part {
+                        _ if input.reg == Reg::Zero => true,
+                        Part::Rgb => !alpha,
+                        Part::Alpha => true,
+                        Part::Blue => alpha,
+                    };
+                    if !ok {
+                        return Err(bad(format!(
+                            "an input reads {:?} of {:?}, which this portion cannot read",
+                            input.part, input.reg
+                        )));
+                    }
+                }
+                let outs: Vec<Reg> = portion.outputs().into_iter().flatten().collect();
+                for (i, r) in outs.iter().enumerate() {
+                    if !r.writable() {
+                        return Err(bad(format!("{r:?} is not writable")));
+                    }
+                    if outs[..i].contains(r) {
+                        return Err(bad(format!("two outputs write {r:?}")));
+                    }
+                }
+            }
+        }
+        for input in self.final_combiner.inputs() {
+            if !input.mapping.unsigned() {
+                return Err(Error::InvalidCombiner {
+                    stage: n,
+                    portion: "final",
+                    what: format!(
+                        "mapping {:?} is not unsigned; the final combiner takes unsigned identity or invert",
+                        input.mapping
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The bytes the combiners output for texels `t0` and `t1` (the model's
+    /// arithmetic, see the module docs).
+    pub fn eval(&self, t0: [u8; 4], t1: [u8; 4]) -> [u8; 4] {
+        let byte = |v: [u8; 4]| v.map(i32::from);
+        let mut regs: Regs = [[0; 4]; 7];
+        regs[Reg::Texture0 as usize] = byte(t0);
+        regs[Reg::Texture1 as usize] = byte(t1);
+        regs[Reg::Spare0 as usize][3] = i32::from(t0[3]);
+        for stage in &self.stages {
+            let constants = stage.constants.unwrap_or(self.constants);
+            regs[Reg::Constant0 as usize] = byte(constants[0]);
+            regs[Reg::Constant1 as usize] = byte(constants[1]);
+            let before = regs;
+            let test = before[Reg::Spare0 as usize][3] >= 128;
+            for (portion, comps) in [(&stage.rgb, 0..3), (&stage.alpha, 3..4)] {
+                for c in comps {
+                    let read = |i: Input| {
+                        let r = &before[i.reg as usize];
+                        map_input(
+                            match i.part {
+                                Part::Rgb => r[c],
+                                Part::Alpha => r[3],
+                                Part::Blue => r[2],
+                            },
+                            i.mapping,
+                        )
+                    };
+                    let ab = product(read(portion.a), read(portion.b));
+                    let cd = product(read(portion.c), read(portion.d));
+                    let third = match portion.kind {
+                        Third::Sum => ab + cd,
+                        Third::Mux if test => cd,
+                        Third::Mux => ab,
+                    };
+                    for (reg, v) in portion.outputs().into_iter().zip([ab, cd, third]) {
+                        if let Some(reg) = reg {
+                            regs[reg as usize][c] = output(v, portion.bias_half, portion.scale);
+                        }
+                    }
+                }
+            }
+        }
+        regs[Reg::Constant0 as usize] = byte(self.constants[0]);
+        regs[Reg::Constant1 as usize] = byte(self.constants[1]);
+        let f = &self.final_combiner;
+        let read = |i: Input, c: usize| {
+            let r = &regs[i.reg as usize];
+            let e = match i.part {
+                Part::Rgb => r[c],
+                Part::Alpha => r[3],
+                Part::Blue => r[2],
+            };
+            map_input(e.clamp(0, 255), i.mapping)
+        };
+        let mut out = [0u8; 4];
+        for (c, o) in out.iter_mut().enumerate().take(3) {
+            let a = read(f.a, c);
+            let v = product(a, read(f.b, c)) + product(255 - a, read(f.c, c)) + read(f.d, c);
+            *o = v.clamp(0, 255) as u8;
+        }
+        out[3] = read(f.g, 3).clamp(0, 255) as u8;
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn products_round_to_nearest() {
+        for a in -256..=255 {
+            for b in -256..=255 {
+                let exact = f64::from(a * b) / 255.0;
+                assert_eq!(f64::from(product(a, b)), exact.round(), "{a} {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn half_way_goes_down() {
+        assert_eq!(output(128, true, Scale::One), 0);
+        assert_eq!(output(127, true, Scale::One), -1);
+        assert_eq!(output(3, false, Scale::Half), 1);
+        assert_eq!(output(-3, false, Scale::Half), -2);
+        assert_eq!(output(200, false, Scale::Four), 255);
+        assert_eq!(output(0, true, Scale::Two), -255);
+    }
+}

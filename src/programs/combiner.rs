@@ -1,0 +1,411 @@
+//! Section 5 of the paper as written: the GeForce2 register-combiner program.
+//!
+//! Three luminance textures `tex_s`, `tex_t`, `tex_r` hold the 8-bit fixed-point
+//! coordinates `c = i << b_f | f`: the integer bits start in the high bits, so that
+//! shifts left expose each of them in turn as the bit the combiners' mux tests.
+//!
+//! # Decomposition (section 5.2), per axis
+//! - `tex_afh = c << b_i`: the fraction in the high bits, by `b_i` passes of the
+//!   shift-left routine (mux, scale x2);
+//! - `tex_afh1 .. tex_afh{b_i}`: shifts right of it, each a modulate with the texel
+//!   (0.5, 0.5, 0.5) as the paper does (stored as 128: exact on even bytes, the
+//!   ceiling `(u + 1) / 2` on odd ones; every byte shifted here is even but the
+//!   ones past `b_i` shifts, reached only where `b_f` does not divide 8 evenly);
+//! - `tex_ai = c - f` (f = `tex_afh{b_i}`): the integer part in the high bits, by a
+//!   subtract blend;
+//! - `tex_af`: the weight, `tex_afh` plus its shifts right by `b_f`, `2 b_f`, ... added:
+//!   the fraction's bits replicated, `f * 255 / (2^b_f - 1)` (the paper's `fracshift`
+//!   weight) exactly at `b_f = 4`;
+//! - `tex_aipp = (tex_ai + 2^b_f) mod 256`: the successor's integer part, one combiner
+//!   pass (the sum, and a mux on `tex_ai - (128 - 2^b_f)` that zeroes the one value
+//!   that would overflow), so the lattice wraps at `2^b_i` cells.
+//!
+//! # Randomization (section 5.3), per corner
+//! - `for kk in 0..b_i { for axis { random; if kk < b_i - 1 { shift } } }`: each random
+//!   pass is `setupblendhibit(ranzero, ranone)` and `blend2tex(tex_comp, tex_corran)`:
+//!   stage 1 puts `tex_comp`'s blue into spare0's alpha, stage 2 muxes on it between
+//!   the two constant colours (times their alpha, 1/8), and the final combiner adds
+//!   `(1 - 1/8) tex_corran`; each shift is the shift-left routine on `tex_comp`. At
+//!   `b_f = 4`: 12 randoms + 9 shifts = 21 passes;
+//! - the second randomization: the same over the 8 bits of `tex_corran` into
+//!   `tex_corranran`, 8 randoms + 7 shifts = 15 passes;
+//! - the weights and the sum as in section 4: modulate blends by `tex_af` (or
+//!   `1 - tex_af`) and an add into `tex_noise`.
+//!
+//! The first random pass of a corner blends with black (the final combiner's C is
+//! zero) instead of with a cleared `tex_corran`, so no pass is spent on the reset.
+
+use crate::fixed::FixedPoint;
+use crate::lattice::CombinerTables;
+use crate::pass::combiner::{Combiner, FinalCombiner, Input, Mapping, Portion, Reg, Scale, Stage};
+use crate::pass::{Blend, CombinerId, Program, Recorder, TexId};
+use crate::{Error, Result};
+
+/// What the combiner program is built with.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CombinerOptions {
+    /// The fixed-point split (1 to 7 fraction bits).
+    pub format: FixedPoint,
+    /// The random colours.
+    pub tables: CombinerTables,
+    /// Cubic weights ([`super::Interp::Cubic`]) or linear ones.
+    pub interp: super::Interp,
+}
+
+/// The textures of the combiner program, per axis s, t, r where there are three.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CombinerTextures {
+    /// The inputs `tex_s`, `tex_t`, `tex_r`.
+    pub coords: [TexId; 3],
+    /// The integer parts in the high bits, `tex_si`, ...
+    pub int: [TexId; 3],
+    /// Their successors, `tex_sipp`, ...
+    pub int_succ: [TexId; 3],
+    /// The weights `tex_sf`, ...
+    pub weight: [TexId; 3],
+    /// The corner randoms of the first randomization (Figure 11 a).
+    pub corran: TexId,
+    /// After the second randomization (Figure 11 b).
+    pub corranran: TexId,
+    /// The noise sum (Figure 12).
+    pub noise: TexId,
+}
+
+/// Passes and saves of one phase of a program.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Phase {
+    /// Its name.
+    pub name: String,
+    /// Render passes.
+    pub passes: usize,
+    /// Saves.
+    pub saves: usize,
+}
+
+/// The combiner program, its textures and its phases.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombinerProgram {
+    /// The program.
+    pub program: Program,
+    /// Its textures.
+    pub textures: CombinerTextures,
+    /// Named points: `corner{k}/corran`, `corner{k}/corranran`, `corner{k}/weighted`.
+    pub marks: Vec<(String, usize)>,
+    /// Passes and saves per phase, in program order.
+    pub phases: Vec<Phase>,
+}
+
+impl CombinerProgram {
+    /// The op count at a mark, if the program has it.
+    pub fn mark(&self, name: &str) -> Option<usize> {
+        self.marks.iter().find(|(n, _)| n == name).map(|&(_, i)| i)
+    }
+}
+
+/// The paper's shift-left routine (section 5.2) on texture 0, as a combiner setup:
+/// stage 1 puts texture 0's blue in spare0's alpha and `texture0 - 1/2` in its RGB;
+/// stage 2 muxes between texture 0 and that, scaled by 2. Alpha out: 1.
+pub fn shift_left() -> Combiner {
+    Combiner {
+        stages: vec![
+            Stage {
+                rgb: Portion::product(Input::rgb(Reg::Texture0), Input::ONE, Reg::Spare0)
+                    .with(true, Scale::One),
+                alpha: Portion::product(
+                    Input::blue(Reg::Texture0),
+                    Input::one_alpha(),
+                    Reg::Spare0,
+                ),
+                constants: None,
+            },
+            Stage {
+                rgb: Portion::mux(
+                    Input::rgb(Reg::Texture0),
+                    Input::ONE,
+                    Input::rgb(Reg::Spare0),
+                    Input::ONE,
+                    Reg::Spare0,
+                )
+                .with(false, Scale::Two),
+                ..Stage::default()
+            },
+        ],
+        final_combiner: FinalCombiner {
+            g: Input::one_alpha(),
+            ..FinalCombiner::passing(Reg::Spare0)
+        },
+        ..Combiner::default()
+    }
+}
+
+/// The byte of the texel (0.5, 0.5, 0.5) that the shift right modulates by: 0.5
+/// stored to nearest.
+pub const HALF_TEXEL: u8 = 128;
+
+/// The shift right: a modulate of texture 0 by the (0.5, 0.5, 0.5) texel.
+pub fn shift_right() -> Combiner {
+    Combiner {
+        constants: [[HALF_TEXEL; 4], [0; 4]],
+        stages: vec![Stage {
+            rgb: Portion::product(
+                Input::rgb(Reg::Texture0),
+                Input::rgb(Reg::Constant0),
+                Reg::Spare0,
+            ),
+            ..Stage::default()
+        }],
+        final_combiner: FinalCombiner {
+            g: Input::one_alpha(),
+            ..FinalCombiner::passing(Reg::Spare0)
+        },
+    }
+}
+
+/// `(texture0 + 2^b_f) mod 256` for texture 0 a multiple of `2^b_f`: the sum, and a
+/// mux that zeroes it where `texture0 - (128 - 2^b_f)` reaches 1/2, i.e. where
+/// texture 0 is `256 - 2^b_f`.
+pub fn wrap_increment(frac_bits: u32) -> Combiner {
+    let step = 1u8 << frac_bits;
+    let threshold = 128 - step;
+    Combiner {
+        constants: [[step; 4], [threshold; 4]],
+        stages: vec![
+            Stage {
+                rgb: Portion::sum(
+                    Input::rgb(Reg::Texture0),
+                    Input::ONE,
+                    Input::rgb(Reg::Constant0),
+                    Input::ONE,
+                    Reg::Spare0,
+                ),
+                alpha: Portion::sum(
+                    Input::blue(Reg::Texture0),
+                    Input::one_alpha(),
+                    Input::alpha(Reg::Constant1).map(Mapping::SignedNegate),
+                    Input::one_alpha(),
+                    Reg::Spare0,
+                ),
+                constants: None,
+            },
+            Stage {
+                rgb: Portion::mux(
+                    Input::rgb(Reg::Spare0),
+                    Input::ONE,
+                    Input::ZERO,
+                    Input::ZERO,
+                    Reg::Spare0,
+                ),
+                ..Stage::default()
+            },
+        ],
+        final_combiner: FinalCombiner {
+            g: Input::one_alpha(),
+            ..FinalCombiner::passing(Reg::Spare0)
+        },
+    }
+}
+
+/// `setupblendhibit(ranzero, ranone)`: luminance `zero` or `one` (alpha
+/// [`CombinerTables::ALPHA`]) by the high bit of texture 0's blue, blended over
+/// texture 1 (over black with `over_tex1` false).
+pub fn blend_hi_bit(zero: u8, one: u8, over_tex1: bool) -> Combiner {
+    let a = CombinerTables::ALPHA;
+    Combiner {
+        constants: [[zero, zero, zero, a], [one, one, one, a]],
+        stages: vec![
+            Stage {
+                alpha: Portion::product(
+                    Input::blue(Reg::Texture0),
+                    Input::one_alpha(),
+                    Reg::Spare0,
+                ),
+                ..Stage::default()
+            },
+            Stage {
+                rgb: Portion::mux(
+                    Input::rgb(Reg::Constant0),
+                    Input::alpha(Reg::Constant0),
+                    Input::rgb(Reg::Constant1),
+                    Input::alpha(Reg::Constant1),
+                    Reg::Spare0,
+                ),
+                ..Stage::default()
+            },
+        ],
+        final_combiner: FinalCombiner {
+            a: Input::alpha(Reg::Constant0),
+            b: Input::ZERO,
+            c: if over_tex1 {
+                Input::rgb(Reg::Texture1)
+            } else {
+                Input::ZERO
+            },
+            d: Input::rgb(Reg::Spare0),
+            g: Input::one_alpha(),
+        },
+    }
+}
+
+const AXES: [&str; 3] = ["s", "t", "r"];
+
+/// Counts passes and saves of the ops recorded since the last call, as a phase.
+struct Phases {
+    at: usize,
+    list: Vec<Phase>,
+}
+
+impl Phases {
+    fn close(&mut self, name: &str, p: &Program) {
+        let ops = &p.ops()[self.at..];
+        let passes = ops.iter().filter(|o| o.is_pass()).count();
+        self.list.push(Phase {
+            name: name.to_owned(),
+            passes,
+            saves: ops.len() - passes,
+        });
+        self.at = p.ops().len();
+    }
+}
+
+/// A combiner draw of `c` from `tex0` (and `tex1`), saved into `into`.
+fn pass(p: &mut Program, c: Combiner, tex0: TexId, tex1: Option<TexId>, into: TexId) {
+    let id: CombinerId = p.combiner(c);
+    Recorder::new(p).blend2tex(id, tex0, tex1).savetex(into);
+}
+
+/// Builds the program for a `width` x `height` framebuffer.
+pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<CombinerProgram> {
+    let f = options.format;
+    let (bf, bi) = (f.frac_bits(), f.int_bits());
+    if bf == 0 || bi == 0 {
+        return Err(Error::CombinerSplit { frac_bits: bf });
+    }
+    let mut p = Program::new(width, height);
+    let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+    let frac_hi = AXES.map(|a| p.texture(&format!("tex_{a}fh")));
+    // Shifts right of frac_hi, by 1 ..= the largest needed.
+    let deepest = bi.max((7 / bf) * bf);
+    let shifted: Vec<[TexId; 3]> = (1..=deepest)
+        .map(|k| AXES.map(|a| p.texture(&format!("tex_{a}fh{k}"))))
+        .collect();
+    let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
+    let int_succ = AXES.map(|a| p.texture(&format!("tex_{a}ipp")));
+    let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
+    let comp = AXES.map(|a| p.texture(&format!("tex_comp{a}")));
+    let corran = p.texture("tex_corran");
+    let corran_shifted = p.texture("tex_corransh");
+    let corranran = p.texture("tex_corranran");
+    let noise = p.texture("tex_noise");
+    let mut phases = Phases {
+        at: 0,
+        list: Vec::new(),
+    };
+    Recorder::new(&mut p).clear([0, 0, 0, 0]).savetex(noise);
+    phases.close("initialize tex_noise", &p);
+
+    for a in 0..3 {
+        for k in 0..bi {
+            let from = if k == 0 { coords[a] } else { frac_hi[a] };
+            pass(&mut p, shift_left(), from, None, frac_hi[a]);
+        }
+        for k in 0..deepest as usize {
+            let from = if k == 0 {
+                frac_hi[a]
+            } else {
+                shifted[k - 1][a]
+            };
+            pass(&mut p, shift_right(), from, None, shifted[k][a]);
+        }
+        let frac = shifted[bi as usize - 1][a];
+        let mut rec = Recorder::new(&mut p);
+        rec.blendtex(frac)
+            .blend(Blend::Subtract)
+            .blendtex(coords[a])
+            .blend(Blend::Replace)
+            .savetex(int[a]);
+        rec.blendtex(frac_hi[a]).blend(Blend::Add);
+        for j in (bf..=7).step_by(bf as usize) {
+            rec.blendtex(shifted[j as usize - 1][a]);
+        }
+        rec.blend(Blend::Replace);
+        super::cubic_weight(&mut rec, options.interp, weight[a]);
+        pass(&mut p, wrap_increment(bf), int[a], None, int_succ[a]);
+    }
+    phases.close("decomposition", &p);
+
+    let t = &options.tables;
+    let mut marks = Vec::new();
+    for k in 0..8u32 {
+        let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        let mut cur = [0, 1, 2].map(|a| if hi[a] { int_succ[a] } else { int[a] });
+        let mut first = true;
+        for kk in 0..bi as usize {
+            for a in 0..3 {
+                let (zero, one) = t.first[a][kk];
+                let tex1 = (!first).then_some(corran);
+                pass(
+                    &mut p,
+                    blend_hi_bit(zero, one, !first),
+                    cur[a],
+                    tex1,
+                    corran,
+                );
+                first = false;
+                if kk + 1 < bi as usize {
+                    pass(&mut p, shift_left(), cur[a], None, comp[a]);
+                    cur[a] = comp[a];
+                }
+            }
+        }
+        marks.push((format!("corner{k}/corran"), p.ops().len()));
+        phases.close(&format!("corner {k}: randomize"), &p);
+        let mut cur = corran;
+        for bit in 0..8 {
+            let (zero, one) = t.second[bit];
+            let tex1 = (bit > 0).then_some(corranran);
+            pass(
+                &mut p,
+                blend_hi_bit(zero, one, bit > 0),
+                cur,
+                tex1,
+                corranran,
+            );
+            if bit < 7 {
+                pass(&mut p, shift_left(), cur, None, corran_shifted);
+                cur = corran_shifted;
+            }
+        }
+        marks.push((format!("corner{k}/corranran"), p.ops().len()));
+        phases.close(&format!("corner {k}: second randomization"), &p);
+        let mut rec = Recorder::new(&mut p);
+        rec.blendtex(corranran);
+        for a in 0..3 {
+            rec.blend(if hi[a] {
+                Blend::Modulate
+            } else {
+                Blend::ModulateInverse
+            })
+            .blendtex(weight[a]);
+        }
+        marks.push((format!("corner{k}/weighted"), rec.len()));
+        rec.blend(Blend::Add)
+            .blendtex(noise)
+            .blend(Blend::Replace)
+            .savetex(noise);
+        phases.close(&format!("corner {k}: weights and sum"), &p);
+    }
+    Ok(CombinerProgram {
+        program: p,
+        textures: CombinerTextures {
+            coords,
+            int,
+            int_succ,
+            weight,
+            corran,
+            corranran,
+            noise,
+        },
+        marks,
+        phases: phases.list,
+    })
+}

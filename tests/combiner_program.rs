@@ -1,0 +1,341 @@
+//! Section 5's register-combiner program: its passes, its bytes on both machines, its
+//! error against `CombinerModel` and its distribution.
+
+mod common;
+
+use mpnoise::lattice::{CombinerTables, Interp};
+use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::pass::Image;
+use mpnoise::programs::combiner::{self, CombinerOptions};
+use mpnoise::programs::sgi;
+use mpnoise::reference::CombinerModel;
+use mpnoise::FixedPoint;
+
+fn run_soft(p: &mpnoise::pass::Program, inputs: &[Image; 3]) -> SoftMachine {
+    let mut m = SoftMachine::new();
+    m.run(p, &[&inputs[0], &inputs[1], &inputs[2]]).unwrap();
+    m
+}
+
+/// Codes of texel `i` of a slice.
+fn codes(inputs: &[Image; 3], i: usize) -> [u8; 3] {
+    [0, 1, 2].map(|a| inputs[a].rgba()[4 * i])
+}
+
+#[test]
+fn passes_and_saves_are_near_the_papers() {
+    let c = combiner::program(256, 256, &CombinerOptions::default()).unwrap();
+    let (passes, saves) = (c.program.passes(), c.program.copies());
+    for ph in &c.phases {
+        eprintln!("{:40} {:4} passes {:4} saves", ph.name, ph.passes, ph.saves);
+    }
+    eprintln!("total {passes} passes, {saves} saves");
+    // Section 5: 375 passes, 354 of them saved; 21 per corner to randomize and 15 for
+    // the second randomization.
+    assert!((passes as f64 - 375.0).abs() <= 0.05 * 375.0, "{passes}");
+    assert!((saves as f64 - 354.0).abs() <= 0.10 * 354.0, "{saves}");
+    let randomize = c
+        .phases
+        .iter()
+        .find(|p| p.name == "corner 3: randomize")
+        .unwrap();
+    assert_eq!(randomize.passes, 21);
+    let second = c
+        .phases
+        .iter()
+        .find(|p| p.name == "corner 3: second randomization")
+        .unwrap();
+    assert_eq!(second.passes, 15);
+    let total: usize = c.phases.iter().map(|p| p.passes).sum();
+    assert_eq!(total, passes);
+}
+
+#[test]
+fn soft_noise_is_near_the_exact_model() {
+    for interp in [Interp::Linear, Interp::Cubic] {
+        for bf in [3u32, 4, 5] {
+            let format = FixedPoint::new(bf).unwrap();
+            let o = CombinerOptions {
+                format,
+                interp,
+                ..CombinerOptions::default()
+            };
+            let (w, h) = (256u32, 64u32);
+            let c = combiner::program(w, h, &o).unwrap();
+            let inputs = sgi::slice_inputs(w, h, 3 << bf).unwrap();
+            let mut m = run_soft(&c.program, &inputs);
+            let noise = m.read(Target::Texture(c.textures.noise)).unwrap();
+            let model = CombinerModel::new(format, CombinerTables::default(), interp);
+            let mut worst = 0f64;
+            let mut sq = 0f64;
+            let n = (w * h) as usize;
+            for i in 0..n {
+                let want = model.eval_codes(codes(&inputs, i)) * 255.0;
+                let e = f64::from(noise.rgba()[4 * i]) - want;
+                worst = worst.max(e.abs());
+                sq += e * e;
+            }
+            let rms = (sq / n as f64).sqrt();
+            eprintln!("noise, b_f {bf} {interp:?}: rms {rms:.3} LSB, max {worst:.2} LSB");
+            // The second randomization tests the bits of the 8-bit tex_corran, which
+            // differ from the exact one's in the low bits: a bit tested last carries
+            // weight 1/8, so one LSB there moves the corner random by up to 32 LSB.
+            assert!(
+                rms < 13.0 && worst < 40.0,
+                "b_f {bf} {interp:?}: {rms} {worst}"
+            );
+            if interp == Interp::Cubic || bf != 4 {
+                continue;
+            }
+            // tex_corran (of corner 7) against the exact blend: a few LSB of rounding.
+            let corran = m.read(Target::Texture(c.textures.corran)).unwrap();
+            let mut worst_corran = 0f64;
+            for i in 0..n {
+                let ints = codes(&inputs, i).map(|c| format.int_part(c));
+                let ints = ints.map(|i| (i + 1) % 16);
+                let e = f64::from(corran.rgba()[4 * i]) - model.corran(ints) * 255.0;
+                worst_corran = worst_corran.max(e.abs());
+            }
+            eprintln!("tex_corran of corner 7: max {worst_corran:.2} LSB");
+            assert!(worst_corran < 4.0, "{worst_corran}");
+        }
+    }
+}
+
+/// Mean, standard deviation and excess kurtosis.
+fn moments(v: &[u8]) -> (f64, f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+    let m = |k: i32| {
+        v.iter()
+            .map(|&x| (f64::from(x) - mean).powi(k))
+            .sum::<f64>()
+            / n
+    };
+    let var = m(2);
+    (mean, var.sqrt(), m(4) / (var * var) - 3.0)
+}
+
+/// Chi-square of a 16-bin histogram against the uniform.
+fn chi_square(v: &[u8]) -> f64 {
+    let mut bins = [0f64; 16];
+    for &x in v {
+        bins[usize::from(x >> 4)] += 1.0;
+    }
+    let e = v.len() as f64 / 16.0;
+    bins.iter().map(|b| (b - e) * (b - e) / e).sum()
+}
+
+#[test]
+fn the_combiner_randoms_are_gaussian_and_equalize_to_uniform() {
+    // One corner random per lattice point: the 16 x 16 cells of 16 slices r.
+    let (w, h) = (256u32, 256u32);
+    let c = combiner::program(w, h, &CombinerOptions::default()).unwrap();
+    let s = sgi::program(w, h, &sgi::SgiOptions::default()).unwrap();
+    let mut comb_randoms = Vec::new();
+    let mut sgi_randoms = Vec::new();
+    let mut comb_noise = Vec::new();
+    let mut sgi_noise = Vec::new();
+    let mut soft = SoftMachine::new();
+    for r in 0..4u8 {
+        let inputs = sgi::slice_inputs(w, h, r << 6).unwrap();
+        let ins = [&inputs[0], &inputs[1], &inputs[2]];
+        soft.run(&c.program, &ins).unwrap();
+        let cr = soft.read(Target::Texture(c.textures.corranran)).unwrap();
+        let cn = soft.read(Target::Texture(c.textures.noise)).unwrap();
+        // The random of a cell's corner at the texel of the cell's low corner.
+        for y in (0..h).step_by(16) {
+            for x in (0..w).step_by(16) {
+                comb_randoms.push(cr.rgba()[4 * (y * w + x) as usize]);
+            }
+        }
+        comb_noise.extend(cn.channel(0).unwrap());
+        let sp = s.program.prefix(s.mark("corner7/random").unwrap());
+        soft.run(&sp, &ins).unwrap();
+        let sr = soft.read(Target::Framebuffer).unwrap();
+        for y in (0..h).step_by(16) {
+            for x in (0..w).step_by(16) {
+                sgi_randoms.push(sr.rgba()[4 * (y * w + x) as usize]);
+            }
+        }
+        soft.run(&s.program, &ins).unwrap();
+        sgi_noise.extend(
+            soft.read(Target::Texture(s.textures.noise))
+                .unwrap()
+                .channel(0)
+                .unwrap(),
+        );
+    }
+    let (cm, cs, ck) = moments(&comb_randoms);
+    let (sm, ss, sk) = moments(&sgi_randoms);
+    eprintln!("corner randoms: combiner mean {cm:.1} sd {cs:.1} kurtosis {ck:.2}; SGI mean {sm:.1} sd {ss:.1} kurtosis {sk:.2}");
+    // The SGI's nran output is uniform (excess kurtosis -1.2, sd 255/sqrt(12) = 73.6);
+    // the successive blends concentrate the combiner's: a fifth of the spread and
+    // tails nearer a Gaussian's (excess kurtosis 0), though eight blends with
+    // geometric weights stay short of one.
+    assert!(
+        (sk + 1.2).abs() < 0.25 && (ss - 73.6).abs() < 8.0,
+        "SGI {ss} {sk}"
+    );
+    assert!(
+        cs < 0.3 * ss && ck > sk + 0.25 && ck < 0.0,
+        "combiner {cs} {ck}"
+    );
+    let (_, ncs, nck) = moments(&comb_noise);
+    let (_, nss, nsk) = moments(&sgi_noise);
+    eprintln!("noise: combiner sd {ncs:.1} kurtosis {nck:.2}; SGI sd {nss:.1} kurtosis {nsk:.2}");
+    assert!(ncs < nss, "{ncs} {nss}");
+
+    // Histogram equalization: a PixelMap from the measured distribution of the corner
+    // randoms (mid-rank of each byte), applied by a CopyPixels, flattens the
+    // histogram to about the SGI's uniform randoms at the same lattice points (the
+    // chi-square on 16 bins of neither reaches the 1% critical value for 15 degrees of
+    // freedom, 30.58: the 1024 points hold repeats, and ties between bytes cannot be
+    // split).
+    let before = chi_square(&comb_randoms);
+    let mut counts = [0u64; 256];
+    for &v in &comb_randoms {
+        counts[usize::from(v)] += 1;
+    }
+    let total = comb_randoms.len() as f64;
+    let mut below = 0u64;
+    let table: Vec<u8> = counts
+        .iter()
+        .map(|&n| {
+            let mid = (below as f64 + n as f64 / 2.0) / total;
+            below += n;
+            (mid * 255.0).round() as u8
+        })
+        .collect();
+    let n = comb_randoms.len() as u32;
+    let mut p = mpnoise::pass::Program::new(n, 1);
+    let src = p.input("tex_corranran");
+    let map = p.map(mpnoise::pass::PixelMap::luminance(&table).unwrap());
+    mpnoise::pass::Recorder::new(&mut p)
+        .blendtex(src)
+        .set_pixel_map(map)
+        .copy_pixels();
+    let img = Image::luminance(n, 1, &comb_randoms).unwrap();
+    soft.run(&p, &[&img]).unwrap();
+    let flat = soft.read(Target::Framebuffer).unwrap().channel(0).unwrap();
+    let after = chi_square(&flat);
+    let sgi = chi_square(&sgi_randoms);
+    eprintln!("chi-square on 16 bins: combiner {before:.0}, equalized {after:.1}, SGI {sgi:.1}");
+    assert!(
+        before > 10.0 * after && after < 1.5 * sgi,
+        "{before} {after} {sgi}"
+    );
+}
+
+#[test]
+fn gpu_equals_soft_in_every_texture() {
+    for ctx in common::gpus() {
+        let mut gpu = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
+        let mut soft = common::twin(&ctx);
+        for (bf, interp) in [(4u32, Interp::Linear), (3, Interp::Cubic)] {
+            let o = CombinerOptions {
+                format: FixedPoint::new(bf).unwrap(),
+                interp,
+                ..CombinerOptions::default()
+            };
+            let (w, h) = (64u32, 8u32);
+            let c = combiner::program(w, h, &o).unwrap();
+            let inputs = sgi::slice_inputs(w, h, 77).unwrap();
+            let ins = [&inputs[0], &inputs[1], &inputs[2]];
+            gpu.run(&c.program, &ins).unwrap();
+            soft.run(&c.program, &ins).unwrap();
+            for (i, t) in c.program.textures().iter().enumerate() {
+                let target = Target::Texture(mpnoise::pass::TexId(i as u16));
+                let (g, s) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
+                let first = g.rgba().iter().zip(s.rgba()).position(|(a, b)| a != b);
+                assert!(
+                    first.is_none(),
+                    "{}: b_f {bf}, texture {}: byte {first:?} differs",
+                    common::name(&ctx),
+                    t.name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_shift_right_texel_is_a_ceiling_on_odd_bytes() {
+    // A modulate by the (0.5, 0.5, 0.5) texel stored as 128 gives round(128 u / 255):
+    // floor(u / 2) on even bytes, (u + 1) / 2 on the 128 odd ones.
+    let c = combiner::shift_right();
+    let differ = (0..=255u8)
+        .filter(|&u| c.eval([u, u, u, 255], [0; 4])[0] != u / 2)
+        .collect::<Vec<_>>();
+    assert_eq!(differ.len(), 128);
+    assert!(differ.iter().all(|u| u % 2 == 1));
+    for u in (1..=255u8).step_by(2) {
+        assert_eq!(c.eval([u, u, u, 255], [0; 4])[0], u / 2 + 1);
+    }
+}
+
+#[test]
+fn the_wrap_increment_wraps_the_last_cell() {
+    for bf in 1..=7u32 {
+        let c = combiner::wrap_increment(bf);
+        for i in 0..(1u16 << (8 - bf)) {
+            let x = (i << bf) as u8;
+            let want = ((u16::from(x) + (1 << bf)) % 256) as u8;
+            assert_eq!(c.eval([x, x, x, 255], [0; 4])[0], want, "b_f {bf} x {x}");
+        }
+    }
+}
+
+#[test]
+fn splits_without_integer_or_fraction_bits_are_refused() {
+    for bf in [0u32, 8] {
+        let o = CombinerOptions {
+            format: FixedPoint::new(bf).unwrap(),
+            ..CombinerOptions::default()
+        };
+        assert!(matches!(
+            combiner::program(8, 8, &o),
+            Err(mpnoise::Error::CombinerSplit { .. })
+        ));
+    }
+}
+
+#[test]
+fn cubic_costs_four_passes_per_axis_and_matches_the_cubic_model() {
+    use mpnoise::reference::{LatticeTables, PaperModel, WeightScale};
+    let (w, h) = (256u32, 256u32);
+    let inputs = sgi::slice_inputs(w, h, 40).unwrap();
+    let mut errors = Vec::new();
+    for interp in [Interp::Linear, Interp::Cubic] {
+        let o = sgi::SgiOptions {
+            interp,
+            ..sgi::SgiOptions::default()
+        };
+        let p = sgi::program(w, h, &o).unwrap();
+        let mut m = run_soft(&p.program, &inputs);
+        let noise = m.read(Target::Texture(p.textures.noise)).unwrap();
+        let model = PaperModel::new(o.format, LatticeTables::default(), WeightScale::Fracshift)
+            .with_interp(interp);
+        let expected: Vec<f64> = (0..(w * h) as usize)
+            .map(|i| model.eval_codes(codes(&inputs, i)))
+            .collect();
+        let e =
+            mpnoise::accuracy::LsbError::measure(&noise.channel(0).unwrap(), &expected).unwrap();
+        eprintln!(
+            "SGI {interp:?}: {} passes, rms {:.3} LSB, max {:.2} LSB",
+            p.program.passes(),
+            e.rms,
+            e.max
+        );
+        errors.push((p.program.passes(), e));
+    }
+    // The conclusion's "four extra passes", per axis.
+    assert_eq!(errors[1].0, errors[0].0 + 12);
+    // The x4 scale amplifies the rounding of SCURVE/4, but the error stays within a
+    // few LSB of the cubic model.
+    assert!(
+        errors[1].1.max < 6.0 && errors[1].1.rms < 1.5,
+        "{:?}",
+        errors[1].1
+    );
+}
