@@ -1,6 +1,7 @@
 //! Passes per second of each op kind at 256x256, frames per second of the whole SGI
-//! program at 64, 256 and 1024 square, on the GPU and soft machines, and the GPU
-//! machine's overhead against a bare wgpu loop of the same passes.
+//! program at 64, 256 and 1024 square and of the register-combiner program at 256x256,
+//! on the GPU and soft machines, and the GPU machine's overhead against bare wgpu loops
+//! of the same passes (and, for the combiner program, the same copies).
 //!
 //! The GPU benches run when an adapter exists (set `MPNOISE_REQUIRE_GPU=1` to fail
 //! instead of skipping them). Each GPU iteration runs the program and waits for it.
@@ -9,6 +10,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions, PassGrouping};
 use mpnoise::machine::{Machine, SoftMachine};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
+use mpnoise::programs::combiner::{self, CombinerOptions};
 use mpnoise::programs::sgi::{self, SgiOptions};
 use std::time::Duration;
 
@@ -314,12 +316,267 @@ fn overhead(c: &mut Criterion) {
     g.finish();
 }
 
+fn combiner_frames(c: &mut Criterion) {
+    let ctx = gpu();
+    let mut g = c.benchmark_group("combiner program 256x256");
+    g.throughput(Throughput::Elements(1));
+    let p = combiner::program(SIDE, SIDE, &CombinerOptions::default()).unwrap();
+    eprintln!(
+        "combiner as-written {SIDE}x{SIDE}: {} passes, {} copies",
+        p.program.passes(),
+        p.program.copies()
+    );
+    let inputs = sgi::slice_inputs(SIDE, SIDE, 8).unwrap();
+    let ins = [&inputs[0], &inputs[1], &inputs[2]];
+    if let Some(ctx) = &ctx {
+        let bare = BareProgram::new(ctx, &p.program, &inputs);
+        g.bench_function("bare wgpu", |b| b.iter(|| bare.frame()));
+    }
+    for (name, mut m) in machines(&ctx) {
+        // Built once outside the timing, as a program that runs again is.
+        m.run(&p.program, &ins).unwrap();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                m.run(&p.program, &ins).unwrap();
+                m.finish().unwrap();
+            })
+        });
+    }
+    g.finish();
+}
+
+/// A pass program's lowered steps in plain wgpu, everything made once: one render pass
+/// per draw (combiner or plain texture draws only), one copy per save, one submit and a
+/// wait per frame; the shaders and uniforms are the crate's.
+struct BareProgram {
+    ctx: Context,
+    textures: Vec<wgpu::Texture>,
+    fb: wgpu::Texture,
+    fb_view: wgpu::TextureView,
+    steps: Vec<BareStep>,
+    inputs: Vec<(usize, Vec<u8>)>,
+    _buffers: Vec<wgpu::Buffer>,
+}
+
+enum BareStep {
+    Clear,
+    Draw(wgpu::RenderPipeline, wgpu::BindGroup),
+    Save(usize),
+}
+
+impl BareProgram {
+    fn new(ctx: &Context, program: &Program, inputs: &[Image; 3]) -> Self {
+        use mpnoise::gpu::shaders::{self, CombinerParams, DrawParams};
+        use mpnoise::pass::{lower, Shade, Source, Step};
+        let d = ctx.device();
+        let (w, h) = (program.width(), program.height());
+        let textures: Vec<wgpu::Texture> = program
+            .textures()
+            .iter()
+            .map(|t| ctx.create_texture(&t.name, w, h).unwrap())
+            .collect();
+        let views: Vec<wgpu::TextureView> = textures
+            .iter()
+            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()))
+            .collect();
+        let fb = ctx.create_texture("bare fb", w, h).unwrap();
+        let module = |src: &str| {
+            d.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("bare shader"),
+                source: wgpu::ShaderSource::Wgsl(shaders::module_source(src).into()),
+            })
+        };
+        let transfer = module(shaders::TRANSFER);
+        let mut combine_modules: std::collections::HashMap<String, wgpu::ShaderModule> =
+            Default::default();
+        let mut pipelines = std::collections::HashMap::new();
+        // `source`: a combiner draw's generated module source, else the transfer draw.
+        let mut pipeline = |source: Option<String>, blend: Blend| {
+            let key = (source.clone(), blend);
+            let m = source.map(|src| {
+                combine_modules
+                    .entry(src.clone())
+                    .or_insert_with(|| {
+                        d.create_shader_module(wgpu::ShaderModuleDescriptor {
+                            label: Some("bare combiner shader"),
+                            source: wgpu::ShaderSource::Wgsl(src.into()),
+                        })
+                    })
+                    .clone()
+            });
+            pipelines
+                .entry(key)
+                .or_insert_with(|| {
+                    use wgpu::{BlendFactor as F, BlendOperation as O};
+                    let comp = |s, t, o| wgpu::BlendComponent {
+                        src_factor: s,
+                        dst_factor: t,
+                        operation: o,
+                    };
+                    let c = match blend {
+                        Blend::Replace => None,
+                        Blend::Add => Some(comp(F::One, F::One, O::Add)),
+                        Blend::Subtract => Some(comp(F::One, F::One, O::Subtract)),
+                        Blend::ReverseSubtract => Some(comp(F::One, F::One, O::ReverseSubtract)),
+                        Blend::Modulate => Some(comp(F::Zero, F::Src, O::Add)),
+                        Blend::ModulateInverse => Some(comp(F::Zero, F::OneMinusSrc, O::Add)),
+                    };
+                    shaders::fullscreen_pipeline(
+                        d,
+                        "bare pipeline",
+                        None,
+                        m.as_ref().unwrap_or(&transfer),
+                        "fs_main",
+                        wgpu::ColorTargetState {
+                            format: wgpu::TextureFormat::Rgba8Unorm,
+                            blend: c.map(|c| wgpu::BlendState { color: c, alpha: c }),
+                            write_mask: wgpu::ColorWrites::ALL,
+                        },
+                    )
+                })
+                .clone()
+        };
+        let mut buffers = Vec::new();
+        let mut steps = Vec::new();
+        for step in lower(program).steps {
+            match step {
+                Step::Clear(_) => steps.push(BareStep::Clear),
+                Step::Save(t) => steps.push(BareStep::Save(usize::from(t.0))),
+                Step::Draw(dr) => {
+                    let Source::Texture(t0) = dr.src else {
+                        panic!("the bare loop draws textures only")
+                    };
+                    let (bytes, tex1, source) = match dr.shade {
+                        Shade::Combine { combiner, tex1 } => {
+                            let c = &program.combiners()[usize::from(combiner.0)];
+                            let p = CombinerParams::new(c, tex1.is_some());
+                            let mut shape = c.clone();
+                            shape.constants = [[0; 4]; 2];
+                            shape.stages.iter_mut().for_each(|s| s.constants = None);
+                            let source = shaders::combiner_source(&shape, tex1.is_some());
+                            (bytemuck::bytes_of(&p).to_vec(), tex1, Some(source))
+                        }
+                        shade => {
+                            let p = DrawParams::new(shade.parts().0);
+                            (bytemuck::bytes_of(&p).to_vec(), None, None)
+                        }
+                    };
+                    let buffer = d.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some("bare params"),
+                        size: bytes.len() as u64,
+                        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                        mapped_at_creation: false,
+                    });
+                    ctx.queue().write_buffer(&buffer, 0, &bytes);
+                    let pipe = pipeline(source, dr.blend);
+                    let mut entries = vec![
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: wgpu::BindingResource::TextureView(&views[usize::from(t0.0)]),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: buffer.as_entire_binding(),
+                        },
+                    ];
+                    if let Some(t1) = tex1 {
+                        entries.push(wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::TextureView(&views[usize::from(t1.0)]),
+                        });
+                    }
+                    let bg = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("bare bind group"),
+                        layout: &pipe.get_bind_group_layout(0),
+                        entries: &entries,
+                    });
+                    buffers.push(buffer);
+                    steps.push(BareStep::Draw(pipe, bg));
+                }
+            }
+        }
+        let inputs = program
+            .inputs()
+            .into_iter()
+            .zip(inputs)
+            .map(|(t, img)| (usize::from(t.0), img.rgba().to_vec()))
+            .collect();
+        Self {
+            ctx: ctx.clone(),
+            fb_view: fb.create_view(&wgpu::TextureViewDescriptor::default()),
+            fb,
+            textures,
+            steps,
+            inputs,
+            _buffers: buffers,
+        }
+    }
+
+    fn frame(&self) {
+        for (t, bytes) in &self.inputs {
+            self.ctx.upload(&self.textures[*t], bytes).unwrap();
+        }
+        let mut enc = self
+            .ctx
+            .device()
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("bare encoder"),
+            });
+        for step in &self.steps {
+            let load = match step {
+                BareStep::Save(t) => {
+                    let size = wgpu::Extent3d {
+                        width: self.fb.width(),
+                        height: self.fb.height(),
+                        depth_or_array_layers: 1,
+                    };
+                    enc.copy_texture_to_texture(
+                        self.fb.as_image_copy(),
+                        self.textures[*t].as_image_copy(),
+                        size,
+                    );
+                    continue;
+                }
+                BareStep::Clear => wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                BareStep::Draw(..) => wgpu::LoadOp::Load,
+            };
+            let attachments = [Some(wgpu::RenderPassColorAttachment {
+                view: &self.fb_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })];
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("bare pass"),
+                color_attachments: &attachments,
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            if let BareStep::Draw(pipe, bg) = step {
+                pass.set_pipeline(pipe);
+                pass.set_bind_group(0, bg, &[]);
+                pass.draw(0..3, 0..1);
+            }
+        }
+        self.ctx.queue().submit([enc.finish()]);
+        self.ctx
+            .device()
+            .poll(wgpu::PollType::wait_indefinitely())
+            .unwrap();
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = overhead, sgi_frames, op_kinds
+    targets = overhead, sgi_frames, combiner_frames, op_kinds
 }
 criterion_main!(benches);

@@ -1,5 +1,7 @@
 //! Regenerates the paper's Figures 4, 6, 7, 8 and 9 from the SGI program's real
-//! intermediate textures, read back from the machine, into `docs/figures/`.
+//! intermediate textures, Figures 11 and 12 from the register-combiner program's, and
+//! histograms of both noises (the combiner's also equalized), read back from the
+//! machine, into `docs/figures/`.
 //!
 //! ```text
 //! cargo run --release --example figures [-- OUT_DIR]
@@ -10,7 +12,8 @@
 //! mark ([`SgiProgram::marks`]).
 
 use mpnoise::machine::{Machine, SoftMachine, Target};
-use mpnoise::pass::{Image, TexId};
+use mpnoise::pass::{Image, PixelMap, Program, Recorder, TexId};
+use mpnoise::programs::combiner::{self, CombinerOptions};
 use mpnoise::programs::sgi::{self, SgiOptions, SgiProgram};
 use mpnoise::Result;
 use std::path::{Path, PathBuf};
@@ -167,5 +170,81 @@ fn main() -> Result<()> {
     // Figure 9: the noise.
     let noise = run.at(all, Some(t.noise))?;
     write_row(&out.join("fig9.png"), &[grey(&noise)])?;
+
+    // Figures 11 and 12: the register-combiner program's corner randoms of corner 0
+    // before and after the second randomization, and its noise.
+    let comb = combiner::program(SIDE, SIDE, &CombinerOptions::default())?;
+    let m = &mut run.machine;
+    let i = &run.inputs;
+    let ins = [&i[0], &i[1], &i[2]];
+    let at = comb
+        .mark("corner0/corranran")
+        .unwrap_or(comb.program.ops().len());
+    m.run(&comb.program.prefix(at), &ins)?;
+    let corran = m.read(Target::Texture(comb.textures.corran))?.channel(0)?;
+    let corranran = m
+        .read(Target::Texture(comb.textures.corranran))?
+        .channel(0)?;
+    write_row(&out.join("fig11.png"), &[grey(&corran), grey(&corranran)])?;
+    m.run(&comb.program, &ins)?;
+    let comb_noise = m.read(Target::Texture(comb.textures.noise))?.channel(0)?;
+    write_row(&out.join("fig12.png"), &[grey(&comb_noise)])?;
+
+    // Histograms: the combiner noise, the same equalized by a PixelMap built from its
+    // measured distribution (run on the machine), and the SGI noise.
+    let mut counts = [0u64; 256];
+    for &v in &comb_noise {
+        counts[usize::from(v)] += 1;
+    }
+    let total = comb_noise.len() as f64;
+    let mut below = 0u64;
+    let table: Vec<u8> = counts
+        .iter()
+        .map(|&n| {
+            let mid = (below as f64 + n as f64 / 2.0) / total;
+            below += n;
+            (mid * 255.0).round() as u8
+        })
+        .collect();
+    let mut eq = Program::new(SIDE, SIDE);
+    let src = eq.input("tex_noise");
+    let map = eq.map(PixelMap::luminance(&table)?);
+    Recorder::new(&mut eq)
+        .blendtex(src)
+        .set_pixel_map(map)
+        .copy_pixels();
+    m.run(&eq, &[&Image::luminance(SIDE, SIDE, &comb_noise)?])?;
+    let equalized = m.read(Target::Framebuffer)?.channel(0)?;
+    write_row(
+        &out.join("histograms.png"),
+        &[
+            histogram(&comb_noise),
+            histogram(&equalized),
+            histogram(&noise),
+        ],
+    )?;
     Ok(())
+}
+
+/// A 16-bin histogram panel (bin `b` holds bytes `16 b ..= 16 b + 15`): bar heights
+/// are shares of the texels, a quarter of them full height, black on white.
+fn histogram(v: &[u8]) -> Panel {
+    let mut counts = [0u64; 16];
+    for &b in v {
+        counts[usize::from(b >> 4)] += 1;
+    }
+    let full = (v.len() as u64 / 4).max(1);
+    let mut panel = vec![255u8; (SIDE * SIDE * 3) as usize];
+    for x in 0..SIDE {
+        let n = counts[(x / 16) as usize];
+        let h = (n * u64::from(SIDE) / full).min(u64::from(SIDE)) as u32;
+        if x % 16 == 15 {
+            continue;
+        }
+        for y in SIDE - h..SIDE {
+            let at = ((y * SIDE + x) * 3) as usize;
+            panel[at..at + 3].fill(0);
+        }
+    }
+    panel
 }

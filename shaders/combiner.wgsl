@@ -1,7 +1,8 @@
 // Register-combiner draw (`Combiner::eval` in src/pass/combiner.rs): texture 0 is
-// `src`, texture 1 `tex1`; the general stages and the final combiner come from the
-// draw's uniforms (`CombinerParams` in src/gpu/shaders.rs) and are interpreted here in
-// i32 arithmetic on the 9-bit grid, so every adapter computes the same integers:
+// `src`, texture 1 `tex1`; the general stages and the final combiner are generated
+// into the fragment stage below, their constants read from the draw's uniforms
+// (`CombinerParams` in src/gpu/shaders.rs), all in i32 arithmetic on the 9-bit grid,
+// so every adapter computes the same integers:
 // - a texel byte u is n = round(255 x) = u, exactly, whatever the read rule;
 // - products round to nearest (2ab + 255) floor/ 510, never a tie;
 // - bias and scale work in half-LSB units, the extra bit dropped toward -inf;
@@ -71,74 +72,20 @@ fn output(v: vec4<i32>, flags: u32) -> vec4<i32> {
     return clamp(n, vec4<i32>(-255), vec4<i32>(255));
 }
 
-fn part(r: vec4<i32>, p: u32) -> vec4<i32> {
-    switch p {
-        case 0u: { return r; }
-        case 1u: { return vec4<i32>(r.w); }
-        default: { return vec4<i32>(r.z); }
-    }
-}
 
 fn byte(c: vec4<f32>) -> vec4<i32> {
     return vec4<i32>(round(c * 255.0));
 }
 
+// The fragment stage is generated per setup (`combiner_source` in src/gpu/shaders.rs):
+// straight-line code with the registers as locals (r3 texture 0, r4 texture 1, r5
+// spare0, r6 spare1, k0/k1 the constants of the stage or of the final combiner),
+// every input, mapping and output fixed; only the constants come from the uniforms.
+// The template's body below (the identity) is what `// BODY` marks for replacement.
 @fragment
 fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let p = vec2<i32>(pos.xy);
-    var regs: array<vec4<i32>, 8>;
-    regs[3] = byte(textureLoad(src, p, 0));
-    if params.header.y != 0u {
-        regs[4] = byte(textureLoad(tex1, p, 0));
-    }
-    regs[5] = vec4<i32>(0, 0, 0, regs[3].w);
-    for (var s = 0u; s < params.header.x; s++) {
-        let stage = params.stages[s];
-        regs[1] = stage.constants[0];
-        regs[2] = stage.constants[1];
-        let before = regs;
-        let test = before[5].w >= 128;
-        for (var q = 0u; q < 2u; q++) {
-            var portion = stage.rgb;
-            if q == 1u {
-                portion = stage.alpha;
-            }
-            var v: array<vec4<i32>, 4>;
-            for (var i = 0u; i < 4u; i++) {
-                let inp = portion.inputs[i];
-                v[i] = map_input(part(before[inp.x], inp.y), inp.z);
-            }
-            let ab = product(v[0], v[1]);
-            let cd = product(v[2], v[3]);
-            let flags = portion.outputs.w;
-            var third = ab + cd;
-            if (flags & 1u) != 0u {
-                third = select(ab, cd, test);
-            }
-            let outs = array<vec4<i32>, 3>(ab, cd, third);
-            for (var o = 0u; o < 3u; o++) {
-                let reg = portion.outputs[o];
-                if reg < 7u {
-                    let n = output(outs[o], flags);
-                    if q == 0u {
-                        regs[reg] = vec4<i32>(n.xyz, regs[reg].w);
-                    } else {
-                        regs[reg].w = n.w;
-                    }
-                }
-            }
-        }
-    }
-    regs[1] = params.constants[0];
-    regs[2] = params.constants[1];
-    var f: array<vec4<i32>, 5>;
-    for (var i = 0u; i < 5u; i++) {
-        let inp = params.final_inputs[i];
-        let r = clamp(regs[inp.x], vec4<i32>(0), vec4<i32>(255));
-        f[i] = map_input(part(r, inp.y), inp.z);
-    }
-    let a = f[0];
-    let rgb = clamp(product(a, f[1]) + product(vec4<i32>(255) - a, f[2]) + f[3], vec4<i32>(0), vec4<i32>(255));
-    let alpha = clamp(f[4].w, 0, 255);
-    return vec4<f32>(vec4<i32>(rgb.xyz, alpha)) / 255.0;
+    // BODY
+    return textureLoad(src, p, 0);
+    // END BODY
 }

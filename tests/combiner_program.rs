@@ -339,3 +339,35 @@ fn cubic_costs_four_passes_per_axis_and_matches_the_cubic_model() {
         errors[1].1
     );
 }
+
+#[test]
+fn tabulated_combiners_equal_the_per_texel_model() {
+    for (bf, interp) in [
+        (4u32, Interp::Linear),
+        (2, Interp::Cubic),
+        (6, Interp::Linear),
+    ] {
+        let o = CombinerOptions {
+            format: FixedPoint::new(bf).unwrap(),
+            interp,
+            ..CombinerOptions::default()
+        };
+        let (w, h) = (256u32, 4u32);
+        let c = combiner::program(w, h, &o).unwrap();
+        let inputs = sgi::slice_inputs(w, h, 200).unwrap();
+        let ins = [&inputs[0], &inputs[1], &inputs[2]];
+        let mut fast = SoftMachine::new();
+        let mut slow = SoftMachine::new().per_texel(true);
+        fast.run(&c.program, &ins).unwrap();
+        slow.run(&c.program, &ins).unwrap();
+        for (i, t) in c.program.textures().iter().enumerate() {
+            let target = Target::Texture(mpnoise::pass::TexId(i as u16));
+            assert_eq!(
+                fast.read(target).unwrap().rgba(),
+                slow.read(target).unwrap().rgba(),
+                "b_f {bf}: {}",
+                t.name
+            );
+        }
+    }
+}

@@ -147,3 +147,18 @@ fn combiner_params_match_the_wgsl() {
         std::mem::size_of::<CombinerParams>(),
     );
 }
+
+#[test]
+fn generated_combiner_shaders_validate() {
+    use mpnoise::programs::combiner::{self, CombinerOptions};
+    let p = combiner::program(8, 8, &CombinerOptions::default()).unwrap();
+    assert!(p.program.combiners().len() > 4);
+    for c in p.program.combiners() {
+        for tex1 in [false, true] {
+            validate(
+                "generated combiner",
+                &mpnoise::gpu::shaders::combiner_source(c, tex1),
+            );
+        }
+    }
+}

@@ -22,7 +22,9 @@ use super::context::{extent, Context, FORMAT};
 use super::shaders;
 use super::shaders::{CombinerParams, DrawParams, LookupParams};
 use crate::machine::{check_run, Machine, Target};
-use crate::pass::{lower, Blend, ColorMask, Image, Program, Shade, Source, Step as LoweredStep};
+use crate::pass::{
+    lower, Blend, ColorMask, Combiner, Image, Program, Shade, Source, Step as LoweredStep,
+};
 use crate::{Error, Result};
 use std::collections::HashMap;
 use std::mem::size_of;
@@ -40,6 +42,8 @@ struct PipelineKey {
     kind: Kind,
     blend: Blend,
     mask: ColorMask,
+    /// The generated module of a combiner draw (an index into `combiner_modules`).
+    module: usize,
 }
 
 fn blend_state(blend: Blend) -> Option<wgpu::BlendState> {
@@ -141,6 +145,9 @@ pub struct GpuMachine {
     modules: [wgpu::ShaderModule; 3],
     /// Set for the probe's own machine, which must not wait on the probe.
     pub(crate) probing: bool,
+    /// One generated module per combiner shape (setup without its constants, and
+    /// whether it binds texture 1).
+    combiner_modules: Vec<((Combiner, bool), wgpu::ShaderModule)>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     compiled: Option<Compiled>,
     ran: bool,
@@ -233,9 +240,10 @@ impl GpuMachine {
                 modules: [
                     module("mpnoise transfer shader", shaders::TRANSFER),
                     module("mpnoise lookup shader", shaders::LOOKUP),
-                    module("mpnoise combiner shader", shaders::COMBINER),
+                    module("mpnoise combiner template shader", shaders::COMBINER),
                 ],
                 probing: false,
+                combiner_modules: Vec::new(),
                 pipelines: HashMap::new(),
                 compiled: None,
                 ran: false,
@@ -280,6 +288,28 @@ impl GpuMachine {
         self.pipelines.len()
     }
 
+    /// The index of the generated module of `combiner`'s shape, made when first needed.
+    fn combiner_module(&mut self, combiner: &Combiner, tex1: bool) -> usize {
+        let mut shape = combiner.clone();
+        shape.constants = [[0; 4]; 2];
+        for s in &mut shape.stages {
+            s.constants = None;
+        }
+        let key = (shape, tex1);
+        if let Some(i) = self.combiner_modules.iter().position(|(k, _)| *k == key) {
+            return i;
+        }
+        let module = self
+            .ctx
+            .device()
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("mpnoise combiner shader"),
+                source: wgpu::ShaderSource::Wgsl(shaders::combiner_source(&key.0, tex1).into()),
+            });
+        self.combiner_modules.push((key, module));
+        self.combiner_modules.len() - 1
+    }
+
     fn pipeline(&mut self, key: PipelineKey) {
         if self.pipelines.contains_key(&key) {
             return;
@@ -293,7 +323,10 @@ impl GpuMachine {
             self.ctx.device(),
             &label,
             Some(&self.pipeline_layouts[k]),
-            &self.modules[k],
+            match key.kind {
+                Kind::Combine => &self.combiner_modules[key.module].1,
+                _ => &self.modules[k],
+            },
             "fs_main",
             wgpu::ColorTargetState {
                 format: FORMAT,
@@ -469,10 +502,18 @@ impl GpuMachine {
                 layout: &self.layouts[kind as usize],
                 entries: &entries,
             }));
+            let module = match d.shade {
+                Shade::Combine { combiner, tex1 } => self.combiner_module(
+                    &program.combiners()[usize::from(combiner.0)],
+                    tex1.is_some(),
+                ),
+                _ => 0,
+            };
             let key = PipelineKey {
                 kind,
                 blend: d.blend,
                 mask: d.mask,
+                module,
             };
             self.pipeline(key);
             let cmd = DrawCmd {

@@ -258,3 +258,124 @@ impl CombinerParams {
         ]
     }
 }
+
+/// The WGSL module of a register-combiner setup: `shaders/combiner.wgsl` with its
+/// `// BODY` replaced by straight-line code for `combiner`'s stages and final combiner
+/// (constants from [`CombinerParams`]), after `common.wgsl`. Setups that differ only in
+/// their constants share a module.
+pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
+    use crate::pass::combiner::{Input, Part, Portion, Reg, Scale, Third};
+    use std::fmt::Write;
+    let reg = |r: Reg| match r {
+        Reg::Zero => "vec4<i32>(0)",
+        Reg::Constant0 => "k0",
+        Reg::Constant1 => "k1",
+        Reg::Texture0 => "r3",
+        Reg::Texture1 => "r4",
+        Reg::Spare0 => "r5",
+        Reg::Spare1 => "r6",
+    };
+    let input = |i: Input, clamp: bool| {
+        let r = if clamp {
+            format!("clamp({}, vec4<i32>(0), vec4<i32>(255))", reg(i.reg))
+        } else {
+            reg(i.reg).to_string()
+        };
+        let part = match i.part {
+            Part::Rgb => r,
+            Part::Alpha => format!("vec4<i32>(({r}).w)"),
+            Part::Blue => format!("vec4<i32>(({r}).z)"),
+        };
+        format!("map_input({part}, {}u)", i.mapping as u32)
+    };
+    let mut body = String::new();
+    let _ = writeln!(body, "var r3 = byte(textureLoad(src, p, 0));");
+    if tex1 {
+        let _ = writeln!(body, "    var r4 = byte(textureLoad(tex1, p, 0));");
+    } else {
+        let _ = writeln!(body, "    var r4 = vec4<i32>(0);");
+    }
+    let _ = writeln!(body, "    var r5 = vec4<i32>(0, 0, 0, r3.w);");
+    let _ = writeln!(body, "    var r6 = vec4<i32>(0);");
+    for (s, stage) in combiner.stages.iter().enumerate() {
+        let _ = writeln!(body, "    {{");
+        let _ = writeln!(body, "        let k0 = params.stages[{s}].constants[0];");
+        let _ = writeln!(body, "        let k1 = params.stages[{s}].constants[1];");
+        let _ = writeln!(body, "        let test = r5.w >= 128;");
+        let mut writes = String::new();
+        for (name, portion) in [("c", &stage.rgb), ("a", &stage.alpha)] {
+            let p: &Portion = portion;
+            let outs = [p.ab, p.cd, p.third];
+            if outs.iter().all(Option::is_none) {
+                continue;
+            }
+            let _ = writeln!(
+                body,
+                "        let {name}ab = product({}, {});",
+                input(p.a, false),
+                input(p.b, false)
+            );
+            let _ = writeln!(
+                body,
+                "        let {name}cd = product({}, {});",
+                input(p.c, false),
+                input(p.d, false)
+            );
+            let third = match p.kind {
+                Third::Sum => format!("{name}ab + {name}cd"),
+                Third::Mux => format!("select({name}ab, {name}cd, test)"),
+            };
+            let _ = writeln!(body, "        let {name}3 = {third};");
+            let scale = match p.scale {
+                Scale::One => 0u32,
+                Scale::Two => 1,
+                Scale::Four => 2,
+                Scale::Half => 3,
+            };
+            let flags = u32::from(p.bias_half) << 1 | scale << 2;
+            for (out, v) in outs.iter().zip(["ab", "cd", "3"]) {
+                if let Some(r) = out {
+                    let r = reg(*r);
+                    let value = format!("output({name}{v}, {flags}u)");
+                    let _ = if name == "c" {
+                        writeln!(writes, "        {r} = vec4<i32>(({value}).xyz, {r}.w);")
+                    } else {
+                        writeln!(writes, "        {r}.w = ({value}).w;")
+                    };
+                }
+            }
+        }
+        body.push_str(&writes);
+        let _ = writeln!(body, "    }}");
+    }
+    let f = &combiner.final_combiner;
+    let _ = writeln!(body, "    let k0 = params.constants[0];");
+    let _ = writeln!(body, "    let k1 = params.constants[1];");
+    let _ = writeln!(body, "    let fa = {};", input(f.a, true));
+    let _ = writeln!(
+        body,
+        "    let rgb = clamp(product(fa, {}) + product(vec4<i32>(255) - fa, {}) + {}, vec4<i32>(0), vec4<i32>(255));",
+        input(f.b, true),
+        input(f.c, true),
+        input(f.d, true)
+    );
+    let _ = writeln!(
+        body,
+        "    let alpha = clamp(({}).w, 0, 255);",
+        input(f.g, true)
+    );
+    let _ = write!(
+        body,
+        "    return vec4<f32>(vec4<i32>(rgb.xyz, alpha)) / 255.0;"
+    );
+    // The markers on lines of their own, indented as in the body.
+    let start = COMBINER
+        .find("\n    // BODY\n")
+        .expect("combiner.wgsl marks its body")
+        + 5;
+    let end = COMBINER
+        .find("    // END BODY")
+        .expect("combiner.wgsl marks its body end");
+    let source = format!("{}{}\n    {}", &COMBINER[..start], body, &COMBINER[end..]);
+    module_source(&source)
+}

@@ -40,6 +40,53 @@ enum Kernel {
     Texel(Shade),
     /// [`Rules::draw_combined`], texel by texel: the setup and texture 1.
     Combine(Box<Combiner>, Option<usize>),
+    /// A combiner setup whose every channel reads at most two source bytes, as one
+    /// table per channel ([`Combiner::dependencies`]), and texture 1.
+    CombineTable(Box<[ChannelTable; 4]>, Option<usize>),
+}
+
+/// One output channel of a tabulated combiner setup: the source bytes it reads
+/// (`0..4` texture 0's components, `4..8` texture 1's) and its value for each of
+/// their combinations, the first byte high.
+#[derive(Debug, Clone)]
+struct ChannelTable {
+    reads: Vec<usize>,
+    table: Vec<u8>,
+}
+
+impl ChannelTable {
+    /// The tables of `c`, or `None` where a channel reads more than two bytes.
+    fn of(c: &Combiner) -> Option<Box<[ChannelTable; 4]>> {
+        let deps = c.dependencies();
+        if deps.iter().any(|d| d.count_ones() > 2) {
+            return None;
+        }
+        Some(Box::new(std::array::from_fn(|ch| {
+            let reads: Vec<usize> = (0..8).filter(|b| deps[ch] >> b & 1 == 1).collect();
+            let n = 1usize << (8 * reads.len());
+            let table = (0..n)
+                .map(|i| {
+                    let mut t = [[0u8; 4]; 2];
+                    for (j, &r) in reads.iter().enumerate() {
+                        let shift = 8 * (reads.len() - 1 - j);
+                        t[r / 4][r % 4] = (i >> shift) as u8;
+                    }
+                    c.eval(t[0], t[1])[ch]
+                })
+                .collect();
+            ChannelTable { reads, table }
+        })))
+    }
+
+    #[inline]
+    fn value(&self, texel: &[u8; 8]) -> u8 {
+        match self.reads[..] {
+            [] => self.table[0],
+            [a] => self.table[usize::from(texel[a])],
+            [a, b] => self.table[usize::from(texel[a]) << 8 | usize::from(texel[b])],
+            _ => 0,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -144,10 +191,36 @@ impl SoftMachine {
     fn compile(&self, program: &Program) -> Compiled {
         let lowered = lower(program);
         let maps = program.maps();
+        // Each setup tabulated once, however many draws use it.
+        let mut tabulated: Vec<Option<Option<Box<[ChannelTable; 4]>>>> =
+            vec![None; program.combiners().len()];
         let steps = lowered
             .steps
             .iter()
             .map(|step| match *step {
+                Step::Draw(d) if matches!(d.shade, Shade::Combine { .. }) => {
+                    let Shade::Combine { combiner, tex1 } = d.shade else {
+                        unreachable!("matched above")
+                    };
+                    let i = usize::from(combiner.0);
+                    let c = &program.combiners()[i];
+                    let tables = tabulated[i]
+                        .get_or_insert_with(|| ChannelTable::of(c).filter(|_| !self.per_texel))
+                        .clone();
+                    let tex1 = tex1.map(|t| usize::from(t.0));
+                    SoftStep::Draw {
+                        src: match d.src {
+                            Source::Texture(t) => Some(usize::from(t.0)),
+                            Source::Framebuffer => None,
+                        },
+                        kernel: match tables {
+                            Some(tables) => Kernel::CombineTable(tables, tex1),
+                            None => Kernel::Combine(Box::new(c.clone()), tex1),
+                        },
+                        blend: d.blend,
+                        mask: d.mask,
+                    }
+                }
                 Step::Clear(color) => SoftStep::Clear(color),
                 Step::Save(t) => SoftStep::Save(usize::from(t.0)),
                 Step::Draw(d) => SoftStep::Draw {
@@ -155,12 +228,7 @@ impl SoftMachine {
                         Source::Texture(t) => Some(usize::from(t.0)),
                         Source::Framebuffer => None,
                     },
-                    kernel: if let Shade::Combine { combiner, tex1 } = d.shade {
-                        Kernel::Combine(
-                            Box::new(program.combiners()[usize::from(combiner.0)].clone()),
-                            tex1.map(|t| usize::from(t.0)),
-                        )
-                    } else if self.per_texel || !self.rules.tabulates(&d.shade, d.blend) {
+                    kernel: if self.per_texel || !self.rules.tabulates(&d.shade, d.blend) {
                         Kernel::Texel(d.shade)
                     } else {
                         self.rules
@@ -225,7 +293,7 @@ fn draw_tile(
             }
         }
         // Drawn texel by texel, before any blend is chosen (see `run_tile`).
-        Kernel::Texel(_) | Kernel::Combine(..) => {}
+        Kernel::Texel(_) | Kernel::Combine(..) | Kernel::CombineTable(..) => {}
     }
 }
 
@@ -279,6 +347,44 @@ fn draw_combined(
     }
 }
 
+/// A tabulated register-combiner draw.
+fn draw_combined_table(
+    dst: &mut [u8],
+    t0: &[u8],
+    t1: Option<&[u8]>,
+    tables: &[ChannelTable; 4],
+    rules: &Rules,
+    blend: Blend,
+    mask: ColorMask,
+) {
+    let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
+    let zero = [0u8; 4];
+    for (n, d) in dst.chunks_exact_mut(4).enumerate() {
+        let i = 4 * n;
+        let b = t1.map_or(&zero[..], |t| &t[i..i + 4]);
+        let texel = [
+            t0[i],
+            t0[i + 1],
+            t0[i + 2],
+            t0[i + 3],
+            b[0],
+            b[1],
+            b[2],
+            b[3],
+        ];
+        for c in 0..4 {
+            if mask[c] {
+                let v = tables[c].value(&texel);
+                d[c] = if blend == Blend::Replace {
+                    v
+                } else {
+                    rules.blend_exact(blend, v, d[c])
+                };
+            }
+        }
+    }
+}
+
 /// Runs every step over one tile: `fb_tile` is the framebuffer's tile, `tex[i]`
 /// texture i's.
 fn run_tile(
@@ -311,6 +417,11 @@ fn run_tile(
                     }
                 };
                 let (m, k) = (*mask, kernel);
+                if let Kernel::CombineTable(tables, tex1) = k {
+                    let t1: Option<&[u8]> = tex1.map(|i| &tex[i][..]);
+                    draw_combined_table(fb_tile, src, t1, tables, ctx.0, *blend, m);
+                    continue;
+                }
                 if let Kernel::Combine(combiner, tex1) = k {
                     let t1: Option<&[u8]> = tex1.map(|i| &tex[i][..]);
                     draw_combined(fb_tile, src, t1, combiner, ctx.0, *blend, m);

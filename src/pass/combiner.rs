@@ -526,6 +526,53 @@ impl Combiner {
     }
 }
 
+impl Combiner {
+    /// Which source bytes each output channel depends on: bit `c` is texture 0's
+    /// component `c`, bit `4 + c` texture 1's, found by following every input through
+    /// the stages (the mux adds spare0's alpha). Lets a machine tabulate a setup whose
+    /// channels each read few bytes.
+    pub fn dependencies(&self) -> [u8; 4] {
+        let mut regs = [[0u8; 4]; 7];
+        regs[Reg::Texture0 as usize] = [1, 2, 4, 8];
+        regs[Reg::Texture1 as usize] = [16, 32, 64, 128];
+        regs[Reg::Spare0 as usize][3] = 8;
+        let read = |regs: &[[u8; 4]; 7], i: Input, c: usize| {
+            let r = &regs[i.reg as usize];
+            match i.part {
+                Part::Rgb => r[c],
+                Part::Alpha => r[3],
+                Part::Blue => r[2],
+            }
+        };
+        for stage in &self.stages {
+            let before = regs;
+            let test = before[Reg::Spare0 as usize][3];
+            for (portion, comps) in [(&stage.rgb, 0..3), (&stage.alpha, 3..4)] {
+                for c in comps {
+                    let m = |i: Input| read(&before, i, c);
+                    let ab = m(portion.a) | m(portion.b);
+                    let cd = m(portion.c) | m(portion.d);
+                    let third = ab | cd | if portion.kind == Third::Mux { test } else { 0 };
+                    for (reg, v) in portion.outputs().into_iter().zip([ab, cd, third]) {
+                        if let Some(reg) = reg {
+                            regs[reg as usize][c] = v;
+                        }
+                    }
+                }
+            }
+        }
+        let f = &self.final_combiner;
+        let mut out = [0u8; 4];
+        for (c, o) in out.iter_mut().enumerate().take(3) {
+            *o = [f.a, f.b, f.c, f.d]
+                .iter()
+                .fold(0, |acc, &i| acc | read(&regs, i, c));
+        }
+        out[3] = read(&regs, f.g, 3);
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
