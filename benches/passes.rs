@@ -11,6 +11,7 @@ use mpnoise::gpu::{Context, GpuMachine, GpuOptions, PassGrouping};
 use mpnoise::machine::{Machine, SoftMachine};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
 use mpnoise::programs::combiner::{self, CombinerOptions};
+use mpnoise::programs::general::{self, GeneralOptions};
 use mpnoise::programs::sgi::{self, SgiOptions};
 use std::time::Duration;
 
@@ -332,12 +333,51 @@ fn combiner_frames(c: &mut Criterion) {
         let bare = BareProgram::new(ctx, &p.program, &inputs);
         g.bench_function("bare wgpu", |b| b.iter(|| bare.frame()));
     }
+    let eight = combiner::program(
+        SIDE,
+        SIDE,
+        &CombinerOptions {
+            stages: 8,
+            ..CombinerOptions::default()
+        },
+    )
+    .unwrap();
+    eprintln!(
+        "combiner eight stages {SIDE}x{SIDE}: {} passes, {} copies",
+        eight.program.passes(),
+        eight.program.copies()
+    );
     for (name, mut m) in machines(&ctx) {
-        // Built once outside the timing, as a program that runs again is.
-        m.run(&p.program, &ins).unwrap();
+        for (variant, program) in [("two stages", &p.program), ("eight stages", &eight.program)] {
+            // Built once outside the timing, as a program that runs again is.
+            m.run(program, &ins).unwrap();
+            g.bench_function(format!("{name}/{variant}"), |b| {
+                b.iter(|| {
+                    m.run(program, &ins).unwrap();
+                    m.finish().unwrap();
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+fn general_frames(c: &mut Criterion) {
+    let ctx = gpu();
+    let mut g = c.benchmark_group("general program 256x256");
+    g.throughput(Throughput::Elements(1));
+    let p = general::program(SIDE, SIDE, &GeneralOptions::default()).unwrap();
+    eprintln!(
+        "general {SIDE}x{SIDE}: {} passes, {} copies",
+        p.program.passes(),
+        p.program.copies()
+    );
+    let input = general::slice_input(SIDE, SIDE, 8).unwrap();
+    for (name, mut m) in machines(&ctx) {
+        m.run(&p.program, &[&input]).unwrap();
         g.bench_function(name, |b| {
             b.iter(|| {
-                m.run(&p.program, &ins).unwrap();
+                m.run(&p.program, &[&input]).unwrap();
                 m.finish().unwrap();
             })
         });
@@ -577,6 +617,6 @@ criterion_group! {
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = overhead, sgi_frames, combiner_frames, op_kinds
+    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds
 }
 criterion_main!(benches);

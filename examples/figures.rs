@@ -192,23 +192,9 @@ fn main() -> Result<()> {
 
     // Histograms: the combiner noise, the same equalized by a PixelMap built from its
     // measured distribution (run on the machine), and the SGI noise.
-    let mut counts = [0u64; 256];
-    for &v in &comb_noise {
-        counts[usize::from(v)] += 1;
-    }
-    let total = comb_noise.len() as f64;
-    let mut below = 0u64;
-    let table: Vec<u8> = counts
-        .iter()
-        .map(|&n| {
-            let mid = (below as f64 + n as f64 / 2.0) / total;
-            below += n;
-            (mid * 255.0).round() as u8
-        })
-        .collect();
     let mut eq = Program::new(SIDE, SIDE);
     let src = eq.input("tex_noise");
-    let map = eq.map(PixelMap::luminance(&table)?);
+    let map = eq.map(PixelMap::equalizing(&comb_noise));
     Recorder::new(&mut eq)
         .blendtex(src)
         .set_pixel_map(map)

@@ -20,6 +20,7 @@ use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
 use mpnoise::machine::{Machine, SoftMachine};
+use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::programs::Interp;
 use mpnoise::slice::{self, Method, SliceSpec};
@@ -39,6 +40,7 @@ enum MethodArg {
     ValueCubic,
     Model,
     Combiner,
+    General,
 }
 
 impl MethodArg {
@@ -50,6 +52,7 @@ impl MethodArg {
             Self::ValueCubic => Method::ValueCubic,
             Self::Model => Method::Model,
             Self::Combiner => Method::Combiner,
+            Self::General => Method::General,
         }
     }
 }
@@ -102,10 +105,10 @@ struct Args {
     /// How the pass programs weight the corners: linear, or the conclusion's cubic.
     #[arg(long, value_enum, default_value = "linear")]
     interp: InterpArg,
-    /// General combiner stages per pass of the combiner program (2: the GeForce2's;
-    /// only 2 is built so far).
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(2..=2))]
-    stages: u32,
+    /// General combiner stages per pass of the combiner program: 2 (the GeForce2's) or
+    /// 8 (the GeForce3's).
+    #[arg(long, default_value_t = 2, value_parser = parse_stages)]
+    stages: usize,
     /// Width and height in pixels.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=i64::from(slice::MAX_REFERENCE_SIDE)))]
     size: u32,
@@ -121,6 +124,14 @@ struct Args {
     /// How many slices, stepping r by 2^-b_f.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     volume: u32,
+}
+
+fn parse_stages(s: &str) -> Result<usize, String> {
+    match s {
+        "2" => Ok(2),
+        "8" => Ok(8),
+        _ => Err(format!("{s:?} is not 2 or 8")),
+    }
 }
 
 /// A named rule set, or the adapter's probed one (`None`).
@@ -255,7 +266,16 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             r: a.r + f64::from(k) * step,
             format,
         };
-        let (s, stats) = slice::render_with(&spec, m.as_mut(), &sgi).map_err(|e| e.to_string())?;
+        let programs = slice::ProgramOptions {
+            sgi: sgi.clone(),
+            combiner: CombinerOptions {
+                interp: sgi.interp,
+                stages: a.stages,
+                ..CombinerOptions::default()
+            },
+        };
+        let (s, stats) =
+            slice::render_with(&spec, m.as_mut(), &programs).map_err(|e| e.to_string())?;
         if let Some(stats) = stats {
             error.merge(&stats.error);
             (passes, copies) = (stats.passes, stats.copies);

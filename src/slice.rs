@@ -13,7 +13,9 @@ use crate::fixed::FixedPoint;
 use crate::lattice::{LatticeTables, WeightScale};
 use crate::machine::{Machine, SoftMachine, Target};
 use crate::programs::combiner::{self, CombinerOptions};
+use crate::programs::general::{self, GeneralOptions};
 use crate::programs::sgi::{self, SgiOptions};
+use crate::reference::combiner::BitOrder;
 use crate::reference::{CombinerModel, Interpolation, PaperModel, Rayshade, ValueNoise};
 use crate::{Error, Result};
 use glam::DVec3;
@@ -36,22 +38,25 @@ pub enum Method {
     Sgi,
     /// The GeForce2 register-combiner program (section 5) on a machine.
     Combiner,
+    /// Figure 3's general program on one RGB texture, on a machine.
+    General,
 }
 
 impl Method {
     /// Every method, in the order of the README's picture.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Rayshade,
         Method::ValueCubic,
         Method::ValueLinear,
         Method::Model,
         Method::Sgi,
         Method::Combiner,
+        Method::General,
     ];
 
     /// Whether the method is a pass program run on a machine.
     pub fn is_program(self) -> bool {
-        matches!(self, Method::Sgi | Method::Combiner)
+        matches!(self, Method::Sgi | Method::Combiner | Method::General)
     }
 
     /// The method's name, as file names and reports use it.
@@ -63,6 +68,7 @@ impl Method {
             Self::Model => "model",
             Self::Sgi => "sgi",
             Self::Combiner => "combiner",
+            Self::General => "general",
         }
     }
 
@@ -166,15 +172,26 @@ pub fn render_on(
     spec: &SliceSpec,
     machine: &mut dyn Machine,
 ) -> Result<(Slice, Option<ProgramStats>)> {
-    render_with(spec, machine, &SgiOptions::default())
+    render_with(spec, machine, &ProgramOptions::default())
 }
 
-/// As [`render_on`], with the SGI program built from `options` (its `format` is
-/// replaced by the spec's).
+/// How the pass programs of [`render_with`] are built: the SGI and general programs
+/// from `sgi`, the combiner program from `combiner` (each `format` replaced by the
+/// spec's).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ProgramOptions {
+    /// The SGI program's options (also the general program's tables, weights,
+    /// rounding and interpolation).
+    pub sgi: SgiOptions,
+    /// The combiner program's options.
+    pub combiner: CombinerOptions,
+}
+
+/// As [`render_on`], with the programs built from `programs`.
 pub fn render_with(
     spec: &SliceSpec,
     machine: &mut dyn Machine,
-    options: &SgiOptions,
+    programs: &ProgramOptions,
 ) -> Result<(Slice, Option<ProgramStats>)> {
     spec.validate()?;
     if let Some(eval) = reference(spec)? {
@@ -182,31 +199,61 @@ pub fn render_with(
     }
     let options = SgiOptions {
         format: spec.format,
-        ..options.clone()
+        ..programs.sgi.clone()
     };
     let r = spec.format.encode_wrapping(spec.r)?;
     let inputs = sgi::slice_inputs(spec.width, spec.height, r)?;
     let w = spec.width as usize;
     let codes = |i: usize| [(i % w) as u8, (i / w) as u8, r];
     let n = (spec.width * spec.height) as usize;
-    let (program, noise, expected): (_, _, Vec<f64>) = if spec.method == Method::Combiner {
-        let o = CombinerOptions {
-            format: spec.format,
-            interp: options.interp,
-            ..CombinerOptions::default()
-        };
-        let p = combiner::program(spec.width, spec.height, &o)?;
-        let model = CombinerModel::new(spec.format, o.tables.clone(), o.interp);
-        let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
-        (p.program, p.textures.noise, expected)
-    } else {
-        let p = sgi::program(spec.width, spec.height, &options)?;
+    let paper = || {
         let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
             .with_interp(options.interp);
-        let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
-        (p.program, p.textures.noise, expected)
+        (0..n)
+            .map(|i| model.eval_codes(codes(i)))
+            .collect::<Vec<f64>>()
     };
-    machine.run(&program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+    let (program, noise, expected): (_, _, Vec<f64>) = match spec.method {
+        Method::Combiner => {
+            let o = CombinerOptions {
+                format: spec.format,
+                ..programs.combiner.clone()
+            };
+            let p = combiner::program(spec.width, spec.height, &o)?;
+            let order = if o.stages == crate::pass::Combiner::MAX_STAGES {
+                BitOrder::AxisMajor
+            } else {
+                BitOrder::Interleaved
+            };
+            let model =
+                CombinerModel::new(spec.format, o.tables.clone(), o.interp).with_order(order);
+            let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
+            (p.program, p.textures.noise, expected)
+        }
+        Method::General => {
+            let o = GeneralOptions {
+                format: spec.format,
+                tables: options.tables.clone(),
+                weights: options.weights,
+                rounding: options.rounding,
+                interp: options.interp,
+            };
+            let p = general::program(spec.width, spec.height, &o)?;
+            (p.program, p.textures.noise, paper())
+        }
+        _ => {
+            let p = sgi::program(spec.width, spec.height, &options)?;
+            (p.program, p.textures.noise, paper())
+        }
+    };
+    if spec.method == Method::General {
+        machine.run(
+            &program,
+            &[&general::slice_input(spec.width, spec.height, r)?],
+        )?;
+    } else {
+        machine.run(&program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+    }
     let grey = machine.read(Target::Texture(noise))?.channel(0)?;
     let p = program;
     let stats = ProgramStats {
@@ -259,7 +306,7 @@ fn reference(spec: &SliceSpec) -> Result<Option<Eval>> {
                 m.eval_codes([s, t, r])
             })
         }
-        Method::Sgi | Method::Combiner => return Ok(None),
+        Method::Sgi | Method::Combiner | Method::General => return Ok(None),
     }))
 }
 

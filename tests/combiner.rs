@@ -81,6 +81,8 @@ fn random_portion(rng: &mut Rng, alpha: bool) -> Portion {
         } else {
             Third::Mux
         },
+        dot_ab: !alpha && rng.below(3) == 0,
+        dot_cd: !alpha && rng.below(3) == 0,
         bias_half,
         scale,
     }
@@ -187,6 +189,13 @@ fn illegal_setups_are_typed_errors() {
         .unwrap_err()
         .to_string()
         .contains("two outputs"));
+    let mut c = shift_left();
+    c.stages[0].alpha.dot_ab = true;
+    assert!(c
+        .validate(2)
+        .unwrap_err()
+        .to_string()
+        .contains("dot product"));
     let mut c = shift_left();
     c.stages[0].rgb.ab = Some(Reg::Constant0);
     assert!(c.validate(2).is_err());

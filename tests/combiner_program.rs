@@ -193,24 +193,10 @@ fn the_combiner_randoms_are_gaussian_and_equalize_to_uniform() {
     // freedom, 30.58: the 1024 points hold repeats, and ties between bytes cannot be
     // split).
     let before = chi_square(&comb_randoms);
-    let mut counts = [0u64; 256];
-    for &v in &comb_randoms {
-        counts[usize::from(v)] += 1;
-    }
-    let total = comb_randoms.len() as f64;
-    let mut below = 0u64;
-    let table: Vec<u8> = counts
-        .iter()
-        .map(|&n| {
-            let mid = (below as f64 + n as f64 / 2.0) / total;
-            below += n;
-            (mid * 255.0).round() as u8
-        })
-        .collect();
     let n = comb_randoms.len() as u32;
     let mut p = mpnoise::pass::Program::new(n, 1);
     let src = p.input("tex_corranran");
-    let map = p.map(mpnoise::pass::PixelMap::luminance(&table).unwrap());
+    let map = p.map(mpnoise::pass::PixelMap::equalizing(&comb_randoms));
     mpnoise::pass::Recorder::new(&mut p)
         .blendtex(src)
         .set_pixel_map(map)
@@ -368,6 +354,115 @@ fn tabulated_combiners_equal_the_per_texel_model() {
                 "b_f {bf}: {}",
                 t.name
             );
+        }
+    }
+}
+
+#[test]
+fn eight_stages_pack_the_same_arithmetic_into_fewer_passes() {
+    use mpnoise::reference::combiner::BitOrder;
+    for bf in [4u32, 3, 2] {
+        let format = FixedPoint::new(bf).unwrap();
+        let o = CombinerOptions {
+            format,
+            stages: 8,
+            ..CombinerOptions::default()
+        };
+        let (w, h) = (256u32, 64u32);
+        let c8 = combiner::program(w, h, &o).unwrap();
+        let c2 = combiner::program(
+            w,
+            h,
+            &CombinerOptions {
+                stages: 2,
+                ..o.clone()
+            },
+        )
+        .unwrap();
+        let p8 = &c8.program;
+        eprintln!(
+            "b_f {bf}: eight stages {} passes {} saves; two stages {} passes {} saves",
+            p8.passes(),
+            p8.copies(),
+            c2.program.passes(),
+            c2.program.copies()
+        );
+        assert!(p8.combiners().iter().all(|c| c.validate(8).is_ok()));
+        assert!(p8.combiners().iter().any(|c| c.validate(2).is_err()));
+        assert!(p8.passes() * 3 < c2.program.passes());
+        let inputs = sgi::slice_inputs(w, h, 5 << bf).unwrap();
+        let mut m8 = run_soft(p8, &inputs);
+        let mut m2 = run_soft(&c2.program, &inputs);
+        // The decomposition is the same bytes; the second randomization too, given the
+        // same tex_corran; the first randomization blends in another order, which the
+        // model follows to within the 8-bit rounding.
+        for (a, b) in [
+            (c8.textures.int, c2.textures.int),
+            (c8.textures.int_succ, c2.textures.int_succ),
+            (c8.textures.weight, c2.textures.weight),
+        ]
+        .iter()
+        .flat_map(|(x, y)| x.iter().zip(y.iter()))
+        {
+            let x = m8.read(Target::Texture(*a)).unwrap().channel(0).unwrap();
+            let y = m2.read(Target::Texture(*b)).unwrap().channel(0).unwrap();
+            assert_eq!(x, y, "b_f {bf}");
+        }
+        let model = CombinerModel::new(format, CombinerTables::default(), Interp::Linear)
+            .with_order(BitOrder::AxisMajor);
+        let corran = m8.read(Target::Texture(c8.textures.corran)).unwrap();
+        let n = (w * h) as usize;
+        let mut worst = 0f64;
+        for i in 0..n {
+            let ints = codes(&inputs, i).map(|c| format.int_part(c));
+            let cells = 1u8 << format.int_bits();
+            let ints = ints.map(|i| (i + 1) % cells);
+            let e = f64::from(corran.rgba()[4 * i]) - model.corran(ints) * 255.0;
+            worst = worst.max(e.abs());
+        }
+        assert!(worst < 4.0, "b_f {bf}: {worst}");
+        let noise = m8.read(Target::Texture(c8.textures.noise)).unwrap();
+        let mut sq = 0f64;
+        for i in 0..n {
+            let e = f64::from(noise.rgba()[4 * i]) - model.eval_codes(codes(&inputs, i)) * 255.0;
+            sq += e * e;
+        }
+        let rms = (sq / n as f64).sqrt();
+        eprintln!(
+            "b_f {bf}: eight stages, tex_corran within {worst:.2} LSB, noise rms {rms:.2} LSB"
+        );
+        assert!(rms < 13.0, "{rms}");
+    }
+}
+
+#[test]
+fn eight_stages_gpu_equals_soft() {
+    for ctx in common::gpus() {
+        let mut gpu = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
+        let mut soft = common::twin(&ctx);
+        for bf in [4u32, 2] {
+            let o = CombinerOptions {
+                format: FixedPoint::new(bf).unwrap(),
+                stages: 8,
+                ..CombinerOptions::default()
+            };
+            let (w, h) = (64u32, 8u32);
+            let c = combiner::program(w, h, &o).unwrap();
+            let inputs = sgi::slice_inputs(w, h, 99).unwrap();
+            let ins = [&inputs[0], &inputs[1], &inputs[2]];
+            gpu.run(&c.program, &ins).unwrap();
+            soft.run(&c.program, &ins).unwrap();
+            for (i, t) in c.program.textures().iter().enumerate() {
+                let target = Target::Texture(mpnoise::pass::TexId(i as u16));
+                let (g, s) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
+                let first = g.rgba().iter().zip(s.rgba()).position(|(a, b)| a != b);
+                assert!(
+                    first.is_none(),
+                    "{}: b_f {bf}, texture {}: byte {first:?} differs",
+                    common::name(&ctx),
+                    t.name
+                );
+            }
         }
     }
 }

@@ -283,6 +283,21 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
             d.clone(),
         ],
         vec!["--out".into(), unwritable.to_str().unwrap().into()],
+        vec!["--stages".into(), "3".into(), "--out".into(), d.clone()],
+        vec![
+            "--interp".into(),
+            "quadratic".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec![
+            "--method".into(),
+            "combiner".into(),
+            "--frac-bits".into(),
+            "0".into(),
+            "--out".into(),
+            d.clone(),
+        ],
     ];
     for args in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -362,4 +377,29 @@ fn slice_spec_validation() {
         slice::render(&s),
         Err(mpnoise::Error::CoordinateTooLarge { .. })
     ));
+}
+
+#[test]
+fn the_json_line_names_the_interpolation_and_stages() {
+    let dir = fresh_dir("stages");
+    let (code, stdout, stderr) = run(&[
+        "--method",
+        "combiner",
+        "--backend",
+        "soft",
+        "--interp",
+        "cubic",
+        "--stages",
+        "8",
+        "--size",
+        "32",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("\"interp\":\"cubic\""), "{stdout}");
+    assert_eq!(field(&stdout, "stages"), 8.0);
+    // The eight-stage program with cubic weights: 99 passes and 4 per axis more.
+    assert_eq!(field(&stdout, "passes"), 111.0);
+    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -150,8 +150,8 @@ impl LookupParams {
 /// One portion of a general combiner stage in [`CombinerParams`] (`PortionParams` in
 /// `shaders/combiner.wgsl`): per input A..D `(register, part, mapping, 0)`, then
 /// `(A*B register, C*D register, third register, flags)` with [`NO_REG`] for a
-/// discarded output and flags `mux | bias << 1 | scale << 2` (scale 0: x1, 1: x2,
-/// 2: x4, 3: x1/2).
+/// discarded output and flags `mux | bias << 1 | scale << 2 | dot_ab << 4 | dot_cd << 5`
+/// (scale 0: x1, 1: x2, 2: x4, 3: x1/2).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
 pub struct PortionParams {
@@ -211,7 +211,11 @@ impl CombinerParams {
                 Scale::Four => 2,
                 Scale::Half => 3,
             };
-            let flags = u32::from(p.kind == Third::Mux) | u32::from(p.bias_half) << 1 | scale << 2;
+            let flags = u32::from(p.kind == Third::Mux)
+                | u32::from(p.bias_half) << 1
+                | scale << 2
+                | u32::from(p.dot_ab) << 4
+                | u32::from(p.dot_cd) << 5;
             PortionParams {
                 inputs: [p.a, p.b, p.c, p.d].map(input),
                 outputs: [reg(p.ab), reg(p.cd), reg(p.third), flags],
@@ -309,18 +313,17 @@ pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
             if outs.iter().all(Option::is_none) {
                 continue;
             }
-            let _ = writeln!(
-                body,
-                "        let {name}ab = product({}, {});",
-                input(p.a, false),
-                input(p.b, false)
-            );
-            let _ = writeln!(
-                body,
-                "        let {name}cd = product({}, {});",
-                input(p.c, false),
-                input(p.d, false)
-            );
+            for (v, x, y, dot) in [("ab", p.a, p.b, p.dot_ab), ("cd", p.c, p.d, p.dot_cd)] {
+                let prod = format!("product({}, {})", input(x, false), input(y, false));
+                let _ = if dot {
+                    writeln!(
+                        body,
+                        "        let {name}{v}p = {prod};\n        let {name}{v} = vec4<i32>({name}{v}p.x + {name}{v}p.y + {name}{v}p.z);"
+                    )
+                } else {
+                    writeln!(body, "        let {name}{v} = {prod};")
+                };
+            }
             let third = match p.kind {
                 Third::Sum => format!("{name}ab + {name}cd"),
                 Third::Mux => format!("select({name}ab, {name}cd, test)"),

@@ -323,7 +323,9 @@ fn draw_texels(
     }
 }
 
-/// A register-combiner draw texel by texel through [`Rules::draw_combined`].
+/// A register-combiner draw texel by texel through [`Rules::draw_combined`], the
+/// combiners' output remembered for the last texel pairs seen (a direct-mapped cache
+/// of 256 entries: the paper's images repeat few distinct texels).
 fn draw_combined(
     dst: &mut [u8],
     t0: &[u8],
@@ -335,13 +337,23 @@ fn draw_combined(
 ) {
     let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
     let texel = |s: &[u8], i: usize| [s[i], s[i + 1], s[i + 2], s[i + 3]];
+    let mut cache = [(u64::MAX, [0u8; 4]); 256];
     for (n, d) in dst.chunks_exact_mut(4).enumerate() {
         let i = 4 * n;
+        let a = texel(t0, i);
         let b = t1.map_or([0; 4], |t| texel(t, i));
-        let v = rules.draw_combined(combiner, blend, texel(t0, i), b, [d[0], d[1], d[2], d[3]]);
+        let key = u64::from(u32::from_le_bytes(a)) | u64::from(u32::from_le_bytes(b)) << 32;
+        let slot = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize;
+        let out = if cache[slot].0 == key {
+            cache[slot].1
+        } else {
+            let out = combiner.eval(a, b);
+            cache[slot] = (key, out);
+            out
+        };
         for c in 0..4 {
             if mask[c] {
-                d[c] = v[c];
+                d[c] = rules.blend_exact(blend, out[c], d[c]);
             }
         }
     }

@@ -6,7 +6,8 @@
 //! GeForce2, eight on the GeForce3) and the [`FinalCombiner`]. Each general stage has
 //! an RGB and an alpha [`Portion`]: four [`Input`]s A, B, C, D read from
 //! [`Reg`]isters through an input [`Mapping`], and three outputs A*B, C*D and either
-//! A*B + C*D or the mux (`spare0.a >= 0.5 ? C*D : A*B`), each written to a register
+//! A*B + C*D or the mux (`spare0.a >= 0.5 ? C*D : A*B`), A*B and C*D optionally dot
+//! products of the RGB (the paper's "and even a dot product"), each written to a register
 //! or discarded, after a bias of -1/2 (or none) and a [`Scale`], clamped to [-1, 1].
 //!
 //! # The arithmetic (the model's assumption)
@@ -19,7 +20,7 @@
 //!
 //! - a register holds `n`; a texture or constant byte `u` is `n = u`;
 //! - a product is the nearest value on the grid, `round(a * b / 255)`: never a tie,
-//!   since 255 is odd ([`product`]);
+//!   since 255 is odd ([`product`]); a dot product sums three such products;
 //! - the bias and scale are applied in half-LSB units and the extra bit dropped by an
 //!   arithmetic shift, so a result half-way between two grid values goes toward -inf:
 //!   `floor(scale * (v - 255/2))`. Only bias -1/2 with scale 1 and scale 1/2 can land
@@ -231,6 +232,11 @@ pub struct Portion {
     pub third: Option<Reg>,
     /// Sum or mux.
     pub kind: Third,
+    /// A*B is the dot product of A's and B's RGB, on every component (RGB portion
+    /// only).
+    pub dot_ab: bool,
+    /// C*D is the dot product of C's and D's RGB (RGB portion only).
+    pub dot_cd: bool,
     /// Bias by -1/2 before the scale.
     pub bias_half: bool,
     /// The scale.
@@ -414,6 +420,12 @@ impl Combiner {
                     portion: name,
                     what,
                 };
+                if alpha && (portion.dot_ab || portion.dot_cd) {
+                    return Err(bad(
+                        "the alpha portion has no dot product; compute it in the RGB portion"
+                            .to_string(),
+                    ));
+                }
                 if portion.bias_half && matches!(portion.scale, Scale::Half | Scale::Four) {
                     return Err(bad(format!(
                         "bias -1/2 with scale {:?} is INVALID_OPERATION; use scale 1 or 2 with the bias",
@@ -476,20 +488,29 @@ impl Combiner {
             let before = regs;
             let test = before[Reg::Spare0 as usize][3] >= 128;
             for (portion, comps) in [(&stage.rgb, 0..3), (&stage.alpha, 3..4)] {
+                let read = |i: Input, c: usize| {
+                    let r = &before[i.reg as usize];
+                    map_input(
+                        match i.part {
+                            Part::Rgb => r[c],
+                            Part::Alpha => r[3],
+                            Part::Blue => r[2],
+                        },
+                        i.mapping,
+                    )
+                };
+                // A dot product sums the three products, each rounded, on every
+                // component (RGB portion only).
+                let pair = |x: Input, y: Input, dot: bool, c: usize| {
+                    if dot {
+                        (0..3).map(|k| product(read(x, k), read(y, k))).sum()
+                    } else {
+                        product(read(x, c), read(y, c))
+                    }
+                };
                 for c in comps {
-                    let read = |i: Input| {
-                        let r = &before[i.reg as usize];
-                        map_input(
-                            match i.part {
-                                Part::Rgb => r[c],
-                                Part::Alpha => r[3],
-                                Part::Blue => r[2],
-                            },
-                            i.mapping,
-                        )
-                    };
-                    let ab = product(read(portion.a), read(portion.b));
-                    let cd = product(read(portion.c), read(portion.d));
+                    let ab = pair(portion.a, portion.b, portion.dot_ab, c);
+                    let cd = pair(portion.c, portion.d, portion.dot_cd, c);
                     let third = match portion.kind {
                         Third::Sum => ab + cd,
                         Third::Mux if test => cd,
@@ -549,9 +570,15 @@ impl Combiner {
             let test = before[Reg::Spare0 as usize][3];
             for (portion, comps) in [(&stage.rgb, 0..3), (&stage.alpha, 3..4)] {
                 for c in comps {
-                    let m = |i: Input| read(&before, i, c);
-                    let ab = m(portion.a) | m(portion.b);
-                    let cd = m(portion.c) | m(portion.d);
+                    let m = |i: Input, dot: bool| {
+                        if dot {
+                            (0..3).fold(0, |acc, k| acc | read(&before, i, k))
+                        } else {
+                            read(&before, i, c)
+                        }
+                    };
+                    let ab = m(portion.a, portion.dot_ab) | m(portion.b, portion.dot_ab);
+                    let cd = m(portion.c, portion.dot_cd) | m(portion.d, portion.dot_cd);
                     let third = ab | cd | if portion.kind == Third::Mux { test } else { 0 };
                     for (reg, v) in portion.outputs().into_iter().zip([ab, cd, third]) {
                         if let Some(reg) = reg {

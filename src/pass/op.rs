@@ -69,6 +69,26 @@ impl PixelMap {
         Self::new(table, table, table, table)
     }
 
+    /// A histogram equalization of `samples`' distribution, on every channel: byte `v`
+    /// maps to `255` times the share of samples below it plus half the share equal to
+    /// it (its mid-rank), so the samples come out near uniform on [0, 255]. Bytes that
+    /// never occur map to the rank they would have.
+    pub fn equalizing(samples: &[u8]) -> Self {
+        let mut counts = [0u64; 256];
+        for &v in samples {
+            counts[usize::from(v)] += 1;
+        }
+        let total = samples.len().max(1) as f64;
+        let mut below = 0u64;
+        let table: [u8; 256] = std::array::from_fn(|v| {
+            let n = counts[v];
+            let mid = (below as f64 + n as f64 / 2.0) / total;
+            below += n;
+            (mid * 255.0).round() as u8
+        });
+        Self { tables: [table; 4] }
+    }
+
     /// The table of channel `c` (0 = R .. 3 = A).
     pub fn table(&self, c: usize) -> &[u8; 256] {
         &self.tables[c]

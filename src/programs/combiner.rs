@@ -42,7 +42,7 @@ use crate::pass::{Blend, CombinerId, Program, Recorder, TexId};
 use crate::{Error, Result};
 
 /// What the combiner program is built with.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CombinerOptions {
     /// The fixed-point split (1 to 7 fraction bits).
     pub format: FixedPoint,
@@ -50,6 +50,21 @@ pub struct CombinerOptions {
     pub tables: CombinerTables,
     /// Cubic weights ([`super::Interp::Cubic`]) or linear ones.
     pub interp: super::Interp,
+    /// General combiner stages per pass: 2 (the GeForce2's, the default: section 5 as
+    /// written) or 8 (the GeForce3's, with NV_register_combiners2's per-stage
+    /// constants: see [`program`]).
+    pub stages: usize,
+}
+
+impl Default for CombinerOptions {
+    fn default() -> Self {
+        Self {
+            format: FixedPoint::default(),
+            tables: CombinerTables::default(),
+            interp: super::Interp::Linear,
+            stages: Combiner::GEFORCE2_STAGES,
+        }
+    }
 }
 
 /// The textures of the combiner program, per axis s, t, r where there are three.
@@ -274,11 +289,35 @@ fn pass(p: &mut Program, c: Combiner, tex0: TexId, tex1: Option<TexId>, into: Te
 }
 
 /// Builds the program for a `width` x `height` framebuffer.
+///
+/// With eight stages per pass the same arithmetic is packed into fewer passes:
+/// - the shift chains of the decomposition run in registers, up to four shifts left or
+///   eight shifts right a pass, saved only where a value is needed;
+/// - `tex_ai` is one combiner pass (texture 0 minus texture 1), and it and `tex_aipp`
+///   carry their value in alpha too;
+/// - a random bit takes two stages: the mux on spare0's alpha picks the colour into
+///   spare1 while the alpha portion shifts spare0's alpha, then the colour is blended
+///   into the accumulating register, so four bits fit a pass; the shifted bits leave
+///   in the output's alpha where a pass continues them, the blend in its RGB;
+/// - so the first randomization goes axis by axis (all of s's bits, then t's, then
+///   r's) instead of bit by bit: the same twelve blends in another order, which
+///   [`CombinerModel`](crate::reference::CombinerModel) follows with
+///   [`BitOrder::AxisMajor`](crate::reference::combiner::BitOrder::AxisMajor).
 pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<CombinerProgram> {
     let f = options.format;
     let (bf, bi) = (f.frac_bits(), f.int_bits());
     if bf == 0 || bi == 0 {
         return Err(Error::CombinerSplit { frac_bits: bf });
+    }
+    match options.stages {
+        Combiner::GEFORCE2_STAGES => {}
+        Combiner::MAX_STAGES => return program_eight(width, height, options),
+        stages => {
+            return Err(Error::CombinerStages {
+                stages,
+                max: Combiner::MAX_STAGES,
+            })
+        }
     }
     let mut p = Program::new(width, height);
     let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
@@ -375,6 +414,316 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
                 cur = corran_shifted;
             }
         }
+        marks.push((format!("corner{k}/corranran"), p.ops().len()));
+        phases.close(&format!("corner {k}: second randomization"), &p);
+        let mut rec = Recorder::new(&mut p);
+        rec.blendtex(corranran);
+        for a in 0..3 {
+            rec.blend(if hi[a] {
+                Blend::Modulate
+            } else {
+                Blend::ModulateInverse
+            })
+            .blendtex(weight[a]);
+        }
+        marks.push((format!("corner{k}/weighted"), rec.len()));
+        rec.blend(Blend::Add)
+            .blendtex(noise)
+            .blend(Blend::Replace)
+            .savetex(noise);
+        phases.close(&format!("corner {k}: weights and sum"), &p);
+    }
+    Ok(CombinerProgram {
+        program: p,
+        textures: CombinerTextures {
+            coords,
+            int,
+            int_succ,
+            weight,
+            corran,
+            corranran,
+            noise,
+        },
+        marks,
+        phases: phases.list,
+    })
+}
+
+/// The shift left of register `r` into spare0 in two stages: the paper's routine on
+/// any register (stage 1 puts `r`'s blue in spare0's alpha and `r - 1/2` in spare1).
+fn shift_left_stages(r: Reg) -> [Stage; 2] {
+    [
+        Stage {
+            rgb: Portion::product(Input::rgb(r), Input::ONE, Reg::Spare1).with(true, Scale::One),
+            alpha: Portion::product(Input::blue(r), Input::one_alpha(), Reg::Spare0),
+            constants: None,
+        },
+        Stage {
+            rgb: Portion::mux(
+                Input::rgb(r),
+                Input::ONE,
+                Input::rgb(Reg::Spare1),
+                Input::ONE,
+                Reg::Spare0,
+            )
+            .with(false, Scale::Two),
+            ..Stage::default()
+        },
+    ]
+}
+
+/// The shift right of register `r` into spare0: a modulate by the 0.5 texel.
+fn shift_right_stage(r: Reg) -> [Stage; 1] {
+    [Stage {
+        rgb: Portion::product(Input::rgb(r), Input::rgb(Reg::Constant0), Reg::Spare0),
+        constants: Some([[HALF_TEXEL; 4], [0; 4]]),
+        ..Stage::default()
+    }]
+}
+
+/// One random bit in two stages, the bit the top of spare0's alpha: the colour
+/// `ranzero` or `ranone` (times alpha 1/8) into spare1 while spare1's alpha takes
+/// `spare0.a - 1/2`; then `acc = spare1 + (1 - 1/8) acc` while spare0's alpha shifts.
+fn bit_stages(zero: u8, one: u8, acc: Reg) -> [Stage; 2] {
+    let a = CombinerTables::ALPHA;
+    let constants = Some([[zero, zero, zero, a], [one, one, one, a]]);
+    [
+        Stage {
+            rgb: Portion::mux(
+                Input::rgb(Reg::Constant0),
+                Input::alpha(Reg::Constant0),
+                Input::rgb(Reg::Constant1),
+                Input::alpha(Reg::Constant1),
+                Reg::Spare1,
+            ),
+            alpha: Portion::product(Input::alpha(Reg::Spare0), Input::one_alpha(), Reg::Spare1)
+                .with(true, Scale::One),
+            constants,
+        },
+        Stage {
+            rgb: Portion::sum(
+                Input::rgb(Reg::Spare1),
+                Input::ONE,
+                Input::rgb(acc),
+                Input::alpha(Reg::Constant0).map(Mapping::UnsignedInvert),
+                acc,
+            ),
+            alpha: Portion::mux(
+                Input::alpha(Reg::Spare0),
+                Input::one_alpha(),
+                Input::alpha(Reg::Spare1),
+                Input::one_alpha(),
+                Reg::Spare0,
+            )
+            .with(false, Scale::Two),
+            constants,
+        },
+    ]
+}
+
+/// A pass of `stages` from `tex0` (and `tex1`) through `final_combiner`, saved.
+fn fused(
+    p: &mut Program,
+    stages: Vec<Stage>,
+    final_combiner: FinalCombiner,
+    (tex0, tex1): (TexId, Option<TexId>),
+    into: TexId,
+) {
+    let c = Combiner {
+        stages,
+        final_combiner,
+        ..Combiner::default()
+    };
+    pass(p, c, tex0, tex1, into);
+}
+
+/// `steps` steps of a chain in registers from `src`, each `make(register)` (texture 0
+/// for a pass's first step, spare0 after), at most eight stages a pass; after `k`
+/// steps the value is saved into the texture `saves` names for `k` (and into
+/// `scratch` where a pass must end elsewhere). Values leave with their blue in alpha.
+fn chain<const N: usize>(
+    p: &mut Program,
+    src: TexId,
+    steps: usize,
+    make: impl Fn(Reg) -> [Stage; N],
+    saves: &[(usize, TexId)],
+    scratch: TexId,
+) {
+    let out = FinalCombiner {
+        g: Input::blue(Reg::Spare0),
+        ..FinalCombiner::passing(Reg::Spare0)
+    };
+    let mut from = src;
+    let mut done = 0;
+    while done < steps {
+        let mut stages = Vec::new();
+        let mut k = done;
+        while k < steps && stages.len() + N <= Combiner::MAX_STAGES {
+            let r = if k == done {
+                Reg::Texture0
+            } else {
+                Reg::Spare0
+            };
+            stages.extend(make(r));
+            k += 1;
+            if saves.iter().any(|&(at, _)| at == k) {
+                break;
+            }
+        }
+        let into = saves
+            .iter()
+            .find(|&&(at, _)| at == k)
+            .map_or(scratch, |&(_, t)| t);
+        fused(p, stages, out, (from, None), into);
+        from = into;
+        done = k;
+    }
+}
+
+/// The randomization of `bits` (highest first) of `src`'s value, which its alpha
+/// holds, blended onto `acc_in` (black for `None`) into `into`: four bits a pass, a
+/// continued pass reading the blend from texture 0's RGB and the bits from its alpha.
+/// The last pass outputs the blend in RGB and its blue in alpha.
+fn randomize(
+    p: &mut Program,
+    src: TexId,
+    colours: &[(u8, u8)],
+    acc_in: Option<TexId>,
+    into: TexId,
+    scratch: TexId,
+) {
+    let per_pass = Combiner::MAX_STAGES / 2;
+    let chunks: Vec<&[(u8, u8)]> = colours.chunks(per_pass).collect();
+    let mut from = (src, acc_in);
+    for (i, chunk) in chunks.iter().enumerate() {
+        let acc = if i == 0 { Reg::Texture1 } else { Reg::Texture0 };
+        let stages = chunk
+            .iter()
+            .flat_map(|&(zero, one)| bit_stages(zero, one, acc))
+            .collect();
+        let last = i + 1 == chunks.len();
+        let out = FinalCombiner {
+            g: if last {
+                Input::blue(acc)
+            } else {
+                Input::alpha(Reg::Spare0)
+            },
+            ..FinalCombiner::passing(acc)
+        };
+        let to = if last { into } else { scratch };
+        fused(p, stages, out, from, to);
+        from = (to, None);
+    }
+}
+
+/// The eight-stage program (see [`program`]).
+fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<CombinerProgram> {
+    let f = options.format;
+    let (bf, bi) = (f.frac_bits(), f.int_bits());
+    let mut p = Program::new(width, height);
+    let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+    let frac_hi = AXES.map(|a| p.texture(&format!("tex_{a}fh")));
+    let deepest = bi.max((7 / bf) * bf) as usize;
+    // The shifts right that are used: by b_i (the fraction) and by multiples of b_f.
+    let mut needed: Vec<usize> = (1..=deepest)
+        .filter(|&k| k == bi as usize || k % bf as usize == 0)
+        .collect();
+    needed.dedup();
+    let shifted: Vec<(usize, [TexId; 3])> = needed
+        .iter()
+        .map(|&k| (k, AXES.map(|a| p.texture(&format!("tex_{a}fh{k}")))))
+        .collect();
+    let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
+    let int_succ = AXES.map(|a| p.texture(&format!("tex_{a}ipp")));
+    let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
+    let scratch = p.texture("tex_scratch");
+    let corran = p.texture("tex_corran");
+    let corranran = p.texture("tex_corranran");
+    let noise = p.texture("tex_noise");
+    let mut phases = Phases {
+        at: 0,
+        list: Vec::new(),
+    };
+    Recorder::new(&mut p).clear([0, 0, 0, 0]).savetex(noise);
+    phases.close("initialize tex_noise", &p);
+    let value_out = FinalCombiner {
+        g: Input::blue(Reg::Spare0),
+        ..FinalCombiner::passing(Reg::Spare0)
+    };
+    for a in 0..3 {
+        chain(
+            &mut p,
+            coords[a],
+            bi as usize,
+            shift_left_stages,
+            &[(bi as usize, frac_hi[a])],
+            scratch,
+        );
+        let saves: Vec<(usize, TexId)> = shifted.iter().map(|&(k, t)| (k, t[a])).collect();
+        chain(
+            &mut p,
+            frac_hi[a],
+            deepest,
+            shift_right_stage,
+            &saves,
+            scratch,
+        );
+        let at = |k: usize| shifted.iter().find(|&&(j, _)| j == k).map(|&(_, t)| t[a]);
+        let frac = at(bi as usize).ok_or(Error::CombinerSplit { frac_bits: bf })?;
+        // tex_ai = c - f, in one pass.
+        let minus = Stage {
+            rgb: Portion::sum(
+                Input::rgb(Reg::Texture0),
+                Input::ONE,
+                Input::rgb(Reg::Texture1).map(Mapping::SignedNegate),
+                Input::ONE,
+                Reg::Spare0,
+            ),
+            ..Stage::default()
+        };
+        fused(
+            &mut p,
+            vec![minus],
+            value_out,
+            (coords[a], Some(frac)),
+            int[a],
+        );
+        let mut rec = Recorder::new(&mut p);
+        rec.blendtex(frac_hi[a]).blend(Blend::Add);
+        for j in (bf as usize..=7).step_by(bf as usize) {
+            if let Some(t) = at(j) {
+                rec.blendtex(t);
+            }
+        }
+        rec.blend(Blend::Replace);
+        super::cubic_weight(&mut rec, options.interp, weight[a]);
+        let wrap = Combiner {
+            final_combiner: value_out,
+            ..wrap_increment(bf)
+        };
+        pass(&mut p, wrap, int[a], None, int_succ[a]);
+    }
+    phases.close("decomposition", &p);
+
+    let t = &options.tables;
+    let mut marks = Vec::new();
+    for k in 0..8u32 {
+        let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        for a in 0..3 {
+            let src = if hi[a] { int_succ[a] } else { int[a] };
+            let acc = (a > 0).then_some(corran);
+            randomize(
+                &mut p,
+                src,
+                &t.first[a][..bi as usize],
+                acc,
+                corran,
+                scratch,
+            );
+        }
+        marks.push((format!("corner{k}/corran"), p.ops().len()));
+        phases.close(&format!("corner {k}: randomize"), &p);
+        randomize(&mut p, corran, &t.second, None, corranran, scratch);
         marks.push((format!("corner{k}/corranran"), p.ops().len()));
         phases.close(&format!("corner {k}: second randomization"), &p);
         let mut rec = Recorder::new(&mut p);

@@ -1,6 +1,7 @@
 //! Pass programs of the paper, built as [`Program`](crate::pass::Program) data.
 
 pub mod combiner;
+pub mod general;
 pub mod sgi;
 
 pub use crate::lattice::Interp;

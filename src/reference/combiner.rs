@@ -16,12 +16,23 @@
 use crate::fixed::FixedPoint;
 use crate::lattice::{CombinerTables, Interp};
 
+/// The order in which the first randomization blends the bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum BitOrder {
+    /// Bit by bit, each bit of s, t, r in turn (section 5.3's loop, two stages a pass).
+    #[default]
+    Interleaved,
+    /// Axis by axis, all of s's bits, then t's, then r's (the eight-stage program).
+    AxisMajor,
+}
+
 /// The combiner program's algorithm in f64.
 #[derive(Debug, Clone)]
 pub struct CombinerModel {
     format: FixedPoint,
     tables: CombinerTables,
     interp: Interp,
+    order: BitOrder,
 }
 
 impl CombinerModel {
@@ -31,7 +42,14 @@ impl CombinerModel {
             format,
             tables,
             interp,
+            order: BitOrder::Interleaved,
         }
+    }
+
+    /// The same model blending the first randomization's bits in `order`.
+    pub fn with_order(mut self, order: BitOrder) -> Self {
+        self.order = order;
+        self
     }
 
     fn blend(acc: f64, col: u8) -> f64 {
@@ -43,12 +61,16 @@ impl CombinerModel {
     pub fn corran(&self, ints: [u8; 3]) -> f64 {
         let bi = self.format.int_bits();
         let mut acc = 0.0;
-        for kk in 0..bi {
-            for (a, &i) in ints.iter().enumerate() {
-                let (zero, one) = self.tables.first[a][kk as usize];
-                let bit = i >> (bi - 1 - kk) & 1 == 1;
-                acc = Self::blend(acc, if bit { one } else { zero });
-            }
+        let mut steps: Vec<(usize, u32)> = (0..bi)
+            .flat_map(|kk| (0..3).map(move |a| (a, kk)))
+            .collect();
+        if self.order == BitOrder::AxisMajor {
+            steps.sort_by_key(|&(a, kk)| (a, kk));
+        }
+        for (a, kk) in steps {
+            let (zero, one) = self.tables.first[a][kk as usize];
+            let bit = ints[a] >> (bi - 1 - kk) & 1 == 1;
+            acc = Self::blend(acc, if bit { one } else { zero });
         }
         acc
     }

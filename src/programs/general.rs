@@ -1,0 +1,195 @@
+//! Figure 3 of the paper, the general multipass algorithm, on one RGB texture.
+//!
+//! `solid_map` holds the s, t, r codes in R, G, B. All three axes are decomposed at
+//! once, by the section 4 PixelTransfers on the RGB image: `solid_int = solid_map >>
+//! b_f` (the shift right with the same rounding bias as the SGI program),
+//! `solid_intpp = solid_int + 1/255`, and `weight = (solid_map - (solid_int << b_f))`
+//! scaled by `fracshift`. The weight's luminance images R(), G(), B() (Figure 5, read
+//! the other way) are one register-combiner pass each: a dot product with a constant
+//! (1, 0, 0), (0, 1, 0) or (0, 0, 1), which is exact. For each corner `k`:
+//! - `corner = solid_int`, then `solid_intpp` drawn over it with
+//!   `glColorMask(k&1, k&2, k&4)`;
+//! - randomized by one CopyPixels through a PixelMap with `sran`, `tran`, `rran` in
+//!   R, G, B; the three summed by a combiner dot product with (1, 1, 1), exact as
+//!   each is at most 85; the sum through `nran`;
+//! - weighted by modulate blends with the R(), G(), B() weights (or `1 -` them) and
+//!   added into `tex_noise`.
+//!
+//! Every step computes what the SGI program computes per axis, so the noise is the SGI
+//! program's, byte for byte (tested at every split), in 84 passes and 23 copies
+//! instead of 131 and 39.
+
+use super::sgi::{SgiOptions, ShiftRounding};
+use super::Interp;
+use crate::fixed::FixedPoint;
+use crate::lattice::{LatticeTables, WeightScale};
+use crate::pass::combiner::{Combiner, FinalCombiner, Input, Portion, Reg, Stage};
+use crate::pass::{Blend, ColorMask, Image, PixelMap, Program, Recorder, TexId};
+use crate::Result;
+
+/// What the general program is built with.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GeneralOptions {
+    /// The fixed-point split.
+    pub format: FixedPoint,
+    /// The lattice tables.
+    pub tables: LatticeTables,
+    /// `fracshift` or exact weights.
+    pub weights: WeightScale,
+    /// The bias of the shift right.
+    pub rounding: ShiftRounding,
+    /// Linear or cubic weights.
+    pub interp: Interp,
+}
+
+/// The textures of the general program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GeneralTextures {
+    /// The input `solid_map`.
+    pub solid_map: TexId,
+    /// `solid_int`.
+    pub int: TexId,
+    /// `solid_intpp`.
+    pub int_succ: TexId,
+    /// The RGB `weight`.
+    pub weight: TexId,
+    /// Its luminance images R(weight), G(weight), B(weight).
+    pub weights: [TexId; 3],
+    /// The randomized corner (RGB).
+    pub corner: TexId,
+    /// The noise sum.
+    pub noise: TexId,
+}
+
+/// The general program and its textures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeneralProgram {
+    /// The program.
+    pub program: Program,
+    /// Its textures.
+    pub textures: GeneralTextures,
+}
+
+/// A combiner pass: the dot product of texture 0's RGB with `weights` (bytes) on every
+/// channel, alpha 1.
+pub fn dot(weights: [u8; 3]) -> Combiner {
+    Combiner {
+        constants: [[weights[0], weights[1], weights[2], 0], [0; 4]],
+        stages: vec![Stage {
+            rgb: Portion {
+                dot_ab: true,
+                ..Portion::product(
+                    Input::rgb(Reg::Texture0),
+                    Input::rgb(Reg::Constant0),
+                    Reg::Spare0,
+                )
+            },
+            ..Stage::default()
+        }],
+        final_combiner: FinalCombiner {
+            g: Input::one_alpha(),
+            ..FinalCombiner::passing(Reg::Spare0)
+        },
+    }
+}
+
+/// Builds the program for a `width` x `height` framebuffer.
+pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<GeneralProgram> {
+    let f = options.format;
+    // The SGI program's scalars, from the same options.
+    let sgi = SgiOptions {
+        format: f,
+        weights: options.weights,
+        rounding: options.rounding,
+        ..SgiOptions::default()
+    };
+    let mut p = Program::new(width, height);
+    let solid_map = p.input("solid_map");
+    let int = p.texture("solid_int");
+    let int_succ = p.texture("solid_intpp");
+    let weight = p.texture("weight");
+    let weights = ["R", "G", "B"].map(|c| p.texture(&format!("{c}(weight)")));
+    let corner = p.texture("corner");
+    let noise = p.texture("tex_noise");
+    let t = &options.tables;
+    let ran = p.map(PixelMap::new(&t.sran, &t.tran, &t.rran, &t.nran)?);
+    let nran = p.map(PixelMap::luminance(&t.nran)?);
+    let select = [[255, 0, 0], [0, 255, 0], [0, 0, 255]].map(|w| p.combiner(dot(w)));
+    let sum = p.combiner(dot([255; 3]));
+    let shift = f.shift() as f32;
+
+    let mut rec = Recorder::new(&mut p);
+    rec.clear([0, 0, 0, 0]).savetex(noise);
+    // solid_int = solid_map >> b_f; solid_intpp = solid_int + 1/255.
+    rec.blendtex(solid_map)
+        .set_pixel_transfer(1.0 / shift, options.rounding.bias(f))
+        .savetex(int)
+        .reset_pixel_transfer();
+    rec.blendtex(int)
+        .set_pixel_transfer(1.0, 1.0 / 255.0)
+        .savetex(int_succ)
+        .reset_pixel_transfer();
+    // weight = (solid_map - (solid_int << b_f)) * fracshift.
+    rec.blendtex(int)
+        .set_pixel_transfer(shift, 0.0)
+        .copy_pixels()
+        .reset_pixel_transfer()
+        .blend(Blend::Subtract)
+        .blendtex(solid_map)
+        .blend(Blend::Replace)
+        .set_pixel_transfer(sgi.weight_scale(), 0.0)
+        .savetex(weight)
+        .reset_pixel_transfer();
+    // R(weight), G(weight), B(weight).
+    for c in 0..3 {
+        rec.blend2tex(select[c], weight, None);
+        super::cubic_weight(&mut rec, options.interp, weights[c]);
+    }
+    for k in 0..8u32 {
+        let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        rec.blendtex(int)
+            .color_mask(ColorMask::new(hi[0], hi[1], hi[2], false))
+            .blendtex(int_succ)
+            .color_mask(ColorMask::ALL)
+            .set_pixel_map(ran)
+            .savetex(corner)
+            .reset_pixel_transfer();
+        rec.blend2tex(sum, corner, None)
+            .set_pixel_map(nran)
+            .copy_pixels()
+            .reset_pixel_transfer();
+        for a in 0..3 {
+            rec.blend(if hi[a] {
+                Blend::Modulate
+            } else {
+                Blend::ModulateInverse
+            })
+            .blendtex(weights[a]);
+        }
+        rec.blend(Blend::Add)
+            .blendtex(noise)
+            .blend(Blend::Replace)
+            .savetex(noise);
+    }
+    Ok(GeneralProgram {
+        program: p,
+        textures: GeneralTextures {
+            solid_map,
+            int,
+            int_succ,
+            weight,
+            weights,
+            corner,
+            noise,
+        },
+    })
+}
+
+/// The `solid_map` of a slice: pixel `(x, y)` holds the codes `s = x mod 256` in R,
+/// `t = y mod 256` in G and `r_code` in B (alpha 255).
+pub fn slice_input(width: u32, height: u32, r_code: u8) -> Result<Image> {
+    let rgba = (0..height)
+        .flat_map(|y| (0..width).flat_map(move |x| [x as u8, y as u8, r_code, 255]))
+        .collect();
+    Image::new(width, height, rgba)
+}
