@@ -466,3 +466,33 @@ fn eight_stages_gpu_equals_soft() {
         }
     }
 }
+
+#[test]
+fn the_cubic_weights_amplified_by_four_stay_within_a_few_lsb() {
+    // The hard case of the x4 scale: SCURVE(u)/4 is rounded to a byte, then scaled by 4,
+    // so its rounding grows fourfold. Every fraction code at every split, against
+    // 255 SCURVE(f / (2^b_f - 1)): within 4 LSB, four times the about 1 LSB that the
+    // chain of roundings before the scale can reach.
+    for bf in 1..=8u32 {
+        let o = sgi::SgiOptions {
+            format: FixedPoint::new(bf).unwrap(),
+            interp: Interp::Cubic,
+            ..sgi::SgiOptions::default()
+        };
+        let (w, h) = (256u32, 1u32);
+        let p = sgi::program(w, h, &o).unwrap();
+        let inputs = sgi::slice_inputs(w, h, 0).unwrap();
+        let mut m = run_soft(&p.program, &inputs);
+        let weights = m.read(Target::Texture(p.textures.weight[0])).unwrap();
+        let f = o.format;
+        let mut worst = 0f64;
+        for code in 0..=255u8 {
+            let u = f64::from(f.frac_part(code)) / f64::from(f.frac_mask());
+            let want = 255.0 * Interp::Cubic.weight(u);
+            let e = (f64::from(weights.rgba()[4 * usize::from(code)]) - want).abs();
+            worst = worst.max(e);
+        }
+        eprintln!("b_f {bf}: cubic weight max error {worst:.2} LSB");
+        assert!(worst <= 4.0, "b_f {bf}: {worst}");
+    }
+}
