@@ -77,16 +77,6 @@ impl ChannelTable {
             ChannelTable { reads, table }
         })))
     }
-
-    #[inline]
-    fn value(&self, texel: &[u8; 8]) -> u8 {
-        match self.reads[..] {
-            [] => self.table[0],
-            [a] => self.table[usize::from(texel[a])],
-            [a, b] => self.table[usize::from(texel[a]) << 8 | usize::from(texel[b])],
-            _ => 0,
-        }
-    }
 }
 
 #[derive(Debug, Clone)]
@@ -369,30 +359,56 @@ fn draw_combined_table(
     blend: Blend,
     mask: ColorMask,
 ) {
-    let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
-    let zero = [0u8; 4];
-    for (n, d) in dst.chunks_exact_mut(4).enumerate() {
-        let i = 4 * n;
-        let b = t1.map_or(&zero[..], |t| &t[i..i + 4]);
-        let texel = [
-            t0[i],
-            t0[i + 1],
-            t0[i + 2],
-            t0[i + 3],
-            b[0],
-            b[1],
-            b[2],
-            b[3],
-        ];
-        for c in 0..4 {
-            if mask[c] {
-                let v = tables[c].value(&texel);
-                d[c] = if blend == Blend::Replace {
-                    v
-                } else {
-                    rules.blend_exact(blend, v, d[c])
-                };
+    if blend == Blend::Replace {
+        table_loops(dst, t0, t1, tables, mask, |v, _| v);
+    } else {
+        table_loops(dst, t0, t1, tables, mask, |v, d| {
+            rules.blend_exact(blend, v, d)
+        });
+    }
+}
+
+/// The channels of a tabulated combiner draw, one tight loop of lookups each, `f`
+/// combining the looked-up byte with the framebuffer's.
+#[inline]
+fn table_loops(
+    dst: &mut [u8],
+    t0: &[u8],
+    t1: Option<&[u8]>,
+    tables: &[ChannelTable; 4],
+    mask: ColorMask,
+    f: impl Fn(u8, u8) -> u8,
+) {
+    let zero = vec![0u8; if t1.is_none() { t0.len() } else { 0 }];
+    let t1 = t1.unwrap_or(&zero);
+    let source = |r: usize| -> (&[u8], usize) {
+        if r < 4 {
+            (t0, r)
+        } else {
+            (t1, r - 4)
+        }
+    };
+    for (c, table) in tables.iter().enumerate() {
+        if !mask.writes(c) {
+            continue;
+        }
+        let t = &table.table[..];
+        let texels = dst.chunks_exact_mut(4);
+        match table.reads[..] {
+            [] => texels.for_each(|d| d[c] = f(t[0], d[c])),
+            [a] => {
+                let (sa, ca) = source(a);
+                for (d, x) in texels.zip(sa.chunks_exact(4)) {
+                    d[c] = f(t[usize::from(x[ca])], d[c]);
+                }
             }
+            [a, b] => {
+                let ((sa, ca), (sb, cb)) = (source(a), source(b));
+                for ((d, x), y) in texels.zip(sa.chunks_exact(4)).zip(sb.chunks_exact(4)) {
+                    d[c] = f(t[usize::from(x[ca]) << 8 | usize::from(y[cb])], d[c]);
+                }
+            }
+            _ => {}
         }
     }
 }
