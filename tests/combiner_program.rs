@@ -340,7 +340,17 @@ fn tabulated_combiners_equal_the_per_texel_model() {
         };
         let (w, h) = (256u32, 4u32);
         let c = combiner::program(w, h, &o).unwrap();
-        let inputs = sgi::slice_inputs(w, h, 200).unwrap();
+        let mut inputs = sgi::slice_inputs(w, h, 200).unwrap().to_vec();
+        if bf == 6 {
+            // Colour inputs, R, G and B different: not the grey shortcut.
+            let mut rng = mpnoise::lattice::Drand48::new(5);
+            inputs = (0..3)
+                .map(|_| {
+                    let bytes = (0..w * h * 4).map(|_| (rng.next_f64() * 256.0) as u8);
+                    Image::new(w, h, bytes.collect()).unwrap()
+                })
+                .collect();
+        }
         let ins = [&inputs[0], &inputs[1], &inputs[2]];
         let mut fast = SoftMachine::new();
         let mut slow = SoftMachine::new().per_texel(true);

@@ -52,6 +52,9 @@ enum Kernel {
 struct ChannelTable {
     reads: Vec<usize>,
     table: Vec<u8>,
+    /// On channel 0: R, G and B share this table and read the same textures, so
+    /// where those are grey (R = G = B) in a tile, one lookup gives all three.
+    grey_rgb: bool,
 }
 
 impl ChannelTable {
@@ -74,8 +77,30 @@ impl ChannelTable {
                     c.eval(t[0], t[1])[ch]
                 })
                 .collect();
-            ChannelTable { reads, table }
+            ChannelTable {
+                reads,
+                table,
+                grey_rgb: false,
+            }
         })))
+        .map(|mut t: Box<[ChannelTable; 4]>| {
+            t[0].grey_rgb = !t[0].reads.is_empty()
+                && (1..3).all(|c| {
+                    t[c].table == t[0].table
+                        && t[c].reads.len() == t[0].reads.len()
+                        && t[c]
+                            .reads
+                            .iter()
+                            .zip(&t[0].reads)
+                            .all(|(a, b)| a / 4 == b / 4)
+                })
+                // Each read is one component for all three channels, or R, G, B.
+                && (0..t[0].reads.len()).all(|j| {
+                    let comps = [0, 1, 2].map(|c| t[c].reads[j] % 4);
+                    comps.iter().all(|&k| k == comps[0]) || comps.iter().all(|&k| k < 3)
+                });
+            t
+        })
     }
 }
 
@@ -350,6 +375,7 @@ fn draw_combined(
 }
 
 /// A tabulated register-combiner draw.
+#[allow(clippy::too_many_arguments)]
 fn draw_combined_table(
     dst: &mut [u8],
     t0: &[u8],
@@ -358,14 +384,20 @@ fn draw_combined_table(
     rules: &Rules,
     blend: Blend,
     mask: ColorMask,
+    grey: bool,
 ) {
     if blend == Blend::Replace {
-        table_loops(dst, t0, t1, tables, mask, |v, _| v);
+        table_loops(dst, t0, t1, tables, mask, grey, |v, _| v);
     } else {
-        table_loops(dst, t0, t1, tables, mask, |v, d| {
+        table_loops(dst, t0, t1, tables, mask, grey, |v, d| {
             rules.blend_exact(blend, v, d)
         });
     }
+}
+
+/// Whether every texel of a tile has `R = G = B`.
+fn is_grey(tile: &[u8]) -> bool {
+    tile.chunks_exact(4).all(|p| p[0] == p[1] && p[1] == p[2])
 }
 
 /// The channels of a tabulated combiner draw, one tight loop of lookups each, `f`
@@ -377,6 +409,7 @@ fn table_loops(
     t1: Option<&[u8]>,
     tables: &[ChannelTable; 4],
     mask: ColorMask,
+    grey: bool,
     f: impl Fn(u8, u8) -> u8,
 ) {
     let zero = vec![0u8; if t1.is_none() { t0.len() } else { 0 }];
@@ -388,7 +421,37 @@ fn table_loops(
             (t1, r - 4)
         }
     };
-    for (c, table) in tables.iter().enumerate() {
+    // Grey sources and a shared table: R, G and B from one lookup.
+    let first = if grey && tables[0].grey_rgb && (0..3).all(|c| mask.writes(c)) {
+        let t = &tables[0].table[..];
+        match tables[0].reads[..] {
+            [a] => {
+                let (sa, ca) = source(a);
+                for (d, x) in dst.chunks_exact_mut(4).zip(sa.chunks_exact(4)) {
+                    let v = t[usize::from(x[ca])];
+                    d[0] = f(v, d[0]);
+                    d[1] = f(v, d[1]);
+                    d[2] = f(v, d[2]);
+                }
+                3
+            }
+            [a, b] => {
+                let ((sa, ca), (sb, cb)) = (source(a), source(b));
+                let texels = dst.chunks_exact_mut(4);
+                for ((d, x), y) in texels.zip(sa.chunks_exact(4)).zip(sb.chunks_exact(4)) {
+                    let v = t[usize::from(x[ca]) << 8 | usize::from(y[cb])];
+                    d[0] = f(v, d[0]);
+                    d[1] = f(v, d[1]);
+                    d[2] = f(v, d[2]);
+                }
+                3
+            }
+            _ => 0,
+        }
+    } else {
+        0
+    };
+    for (c, table) in tables.iter().enumerate().skip(first) {
         if !mask.writes(c) {
             continue;
         }
@@ -423,6 +486,9 @@ fn run_tile(
     scratch: &mut [u8],
 ) {
     let modulate = ctx.0.modulate;
+    // Whether each texture's tile is grey, found when first needed, forgotten when the
+    // texture is saved into.
+    let mut grey: Vec<Option<bool>> = vec![None; tex.len()];
     for step in steps {
         match step {
             SoftStep::Clear(color) => {
@@ -430,13 +496,17 @@ fn run_tile(
                     px.copy_from_slice(color);
                 }
             }
-            SoftStep::Save(dst) => tex[*dst].copy_from_slice(fb_tile),
+            SoftStep::Save(dst) => {
+                tex[*dst].copy_from_slice(fb_tile);
+                grey[*dst] = None;
+            }
             SoftStep::Draw {
                 src,
                 kernel,
                 blend,
                 mask,
             } => {
+                let src_id = *src;
                 let src: &[u8] = match src {
                     Some(i) => &tex[*i][..],
                     None => {
@@ -447,7 +517,11 @@ fn run_tile(
                 let (m, k) = (*mask, kernel);
                 if let Kernel::CombineTable(tables, tex1) = k {
                     let t1: Option<&[u8]> = tex1.map(|i| &tex[i][..]);
-                    draw_combined_table(fb_tile, src, t1, tables, ctx.0, *blend, m);
+                    let mut is = |i: usize| *grey[i].get_or_insert_with(|| is_grey(&tex[i][..]));
+                    let g = tables[0].grey_rgb
+                        && src_id.is_some_and(&mut is)
+                        && tex1.is_none_or(&mut is);
+                    draw_combined_table(fb_tile, src, t1, tables, ctx.0, *blend, m, g);
                     continue;
                 }
                 if let Kernel::Combine(combiner, tex1) = k {
