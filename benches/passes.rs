@@ -180,130 +180,12 @@ fn sgi_frames(c: &mut Criterion) {
     g.finish();
 }
 
-/// The same passes as `kind_program("transfer")` (one upload, 1 + REPEAT transfer draws
-/// into one framebuffer, one submit, a wait), in plain wgpu with everything made once.
-struct Bare {
-    ctx: Context,
-    pipeline: wgpu::RenderPipeline,
-    bind_groups: Vec<wgpu::BindGroup>,
-    src: wgpu::Texture,
-    fb_view: wgpu::TextureView,
-    bytes: Vec<u8>,
-}
-
-impl Bare {
-    fn new(ctx: &Context, img: &Image) -> Self {
-        let d = ctx.device();
-        let source = mpnoise::gpu::shaders::module_source(mpnoise::gpu::shaders::TRANSFER);
-        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("bare transfer"),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        });
-        let target = wgpu::ColorTargetState {
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        };
-        let pipeline = mpnoise::gpu::shaders::fullscreen_pipeline(
-            d,
-            "bare pipeline",
-            None,
-            &module,
-            "fs_main",
-            target,
-        );
-        let src = ctx.create_texture("bare src", SIDE, SIDE).unwrap();
-        let fb = ctx.create_texture("bare fb", SIDE, SIDE).unwrap();
-        let src_view = src.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("bare src view"),
-            ..Default::default()
-        });
-        let mut bind_groups = Vec::new();
-        for t in [Transfer::IDENTITY]
-            .into_iter()
-            .chain(std::iter::repeat_n(Transfer::uniform(0.5, 0.1), REPEAT))
-        {
-            let params = mpnoise::gpu::DrawParams::new(t);
-            let buffer = d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("bare params"),
-                size: std::mem::size_of_val(&params) as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            ctx.queue()
-                .write_buffer(&buffer, 0, bytemuck::bytes_of(&params));
-            bind_groups.push(d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("bare bind group"),
-                layout: &pipeline.get_bind_group_layout(0),
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&src_view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: buffer.as_entire_binding(),
-                    },
-                ],
-            }));
-        }
-        Self {
-            ctx: ctx.clone(),
-            pipeline,
-            bind_groups,
-            src,
-            fb_view: fb.create_view(&wgpu::TextureViewDescriptor {
-                label: Some("bare fb view"),
-                ..Default::default()
-            }),
-            bytes: img.rgba().to_vec(),
-        }
-    }
-
-    fn frame(&self) {
-        self.ctx.upload(&self.src, &self.bytes).unwrap();
-        let mut enc = self
-            .ctx
-            .device()
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("bare encoder"),
-            });
-        for bg in &self.bind_groups {
-            let attachments = [Some(wgpu::RenderPassColorAttachment {
-                view: &self.fb_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })];
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("bare pass"),
-                color_attachments: &attachments,
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, bg, &[]);
-            pass.draw(0..3, 0..1);
-        }
-        self.ctx.queue().submit([enc.finish()]);
-        self.ctx
-            .device()
-            .poll(wgpu::PollType::wait_indefinitely())
-            .unwrap();
-    }
-}
-
 fn overhead(c: &mut Criterion) {
     let Some(ctx) = gpu() else { return };
     let img = input();
     let mut g = c.benchmark_group("overhead 256x256");
     g.throughput(Throughput::Elements(REPEAT as u64 + 1));
-    let bare = Bare::new(&ctx, &img);
+    let bare = BareProgram::new(&ctx, &kind_program("transfer"), &[&img]);
     g.bench_function("bare wgpu", |b| b.iter(|| bare.frame()));
     // The same passes: every op its own render pass, as the bare loop does.
     let mut m = one_per_op(&ctx);
@@ -330,7 +212,7 @@ fn combiner_frames(c: &mut Criterion) {
     let inputs = sgi::slice_inputs(SIDE, SIDE, 8).unwrap();
     let ins = [&inputs[0], &inputs[1], &inputs[2]];
     if let Some(ctx) = &ctx {
-        let bare = BareProgram::new(ctx, &p.program, &inputs);
+        let bare = BareProgram::new(ctx, &p.program, &ins);
         g.bench_function("bare wgpu", |b| b.iter(|| bare.frame()));
     }
     let eight = combiner::program(
@@ -405,7 +287,7 @@ enum BareStep {
 }
 
 impl BareProgram {
-    fn new(ctx: &Context, program: &Program, inputs: &[Image; 3]) -> Self {
+    fn new(ctx: &Context, program: &Program, inputs: &[&Image]) -> Self {
         use mpnoise::gpu::shaders::{self, CombinerParams, DrawParams};
         use mpnoise::pass::{lower, Shade, Source, Step};
         let d = ctx.device();
@@ -489,13 +371,11 @@ impl BareProgram {
                     let (bytes, tex1, source) = match dr.shade {
                         Shade::Combine { combiner, tex1 } => {
                             let c = &program.combiners()[usize::from(combiner.0)];
-                            let p = CombinerParams::new(c, tex1.is_some());
-                            let mut shape = c.clone();
-                            shape.constants = [[0; 4]; 2];
-                            shape.stages.iter_mut().for_each(|s| s.constants = None);
-                            let source = shaders::combiner_source(&shape, tex1.is_some());
+                            let p = CombinerParams::new(c);
+                            let source = shaders::combiner_source(&c.shape(), tex1.is_some());
                             (bytemuck::bytes_of(&p).to_vec(), tex1, Some(source))
                         }
+                        Shade::Lookup { .. } => panic!("the bare loop draws no PixelMaps"),
                         shade => {
                             let p = DrawParams::new(shade.parts().0);
                             (bytemuck::bytes_of(&p).to_vec(), None, None)

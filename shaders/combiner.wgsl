@@ -7,28 +7,12 @@
 // - products round to nearest (2ab + 255) floor/ 510, never a tie;
 // - bias and scale work in half-LSB units, the extra bit dropped toward -inf;
 // - outputs clamp to [-255, 255], the final combiner's to [0, 255], written as n / 255.
-// Registers: 0 zero, 1 constant0, 2 constant1, 3 texture0, 4 texture1, 5 spare0,
-// 6 spare1; 7 is a discarded output.
 
-struct PortionParams {
-    // Per input A..D: (register, part: 0 rgb 1 alpha 2 blue, mapping, 0).
-    inputs: array<vec4<u32>, 4>,
-    // (A*B register, C*D register, third register, mux | bias << 1 | scale << 2).
-    outputs: vec4<u32>,
-}
-
-struct StageParams {
-    constants: array<vec4<i32>, 2>,
-    rgb: PortionParams,
-    alpha: PortionParams,
-}
-
+// The constants of the final combiner and of each general stage (stage s at 2 s and
+// 2 s + 1); everything else about the setup is in the generated fragment stage.
 struct CombinerParams {
-    // (stages, texture 1 bound, 0, 0).
-    header: vec4<u32>,
     constants: array<vec4<i32>, 2>,
-    stages: array<StageParams, 8>,
-    final_inputs: array<vec4<u32>, 5>,
+    stage_constants: array<vec4<i32>, 16>,
 }
 
 @group(0) @binding(1) var<uniform> params: CombinerParams;

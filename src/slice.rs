@@ -202,7 +202,6 @@ pub fn render_with(
         ..programs.sgi.clone()
     };
     let r = spec.format.encode_wrapping(spec.r)?;
-    let inputs = sgi::slice_inputs(spec.width, spec.height, r)?;
     let w = spec.width as usize;
     let codes = |i: usize| [(i % w) as u8, (i / w) as u8, r];
     let n = (spec.width * spec.height) as usize;
@@ -247,12 +246,11 @@ pub fn render_with(
         }
     };
     if spec.method == Method::General {
-        machine.run(
-            &program,
-            &[&general::slice_input(spec.width, spec.height, r)?],
-        )?;
+        let solid = general::slice_input(spec.width, spec.height, r)?;
+        machine.run(&program, &[&solid])?;
     } else {
-        machine.run(&program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+        let i = sgi::slice_inputs(spec.width, spec.height, r)?;
+        machine.run(&program, &[&i[0], &i[1], &i[2]])?;
     }
     let grey = machine.read(Target::Texture(noise))?.channel(0)?;
     let p = program;

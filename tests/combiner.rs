@@ -322,17 +322,12 @@ fn gpu_equals_soft_on_random_setups() {
             let (p, [a, b]) = random_program(seed, 12, stages);
             gpu.run(&p, &[&a, &b]).unwrap();
             soft.run(&p, &[&a, &b]).unwrap();
-            for (i, t) in p.textures().iter().enumerate() {
-                let target = Target::Texture(mpnoise::pass::TexId(i as u16));
-                let (g, w) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
-                let first = g.rgba().iter().zip(w.rgba()).position(|(a, b)| a != b);
-                assert!(
-                    first.is_none(),
-                    "{}: seed {seed}, texture {}: byte {first:?} differs",
-                    common::name(&ctx),
-                    t.name
-                );
-            }
+            common::assert_same_textures(
+                &p,
+                &mut gpu,
+                &mut soft,
+                &format!("{}: seed {seed}", common::name(&ctx)),
+            );
         }
     }
 }

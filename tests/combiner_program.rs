@@ -230,17 +230,12 @@ fn gpu_equals_soft_in_every_texture() {
             let ins = [&inputs[0], &inputs[1], &inputs[2]];
             gpu.run(&c.program, &ins).unwrap();
             soft.run(&c.program, &ins).unwrap();
-            for (i, t) in c.program.textures().iter().enumerate() {
-                let target = Target::Texture(mpnoise::pass::TexId(i as u16));
-                let (g, s) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
-                let first = g.rgba().iter().zip(s.rgba()).position(|(a, b)| a != b);
-                assert!(
-                    first.is_none(),
-                    "{}: b_f {bf}, texture {}: byte {first:?} differs",
-                    common::name(&ctx),
-                    t.name
-                );
-            }
+            common::assert_same_textures(
+                &c.program,
+                &mut gpu,
+                &mut soft,
+                &format!("{}: b_f {bf}", common::name(&ctx)),
+            );
         }
     }
 }
@@ -356,15 +351,7 @@ fn tabulated_combiners_equal_the_per_texel_model() {
         let mut slow = SoftMachine::new().per_texel(true);
         fast.run(&c.program, &ins).unwrap();
         slow.run(&c.program, &ins).unwrap();
-        for (i, t) in c.program.textures().iter().enumerate() {
-            let target = Target::Texture(mpnoise::pass::TexId(i as u16));
-            assert_eq!(
-                fast.read(target).unwrap().rgba(),
-                slow.read(target).unwrap().rgba(),
-                "b_f {bf}: {}",
-                t.name
-            );
-        }
+        common::assert_same_textures(&c.program, &mut fast, &mut slow, &format!("b_f {bf}"));
     }
 }
 
@@ -462,17 +449,12 @@ fn eight_stages_gpu_equals_soft() {
             let ins = [&inputs[0], &inputs[1], &inputs[2]];
             gpu.run(&c.program, &ins).unwrap();
             soft.run(&c.program, &ins).unwrap();
-            for (i, t) in c.program.textures().iter().enumerate() {
-                let target = Target::Texture(mpnoise::pass::TexId(i as u16));
-                let (g, s) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
-                let first = g.rgba().iter().zip(s.rgba()).position(|(a, b)| a != b);
-                assert!(
-                    first.is_none(),
-                    "{}: b_f {bf}, texture {}: byte {first:?} differs",
-                    common::name(&ctx),
-                    t.name
-                );
-            }
+            common::assert_same_textures(
+                &c.program,
+                &mut gpu,
+                &mut soft,
+                &format!("{}: b_f {bf}", common::name(&ctx)),
+            );
         }
     }
 }

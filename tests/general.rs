@@ -90,17 +90,12 @@ fn gpu_equals_soft_in_every_texture_at_every_split() {
             let solid = general::slice_input(w, h, 200).unwrap();
             gpu.run(&g.program, &[&solid]).unwrap();
             soft.run(&g.program, &[&solid]).unwrap();
-            for (i, t) in g.program.textures().iter().enumerate() {
-                let target = Target::Texture(mpnoise::pass::TexId(i as u16));
-                let (a, b) = (gpu.read(target).unwrap(), soft.read(target).unwrap());
-                let first = a.rgba().iter().zip(b.rgba()).position(|(x, y)| x != y);
-                assert!(
-                    first.is_none(),
-                    "{}: b_f {bf}, texture {}: byte {first:?} differs",
-                    common::name(&ctx),
-                    t.name
-                );
-            }
+            common::assert_same_textures(
+                &g.program,
+                &mut gpu,
+                &mut soft,
+                &format!("{}: b_f {bf}", common::name(&ctx)),
+            );
         }
     }
 }

@@ -142,7 +142,8 @@ pub struct GpuMachine {
     options: GpuOptions,
     layouts: [wgpu::BindGroupLayout; 3],
     pipeline_layouts: [wgpu::PipelineLayout; 3],
-    modules: [wgpu::ShaderModule; 3],
+    /// The transfer and lookup shaders; combiner shaders are generated per setup shape.
+    modules: [wgpu::ShaderModule; 2],
     /// Set for the probe's own machine, which must not wait on the probe.
     pub(crate) probing: bool,
     /// One generated module per combiner shape (setup without its constants, and
@@ -240,7 +241,6 @@ impl GpuMachine {
                 modules: [
                     module("mpnoise transfer shader", shaders::TRANSFER),
                     module("mpnoise lookup shader", shaders::LOOKUP),
-                    module("mpnoise combiner template shader", shaders::COMBINER),
                 ],
                 probing: false,
                 combiner_modules: Vec::new(),
@@ -290,12 +290,7 @@ impl GpuMachine {
 
     /// The index of the generated module of `combiner`'s shape, made when first needed.
     fn combiner_module(&mut self, combiner: &Combiner, tex1: bool) -> usize {
-        let mut shape = combiner.clone();
-        shape.constants = [[0; 4]; 2];
-        for s in &mut shape.stages {
-            s.constants = None;
-        }
-        let key = (shape, tex1);
+        let key = (combiner.shape(), tex1);
         if let Some(i) = self.combiner_modules.iter().position(|(k, _)| *k == key) {
             return i;
         }
@@ -397,9 +392,9 @@ impl GpuMachine {
         let mut offsets = Vec::new();
         for step in &lowered.steps {
             if let LoweredStep::Draw(d) = step {
-                if let Shade::Combine { combiner, tex1 } = d.shade {
+                if let Shade::Combine { combiner, .. } = d.shade {
                     let c = &program.combiners()[usize::from(combiner.0)];
-                    let p = CombinerParams::new(c, tex1.is_some());
+                    let p = CombinerParams::new(c);
                     offsets.push(push_params(bytemuck::bytes_of(&p)));
                     continue;
                 }

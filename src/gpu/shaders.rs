@@ -147,117 +147,48 @@ impl LookupParams {
     }
 }
 
-/// One portion of a general combiner stage in [`CombinerParams`] (`PortionParams` in
-/// `shaders/combiner.wgsl`): per input A..D `(register, part, mapping, 0)`, then
-/// `(A*B register, C*D register, third register, flags)` with [`NO_REG`] for a
-/// discarded output and flags `mux | bias << 1 | scale << 2 | dot_ab << 4 | dot_cd << 5`
-/// (scale 0: x1, 1: x2, 2: x4, 3: x1/2).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
-pub struct PortionParams {
-    /// The inputs (`inputs: array<vec4<u32>, 4>`).
-    pub inputs: [[u32; 4]; 4],
-    /// The outputs and flags (`outputs: vec4<u32>`).
-    pub outputs: [u32; 4],
-}
-
-/// The register code of a discarded output.
-pub const NO_REG: u32 = 7;
-
-/// One general stage in [`CombinerParams`] (`StageParams` in `shaders/combiner.wgsl`).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
-pub struct StageParams {
-    /// The stage's constant colours (`constants: array<vec4<i32>, 2>`).
-    pub constants: [[i32; 4]; 2],
-    /// The RGB portion (`rgb: PortionParams`).
-    pub rgb: PortionParams,
-    /// The alpha portion (`alpha: PortionParams`).
-    pub alpha: PortionParams,
-}
-
 /// The uniforms of a register-combiner draw: `CombinerParams` in
-/// `shaders/combiner.wgsl`, which interprets them in integer arithmetic.
+/// `shaders/combiner.wgsl`. The setup itself is compiled into the draw's shader
+/// ([`combiner_source`]); only its constants vary between draws that share one.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
 pub struct CombinerParams {
-    /// `(stages, texture 1 bound, 0, 0)` (`header: vec4<u32>`).
-    pub header: [u32; 4],
     /// The final combiner's constant colours (`constants: array<vec4<i32>, 2>`).
     pub constants: [[i32; 4]; 2],
-    /// The stages, the unused ones zero (`stages: array<StageParams, 8>`).
-    pub stages: [StageParams; 8],
-    /// The final combiner's inputs A, B, C, D, G (`final_inputs: array<vec4<u32>, 5>`).
-    pub final_inputs: [[u32; 4]; 5],
+    /// Stage `s`'s constant colours at `2 s` and `2 s + 1`, the unused stages zero
+    /// (`stage_constants: array<vec4<i32>, 16>`).
+    pub stage_constants: [[i32; 4]; 16],
 }
 
 impl CombinerParams {
-    /// The parameters of `combiner`, with or without a texture 1.
-    pub fn new(combiner: &crate::pass::Combiner, tex1: bool) -> Self {
-        use crate::pass::combiner::{Input, Part, Portion, Scale, Third};
-        let input = |i: Input| {
-            let part = match i.part {
-                Part::Rgb => 0,
-                Part::Alpha => 1,
-                Part::Blue => 2,
-            };
-            [i.reg.code(), part, i.mapping as u32, 0]
-        };
-        let portion = |p: &Portion| {
-            let reg = |r: Option<crate::pass::combiner::Reg>| r.map_or(NO_REG, |r| r.code());
-            let scale = match p.scale {
-                Scale::One => 0,
-                Scale::Two => 1,
-                Scale::Four => 2,
-                Scale::Half => 3,
-            };
-            let flags = u32::from(p.kind == Third::Mux)
-                | u32::from(p.bias_half) << 1
-                | scale << 2
-                | u32::from(p.dot_ab) << 4
-                | u32::from(p.dot_cd) << 5;
-            PortionParams {
-                inputs: [p.a, p.b, p.c, p.d].map(input),
-                outputs: [reg(p.ab), reg(p.cd), reg(p.third), flags],
-            }
-        };
+    /// The constants of `combiner`.
+    pub fn new(combiner: &crate::pass::Combiner) -> Self {
         let constants = |c: [[u8; 4]; 2]| c.map(|v| v.map(i32::from));
-        let mut stages = [StageParams::zeroed(); 8];
-        for (slot, s) in stages.iter_mut().zip(&combiner.stages) {
-            *slot = StageParams {
-                constants: constants(s.constants.unwrap_or(combiner.constants)),
-                rgb: portion(&s.rgb),
-                alpha: portion(&s.alpha),
-            };
+        let mut stage_constants = [[0; 4]; 16];
+        for (s, stage) in combiner.stages.iter().enumerate() {
+            let [k0, k1] = constants(stage.constants.unwrap_or(combiner.constants));
+            stage_constants[2 * s] = k0;
+            stage_constants[2 * s + 1] = k1;
         }
-        let f = &combiner.final_combiner;
         Self {
-            header: [combiner.stages.len() as u32, u32::from(tex1), 0, 0],
             constants: constants(combiner.constants),
-            stages,
-            final_inputs: [f.a, f.b, f.c, f.d, f.g].map(input),
+            stage_constants,
         }
     }
 
     /// `(name, WGSL type, byte offset)` of every field, for the layout test.
-    pub fn fields() -> [(&'static str, &'static str, usize); 4] {
+    pub fn fields() -> [(&'static str, &'static str, usize); 2] {
         use std::mem::offset_of;
         [
-            ("header", "vec4<u32>", offset_of!(CombinerParams, header)),
             (
                 "constants",
                 "array<vec4<i32>, 2>",
                 offset_of!(CombinerParams, constants),
             ),
             (
-                "stages",
-                "array<StageParams, 8>",
-                offset_of!(CombinerParams, stages),
-            ),
-            (
-                "final_inputs",
-                "array<vec4<u32>, 5>",
-                offset_of!(CombinerParams, final_inputs),
+                "stage_constants",
+                "array<vec4<i32>, 16>",
+                offset_of!(CombinerParams, stage_constants),
             ),
         ]
     }
@@ -303,8 +234,12 @@ pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
     let _ = writeln!(body, "    var r6 = vec4<i32>(0);");
     for (s, stage) in combiner.stages.iter().enumerate() {
         let _ = writeln!(body, "    {{");
-        let _ = writeln!(body, "        let k0 = params.stages[{s}].constants[0];");
-        let _ = writeln!(body, "        let k1 = params.stages[{s}].constants[1];");
+        let _ = writeln!(body, "        let k0 = params.stage_constants[{}];", 2 * s);
+        let _ = writeln!(
+            body,
+            "        let k1 = params.stage_constants[{}];",
+            2 * s + 1
+        );
         let _ = writeln!(body, "        let test = r5.w >= 128;");
         let mut writes = String::new();
         for (name, portion) in [("c", &stage.rgb), ("a", &stage.alpha)] {

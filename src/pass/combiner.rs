@@ -71,11 +71,6 @@ impl Reg {
             Reg::Texture0 | Reg::Texture1 | Reg::Spare0 | Reg::Spare1
         )
     }
-
-    /// Its index in [`Reg::ALL`] (the code the GPU shader reads).
-    pub fn code(self) -> u32 {
-        self as u32
-    }
 }
 
 /// Which components of a register an input reads.
@@ -339,6 +334,11 @@ impl FinalCombiner {
         }
     }
 
+    /// The same final combiner with alpha output `g`.
+    pub fn with_alpha(self, g: Input) -> Self {
+        Self { g, ..self }
+    }
+
     fn inputs(&self) -> [Input; 5] {
         [self.a, self.b, self.c, self.d, self.g]
     }
@@ -399,6 +399,17 @@ impl Combiner {
     pub const MAX_STAGES: usize = 8;
     /// The GeForce2's stages per pass.
     pub const GEFORCE2_STAGES: usize = 2;
+
+    /// The setup without its constants (every constant colour zero, no stage with its
+    /// own): what a compiled shader depends on, the constants being its uniforms.
+    pub fn shape(&self) -> Combiner {
+        let mut shape = self.clone();
+        shape.constants = [[0; 4]; 2];
+        for s in &mut shape.stages {
+            s.constants = None;
+        }
+        shape
+    }
 
     /// Checks the setup as the extension would: 1..=`max_stages` stages, the six legal
     /// bias and scale pairs, writable and distinct output registers, parts the portion

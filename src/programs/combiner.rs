@@ -145,10 +145,7 @@ pub fn shift_left() -> Combiner {
                 ..Stage::default()
             },
         ],
-        final_combiner: FinalCombiner {
-            g: Input::one_alpha(),
-            ..FinalCombiner::passing(Reg::Spare0)
-        },
+        final_combiner: FinalCombiner::passing(Reg::Spare0).with_alpha(Input::one_alpha()),
         ..Combiner::default()
     }
 }
@@ -169,10 +166,7 @@ pub fn shift_right() -> Combiner {
             ),
             ..Stage::default()
         }],
-        final_combiner: FinalCombiner {
-            g: Input::one_alpha(),
-            ..FinalCombiner::passing(Reg::Spare0)
-        },
+        final_combiner: FinalCombiner::passing(Reg::Spare0).with_alpha(Input::one_alpha()),
     }
 }
 
@@ -213,10 +207,7 @@ pub fn wrap_increment(frac_bits: u32) -> Combiner {
                 ..Stage::default()
             },
         ],
-        final_combiner: FinalCombiner {
-            g: Input::one_alpha(),
-            ..FinalCombiner::passing(Reg::Spare0)
-        },
+        final_combiner: FinalCombiner::passing(Reg::Spare0).with_alpha(Input::one_alpha()),
     }
 }
 
@@ -418,19 +409,8 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
         phases.close(&format!("corner {k}: second randomization"), &p);
         let mut rec = Recorder::new(&mut p);
         rec.blendtex(corranran);
-        for a in 0..3 {
-            rec.blend(if hi[a] {
-                Blend::Modulate
-            } else {
-                Blend::ModulateInverse
-            })
-            .blendtex(weight[a]);
-        }
-        marks.push((format!("corner{k}/weighted"), rec.len()));
-        rec.blend(Blend::Add)
-            .blendtex(noise)
-            .blend(Blend::Replace)
-            .savetex(noise);
+        let weighted = super::weigh_and_add(&mut rec, hi, weight, noise);
+        marks.push((format!("corner{k}/weighted"), weighted[2]));
         phases.close(&format!("corner {k}: weights and sum"), &p);
     }
     Ok(CombinerProgram {
@@ -549,10 +529,7 @@ fn chain<const N: usize>(
     saves: &[(usize, TexId)],
     scratch: TexId,
 ) {
-    let out = FinalCombiner {
-        g: Input::blue(Reg::Spare0),
-        ..FinalCombiner::passing(Reg::Spare0)
-    };
+    let out = FinalCombiner::passing(Reg::Spare0).with_alpha(Input::blue(Reg::Spare0));
     let mut from = src;
     let mut done = 0;
     while done < steps {
@@ -602,14 +579,11 @@ fn randomize(
             .flat_map(|&(zero, one)| bit_stages(zero, one, acc))
             .collect();
         let last = i + 1 == chunks.len();
-        let out = FinalCombiner {
-            g: if last {
-                Input::blue(acc)
-            } else {
-                Input::alpha(Reg::Spare0)
-            },
-            ..FinalCombiner::passing(acc)
-        };
+        let out = FinalCombiner::passing(acc).with_alpha(if last {
+            Input::blue(acc)
+        } else {
+            Input::alpha(Reg::Spare0)
+        });
         let to = if last { into } else { scratch };
         fused(p, stages, out, from, to);
         from = (to, None);
@@ -646,10 +620,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
     };
     Recorder::new(&mut p).clear([0, 0, 0, 0]).savetex(noise);
     phases.close("initialize tex_noise", &p);
-    let value_out = FinalCombiner {
-        g: Input::blue(Reg::Spare0),
-        ..FinalCombiner::passing(Reg::Spare0)
-    };
+    let value_out = FinalCombiner::passing(Reg::Spare0).with_alpha(Input::blue(Reg::Spare0));
     for a in 0..3 {
         chain(
             &mut p,
@@ -728,19 +699,8 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         phases.close(&format!("corner {k}: second randomization"), &p);
         let mut rec = Recorder::new(&mut p);
         rec.blendtex(corranran);
-        for a in 0..3 {
-            rec.blend(if hi[a] {
-                Blend::Modulate
-            } else {
-                Blend::ModulateInverse
-            })
-            .blendtex(weight[a]);
-        }
-        marks.push((format!("corner{k}/weighted"), rec.len()));
-        rec.blend(Blend::Add)
-            .blendtex(noise)
-            .blend(Blend::Replace)
-            .savetex(noise);
+        let weighted = super::weigh_and_add(&mut rec, hi, weight, noise);
+        marks.push((format!("corner{k}/weighted"), weighted[2]));
         phases.close(&format!("corner {k}: weights and sum"), &p);
     }
     Ok(CombinerProgram {

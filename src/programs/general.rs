@@ -86,10 +86,7 @@ pub fn dot(weights: [u8; 3]) -> Combiner {
             },
             ..Stage::default()
         }],
-        final_combiner: FinalCombiner {
-            g: Input::one_alpha(),
-            ..FinalCombiner::passing(Reg::Spare0)
-        },
+        final_combiner: FinalCombiner::passing(Reg::Spare0).with_alpha(Input::one_alpha()),
     }
 }
 
@@ -158,18 +155,7 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
             .set_pixel_map(nran)
             .copy_pixels()
             .reset_pixel_transfer();
-        for a in 0..3 {
-            rec.blend(if hi[a] {
-                Blend::Modulate
-            } else {
-                Blend::ModulateInverse
-            })
-            .blendtex(weights[a]);
-        }
-        rec.blend(Blend::Add)
-            .blendtex(noise)
-            .blend(Blend::Replace)
-            .savetex(noise);
+        super::weigh_and_add(&mut rec, hi, weights, noise);
     }
     Ok(GeneralProgram {
         program: p,

@@ -25,3 +25,30 @@ pub(crate) fn cubic_weight(rec: &mut Recorder, interp: Interp, weight: TexId) {
             .reset_pixel_transfer();
     }
 }
+
+/// The framebuffer holds corner `hi`'s random value: weight it by each axis's weight
+/// (a modulate blend by `w`, or by `1 - w` for the low corner), add it into `noise` and
+/// save that. Returns the op counts after the first, second and third weight, for
+/// marks.
+pub(crate) fn weigh_and_add(
+    rec: &mut Recorder,
+    hi: [bool; 3],
+    weights: [TexId; 3],
+    noise: TexId,
+) -> [usize; 3] {
+    let mut after = [0; 3];
+    for a in 0..3 {
+        rec.blend(if hi[a] {
+            Blend::Modulate
+        } else {
+            Blend::ModulateInverse
+        })
+        .blendtex(weights[a]);
+        after[a] = rec.len();
+    }
+    rec.blend(Blend::Add)
+        .blendtex(noise)
+        .blend(Blend::Replace)
+        .savetex(noise);
+    after
+}

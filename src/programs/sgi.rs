@@ -214,24 +214,11 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
         // One more randomization, in place.
         rec.set_pixel_map(nran).copy_pixels().reset_pixel_transfer();
         marks.push((format!("corner{k}/random"), rec.len()));
-        // Weight by the fractional parts (or their complements).
-        for a in 0..3 {
-            rec.blend(if hi[a] {
-                Blend::Modulate
-            } else {
-                Blend::ModulateInverse
-            })
-            .blendtex(weight[a]);
-            if a == 1 {
-                marks.push((format!("corner{k}/weighted_st"), rec.len()));
-            }
-        }
-        marks.push((format!("corner{k}/weighted"), rec.len()));
-        // Add into the noise sum and keep track of it.
-        rec.blend(Blend::Add)
-            .blendtex(noise)
-            .blend(Blend::Replace)
-            .savetex(noise);
+        // Weight by the fractional parts (or their complements), add into the noise
+        // sum and keep track of it.
+        let weighted = super::weigh_and_add(&mut rec, hi, weight, noise);
+        marks.push((format!("corner{k}/weighted_st"), weighted[1]));
+        marks.push((format!("corner{k}/weighted"), weighted[2]));
     }
     if options.fold_transfers {
         let (folded, positions) = fold_transfers(&p);

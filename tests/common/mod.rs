@@ -106,3 +106,25 @@ pub fn all_bytes(width: u32, height: u32) -> Vec<u8> {
         .flat_map(|i| [0u32, 85, 170, 37].map(|o| ((i + o) % 256) as u8))
         .collect()
 }
+
+/// Asserts that machines `a` and `b`, each having just run `program`, hold the same
+/// bytes in every texture of it; `what` opens the message, which names the texture
+/// and the first byte that differs.
+pub fn assert_same_textures(
+    program: &mpnoise::pass::Program,
+    a: &mut dyn mpnoise::machine::Machine,
+    b: &mut dyn mpnoise::machine::Machine,
+    what: &str,
+) {
+    use mpnoise::machine::Target;
+    for (i, t) in program.textures().iter().enumerate() {
+        let target = Target::Texture(mpnoise::pass::TexId(i as u16));
+        let (x, y) = (a.read(target).unwrap(), b.read(target).unwrap());
+        let first = x.rgba().iter().zip(y.rgba()).position(|(p, q)| p != q);
+        assert!(
+            first.is_none(),
+            "{what}, texture {}: byte {first:?} differs",
+            t.name
+        );
+    }
+}
