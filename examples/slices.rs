@@ -19,7 +19,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
-use mpnoise::machine::{Machine, SoftMachine};
+use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::programs::Interp;
@@ -124,6 +124,17 @@ struct Args {
     /// How many slices, stepping r by 2^-b_f.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     volume: u32,
+    /// Run the pass program fused into one per-texel function (8: every op's 8-bit
+    /// result kept, the multipass bytes) on the chosen backend; absent: multipass.
+    #[arg(long, value_parser = parse_fused)]
+    fused: Option<u32>,
+}
+
+fn parse_fused(s: &str) -> Result<u32, String> {
+    match s {
+        "8" => Ok(8),
+        _ => Err(format!("{s:?} is not 8 (the 8-bit fused backend)")),
+    }
 }
 
 fn parse_stages(s: &str) -> Result<usize, String> {
@@ -179,10 +190,14 @@ fn context(adapter: &Option<String>) -> mpnoise::Result<Context> {
 /// rule set it follows (`None` where no probe matched one).
 type Chosen = (Box<dyn Machine>, &'static str, String, Option<String>);
 
-fn soft(rules: Rules) -> Chosen {
-    let m = SoftMachine::with_rules(rules);
+fn soft(rules: Rules, fused: bool) -> Chosen {
+    let m: Box<dyn Machine> = if fused {
+        Box::new(FusedMachine::with_rules(rules))
+    } else {
+        Box::new(SoftMachine::with_rules(rules))
+    };
     let d = m.describe();
-    (Box::new(m), "soft", d, Some(rules.to_string()))
+    (m, "soft", d, Some(rules.to_string()))
 }
 
 fn machine(a: &Args) -> Result<Chosen, String> {
@@ -198,10 +213,15 @@ fn machine(a: &Args) -> Result<Chosen, String> {
             Some(r) => r,
             None => probed(&context(&a.adapter).map_err(|e| e.to_string())?)?,
         };
-        return Ok(soft(rules));
+        return Ok(soft(rules, a.fused.is_some()));
     }
-    let gpu =
-        context(&a.adapter).and_then(|ctx| mpnoise::gpu::GpuMachine::new(&ctx).map(|m| (ctx, m)));
+    let gpu = context(&a.adapter).and_then(|ctx| {
+        let m: Box<dyn Machine> = match a.fused {
+            Some(_) => Box::new(mpnoise::gpu::FusedGpu::new(&ctx)?),
+            None => Box::new(mpnoise::gpu::GpuMachine::new(&ctx)?),
+        };
+        Ok((ctx, m))
+    });
     match gpu {
         Ok((ctx, m)) => {
             let rules = ctx
@@ -209,12 +229,12 @@ fn machine(a: &Args) -> Result<Chosen, String> {
                 .ok()
                 .and_then(|p| p.rules)
                 .map(|r| r.to_string());
-            Ok((Box::new(m), "gpu", ctx.adapter_name().to_owned(), rules))
+            Ok((m, "gpu", ctx.adapter_name().to_owned(), rules))
         }
         Err(e) if a.backend == Some(Backend::Gpu) || a.adapter.is_some() => Err(e.to_string()),
         Err(e) => {
             eprintln!("notice: {e}; running on the soft machine instead");
-            Ok(soft(a.rules.0.unwrap_or_default()))
+            Ok(soft(a.rules.0.unwrap_or_default(), a.fused.is_some()))
         }
     }
 }
@@ -229,6 +249,40 @@ fn progress(total: u32) -> Option<ProgressBar> {
         bar.set_style(style.progress_chars("#>."));
     }
     Some(bar)
+}
+
+fn programs(sgi: &SgiOptions, stages: usize) -> slice::ProgramOptions {
+    slice::ProgramOptions {
+        sgi: sgi.clone(),
+        combiner: CombinerOptions {
+            interp: sgi.interp,
+            stages,
+            ..CombinerOptions::default()
+        },
+    }
+}
+
+/// Million samples per second of the render and readback alone: the best of three
+/// runs after a warm-up run (which makes the pipelines and tables).
+fn throughput(
+    m: &mut dyn Machine,
+    spec: &SliceSpec,
+    programs: &slice::ProgramOptions,
+) -> Result<f64, String> {
+    let e = |e: mpnoise::Error| e.to_string();
+    let Some(sp) = slice::slice_program(spec, programs).map_err(e)? else {
+        return Err("not a pass program".into());
+    };
+    let mut best = f64::INFINITY;
+    for k in 0..4 {
+        let start = Instant::now();
+        m.run(&sp.program, &sp.input_refs()).map_err(e)?;
+        m.read(Target::Texture(sp.noise)).map_err(e)?;
+        if k > 0 {
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+    }
+    Ok(f64::from(spec.width) * f64::from(spec.height) / best / 1e6)
 }
 
 fn run(a: Args, format: FixedPoint) -> Result<String, String> {
@@ -266,16 +320,8 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             r: a.r + f64::from(k) * step,
             format,
         };
-        let programs = slice::ProgramOptions {
-            sgi: sgi.clone(),
-            combiner: CombinerOptions {
-                interp: sgi.interp,
-                stages: a.stages,
-                ..CombinerOptions::default()
-            },
-        };
-        let (s, stats) =
-            slice::render_with(&spec, m.as_mut(), &programs).map_err(|e| e.to_string())?;
+        let (s, stats) = slice::render_with(&spec, m.as_mut(), &programs(&sgi, a.stages))
+            .map_err(|e| e.to_string())?;
         if let Some(stats) = stats {
             error.merge(&stats.error);
             (passes, copies) = (stats.passes, stats.copies);
@@ -300,6 +346,18 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         None if a.volume > 1 => eprintln!("{}/{} slices", a.volume, a.volume),
         None => {}
     }
+    let msamples = if method.is_program() {
+        let spec = SliceSpec {
+            method,
+            width: a.size,
+            height: a.size,
+            r: a.r,
+            format,
+        };
+        Some(throughput(m.as_mut(), &spec, &programs(&sgi, a.stages))?)
+    } else {
+        None
+    };
     // The error against the f64 model: measured for pass programs, 0 for the model
     // itself, not defined for the other references.
     let (rms, max) = match method {
@@ -318,6 +376,8 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "frac_bits": format.frac_bits(),
         "interp": sgi.interp.name(),
         "stages": a.stages,
+        "fused": a.fused,
+        "msamples_per_s": msamples,
         "passes": passes,
         "copies": copies,
         "rms_lsb": rms,

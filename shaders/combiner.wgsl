@@ -18,6 +18,7 @@ struct CombinerParams {
 @group(0) @binding(1) var<uniform> params: CombinerParams;
 @group(0) @binding(2) var tex1: texture_2d<f32>;
 
+// MATH (the arithmetic below is also what fused shaders of combiner setups use)
 // floor(a / b) for b in {2, 4, 510} and a >= -1024 b, which every caller keeps to:
 // shifted to a non-negative dividend, where `/` truncates and floors alike. (No `%` of
 // a negative, undefined in GLSL 3.30, and no `select` on integer vectors, whose GLSL
@@ -55,6 +56,7 @@ fn output(v: vec4<i32>, flags: u32) -> vec4<i32> {
     }
     return clamp(n, vec4<i32>(-255), vec4<i32>(255));
 }
+// END MATH
 
 
 fn byte(c: vec4<f32>) -> vec4<i32> {

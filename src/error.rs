@@ -156,6 +156,29 @@ pub enum Error {
         /// How many textures the program declares.
         textures: usize,
     },
+    /// A read of a texture a fused machine did not compute.
+    #[error("{target} is not an output of the fused program; declare it with Program::output before the run, or read it on a multipass machine")]
+    NotAnOutput {
+        /// What was asked for.
+        target: String,
+    },
+    /// Generated WGSL that naga rejected (a bug in the code generator: report it with
+    /// the program).
+    #[error("the fused shader does not validate at line {line} ({text:?}): {message}; run the program on a multipass machine instead")]
+    FusedShader {
+        /// The line, from 1 (0 where naga gave no place).
+        line: usize,
+        /// The line's text.
+        text: String,
+        /// naga's message.
+        message: String,
+    },
+    /// A program too large to fuse on this adapter.
+    #[error("the program is too large to fuse on this adapter: {what}; run it on a multipass machine or split it")]
+    FusedTooLarge {
+        /// What exceeds which limit.
+        what: String,
+    },
     /// A named point of a program that it does not have.
     #[error("the program has no mark {name:?}; use one of: {known}")]
     UnknownMark {

@@ -197,6 +197,57 @@ pub fn render_with(
     if let Some(eval) = reference(spec)? {
         return Ok((sample(spec, eval), None));
     }
+    let Some(sp) = slice_program(spec, programs)? else {
+        return Err(Error::NotRun);
+    };
+    machine.run(&sp.program, &sp.input_refs())?;
+    let (program, noise, expected) = (sp.program, sp.noise, sp.expected);
+    let grey = machine.read(Target::Texture(noise))?.channel(0)?;
+    let p = program;
+    let stats = ProgramStats {
+        passes: p.passes(),
+        copies: p.copies(),
+        error: LsbError::measure(&grey, &expected)?,
+    };
+    let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
+    Ok((
+        Slice {
+            width: spec.width,
+            height: spec.height,
+            values,
+            grey,
+        },
+        Some(stats),
+    ))
+}
+
+/// A pass program of a slice, ready to run: the program, its input images and the
+/// texture that holds the noise, with the f64 model's value per pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SliceProgram {
+    /// The program.
+    pub program: crate::pass::Program,
+    /// Its inputs, in order.
+    pub inputs: Vec<crate::pass::Image>,
+    /// The noise texture (the program's output).
+    pub noise: crate::pass::TexId,
+    /// The model's value per pixel.
+    pub expected: Vec<f64>,
+}
+
+impl SliceProgram {
+    /// The inputs as a machine takes them.
+    pub fn input_refs(&self) -> Vec<&crate::pass::Image> {
+        self.inputs.iter().collect()
+    }
+}
+
+/// The pass program of a slice (`None` for a reference method).
+pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Option<SliceProgram>> {
+    spec.validate()?;
+    if !spec.method.is_program() {
+        return Ok(None);
+    }
     let options = SgiOptions {
         format: spec.format,
         ..programs.sgi.clone()
@@ -245,30 +296,17 @@ pub fn render_with(
             (p.program, p.textures.noise, paper())
         }
     };
-    if spec.method == Method::General {
-        let solid = general::slice_input(spec.width, spec.height, r)?;
-        machine.run(&program, &[&solid])?;
+    let inputs = if spec.method == Method::General {
+        vec![general::slice_input(spec.width, spec.height, r)?]
     } else {
-        let i = sgi::slice_inputs(spec.width, spec.height, r)?;
-        machine.run(&program, &[&i[0], &i[1], &i[2]])?;
-    }
-    let grey = machine.read(Target::Texture(noise))?.channel(0)?;
-    let p = program;
-    let stats = ProgramStats {
-        passes: p.passes(),
-        copies: p.copies(),
-        error: LsbError::measure(&grey, &expected)?,
+        sgi::slice_inputs(spec.width, spec.height, r)?.to_vec()
     };
-    let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
-    Ok((
-        Slice {
-            width: spec.width,
-            height: spec.height,
-            values,
-            grey,
-        },
-        Some(stats),
-    ))
+    Ok(Some(SliceProgram {
+        program,
+        inputs,
+        noise,
+        expected,
+    }))
 }
 
 /// A reference method's value at a solid point; `None` for a pass program.

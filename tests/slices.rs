@@ -284,6 +284,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         ],
         vec!["--out".into(), unwritable.to_str().unwrap().into()],
         vec!["--stages".into(), "3".into(), "--out".into(), d.clone()],
+        vec!["--fused".into(), "16".into(), "--out".into(), d.clone()],
         vec![
             "--interp".into(),
             "quadratic".into(),
@@ -402,4 +403,52 @@ fn the_json_line_names_the_interpolation_and_stages() {
     // The eight-stage program with cubic weights: 99 passes and 4 per axis more.
     assert_eq!(field(&stdout, "passes"), 111.0);
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
+    let mut pngs = Vec::new();
+    let backends: &[&str] = if gpu_required() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    };
+    for backend in backends {
+        for fused in [false, true] {
+            let dir = fresh_dir(&format!("fused-{backend}-{fused}"));
+            let mut args = vec![
+                "--backend",
+                backend,
+                "--rules",
+                "lavapipe",
+                "--size",
+                "64",
+                "--r",
+                "2.5",
+                "--out",
+                dir.to_str().unwrap(),
+            ];
+            if fused {
+                args.extend(["--fused", "8"]);
+            }
+            let (code, stdout, stderr) = run(&args);
+            assert_eq!(code, 0, "{stderr}");
+            if fused {
+                assert_eq!(field(&stdout, "fused"), 8.0, "{stdout}");
+            } else {
+                assert!(stdout.contains("\"fused\":null"), "{stdout}");
+            }
+            assert!(field(&stdout, "msamples_per_s") > 0.0, "{stdout}");
+            pngs.push(std::fs::read(dir.join("sgi.png")).unwrap());
+            std::fs::remove_dir_all(dir).unwrap();
+        }
+    }
+    // lavapipe's rules on the soft machines; the GPU runs are lavapipe itself when it
+    // is the default adapter, as in CI.
+    for p in &pngs[1..] {
+        assert!(
+            p == &pngs[0],
+            "a fused or GPU slice differs from the soft multipass one"
+        );
+    }
 }

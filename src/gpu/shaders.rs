@@ -23,11 +23,16 @@ pub const PROBE: &str = include_str!("../../shaders/probe.wgsl");
 /// [`CombinerParams`] in integer arithmetic.
 pub const COMBINER: &str = include_str!("../../shaders/combiner.wgsl");
 
+/// `shaders/fused.wgsl`: the template of a whole program per texel (see
+/// [`FusedGpu`](crate::gpu::FusedGpu)).
+pub const FUSED: &str = include_str!("../../shaders/fused.wgsl");
+
 /// Every op shader as `(file name, fragment source)`, for validation and caching.
 pub const OPS: &[(&str, &str)] = &[
     ("transfer.wgsl", TRANSFER),
     ("lookup.wgsl", LOOKUP),
     ("combiner.wgsl", COMBINER),
+    ("fused.wgsl", FUSED),
     ("probe.wgsl", PROBE),
 ];
 
@@ -48,6 +53,18 @@ pub fn fullscreen_pipeline(
     entry: &str,
     target: wgpu::ColorTargetState,
 ) -> wgpu::RenderPipeline {
+    fullscreen_pipeline_targets(device, label, layout, module, entry, &[Some(target)])
+}
+
+/// As [`fullscreen_pipeline`], into several targets at once.
+pub fn fullscreen_pipeline_targets(
+    device: &wgpu::Device,
+    label: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
         layout,
@@ -64,7 +81,7 @@ pub fn fullscreen_pipeline(
             module,
             entry_point: Some(entry),
             compilation_options: Default::default(),
-            targets: &[Some(target)],
+            targets,
         }),
         multiview_mask: None,
         cache: None,
@@ -199,6 +216,67 @@ impl CombinerParams {
 /// (constants from [`CombinerParams`]), after `common.wgsl`. Setups that differ only in
 /// their constants share a module.
 pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
+    use std::fmt::Write;
+    let mut body = String::new();
+    let _ = writeln!(body, "    var r3 = byte(textureLoad(src, p, 0));");
+    if tex1 {
+        let _ = writeln!(body, "    var r4 = byte(textureLoad(tex1, p, 0));");
+    } else {
+        let _ = writeln!(body, "    var r4 = vec4<i32>(0);");
+    }
+    body.push_str(&combiner_body(combiner, &|stage, k| match stage {
+        Some(s) => format!("params.stage_constants[{}]", 2 * s + k),
+        None => format!("params.constants[{k}]"),
+    }));
+    let _ = write!(
+        body,
+        "    return vec4<f32>(vec4<i32>(rgb.xyz, alpha)) / 255.0;"
+    );
+    module_source(&replace_region(COMBINER, "BODY", &body))
+}
+
+/// `template` with the text between its `// {marker}` and `// END {marker}` lines
+/// (each on a line of its own, indented) replaced by `text`.
+pub fn replace_region(template: &str, marker: &str, text: &str) -> String {
+    let open = format!("// {marker}\n");
+    let close = format!("// END {marker}");
+    let start = template
+        .find(&open)
+        .map(|i| i + open.len())
+        .unwrap_or_else(|| panic!("the template marks {marker}"));
+    let end = template[start..]
+        .find(&close)
+        .map(|i| start + i)
+        .unwrap_or_else(|| panic!("the template marks the end of {marker}"));
+    // Keep the closing marker's indentation.
+    let indent = template[..end].len() - template[..end].trim_end_matches(' ').len();
+    format!(
+        "{}{}\n{}{}",
+        &template[..start],
+        text,
+        " ".repeat(indent),
+        &template[end..]
+    )
+}
+
+/// The text between `// {marker}` and `// END {marker}` of `template`.
+pub fn region<'a>(template: &'a str, marker: &str) -> &'a str {
+    let open = format!("// {marker}\n");
+    let start = template.find(&open).map_or(0, |i| i + open.len());
+    let end = template[start..]
+        .find(&format!("// END {marker}"))
+        .map_or(template.len(), |i| start + i);
+    &template[start..end]
+}
+
+/// Straight-line WGSL for `combiner`'s general stages and final combiner, over the
+/// registers `r3` (texture 0) and `r4` (texture 1) as `vec4<i32>` bytes, ending with
+/// `rgb` and `alpha`; `constant(stage, k)` spells constant `k` of a stage (`None`:
+/// the final combiner's).
+pub fn combiner_body(
+    combiner: &crate::pass::Combiner,
+    constant: &dyn Fn(Option<usize>, usize) -> String,
+) -> String {
     use crate::pass::combiner::{Input, Part, Portion, Reg, Scale, Third};
     use std::fmt::Write;
     let reg = |r: Reg| match r {
@@ -224,22 +302,12 @@ pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
         format!("map_input({part}, {}u)", i.mapping as u32)
     };
     let mut body = String::new();
-    let _ = writeln!(body, "var r3 = byte(textureLoad(src, p, 0));");
-    if tex1 {
-        let _ = writeln!(body, "    var r4 = byte(textureLoad(tex1, p, 0));");
-    } else {
-        let _ = writeln!(body, "    var r4 = vec4<i32>(0);");
-    }
     let _ = writeln!(body, "    var r5 = vec4<i32>(0, 0, 0, r3.w);");
     let _ = writeln!(body, "    var r6 = vec4<i32>(0);");
     for (s, stage) in combiner.stages.iter().enumerate() {
         let _ = writeln!(body, "    {{");
-        let _ = writeln!(body, "        let k0 = params.stage_constants[{}];", 2 * s);
-        let _ = writeln!(
-            body,
-            "        let k1 = params.stage_constants[{}];",
-            2 * s + 1
-        );
+        let _ = writeln!(body, "        let k0 = {};", constant(Some(s), 0));
+        let _ = writeln!(body, "        let k1 = {};", constant(Some(s), 1));
         let _ = writeln!(body, "        let test = r5.w >= 128;");
         let mut writes = String::new();
         for (name, portion) in [("c", &stage.rgb), ("a", &stage.alpha)] {
@@ -287,8 +355,8 @@ pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
         let _ = writeln!(body, "    }}");
     }
     let f = &combiner.final_combiner;
-    let _ = writeln!(body, "    let k0 = params.constants[0];");
-    let _ = writeln!(body, "    let k1 = params.constants[1];");
+    let _ = writeln!(body, "    let k0 = {};", constant(None, 0));
+    let _ = writeln!(body, "    let k1 = {};", constant(None, 1));
     let _ = writeln!(body, "    let fa = {};", input(f.a, true));
     let _ = writeln!(
         body,
@@ -302,18 +370,5 @@ pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
         "    let alpha = clamp(({}).w, 0, 255);",
         input(f.g, true)
     );
-    let _ = write!(
-        body,
-        "    return vec4<f32>(vec4<i32>(rgb.xyz, alpha)) / 255.0;"
-    );
-    // The markers on lines of their own, indented as in the body.
-    let start = COMBINER
-        .find("\n    // BODY\n")
-        .expect("combiner.wgsl marks its body")
-        + 5;
-    let end = COMBINER
-        .find("    // END BODY")
-        .expect("combiner.wgsl marks its body end");
-    let source = format!("{}{}\n    {}", &COMBINER[..start], body, &COMBINER[end..]);
-    module_source(&source)
+    body
 }

@@ -2,8 +2,10 @@
 //! framebuffer; [`GpuMachine`](crate::gpu::GpuMachine) draws with wgpu. Both follow the
 //! rules in [`fb`](crate::fb) and must give the same bytes.
 
+pub mod fused;
 pub mod soft;
 
+pub use fused::FusedMachine;
 pub use soft::SoftMachine;
 
 use crate::pass::{Image, Program, TexId};
@@ -32,6 +34,16 @@ pub trait Machine {
 
     /// Reads a texture or the framebuffer as the last run left it.
     fn read(&mut self, target: Target) -> Result<Image>;
+}
+
+/// [`Error::NotAnOutput`] for a target a fused machine did not compute.
+pub(crate) fn not_an_output(target: Target) -> Error {
+    Error::NotAnOutput {
+        target: match target {
+            Target::Framebuffer => "the framebuffer".to_owned(),
+            Target::Texture(t) => format!("texture {}", t.0),
+        },
+    }
 }
 
 /// The checks every machine makes before a run: a valid program, and one input image

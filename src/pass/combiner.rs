@@ -561,52 +561,89 @@ impl Combiner {
 impl Combiner {
     /// Which source bytes each output channel depends on: bit `c` is texture 0's
     /// component `c`, bit `4 + c` texture 1's, found by following every input through
-    /// the stages (the mux adds spare0's alpha). Lets a machine tabulate a setup whose
+    /// the stages (the mux adds spare0's alpha). Values known from the constants are
+    /// followed too, so a product with a zero factor (a dot product with `(1, 0, 0)`
+    /// selecting one channel) reads nothing. Lets a machine tabulate a setup whose
     /// channels each read few bytes.
     pub fn dependencies(&self) -> [u8; 4] {
-        let mut regs = [[0u8; 4]; 7];
-        regs[Reg::Texture0 as usize] = [1, 2, 4, 8];
-        regs[Reg::Texture1 as usize] = [16, 32, 64, 128];
-        regs[Reg::Spare0 as usize][3] = 8;
-        let read = |regs: &[[u8; 4]; 7], i: Input, c: usize| {
+        // Per register component: the bytes it depends on, and its value where known.
+        type Deps = [[(u8, Option<i32>); 4]; 7];
+        let mut regs: Deps = [[(0, Some(0)); 4]; 7];
+        regs[Reg::Texture0 as usize] = [1, 2, 4, 8].map(|m| (m, None));
+        regs[Reg::Texture1 as usize] = [16, 32, 64, 128].map(|m| (m, None));
+        regs[Reg::Spare0 as usize][3] = (8, None);
+        let read = |regs: &Deps, i: Input, c: usize, clamp: bool| {
             let r = &regs[i.reg as usize];
-            match i.part {
+            let (m, v) = match i.part {
                 Part::Rgb => r[c],
                 Part::Alpha => r[3],
                 Part::Blue => r[2],
-            }
+            };
+            let v = v.map(|e| map_input(if clamp { e.clamp(0, 255) } else { e }, i.mapping));
+            (m, v)
+        };
+        let constants = |regs: &mut Deps, k: [[u8; 4]; 2]| {
+            regs[Reg::Constant0 as usize] = k[0].map(|v| (0, Some(i32::from(v))));
+            regs[Reg::Constant1 as usize] = k[1].map(|v| (0, Some(i32::from(v))));
+        };
+        let times = |(ma, va): (u8, Option<i32>), (mb, vb): (u8, Option<i32>)| match (va, vb) {
+            (Some(0), _) | (_, Some(0)) => (0, Some(0)),
+            (Some(a), Some(b)) => (0, Some(product(a, b))),
+            _ => (ma | mb, None),
+        };
+        let plus = |(ma, va): (u8, Option<i32>), (mb, vb): (u8, Option<i32>)| {
+            (ma | mb, va.zip(vb).map(|(a, b)| a + b))
         };
         for stage in &self.stages {
+            constants(&mut regs, stage.constants.unwrap_or(self.constants));
             let before = regs;
-            let test = before[Reg::Spare0 as usize][3];
+            let (test, test_value) = before[Reg::Spare0 as usize][3];
             for (portion, comps) in [(&stage.rgb, 0..3), (&stage.alpha, 3..4)] {
                 for c in comps {
-                    let m = |i: Input, dot: bool| {
+                    let pair = |x: Input, y: Input, dot: bool| {
                         if dot {
-                            (0..3).fold(0, |acc, k| acc | read(&before, i, k))
+                            (0..3)
+                                .map(|k| {
+                                    times(read(&before, x, k, false), read(&before, y, k, false))
+                                })
+                                .fold((0, Some(0)), plus)
                         } else {
-                            read(&before, i, c)
+                            times(read(&before, x, c, false), read(&before, y, c, false))
                         }
                     };
-                    let ab = m(portion.a, portion.dot_ab) | m(portion.b, portion.dot_ab);
-                    let cd = m(portion.c, portion.dot_cd) | m(portion.d, portion.dot_cd);
-                    let third = ab | cd | if portion.kind == Third::Mux { test } else { 0 };
-                    for (reg, v) in portion.outputs().into_iter().zip([ab, cd, third]) {
+                    let ab = pair(portion.a, portion.b, portion.dot_ab);
+                    let cd = pair(portion.c, portion.d, portion.dot_cd);
+                    let third = match (portion.kind, test_value.map(|t| t >= 128)) {
+                        (Third::Sum, _) => plus(ab, cd),
+                        (Third::Mux, Some(true)) => cd,
+                        (Third::Mux, Some(false)) => ab,
+                        (Third::Mux, None) => (ab.0 | cd.0 | test, ab.1.filter(|_| ab.1 == cd.1)),
+                    };
+                    for (reg, (m, v)) in portion.outputs().into_iter().zip([ab, cd, third]) {
                         if let Some(reg) = reg {
-                            regs[reg as usize][c] = v;
+                            regs[reg as usize][c] =
+                                (m, v.map(|v| output(v, portion.bias_half, portion.scale)));
                         }
                     }
                 }
             }
         }
+        constants(&mut regs, self.constants);
         let f = &self.final_combiner;
         let mut out = [0u8; 4];
         for (c, o) in out.iter_mut().enumerate().take(3) {
-            *o = [f.a, f.b, f.c, f.d]
-                .iter()
-                .fold(0, |acc, &i| acc | read(&regs, i, c));
+            let a = read(&regs, f.a, c, true);
+            let inverse = (a.0, a.1.map(|v| 255 - v));
+            let sum = plus(
+                plus(
+                    times(a, read(&regs, f.b, c, true)),
+                    times(inverse, read(&regs, f.c, c, true)),
+                ),
+                read(&regs, f.d, c, true),
+            );
+            *o = sum.0;
         }
-        out[3] = read(&regs, f.g, 3);
+        out[3] = read(&regs, f.g, 3, true).0;
         out
     }
 }

@@ -7,6 +7,7 @@
 //! [`Machine`](crate::machine::Machine) runs it, through its [`lower`](mod@lower)ed form.
 
 pub mod combiner;
+pub mod fuse;
 mod image;
 pub mod lower;
 mod op;

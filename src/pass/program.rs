@@ -27,6 +27,7 @@ pub struct Program {
     maps: Vec<PixelMap>,
     combiners: Vec<Combiner>,
     ops: Vec<Op>,
+    outputs: Vec<TexId>,
 }
 
 impl Program {
@@ -39,6 +40,7 @@ impl Program {
             maps: Vec::new(),
             combiners: Vec::new(),
             ops: Vec::new(),
+            outputs: Vec::new(),
         }
     }
 
@@ -86,6 +88,21 @@ impl Program {
             }
         };
         CombinerId(i as u16)
+    }
+
+    /// Declares a texture the caller reads after a run (as the program leaves it at
+    /// its end). Multipass machines keep every texture anyway; fused ones
+    /// ([`crate::machine::FusedMachine`], [`crate::gpu::FusedGpu`]) compute only the
+    /// outputs and keep the rest in registers.
+    pub fn output(&mut self, tex: TexId) {
+        if !self.outputs.contains(&tex) {
+            self.outputs.push(tex);
+        }
+    }
+
+    /// The declared outputs, in declaration order (none: the framebuffer).
+    pub fn outputs(&self) -> &[TexId] {
+        &self.outputs
     }
 
     /// The register-combiner setups, indexed by [`CombinerId`].
@@ -225,6 +242,9 @@ impl Program {
                 }
                 Op::Save { dst } => written[tex(dst, n)?] = true,
             }
+        }
+        for &t in &self.outputs {
+            tex(t, self.ops.len())?;
         }
         Ok(())
     }

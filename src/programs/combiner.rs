@@ -413,6 +413,7 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
         marks.push((format!("corner{k}/weighted"), weighted[2]));
         phases.close(&format!("corner {k}: weights and sum"), &p);
     }
+    p.output(noise);
     Ok(CombinerProgram {
         program: p,
         textures: CombinerTextures {
@@ -703,6 +704,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         marks.push((format!("corner{k}/weighted"), weighted[2]));
         phases.close(&format!("corner {k}: weights and sum"), &p);
     }
+    p.output(noise);
     Ok(CombinerProgram {
         program: p,
         textures: CombinerTextures {

@@ -157,6 +157,7 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
             .reset_pixel_transfer();
         super::weigh_and_add(&mut rec, hi, weights, noise);
     }
+    p.output(noise);
     Ok(GeneralProgram {
         program: p,
         textures: GeneralTextures {

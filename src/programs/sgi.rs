@@ -227,6 +227,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
             *at = positions[*at];
         }
     }
+    p.output(noise);
     Ok(SgiProgram {
         program: p,
         textures: SgiTextures {

@@ -1,0 +1,411 @@
+//! Speed against error: every pass program on every backend at several sizes, beside
+//! the CPU crates `noise` (Perlin 3D) and `fastnoise-lite` (Value 3D) on the same
+//! slices, in one run on one adapter.
+//!
+//! ```text
+//! cargo run --release --example report -- [--quick] [--out docs]
+//! ```
+//!
+//! Writes `speed-vs-error.md` (a table: M samples/s, frames/s, passes/s, RMS and max
+//! error in LSB against the f64 model, the adapter and its rule set) and
+//! `speed-vs-error.png` (M samples/s against RMS error, both log scales: our rows as
+//! dots, the Pareto front joined, the peers as horizontal lines) into `--out`, and
+//! prints one JSON line per row. Each speed is the best of a few runs of the render
+//! and readback after a warm-up run (which makes the pipelines and tables). `--quick`
+//! measures 64 and 256 only and fewer programs.
+
+use clap::Parser;
+use mpnoise::gpu::{Context, FusedGpu, GpuMachine};
+use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::programs::combiner::CombinerOptions;
+use mpnoise::programs::sgi::SgiOptions;
+use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};
+use mpnoise::FixedPoint;
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Speed against error of every program and backend, with CPU peers.
+#[derive(Debug, Parser)]
+#[command(name = "report")]
+struct Args {
+    /// Sizes 64 and 256, and fewer programs: done within a minute on lavapipe.
+    #[arg(long)]
+    quick: bool,
+    /// The folder for speed-vs-error.md and .png.
+    #[arg(long, default_value = "docs")]
+    out: PathBuf,
+}
+
+struct Row {
+    program: String,
+    backend: String,
+    size: u32,
+    msamples: f64,
+    passes: Option<usize>,
+    rms: Option<f64>,
+    max: Option<f64>,
+}
+
+/// The best of `repeats` timings of `f` after one warm-up call, in seconds.
+fn best(repeats: usize, mut f: impl FnMut() -> Result<(), String>) -> Result<f64, String> {
+    f()?;
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats {
+        let t = Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+fn programs() -> Vec<(&'static str, Method, ProgramOptions)> {
+    let shared = SgiOptions {
+        fold_transfers: true,
+        share_lookups: true,
+        ..SgiOptions::default()
+    };
+    let eight = CombinerOptions {
+        stages: 8,
+        ..CombinerOptions::default()
+    };
+    vec![
+        ("sgi as written", Method::Sgi, ProgramOptions::default()),
+        (
+            "sgi folded+shared",
+            Method::Sgi,
+            ProgramOptions {
+                sgi: shared,
+                ..ProgramOptions::default()
+            },
+        ),
+        ("general", Method::General, ProgramOptions::default()),
+        (
+            "combiner 2 stages",
+            Method::Combiner,
+            ProgramOptions::default(),
+        ),
+        (
+            "combiner 8 stages",
+            Method::Combiner,
+            ProgramOptions {
+                combiner: eight,
+                ..ProgramOptions::default()
+            },
+        ),
+    ]
+}
+
+/// A peer crate's samples per second on the slice grid of `size` (b_f = 4: a step of
+/// 1/16), on `threads` threads.
+fn peer(size: u32, threads: usize, f: &(impl Fn(f32, f32, f32) -> f32 + Sync)) -> f64 {
+    let rows: Vec<u32> = (0..size).collect();
+    let chunk = rows.len().div_ceil(threads);
+    let run = || {
+        let sink = std::sync::atomic::AtomicU32::new(0);
+        std::thread::scope(|s| {
+            for part in rows.chunks(chunk) {
+                let sink = &sink;
+                s.spawn(move || {
+                    let mut acc = 0f32;
+                    for &y in part {
+                        for x in 0..size {
+                            acc += f(x as f32 / 16.0, y as f32 / 16.0, 0.0);
+                        }
+                    }
+                    sink.fetch_add(acc.to_bits() & 1, std::sync::atomic::Ordering::Relaxed);
+                });
+            }
+        });
+        std::hint::black_box(sink.into_inner());
+        Ok(())
+    };
+    let secs = best(3, run).unwrap_or(f64::INFINITY);
+    f64::from(size) * f64::from(size) / secs / 1e6
+}
+
+fn run(a: &Args) -> Result<(), String> {
+    let e = |e: mpnoise::Error| e.to_string();
+    let ctx = Context::new_headless().map_err(e)?;
+    let probe = ctx.probe().map_err(e)?;
+    let rules = probe
+        .rules
+        .ok_or_else(|| format!("the rules of {} are not known", probe.adapter))?;
+    let adapter = format!("{} ({})", ctx.adapter_name(), ctx.backend());
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let sizes: &[u32] = if a.quick {
+        &[64, 256]
+    } else {
+        &[64, 256, 1024]
+    };
+    let all = programs();
+    let progs: Vec<_> = if a.quick {
+        all.into_iter().take(3).collect()
+    } else {
+        all
+    };
+    let mut rows: Vec<Row> = Vec::new();
+    let mut emit = |row: Row| {
+        println!(
+            "{}",
+            json!({
+                "program": row.program, "backend": row.backend, "size": row.size,
+                "msamples_per_s": row.msamples, "passes": row.passes,
+                "rms_lsb": row.rms, "max_lsb": row.max,
+                "adapter": adapter, "rules": rules.to_string(),
+            })
+        );
+        rows.push(row);
+    };
+    for &size in sizes {
+        for (name, method, options) in &progs {
+            let spec = SliceSpec {
+                method: *method,
+                width: size,
+                height: size,
+                r: 0.0,
+                format: FixedPoint::default(),
+            };
+            let sp = slice::slice_program(&spec, options)
+                .map_err(e)?
+                .ok_or("not a program")?;
+            let mut machines: Vec<(String, Box<dyn Machine>)> = vec![
+                (
+                    format!("soft multipass ({threads} threads)"),
+                    Box::new(SoftMachine::with_rules(rules)),
+                ),
+                (
+                    "fused8 cpu (1 thread)".into(),
+                    Box::new(FusedMachine::with_rules(rules).threads(1)),
+                ),
+                (
+                    format!("fused8 cpu ({threads} threads)"),
+                    Box::new(FusedMachine::with_rules(rules)),
+                ),
+                (
+                    "fused8 gpu".into(),
+                    Box::new(FusedGpu::new(&ctx).map_err(e)?),
+                ),
+            ];
+            // The multipass GPU run of the long programs at 1024 takes seconds a frame
+            // on a software adapter: measured at the smaller sizes only.
+            if size <= 256 || !name.starts_with("combiner") {
+                machines.push((
+                    "gpu multipass".into(),
+                    Box::new(GpuMachine::new(&ctx).map_err(e)?),
+                ));
+            }
+            for (backend, mut m) in machines {
+                let secs = best(if size >= 1024 { 2 } else { 3 }, || {
+                    m.run(&sp.program, &sp.input_refs()).map_err(e)?;
+                    m.read(Target::Texture(sp.noise)).map(|_| ()).map_err(e)
+                })?;
+                let grey = m
+                    .read(Target::Texture(sp.noise))
+                    .and_then(|i| i.channel(0))
+                    .map_err(e)?;
+                let err = mpnoise::accuracy::LsbError::measure(&grey, &sp.expected).map_err(e)?;
+                let multipass = backend.contains("multipass");
+                emit(Row {
+                    program: name.to_string(),
+                    backend,
+                    size,
+                    msamples: f64::from(size * size) / secs / 1e6,
+                    passes: multipass.then(|| sp.program.passes()),
+                    rms: Some(err.rms),
+                    max: Some(err.max),
+                });
+            }
+        }
+        let perlin = noise::Perlin::new(0);
+        let f_perlin = |x: f32, y: f32, z: f32| {
+            use noise::NoiseFn;
+            perlin.get([f64::from(x), f64::from(y), f64::from(z)]) as f32
+        };
+        let mut value = fastnoise_lite::FastNoiseLite::new();
+        value.set_noise_type(Some(fastnoise_lite::NoiseType::Value));
+        value.set_frequency(Some(1.0));
+        let f_value = |x: f32, y: f32, z: f32| value.get_noise_3d(x, y, z);
+        for t in [1, threads] {
+            let backend = format!("cpu ({t} thread{})", if t == 1 { "" } else { "s" });
+            for (name, msamples) in [
+                ("noise Perlin 3D", peer(size, t, &f_perlin)),
+                ("fastnoise-lite Value 3D", peer(size, t, &f_value)),
+            ] {
+                emit(Row {
+                    program: name.to_string(),
+                    backend: backend.clone(),
+                    size,
+                    msamples,
+                    passes: None,
+                    rms: None,
+                    max: None,
+                });
+            }
+        }
+    }
+    std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
+    write_markdown(a, &rows, &adapter, &rules.to_string())?;
+    plot(&a.out.join("speed-vs-error.png"), &rows)?;
+    Ok(())
+}
+
+fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<(), String> {
+    use std::fmt::Write;
+    let mut md = String::new();
+    let _ = writeln!(md, "# Speed against error\n");
+    let _ = writeln!(
+        md,
+        "Written by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {} CPU threads, in one run. Speeds are the best of a few runs of the render and the readback after a warm-up run; errors are in LSB of the 8-bit noise against the f64 model of the same program (the paper's model; the combiner program's own exact model). The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n",
+        if a.quick { " -- --quick" } else { "" },
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+    );
+    let _ = writeln!(md, "![speed against error](speed-vs-error.png)\n");
+    let _ = writeln!(
+        md,
+        "| program | backend | size | M samples/s | frames/s | passes/s | RMS LSB | max LSB |"
+    );
+    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
+        let fps = r.msamples * 1e6 / f64::from(r.size * r.size);
+        let opt = |v: Option<f64>, p: usize| v.map_or("".to_owned(), |v| format!("{v:.p$}"));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.2} | {:.1} | {} | {} | {} |",
+            r.program,
+            r.backend,
+            r.size,
+            r.msamples,
+            fps,
+            r.passes
+                .map_or(String::new(), |p| format!("{:.0}", p as f64 * fps)),
+            opt(r.rms, 2),
+            opt(r.max, 1),
+        );
+    }
+    let path = a.out.join("speed-vs-error.md");
+    let tmp = a.out.join(".speed-vs-error.md.tmp");
+    std::fs::write(&tmp, md).map_err(|e| e.to_string())?;
+    std::fs::rename(&tmp, &path).map_err(|e| e.to_string())
+}
+
+/// M samples/s (up) against RMS error (right), log scales, at the largest size: our
+/// rows as dots (blue: fused, red: multipass), the Pareto front as a line, the peers
+/// as grey horizontal lines. No text (the table says what each point is).
+fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), String> {
+    use plotters::prelude::*;
+    let size = rows.iter().map(|r| r.size).max().unwrap_or(0);
+    let ours: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.size == size && r.rms.is_some())
+        .collect();
+    let peers: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.size == size && r.rms.is_none())
+        .collect();
+    let (w, h) = (800i32, 500i32);
+    let lo_s = ours
+        .iter()
+        .chain(&peers)
+        .map(|r| r.msamples)
+        .fold(f64::INFINITY, f64::min);
+    let hi_s = ours
+        .iter()
+        .chain(&peers)
+        .map(|r| r.msamples)
+        .fold(0.0, f64::max);
+    let lo_e = ours
+        .iter()
+        .filter_map(|r| r.rms)
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-3);
+    let hi_e = ours
+        .iter()
+        .filter_map(|r| r.rms)
+        .fold(0.0, f64::max)
+        .max(lo_e * 10.0);
+    let (ls0, ls1) = ((lo_s / 2.0).log10(), (hi_s * 2.0).log10());
+    let (le0, le1) = ((lo_e / 2.0).log10(), (hi_e * 2.0).log10());
+    let at = |e: f64, s: f64| {
+        let x = 40.0 + (e.max(1e-3).log10() - le0) / (le1 - le0) * f64::from(w - 80);
+        let y = f64::from(h - 40) - (s.log10() - ls0) / (ls1 - ls0) * f64::from(h - 80);
+        (x as i32, y as i32)
+    };
+    let tmp = path.with_extension("png.tmp.png");
+    let mut pixels = vec![0u8; (w * h * 3) as usize];
+    {
+        let root =
+            BitMapBackend::with_buffer(&mut pixels, (w as u32, h as u32)).into_drawing_area();
+        let err = |e: DrawingAreaErrorKind<_>| e.to_string();
+        root.fill(&WHITE).map_err(err)?;
+        // Axes, with a tick at every power of ten.
+        root.draw(&PathElement::new(
+            vec![(40, 20), (40, h - 40), (w - 20, h - 40)],
+            BLACK,
+        ))
+        .map_err(err)?;
+        for k in (ls0.ceil() as i32)..=(ls1.floor() as i32) {
+            let (_, y) = at(lo_e, 10f64.powi(k));
+            root.draw(&PathElement::new(vec![(34, y), (40, y)], BLACK))
+                .map_err(err)?;
+        }
+        for k in (le0.ceil() as i32)..=(le1.floor() as i32) {
+            let (x, _) = at(10f64.powi(k), lo_s);
+            root.draw(&PathElement::new(vec![(x, h - 40), (x, h - 34)], BLACK))
+                .map_err(err)?;
+        }
+        for p in &peers {
+            let (_, y) = at(lo_e, p.msamples);
+            root.draw(&PathElement::new(
+                vec![(40, y), (w - 20, y)],
+                RGBColor(160, 160, 160),
+            ))
+            .map_err(err)?;
+        }
+        // The Pareto front: no other row both faster and at most as far off.
+        let mut front: Vec<(f64, f64)> = ours
+            .iter()
+            .filter(|r| {
+                !ours.iter().any(|o| {
+                    o.msamples > r.msamples && o.rms.unwrap_or(0.0) <= r.rms.unwrap_or(0.0)
+                })
+            })
+            .map(|r| (r.rms.unwrap_or(0.0), r.msamples))
+            .collect();
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        root.draw(&PathElement::new(
+            front.iter().map(|&(e, s)| at(e, s)).collect::<Vec<_>>(),
+            RGBColor(0, 150, 0).stroke_width(2),
+        ))
+        .map_err(err)?;
+        for r in &ours {
+            let colour = if r.backend.contains("fused") {
+                BLUE
+            } else {
+                RED
+            };
+            root.draw(&Circle::new(
+                at(r.rms.unwrap_or(0.0), r.msamples),
+                5,
+                colour.filled(),
+            ))
+            .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    image::save_buffer(&tmp, &pixels, w as u32, h as u32, image::ColorType::Rgb8)
+        .map_err(|e| e.to_string())?;
+    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,560 @@
+//! [`FusedGpu`]: a whole program as one WGSL fragment shader, byte for byte the
+//! multipass run of the same rules.
+//!
+//! The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)) and the plan
+//! written as straight-line WGSL from the template `shaders/fused.wgsl`: one `let`
+//! per instruction, all in `u32` arithmetic on bytes, the tables in one `R8Uint`
+//! texture filled per run. One draw computes every output (a colour target each,
+//! written as exactly `n / 255`); nothing else is stored. The generated source is
+//! validated by naga before a pipeline is made ([`Error::FusedShader`] quotes the
+//! offending line).
+//!
+//! A fragment stage rather than a compute one: it runs on every backend the crate
+//! supports (OpenGL 3.3 has no compute shaders), and its outputs are ordinary
+//! textures an application can sample.
+
+use super::context::{extent, Context, FORMAT};
+use super::shaders;
+use crate::fb::{Modulate, Rules};
+use crate::machine::{check_run, Machine, Target};
+use crate::pass::fuse::{output_targets, ByteOp, Data, Inst, Plan, Ref, Shape};
+use crate::pass::{Image, Program, TexId};
+use crate::{Error, Result};
+use std::fmt::Write;
+
+/// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
+/// after `common.wgsl`. `inputs` is the program's input count, `rows` where the
+/// uniforms and the two-byte tables start in the tables texture.
+pub fn fused_source(plan: &Plan, inputs: usize) -> String {
+    let (uniform_row, table2_row) = rows(plan);
+    let mut decl = String::new();
+    for k in 1..inputs {
+        let _ = writeln!(
+            decl,
+            "@group(0) @binding({}) var in{k}: texture_2d<f32>;",
+            k + 1
+        );
+    }
+    let _ = writeln!(decl, "struct Out {{");
+    for o in 0..plan.outputs().len() {
+        let _ = writeln!(decl, "    @location({o}) o{o}: vec4<f32>,");
+    }
+    let _ = writeln!(decl, "}}");
+    let mul = match plan.modulate() {
+        Modulate::Llvmpipe => "mul_llvmpipe",
+        Modulate::Nearest => "mul_nearest",
+        Modulate::Floor => "mul_floor",
+    };
+    let mut combiners: Vec<u16> = Vec::new();
+    let mut body = String::new();
+    let mut loaded = vec![false; inputs];
+    for &v in plan.vars() {
+        let p = usize::from(v) / 4;
+        if !std::mem::replace(&mut loaded[p], true) {
+            let tex = if p == 0 {
+                "src".to_owned()
+            } else {
+                format!("in{p}")
+            };
+            let _ = writeln!(body, "    let t{p} = textureLoad({tex}, p, 0);");
+        }
+        let c = ["x", "y", "z", "w"][usize::from(v) % 4];
+        let _ = writeln!(body, "    let v{v} = byte(t{p}.{c});");
+    }
+    let operand = |r: Ref| match r {
+        Ref::Var(v) => format!("v{v}"),
+        Ref::Uniform(k) => format!("lut({}u, {}u)", uniform_row + k / 256, k % 256),
+        Ref::Inst(k) => format!("x{k}"),
+    };
+    // Combiner channels with the same inputs share one evaluation.
+    let mut evaluated: Vec<(u16, [Ref; 8])> = Vec::new();
+    for (k, inst) in plan.insts().iter().enumerate() {
+        let value = match *inst {
+            Inst::Lookup { table, x } => format!("lut({table}u, {})", operand(x)),
+            Inst::Blend { op, s, d } => {
+                let (s, d) = (operand(s), operand(d));
+                match op {
+                    ByteOp::Add => format!("add_sat({s}, {d})"),
+                    ByteOp::Subtract => format!("sub_sat({s}, {d})"),
+                    ByteOp::ReverseSubtract => format!("sub_sat({d}, {s})"),
+                    ByteOp::Modulate => format!("{mul}({s}, {d})"),
+                    ByteOp::ModulateInverse => format!("{mul}(255u - {s}, {d})"),
+                }
+            }
+            Inst::Table2 { table, s, d } => format!(
+                "lut({}u + {}, {})",
+                table2_row + 256 * table,
+                operand(s),
+                operand(d)
+            ),
+            Inst::Combine {
+                combiner,
+                channel,
+                inputs,
+            } => {
+                if !combiners.contains(&combiner) {
+                    combiners.push(combiner);
+                }
+                let e = match evaluated.iter().position(|e| *e == (combiner, inputs)) {
+                    Some(e) => e,
+                    None => {
+                        let args = |half: &[Ref]| {
+                            half.iter()
+                                .map(|&r| format!("i32({})", operand(r)))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        };
+                        let _ = writeln!(
+                            body,
+                            "    let e{} = comb{combiner}(vec4<i32>({}), vec4<i32>({}));",
+                            evaluated.len(),
+                            args(&inputs[..4]),
+                            args(&inputs[4..])
+                        );
+                        evaluated.push((combiner, inputs));
+                        evaluated.len() - 1
+                    }
+                };
+                format!("u32(e{e}.{})", ["x", "y", "z", "w"][usize::from(channel)])
+            }
+        };
+        let _ = writeln!(body, "    let x{k} = {value};");
+    }
+    let outs: Vec<String> = plan
+        .outputs()
+        .iter()
+        .map(|o| {
+            let c: Vec<String> = o
+                .iter()
+                .map(|&r| format!("to_unit({})", operand(r)))
+                .collect();
+            format!("vec4<f32>({})", c.join(", "))
+        })
+        .collect();
+    let _ = write!(body, "    return Out({});", outs.join(", "));
+    if !combiners.is_empty() {
+        decl.push_str(shaders::region(shaders::COMBINER, "MATH"));
+    }
+    for &c in &combiners {
+        let setup = plan.combiner(c);
+        let literal = |k: [u8; 4]| format!("vec4<i32>({}, {}, {}, {})", k[0], k[1], k[2], k[3]);
+        let stages = shaders::combiner_body(setup, &|stage, k| match stage {
+            Some(s) => literal(setup.stages[s].constants.unwrap_or(setup.constants)[k]),
+            None => literal(setup.constants[k]),
+        });
+        let _ = writeln!(
+            decl,
+            "fn comb{c}(t0: vec4<i32>, t1: vec4<i32>) -> vec4<i32> {{\n    var r3 = t0;\n    var r4 = t1;\n{stages}    return vec4<i32>(rgb.xyz, alpha);\n}}"
+        );
+    }
+    let source = shaders::replace_region(shaders::FUSED, "DECLARATIONS", &decl);
+    shaders::module_source(&shaders::replace_region(&source, "BODY", &body))
+}
+
+/// The rows of the tables texture where the uniforms and the two-byte tables start.
+fn rows(plan: &Plan) -> (u32, u32) {
+    let lookups = plan.lookup_count() as u32;
+    let uniform_rows = (plan.uniform_count() as u32).div_ceil(256);
+    (lookups, lookups + uniform_rows)
+}
+
+/// Parses and validates generated WGSL with naga; an error quotes the line it is on.
+pub fn validate_wgsl(source: &str) -> Result<()> {
+    let quote = |offset: Option<usize>, message: String| {
+        let (line, text) = match offset {
+            Some(o) => {
+                let line = source[..o.min(source.len())].matches('\n').count();
+                (
+                    line + 1,
+                    source.lines().nth(line).unwrap_or("").trim().to_owned(),
+                )
+            }
+            None => (0, String::new()),
+        };
+        Error::FusedShader {
+            line,
+            text,
+            message,
+        }
+    };
+    let module = naga::front::wgsl::parse_str(source).map_err(|e| {
+        let offset = e
+            .labels()
+            .next()
+            .map(|(span, _)| span.to_range().map_or(0, |r| r.start));
+        quote(offset, e.message().to_owned())
+    })?;
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .map_err(|e| {
+        let offset = e
+            .spans()
+            .next()
+            .and_then(|(span, _)| span.to_range())
+            .map(|r| r.start);
+        quote(offset, e.as_inner().to_string())
+    })?;
+    Ok(())
+}
+
+#[derive(Debug)]
+struct Compiled {
+    program: Program,
+    plan: Plan,
+    data: Option<Vec<Option<u8>>>,
+    pipeline: wgpu::RenderPipeline,
+    bind_group: wgpu::BindGroup,
+    inputs: Vec<wgpu::Texture>,
+    tables: wgpu::Texture,
+    outputs: Vec<(Option<TexId>, wgpu::Texture)>,
+    /// What each input texture holds (empty: not uploaded yet).
+    uploaded: Vec<Vec<u8>>,
+}
+
+/// Runs pass programs fused into one draw on a GPU; see the [module](self)
+/// documentation.
+#[derive(Debug)]
+pub struct FusedGpu {
+    ctx: Context,
+    rules: Rules,
+    compiled: Option<Compiled>,
+    ran: bool,
+}
+
+impl FusedGpu {
+    /// A fused machine on `ctx` with the adapter's probed rules, so its bytes are
+    /// the multipass [`GpuMachine`](super::GpuMachine)'s on the same adapter.
+    /// [`Error::SecondTexture`] where the adapter reads every texture through the
+    /// first binding (a fused shader reads at least two).
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let probe = ctx.probe()?;
+        if !probe.second_texture {
+            return Err(Error::SecondTexture {
+                adapter: ctx.adapter_name().to_string(),
+            });
+        }
+        let rules = probe.rules.ok_or_else(|| Error::UnmatchedRules {
+            adapter: probe.adapter.clone(),
+            differences: probe.differences.join("; "),
+        })?;
+        Ok(Self::with_rules(ctx, rules))
+    }
+
+    /// A fused machine on `ctx` computing what an adapter with `rules` would.
+    pub fn with_rules(ctx: &Context, rules: Rules) -> Self {
+        Self {
+            ctx: ctx.clone(),
+            rules,
+            compiled: None,
+            ran: false,
+        }
+    }
+
+    /// The rules it computes.
+    pub fn rules(&self) -> &Rules {
+        &self.rules
+    }
+
+    /// The plan of the last run, if any.
+    pub fn plan(&self) -> Option<&Plan> {
+        self.compiled.as_ref().map(|c| &c.plan)
+    }
+
+    /// The texture an output of the last run was drawn into: the application can
+    /// sample it or copy it without a readback.
+    pub fn texture(&self, target: Target) -> Option<&wgpu::Texture> {
+        let want = match target {
+            Target::Framebuffer => None,
+            Target::Texture(t) => Some(t),
+        };
+        self.compiled
+            .as_ref()?
+            .outputs
+            .iter()
+            .find(|(t, _)| *t == want)
+            .map(|(_, tex)| tex)
+    }
+
+    fn compile(&self, program: &Program, shape: &Shape) -> Result<Compiled> {
+        let ctx = &self.ctx;
+        let device = ctx.device();
+        let plan = Plan::new(program, &self.rules, shape);
+        let inputs = program.inputs().len();
+        let targets = output_targets(program);
+        let limits = device.limits();
+        if targets.len() > limits.max_color_attachments as usize
+            || inputs + 1 > limits.max_sampled_textures_per_shader_stage as usize
+        {
+            return Err(Error::FusedTooLarge {
+                what: format!(
+                    "{} outputs and {inputs} inputs (the adapter allows {} colour targets and {} textures per shader)",
+                    targets.len(),
+                    limits.max_color_attachments,
+                    limits.max_sampled_textures_per_shader_stage
+                ),
+            });
+        }
+        let (_, table2_row) = rows(&plan);
+        let table_rows = (table2_row + 256 * plan.table2_count() as u32).max(1);
+        if table_rows > limits.max_texture_dimension_2d {
+            return Err(Error::FusedTooLarge {
+                what: format!(
+                    "{table_rows} table rows (the adapter allows {})",
+                    limits.max_texture_dimension_2d
+                ),
+            });
+        }
+        let source = fused_source(&plan, inputs);
+        validate_wgsl(&source)?;
+        let (w, h) = (program.width(), program.height());
+        ctx.scoped("fused program setup", || {
+            let float = wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            };
+            let uint = wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Uint,
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            };
+            let entries: Vec<wgpu::BindGroupLayoutEntry> = (0..inputs.max(1) as u32 + 1)
+                .map(|binding| wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: if binding == 1 { uint } else { float },
+                    count: None,
+                })
+                .collect();
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("mpnoise fused bind group layout"),
+                entries: &entries,
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("mpnoise fused pipeline layout"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("mpnoise fused shader"),
+                source: wgpu::ShaderSource::Wgsl(source.as_str().into()),
+            });
+            let targets_state: Vec<Option<wgpu::ColorTargetState>> = targets
+                .iter()
+                .map(|_| {
+                    Some(wgpu::ColorTargetState {
+                        format: FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })
+                })
+                .collect();
+            let pipeline = shaders::fullscreen_pipeline_targets(
+                device,
+                "mpnoise fused pipeline",
+                Some(&pipeline_layout),
+                &module,
+                "fs_main",
+                &targets_state,
+            );
+            let input_textures = (0..inputs.max(1))
+                .map(|k| {
+                    let name = program
+                        .inputs()
+                        .get(k)
+                        .map_or("none".to_owned(), |&t| program.name(t).to_owned());
+                    let (tw, th) = if k < inputs { (w, h) } else { (1, 1) };
+                    ctx.create_texture(&format!("mpnoise fused input {name}"), tw, th)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let tables = device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("mpnoise fused tables"),
+                size: extent(256, table_rows),
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R8Uint,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            });
+            let outputs = targets
+                .iter()
+                .map(|&t| {
+                    let name = t.map_or("framebuffer", |t| program.name(t));
+                    Ok((
+                        t,
+                        ctx.create_texture(&format!("mpnoise fused output {name}"), w, h)?,
+                    ))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let views: Vec<wgpu::TextureView> = input_textures
+                .iter()
+                .map(|t| t.create_view(&Default::default()))
+                .collect();
+            let table_view = tables.create_view(&Default::default());
+            let bind_entries: Vec<wgpu::BindGroupEntry> = (0..views.len() + 1)
+                .map(|binding| wgpu::BindGroupEntry {
+                    binding: binding as u32,
+                    resource: wgpu::BindingResource::TextureView(match binding {
+                        0 => &views[0],
+                        1 => &table_view,
+                        b => &views[b - 1],
+                    }),
+                })
+                .collect();
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("mpnoise fused bind group"),
+                layout: &layout,
+                entries: &bind_entries,
+            });
+            Ok(Compiled {
+                program: program.clone(),
+                data: None,
+                plan,
+                pipeline,
+                bind_group,
+                inputs: input_textures,
+                tables,
+                outputs,
+                uploaded: vec![Vec::new(); inputs],
+            })
+        })?
+    }
+
+    fn upload_tables(&self, c: &Compiled, data: &Data) -> Result<()> {
+        let (uniform_row, table2_row) = rows(&c.plan);
+        let rows_total = c.tables.height() as usize;
+        let mut bytes = vec![0u8; 256 * rows_total];
+        for (k, t) in data.lookups.iter().enumerate() {
+            bytes[256 * k..256 * (k + 1)].copy_from_slice(t);
+        }
+        let u0 = 256 * uniform_row as usize;
+        bytes[u0..u0 + data.uniforms.len()].copy_from_slice(&data.uniforms);
+        for t in 0..c.plan.table2_count() {
+            let at = 256 * (table2_row as usize + 256 * t);
+            bytes[at..at + 65536].copy_from_slice(c.plan.table2(t as u32));
+        }
+        self.ctx.scoped("fused tables upload", || {
+            self.ctx.queue().write_texture(
+                c.tables.as_image_copy(),
+                &bytes,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(256),
+                    rows_per_image: Some(rows_total as u32),
+                },
+                extent(256, rows_total as u32),
+            );
+        })
+    }
+}
+
+impl Machine for FusedGpu {
+    fn describe(&self) -> String {
+        format!(
+            "fused8 gpu ({}, {} rules)",
+            self.ctx.adapter_name(),
+            self.rules
+        )
+    }
+
+    fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
+        check_run(program, inputs)?;
+        self.ctx.check_size(program.width(), program.height())?;
+        self.ran = false;
+        let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
+        let shape = Shape::of(&rgba);
+        let compiled = self.compiled.as_ref().map(|c| (&c.program, &c.plan));
+        if crate::machine::fused::stale(compiled, program, &shape) {
+            self.compiled = None;
+            self.compiled = Some(self.compile(program, &shape)?);
+        }
+        let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
+        let values = shape.values();
+        if c.data.as_ref() != Some(&values) {
+            let data = c.plan.prepare(&shape);
+            self.upload_tables(c, &data)?;
+            if let Some(c) = self.compiled.as_mut() {
+                c.data = Some(values);
+            }
+        }
+        let c = self.compiled.as_mut().ok_or(Error::NotRun)?;
+        // Only inputs the shader reads, and only when they changed.
+        for (p, (tex, image)) in c.inputs.iter().zip(inputs).enumerate() {
+            let read = c.plan.vars().iter().any(|&v| usize::from(v) / 4 == p);
+            if read
+                && c.uploaded
+                    .get(p)
+                    .is_none_or(|u| u.as_slice() != image.rgba())
+            {
+                self.ctx.upload(tex, image.rgba())?;
+                if let Some(u) = c.uploaded.get_mut(p) {
+                    u.clear();
+                    u.extend_from_slice(image.rgba());
+                }
+            }
+        }
+        let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
+        let ctx = &self.ctx;
+        ctx.scoped("fused program run", || {
+            let views: Vec<wgpu::TextureView> = c
+                .outputs
+                .iter()
+                .map(|(_, t)| t.create_view(&Default::default()))
+                .collect();
+            let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+                .iter()
+                .map(|view| {
+                    Some(wgpu::RenderPassColorAttachment {
+                        view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })
+                })
+                .collect();
+            let mut encoder =
+                ctx.device()
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("mpnoise fused encoder"),
+                    });
+            {
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("mpnoise fused pass"),
+                    color_attachments: &attachments,
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&c.pipeline);
+                pass.set_bind_group(0, &c.bind_group, &[]);
+                pass.draw(0..3, 0..1);
+            }
+            ctx.queue().submit([encoder.finish()]);
+        })?;
+        self.ran = true;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        self.ctx.wait()
+    }
+
+    fn read(&mut self, target: Target) -> Result<Image> {
+        if !self.ran {
+            return Err(Error::NotRun);
+        }
+        let texture = self
+            .texture(target)
+            .ok_or_else(|| crate::machine::not_an_output(target))?;
+        let rgba = self.ctx.read_texture(texture)?;
+        Image::new(texture.width(), texture.height(), rgba)
+    }
+}

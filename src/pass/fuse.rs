@@ -1,0 +1,705 @@
+//! Fusion: a whole [`Program`] as one function per texel, with the 8-bit result of
+//! every op kept exactly.
+//!
+//! Every step of a lowered program is pointwise, so each channel of each texture and
+//! of the framebuffer, at every point of the program, is a function of the texel's
+//! input bytes. [`Graph::build`] runs the program symbolically: each channel becomes a
+//! node of a hash-consed graph whose leaves are input channels and constants, and
+//! whose inner nodes are the per-texel meaning of a draw under one [`Rules`] set (a
+//! 256-entry table of one byte, a byte blend of two, a 65 536-entry table of two, a
+//! register-combiner channel). Identical work is one node, so repeated lookups are
+//! shared and channels that compute the same thing (R, G and B of a grey image) are
+//! computed once.
+//!
+//! [`Plan::new`] then folds what is constant per texel. Input channels that are the
+//! same at every texel are *uniform*; a node whose inputs are uniform is computed once
+//! per run; a node that depends, beyond uniforms, on one value only (an input channel,
+//! or an earlier node that had to be computed per texel) is one lookup in a 256-entry
+//! table of that value, whatever the chain of ops that made it. What remains per texel
+//! is a short list of [`Inst`]ructions: lookups, byte blends and combiner channels of
+//! two or more such values. [`Plan::prepare`] fills the tables for one run's uniform
+//! values; the CPU ([`FusedMachine`](crate::machine::FusedMachine)) and the GPU
+//! ([`FusedGpu`](crate::gpu::FusedGpu)) run the instructions in integers, so the bytes
+//! are the multipass run's (on an adapter that follows the same rules).
+
+use super::combiner::Combiner;
+use super::lower::{lower, Shade, Source, Step};
+use super::op::{Blend, PixelMap, TexId};
+use super::program::Program;
+use crate::fb::{BlendSource, Modulate, Rules};
+use std::collections::HashMap;
+
+/// A node of a [`Graph`].
+pub type NodeId = u32;
+
+/// The byte blends, with the rules' multiply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ByteOp {
+    /// `min(s + d, 255)`.
+    Add,
+    /// `max(s - d, 0)`.
+    Subtract,
+    /// `max(d - s, 0)`.
+    ReverseSubtract,
+    /// `s * d / 255` by the rules' [`Modulate`].
+    Modulate,
+    /// `(255 - s) * d / 255` by the rules' [`Modulate`].
+    ModulateInverse,
+}
+
+impl ByteOp {
+    fn of(blend: Blend) -> Option<ByteOp> {
+        Some(match blend {
+            Blend::Replace => return None,
+            Blend::Add => ByteOp::Add,
+            Blend::Subtract => ByteOp::Subtract,
+            Blend::ReverseSubtract => ByteOp::ReverseSubtract,
+            Blend::Modulate => ByteOp::Modulate,
+            Blend::ModulateInverse => ByteOp::ModulateInverse,
+        })
+    }
+
+    /// The blend of `s` onto `d`.
+    #[inline]
+    pub fn apply(self, modulate: Modulate, s: u8, d: u8) -> u8 {
+        let mul = |a: u8, b: u8| match modulate {
+            Modulate::Llvmpipe => crate::fb::mul255_llvmpipe(a, b),
+            Modulate::Nearest => crate::fb::mul255_nearest(a, b),
+            Modulate::Floor => crate::fb::mul255_floor(a, b),
+        };
+        match self {
+            ByteOp::Add => s.saturating_add(d),
+            ByteOp::Subtract => s.saturating_sub(d),
+            ByteOp::ReverseSubtract => d.saturating_sub(s),
+            ByteOp::Modulate => mul(s, d),
+            ByteOp::ModulateInverse => mul(255 - s, d),
+        }
+    }
+}
+
+/// What a node computes.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Node {
+    /// A constant byte.
+    Const(u8),
+    /// Input channel `var`: channel `var % 4` of the program's input `var / 4` (in the
+    /// order of [`Program::inputs`]).
+    Input(u16),
+    /// `tables[table][x]`.
+    Table(u32, NodeId),
+    /// A byte blend of a source onto a destination.
+    Blend(ByteOp, NodeId, NodeId),
+    /// `tables2[table][s << 8 | d]`: a draw that is not a table and a byte blend (a
+    /// blend of an f32 source).
+    Table2(u32, NodeId, NodeId),
+    /// Channel `channel` of combiner setup `combiner` for texture 0 and 1 texels of
+    /// these eight nodes (the ones the channel does not read are constant 0).
+    Combine(u16, u8, [NodeId; 8]),
+}
+
+/// Which input channels are the same at every texel, and which equal another.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Shape {
+    /// Per input channel: `None` where it varies, `Some(v)` where it is uniform
+    /// (`v` is its value, used only by [`Plan::prepare`]).
+    uniform: Vec<Option<u8>>,
+    /// Per input channel: the channel it equals at every texel (itself if none
+    /// earlier of its input does).
+    alias: Vec<u16>,
+}
+
+impl Shape {
+    /// Measures the inputs of one run: uniform channels and G or B equal to R.
+    pub fn of(inputs: &[&[u8]]) -> Shape {
+        let mut uniform = Vec::with_capacity(inputs.len() * 4);
+        let mut alias = Vec::with_capacity(inputs.len() * 4);
+        for (p, rgba) in inputs.iter().enumerate() {
+            let first: [u8; 4] = std::array::from_fn(|c| rgba.get(c).copied().unwrap_or(0));
+            for c in 0..4 {
+                let same = rgba.chunks_exact(4).all(|t| t[c] == first[c]);
+                uniform.push(same.then_some(first[c]));
+                let v = (4 * p + c) as u16;
+                let equal_r = c > 0 && c < 3 && rgba.chunks_exact(4).all(|t| t[c] == t[0]);
+                alias.push(if equal_r { v - c as u16 } else { v });
+            }
+        }
+        Shape { uniform, alias }
+    }
+
+    /// The shape without the values: what decides the plan's structure.
+    fn structure(&self) -> Shape {
+        Shape {
+            uniform: self.uniform.iter().map(|u| u.map(|_| 0)).collect(),
+            alias: self.alias.clone(),
+        }
+    }
+
+    /// Whether two runs' inputs give the same plan.
+    pub fn same_structure(&self, other: &Shape) -> bool {
+        self.alias == other.alias
+            && self.uniform.len() == other.uniform.len()
+            && self
+                .uniform
+                .iter()
+                .zip(&other.uniform)
+                .all(|(a, b)| a.is_some() == b.is_some())
+    }
+
+    /// The uniform values, per input channel.
+    pub fn values(&self) -> Vec<Option<u8>> {
+        self.uniform.clone()
+    }
+}
+
+/// The symbolic run of a program: every channel of every output as a node.
+#[derive(Debug, Clone)]
+pub struct Graph {
+    nodes: Vec<Node>,
+    index: HashMap<Node, NodeId>,
+    tables: Vec<[u8; 256]>,
+    table_index: HashMap<Box<[u8; 256]>, u32>,
+    tables2: Vec<Box<[u8]>>,
+    combiners: Vec<Combiner>,
+    modulate: Modulate,
+    /// Per output (the program's [`Program::outputs`], or the framebuffer), the nodes
+    /// of its four channels.
+    outputs: Vec<[NodeId; 4]>,
+}
+
+impl Graph {
+    fn intern(&mut self, node: Node) -> NodeId {
+        if let Some(&id) = self.index.get(&node) {
+            return id;
+        }
+        let id = self.nodes.len() as NodeId;
+        self.nodes.push(node.clone());
+        self.index.insert(node, id);
+        id
+    }
+
+    fn table(&mut self, table: Box<[u8; 256]>, x: NodeId) -> NodeId {
+        if table.iter().enumerate().all(|(i, &v)| usize::from(v) == i) {
+            return x;
+        }
+        let next = self.tables.len() as u32;
+        let id = *self.table_index.entry(table.clone()).or_insert(next);
+        if id == next {
+            self.tables.push(*table);
+        }
+        self.intern(Node::Table(id, x))
+    }
+
+    /// The program run symbolically under `rules`; its outputs are
+    /// [`Program::outputs`] (the framebuffer where it declares none). Input channels
+    /// are read through `shape`'s aliases.
+    pub fn build(program: &Program, rules: &Rules, shape: &Shape) -> Graph {
+        let mut g = Graph {
+            nodes: Vec::new(),
+            index: HashMap::new(),
+            tables: Vec::new(),
+            table_index: HashMap::new(),
+            tables2: Vec::new(),
+            combiners: program.combiners().to_vec(),
+            modulate: rules.modulate,
+            outputs: Vec::new(),
+        };
+        let maps: &[PixelMap] = program.maps();
+        let deps: Vec<[u8; 4]> = program
+            .combiners()
+            .iter()
+            .map(|c| c.dependencies())
+            .collect();
+        let zero = g.intern(Node::Const(0));
+        let mut textures: Vec<[NodeId; 4]> = vec![[zero; 4]; program.textures().len()];
+        for (p, t) in program.inputs().into_iter().enumerate() {
+            textures[usize::from(t.0)] = std::array::from_fn(|c| {
+                let v = shape
+                    .alias
+                    .get(4 * p + c)
+                    .copied()
+                    .unwrap_or((4 * p + c) as u16);
+                g.intern(Node::Input(v))
+            });
+        }
+        let mut fb = [zero; 4];
+        // Each draw's tables, once per distinct shade.
+        let mut shade_tables: Vec<(Shade, [Box<[u8; 256]>; 4])> = Vec::new();
+        for step in lower(program).steps {
+            match step {
+                Step::Clear(color) => fb = color.map(|c| g.intern(Node::Const(c))),
+                Step::Save(t) => textures[usize::from(t.0)] = fb,
+                Step::Draw(d) => {
+                    let src = match d.src {
+                        Source::Texture(t) => textures[usize::from(t.0)],
+                        Source::Framebuffer => fb,
+                    };
+                    let before = fb;
+                    for c in (0..4).filter(|&c| d.mask.writes(c)) {
+                        let dst = before[c];
+                        let (value, exact) = match d.shade {
+                            Shade::Combine { combiner, tex1 } => {
+                                let i = usize::from(combiner.0);
+                                let t1 = tex1.map_or([zero; 4], |t| textures[usize::from(t.0)]);
+                                let ins: [NodeId; 8] = std::array::from_fn(|k| {
+                                    let read = deps[i][c] >> k & 1 == 1;
+                                    match (read, k < 4) {
+                                        (false, _) => zero,
+                                        (true, true) => src[k],
+                                        (true, false) => t1[k - 4],
+                                    }
+                                });
+                                (g.intern(Node::Combine(i as u16, c as u8, ins)), true)
+                            }
+                            Shade::Copy => (src[c], false),
+                            _ if rules.tabulates(&d.shade, d.blend) => {
+                                let tables = match shade_tables.iter().find(|(s, _)| *s == d.shade)
+                                {
+                                    Some((_, t)) => t.clone(),
+                                    None => {
+                                        let t: [Box<[u8; 256]>; 4] = std::array::from_fn(|ch| {
+                                            Box::new(std::array::from_fn(|v| {
+                                                rules.shade_channel(&d.shade, maps, ch, v as u8)
+                                            }))
+                                        });
+                                        shade_tables.push((d.shade, t.clone()));
+                                        t
+                                    }
+                                };
+                                (g.table(tables[c].clone(), src[c]), false)
+                            }
+                            _ => {
+                                // An f32 source blended before it is stored: a function
+                                // of both bytes.
+                                let table: Box<[u8]> = (0..65536usize)
+                                    .map(|i| {
+                                        let (s, dd) = ((i >> 8) as u8, i as u8);
+                                        rules.draw_texel(&d.shade, maps, d.blend, [s; 4], [dd; 4])
+                                            [c]
+                                    })
+                                    .collect();
+                                g.tables2.push(table);
+                                let id = (g.tables2.len() - 1) as u32;
+                                fb[c] = g.intern(Node::Table2(id, src[c], dst));
+                                continue;
+                            }
+                        };
+                        fb[c] = match ByteOp::of(d.blend) {
+                            None => value,
+                            Some(op) if !exact || rules.blend_source == BlendSource::Byte => {
+                                g.intern(Node::Blend(op, value, dst))
+                            }
+                            Some(_) => {
+                                let table: Box<[u8]> = (0..65536usize)
+                                    .map(|i| rules.blend_exact(d.blend, (i >> 8) as u8, i as u8))
+                                    .collect();
+                                g.tables2.push(table);
+                                let id = (g.tables2.len() - 1) as u32;
+                                g.intern(Node::Table2(id, value, dst))
+                            }
+                        };
+                    }
+                }
+            }
+        }
+        g.outputs = if program.outputs().is_empty() {
+            vec![fb]
+        } else {
+            program
+                .outputs()
+                .iter()
+                .map(|t| textures[usize::from(t.0)])
+                .collect()
+        };
+        g
+    }
+
+    /// The nodes, in an order where every node's arguments come first.
+    pub fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+
+    /// The value of a node (not an input) from the values of its arguments.
+    #[inline]
+    fn apply(&self, node: &Node, arg: impl Fn(NodeId) -> u8) -> u8 {
+        match *node {
+            Node::Const(c) => c,
+            Node::Input(_) => 0,
+            Node::Table(t, x) => self.tables[t as usize][usize::from(arg(x))],
+            Node::Blend(op, s, d) => op.apply(self.modulate, arg(s), arg(d)),
+            Node::Table2(t, s, d) => {
+                self.tables2[t as usize][usize::from(arg(s)) << 8 | usize::from(arg(d))]
+            }
+            Node::Combine(c, ch, ins) => {
+                let v = ins.map(&arg);
+                self.combiners[usize::from(c)]
+                    .eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]])[usize::from(ch)]
+            }
+        }
+    }
+
+    fn args(node: &Node) -> Vec<NodeId> {
+        match *node {
+            Node::Const(_) | Node::Input(_) => Vec::new(),
+            Node::Table(_, x) => vec![x],
+            Node::Blend(_, s, d) | Node::Table2(_, s, d) => vec![s, d],
+            Node::Combine(_, _, ins) => ins.to_vec(),
+        }
+    }
+}
+
+/// Where an instruction's operand comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Ref {
+    /// An input channel, per texel.
+    Var(u16),
+    /// A value computed once per run ([`Data::uniforms`]).
+    Uniform(u32),
+    /// An earlier instruction's result.
+    Inst(u32),
+}
+
+/// One per-texel instruction of a [`Plan`].
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Inst {
+    /// `lookups[table][x]` ([`Data::lookups`]).
+    Lookup {
+        /// The table.
+        table: u32,
+        /// Its index.
+        x: Ref,
+    },
+    /// A byte blend.
+    Blend {
+        /// The blend.
+        op: ByteOp,
+        /// Source.
+        s: Ref,
+        /// Destination.
+        d: Ref,
+    },
+    /// `tables2[table][s << 8 | d]` ([`Plan::table2`]).
+    Table2 {
+        /// The table.
+        table: u32,
+        /// High byte of the index.
+        s: Ref,
+        /// Low byte.
+        d: Ref,
+    },
+    /// A register-combiner channel ([`Plan::combiner`]).
+    Combine {
+        /// The setup.
+        combiner: u16,
+        /// The output channel.
+        channel: u8,
+        /// Texture 0's and texture 1's components.
+        inputs: [Ref; 8],
+    },
+}
+
+/// What one run's uniform values make of a [`Plan`]: the per-run constants and the
+/// lookup tables.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Data {
+    /// The values of [`Ref::Uniform`].
+    pub uniforms: Vec<u8>,
+    /// The tables of [`Inst::Lookup`].
+    pub lookups: Vec<[u8; 256]>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Class {
+    Dead,
+    Uniform,
+    /// A function of base `b` (and uniforms).
+    Unary(u32),
+}
+
+/// A program fused for one input [`Shape`]: the per-texel instructions, what fills
+/// their tables, and the outputs.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    graph: Graph,
+    shape: Shape,
+    class: Vec<Class>,
+    /// Per base: the node it is (an input or a computed node) and how to read it.
+    bases: Vec<(NodeId, Ref)>,
+    insts: Vec<Inst>,
+    /// Per lookup table: its node and base.
+    lookups: Vec<(NodeId, u32)>,
+    /// Per uniform: its node.
+    uniforms: Vec<NodeId>,
+    outputs: Vec<[Ref; 4]>,
+    vars: Vec<u16>,
+}
+
+impl Plan {
+    /// Fuses `program` under `rules` for inputs of `shape`.
+    pub fn new(program: &Program, rules: &Rules, shape: &Shape) -> Plan {
+        let shape = shape.structure();
+        let graph = Graph::build(program, rules, &shape);
+        let n = graph.nodes.len();
+        // Only what an output needs.
+        let mut live = vec![false; n];
+        let mut stack: Vec<NodeId> = graph.outputs.iter().flatten().copied().collect();
+        while let Some(id) = stack.pop() {
+            if !std::mem::replace(&mut live[id as usize], true) {
+                stack.extend(Graph::args(&graph.nodes[id as usize]));
+            }
+        }
+        let mut plan = Plan {
+            class: vec![Class::Dead; n],
+            bases: Vec::new(),
+            insts: Vec::new(),
+            lookups: Vec::new(),
+            uniforms: Vec::new(),
+            outputs: Vec::new(),
+            vars: Vec::new(),
+            shape,
+            graph,
+        };
+        let mut lookup_of: HashMap<NodeId, u32> = HashMap::new();
+        let mut uniform_of: HashMap<NodeId, u32> = HashMap::new();
+        for id in 0..n as NodeId {
+            if !live[id as usize] {
+                continue;
+            }
+            let node = plan.graph.nodes[id as usize].clone();
+            let class = match node {
+                Node::Const(_) => Class::Uniform,
+                Node::Input(v) if plan.shape.uniform[usize::from(v)].is_some() => Class::Uniform,
+                Node::Input(v) => {
+                    plan.vars.push(v);
+                    plan.bases.push((id, Ref::Var(v)));
+                    Class::Unary(plan.bases.len() as u32 - 1)
+                }
+                _ => {
+                    let args = Graph::args(&node);
+                    let mut bases: Vec<u32> = args
+                        .iter()
+                        .filter_map(|&a| match plan.class[a as usize] {
+                            Class::Unary(b) => Some(b),
+                            _ => None,
+                        })
+                        .collect();
+                    bases.sort_unstable();
+                    bases.dedup();
+                    match bases[..] {
+                        [] => Class::Uniform,
+                        [b] => Class::Unary(b),
+                        _ => {
+                            let mut r =
+                                |a: NodeId| plan.operand(a, &mut lookup_of, &mut uniform_of);
+                            let inst = match node {
+                                Node::Blend(op, s, d) => Inst::Blend {
+                                    op,
+                                    s: r(s),
+                                    d: r(d),
+                                },
+                                Node::Table2(table, s, d) => Inst::Table2 {
+                                    table,
+                                    s: r(s),
+                                    d: r(d),
+                                },
+                                Node::Combine(combiner, channel, ins) => Inst::Combine {
+                                    combiner,
+                                    channel,
+                                    inputs: ins.map(r),
+                                },
+                                Node::Const(_) | Node::Input(_) | Node::Table(..) => {
+                                    unreachable!("one argument has one base")
+                                }
+                            };
+                            plan.insts.push(inst);
+                            let k = plan.insts.len() as u32 - 1;
+                            plan.bases.push((id, Ref::Inst(k)));
+                            Class::Unary(plan.bases.len() as u32 - 1)
+                        }
+                    }
+                }
+            };
+            plan.class[id as usize] = class;
+        }
+        plan.outputs = plan
+            .graph
+            .outputs
+            .clone()
+            .iter()
+            .map(|o| o.map(|id| plan.operand(id, &mut lookup_of, &mut uniform_of)))
+            .collect();
+        plan
+    }
+
+    /// How an instruction reads node `id`: a uniform, a base itself, or a lookup.
+    fn operand(
+        &mut self,
+        id: NodeId,
+        lookup_of: &mut HashMap<NodeId, u32>,
+        uniform_of: &mut HashMap<NodeId, u32>,
+    ) -> Ref {
+        match self.class[id as usize] {
+            Class::Dead | Class::Uniform => {
+                let next = self.uniforms.len() as u32;
+                let k = *uniform_of.entry(id).or_insert(next);
+                if k == next {
+                    self.uniforms.push(id);
+                }
+                Ref::Uniform(k)
+            }
+            Class::Unary(b) => {
+                let (node, r) = self.bases[b as usize];
+                if node == id {
+                    return r;
+                }
+                if let Some(&k) = lookup_of.get(&id) {
+                    return Ref::Inst(k);
+                }
+                self.lookups.push((id, b));
+                self.insts.push(Inst::Lookup {
+                    table: self.lookups.len() as u32 - 1,
+                    x: r,
+                });
+                let k = self.insts.len() as u32 - 1;
+                lookup_of.insert(id, k);
+                Ref::Inst(k)
+            }
+        }
+    }
+
+    /// The per-texel instructions, each reading only earlier ones.
+    pub fn insts(&self) -> &[Inst] {
+        &self.insts
+    }
+
+    /// Per output, how to read its four channels.
+    pub fn outputs(&self) -> &[[Ref; 4]] {
+        &self.outputs
+    }
+
+    /// The input channels read per texel.
+    pub fn vars(&self) -> &[u16] {
+        &self.vars
+    }
+
+    /// The number of uniforms.
+    pub fn uniform_count(&self) -> usize {
+        self.uniforms.len()
+    }
+
+    /// The number of lookup tables.
+    pub fn lookup_count(&self) -> usize {
+        self.lookups.len()
+    }
+
+    /// A two-byte table of [`Inst::Table2`], indexed `s << 8 | d`.
+    pub fn table2(&self, table: u32) -> &[u8] {
+        &self.graph.tables2[table as usize]
+    }
+
+    /// The number of two-byte tables.
+    pub fn table2_count(&self) -> usize {
+        self.graph.tables2.len()
+    }
+
+    /// A combiner setup of [`Inst::Combine`].
+    pub fn combiner(&self, combiner: u16) -> &Combiner {
+        &self.graph.combiners[usize::from(combiner)]
+    }
+
+    /// The rules' multiply, for [`ByteOp::apply`].
+    pub fn modulate(&self) -> Modulate {
+        self.graph.modulate
+    }
+
+    /// The nodes of the graph the plan came from.
+    pub fn graph_len(&self) -> usize {
+        self.graph.nodes.len()
+    }
+
+    /// The uniforms and lookup tables for inputs of `shape` (of this plan's
+    /// structure): every node computed once, or once per value of its base.
+    pub fn prepare(&self, shape: &Shape) -> Data {
+        let g = &self.graph;
+        let n = g.nodes.len();
+        // Uniform nodes, in order.
+        let mut uval = vec![0u8; n];
+        for id in 0..n {
+            if self.class[id] != Class::Uniform {
+                continue;
+            }
+            uval[id] = match g.nodes[id] {
+                Node::Input(v) => shape.uniform[usize::from(v)].unwrap_or(0),
+                ref node => g.apply(node, |a| uval[a as usize]),
+            };
+        }
+        // Per base with lookups, the nodes the lookups need, over 256 lanes.
+        let mut lookups = vec![[0u8; 256]; self.lookups.len()];
+        let mut needed = vec![false; n];
+        let mut lanes: HashMap<NodeId, Box<[u8; 256]>> = HashMap::new();
+        for b in 0..self.bases.len() as u32 {
+            let mine: Vec<usize> = (0..self.lookups.len())
+                .filter(|&k| self.lookups[k].1 == b)
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let base = self.bases[b as usize].0;
+            let mut stack: Vec<NodeId> = mine.iter().map(|&k| self.lookups[k].0).collect();
+            let mut ids = Vec::new();
+            while let Some(id) = stack.pop() {
+                if self.class[id as usize] != Class::Unary(b) || needed[id as usize] {
+                    continue;
+                }
+                needed[id as usize] = true;
+                ids.push(id);
+                if id != base {
+                    stack.extend(Graph::args(&g.nodes[id as usize]));
+                }
+            }
+            ids.sort_unstable();
+            lanes.clear();
+            for &id in &ids {
+                let mut out = Box::new([0u8; 256]);
+                if id == base {
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o = i as u8;
+                    }
+                } else {
+                    let node = &g.nodes[id as usize];
+                    for (lane, o) in out.iter_mut().enumerate() {
+                        *o = g.apply(node, |a| match self.class[a as usize] {
+                            Class::Unary(_) => lanes[&a][lane],
+                            _ => uval[a as usize],
+                        });
+                    }
+                }
+                lanes.insert(id, out);
+            }
+            for &k in &mine {
+                lookups[k] = *lanes[&self.lookups[k].0];
+            }
+            for &id in &ids {
+                needed[id as usize] = false;
+            }
+        }
+        Data {
+            uniforms: self.uniforms.iter().map(|&id| uval[id as usize]).collect(),
+            lookups,
+        }
+    }
+
+    /// Whether inputs of `shape` run on this plan.
+    pub fn fits(&self, shape: &Shape) -> bool {
+        self.shape.same_structure(shape)
+    }
+}
+
+/// The texture each output of a fused program is: [`Program::outputs`], or `None`
+/// for the framebuffer where the program declares none.
+pub fn output_targets(program: &Program) -> Vec<Option<TexId>> {
+    if program.outputs().is_empty() {
+        vec![None]
+    } else {
+        program.outputs().iter().copied().map(Some).collect()
+    }
+}

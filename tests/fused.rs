@@ -1,0 +1,263 @@
+//! Fused evaluation: every program of the crate, at every split, linear and cubic,
+//! gives the multipass run's bytes on the CPU and on every adapter.
+
+mod common;
+
+use mpnoise::fb::Rules;
+use mpnoise::gpu::FusedGpu;
+use mpnoise::lattice::Interp;
+use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::pass::{Image, Program};
+use mpnoise::programs::combiner::{self, CombinerOptions};
+use mpnoise::programs::general::{self, GeneralOptions};
+use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::FixedPoint;
+
+/// A program, its inputs for slice `r`, and a name for messages.
+pub struct Case {
+    pub name: String,
+    pub program: Program,
+    pub inputs: Vec<Image>,
+}
+
+/// Every program of the crate at a `w` x `h` slice: SGI as written, folded and
+/// shared, general, combiner with 2 and 8 stages; every split each takes; linear
+/// and cubic (cubic at two splits per program, to bound the run time).
+pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
+    let mut out = Vec::new();
+    for bf in 0..=8u32 {
+        let format = FixedPoint::new(bf).unwrap();
+        let interps: &[Interp] = if bf == 2 || bf == 4 {
+            &[Interp::Linear, Interp::Cubic]
+        } else {
+            &[Interp::Linear]
+        };
+        for &interp in interps {
+            let slice = sgi::slice_inputs(w, h, r).unwrap().to_vec();
+            for (label, fold, share) in [
+                ("as written", false, false),
+                ("folded", true, false),
+                ("folded+shared", true, true),
+            ] {
+                let o = SgiOptions {
+                    format,
+                    interp,
+                    fold_transfers: fold,
+                    share_lookups: share,
+                    ..SgiOptions::default()
+                };
+                out.push(Case {
+                    name: format!("sgi {label} b_f={bf} {interp:?} r={r}"),
+                    program: sgi::program(w, h, &o).unwrap().program,
+                    inputs: slice.clone(),
+                });
+            }
+            let o = GeneralOptions {
+                format,
+                interp,
+                ..GeneralOptions::default()
+            };
+            out.push(Case {
+                name: format!("general b_f={bf} {interp:?} r={r}"),
+                program: general::program(w, h, &o).unwrap().program,
+                inputs: vec![general::slice_input(w, h, r).unwrap()],
+            });
+            if (1..=7).contains(&bf) {
+                for stages in [2, 8] {
+                    let o = CombinerOptions {
+                        format,
+                        interp,
+                        stages,
+                        ..CombinerOptions::default()
+                    };
+                    out.push(Case {
+                        name: format!("combiner {stages} stages b_f={bf} {interp:?} r={r}"),
+                        program: combiner::program(w, h, &o).unwrap().program,
+                        inputs: slice.clone(),
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+fn refs(inputs: &[Image]) -> Vec<&Image> {
+    inputs.iter().collect()
+}
+
+fn output(m: &mut dyn Machine, p: &Program) -> Vec<u8> {
+    let t = p.outputs()[0];
+    m.read(Target::Texture(t)).unwrap().into_rgba()
+}
+
+/// Runs `case` on both machines and asserts the same output bytes.
+fn assert_same(a: &mut dyn Machine, b: &mut dyn Machine, case: &Case, on: &str) {
+    a.run(&case.program, &refs(&case.inputs)).unwrap();
+    b.run(&case.program, &refs(&case.inputs)).unwrap();
+    let (x, y) = (output(a, &case.program), output(b, &case.program));
+    let first = x.iter().zip(&y).position(|(p, q)| p != q);
+    assert!(
+        first.is_none(),
+        "{} on {on}: byte {first:?} differs",
+        case.name
+    );
+}
+
+#[test]
+fn cpu_fused_equals_the_multipass_run_for_every_program_and_split() {
+    for rules in [Rules::LAVAPIPE, Rules::SOFTPIPE] {
+        let mut soft = SoftMachine::with_rules(rules);
+        let mut fused = FusedMachine::with_rules(rules);
+        for r in [0u8, 200] {
+            for case in cases(256, 8, r) {
+                assert_same(&mut soft, &mut fused, &case, &format!("the CPU ({rules})"));
+            }
+        }
+    }
+}
+
+/// On every adapter: the GPU's fused bytes are the CPU's fused bytes under the
+/// adapter's probed rules, which the test above shows are the multipass run's. Every
+/// split of the SGI and general programs; the combiner program (whose shaders take
+/// seconds to compile on softpipe) at b_f 1, 4 and 7: a split changes the tables the
+/// shader reads, not the kinds of instruction it is generated from.
+#[test]
+fn gpu_fused_equals_the_multipass_twin_for_every_program_and_split() {
+    for ctx in common::gpus() {
+        let rules = *common::twin(&ctx).rules();
+        let mut twin = FusedMachine::with_rules(rules);
+        let mut fused = FusedGpu::new(&ctx).unwrap();
+        let splits = |c: &Case| {
+            !c.name.starts_with("combiner")
+                || ["b_f=1 ", "b_f=4 ", "b_f=7 "]
+                    .iter()
+                    .any(|b| c.name.contains(b))
+        };
+        for case in cases(256, 8, 200).into_iter().filter(splits) {
+            assert_same(&mut twin, &mut fused, &case, &common::name(&ctx));
+        }
+    }
+}
+
+/// The fused GPU run against the multipass GPU run itself, on every adapter.
+#[test]
+fn gpu_fused_equals_the_gpu_multipass_run() {
+    for ctx in common::gpus() {
+        let mut multipass = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
+        let mut fused = FusedGpu::new(&ctx).unwrap();
+        for case in cases(64, 64, 77)
+            .into_iter()
+            .filter(|c| c.name.contains("b_f=4 "))
+        {
+            assert_same(&mut multipass, &mut fused, &case, &common::name(&ctx));
+        }
+    }
+}
+
+/// Inputs that are neither grey nor uniform anywhere (every channel runs through all
+/// bytes): nothing folds, and the bytes are still the multipass run's (SGI and general;
+/// the combiner program's soft run on such inputs takes minutes to tabulate).
+#[test]
+fn fused_equals_multipass_on_inputs_that_fold_nothing() {
+    let (w, h) = (64u32, 64u32);
+    let images: Vec<Image> = (0..3)
+        .map(|k| {
+            let mut rgba = common::all_bytes(w, h);
+            rgba.rotate_left(4 * 37 * k);
+            Image::new(w, h, rgba).unwrap()
+        })
+        .collect();
+    let mut soft = SoftMachine::with_rules(Rules::LAVAPIPE);
+    let mut fused = FusedMachine::with_rules(Rules::LAVAPIPE);
+    let gpus = common::gpus();
+    let mut gpu: Vec<(FusedGpu, SoftMachine, String)> = gpus
+        .iter()
+        .map(|c| (FusedGpu::new(c).unwrap(), common::twin(c), common::name(c)))
+        .collect();
+    for case in cases(w, h, 0)
+        .into_iter()
+        .filter(|c| !c.name.starts_with("combiner"))
+        .filter(|c| c.name.contains("b_f=4 ") || c.name.contains("b_f=1 "))
+    {
+        let inputs: Vec<&Image> = images.iter().take(case.inputs.len()).collect();
+        soft.run(&case.program, &inputs).unwrap();
+        fused.run(&case.program, &inputs).unwrap();
+        let a = output(&mut soft, &case.program);
+        assert_eq!(
+            a,
+            output(&mut fused, &case.program),
+            "{} on the CPU",
+            case.name
+        );
+        for (g, twin, name) in &mut gpu {
+            twin.run(&case.program, &inputs).unwrap();
+            g.run(&case.program, &inputs).unwrap();
+            assert_eq!(
+                output(twin, &case.program),
+                output(g, &case.program),
+                "{} on {name}",
+                case.name
+            );
+        }
+    }
+}
+
+/// Only declared outputs are kept: reading another texture is a typed error.
+#[test]
+fn fused_machines_keep_only_the_outputs() {
+    let p = sgi::program(16, 16, &SgiOptions::default()).unwrap();
+    let inputs = sgi::slice_inputs(16, 16, 3).unwrap();
+    let mut fused = FusedMachine::new();
+    fused.run(&p.program, &refs(&inputs)).unwrap();
+    assert!(fused.read(Target::Texture(p.textures.noise)).is_ok());
+    let err = fused.read(Target::Texture(p.textures.int[0])).unwrap_err();
+    assert!(matches!(err, mpnoise::Error::NotAnOutput { .. }), "{err}");
+    assert!(err.to_string().contains("Program::output"), "{err}");
+}
+
+/// A generated shader naga rejects is a typed error quoting the line.
+#[test]
+fn invalid_generated_wgsl_quotes_the_line() {
+    let bad = "fn f() -> u32 {\n    let x = 1u;\n    return y;\n}\n";
+    let err = mpnoise::gpu::fused::validate_wgsl(bad).unwrap_err();
+    match &err {
+        mpnoise::Error::FusedShader { line, text, .. } => {
+            assert_eq!(*line, 3, "{err}");
+            assert_eq!(text, "return y;", "{err}");
+        }
+        other => panic!("{other}"),
+    }
+}
+
+/// What is left per texel of the SGI program as written on a slice (b_f = 4, r
+/// uniform): lookups and byte blends only, 49 of them against 131 passes (the README
+/// quotes the count), and at most 6 per corner plus the 8 lookups of s and t
+/// (random(i), random(i + 1), the weight and its complement, per axis) that all
+/// corners share.
+#[test]
+fn the_sgi_slice_fuses_to_49_instructions() {
+    use mpnoise::pass::fuse::{Inst, Plan, Shape};
+    let p = sgi::program(256, 16, &SgiOptions::default()).unwrap();
+    let inputs = sgi::slice_inputs(256, 16, 40).unwrap();
+    let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
+    let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &Shape::of(&rgba));
+    let lookups = plan
+        .insts()
+        .iter()
+        .filter(|i| matches!(i, Inst::Lookup { .. }))
+        .count();
+    let blends = plan
+        .insts()
+        .iter()
+        .filter(|i| matches!(i, Inst::Blend { .. }))
+        .count();
+    eprintln!(
+        "{} instructions: {lookups} lookups, {blends} blends",
+        plan.insts().len()
+    );
+    assert_eq!(lookups + blends, plan.insts().len());
+    assert!(plan.insts().len() <= 8 + 8 * 6);
+    assert_eq!(plan.insts().len(), 49);
+    assert_eq!(p.program.passes(), 131);
+}
