@@ -424,6 +424,35 @@ impl Rules {
     }
 }
 
+/// A loop over bytes that takes the blend function as a type parameter, so that
+/// [`Rules::dispatch_blend`] gives each blend and multiply its own monomorphized (and
+/// vectorized) copy of the loop.
+pub trait ByteLoop {
+    /// Runs the loop with `f(source, destination)`.
+    fn run<F: Fn(u8, u8) -> u8 + Copy>(self, f: F);
+}
+
+impl Rules {
+    /// Runs `l` with the byte blend [`Rules::blend`] of `blend`, as a concrete function.
+    #[inline]
+    pub fn dispatch_blend(&self, blend: Blend, l: impl ByteLoop) {
+        match (blend, self.modulate) {
+            (Blend::Replace, _) => l.run(|s, _| s),
+            (Blend::Add, _) => l.run(u8::saturating_add),
+            (Blend::Subtract, _) => l.run(u8::saturating_sub),
+            (Blend::ReverseSubtract, _) => l.run(|s, d| d.saturating_sub(s)),
+            (Blend::Modulate, Modulate::Llvmpipe) => l.run(mul255_llvmpipe),
+            (Blend::Modulate, Modulate::Nearest) => l.run(mul255_nearest),
+            (Blend::Modulate, Modulate::Floor) => l.run(mul255_floor),
+            (Blend::ModulateInverse, Modulate::Llvmpipe) => {
+                l.run(|s, d| mul255_llvmpipe(255 - s, d))
+            }
+            (Blend::ModulateInverse, Modulate::Nearest) => l.run(|s, d| mul255_nearest(255 - s, d)),
+            (Blend::ModulateInverse, Modulate::Floor) => l.run(|s, d| mul255_floor(255 - s, d)),
+        }
+    }
+}
+
 /// llvmpipe's `a * b / 255`: `(ab + (ab >> 8) + 128) >> 8`.
 #[inline]
 pub fn mul255_llvmpipe(a: u8, b: u8) -> u8 {

@@ -213,31 +213,41 @@ fn the_combiner_randoms_are_gaussian_and_equalize_to_uniform() {
     );
 }
 
-#[test]
-fn gpu_equals_soft_in_every_texture() {
+/// The combiner program of `options` at 64x8 (slice `r`) on every adapter: the GPU
+/// and the soft twin hold the same bytes in every texture.
+fn assert_gpu_equals_soft(options: &[CombinerOptions], r: u8) {
     for ctx in common::gpus() {
         let mut gpu = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
         let mut soft = common::twin(&ctx);
-        for (bf, interp) in [(4u32, Interp::Linear), (3, Interp::Cubic)] {
-            let o = CombinerOptions {
-                format: FixedPoint::new(bf).unwrap(),
-                interp,
-                ..CombinerOptions::default()
-            };
+        for o in options {
             let (w, h) = (64u32, 8u32);
-            let c = combiner::program(w, h, &o).unwrap();
-            let inputs = sgi::slice_inputs(w, h, 77).unwrap();
+            let c = combiner::program(w, h, o).unwrap();
+            let inputs = sgi::slice_inputs(w, h, r).unwrap();
             let ins = [&inputs[0], &inputs[1], &inputs[2]];
             gpu.run(&c.program, &ins).unwrap();
             soft.run(&c.program, &ins).unwrap();
-            common::assert_same_textures(
-                &c.program,
-                &mut gpu,
-                &mut soft,
-                &format!("{}: b_f {bf}", common::name(&ctx)),
+            let what = format!(
+                "{}: b_f {} {} stages",
+                common::name(&ctx),
+                o.format.frac_bits(),
+                o.stages
             );
+            common::assert_same_textures(&c.program, &mut gpu, &mut soft, &what);
         }
     }
+}
+
+#[test]
+fn gpu_equals_soft_in_every_texture() {
+    let options: Vec<CombinerOptions> = [(4u32, Interp::Linear), (3, Interp::Cubic)]
+        .into_iter()
+        .map(|(bf, interp)| CombinerOptions {
+            format: FixedPoint::new(bf).unwrap(),
+            interp,
+            ..CombinerOptions::default()
+        })
+        .collect();
+    assert_gpu_equals_soft(&options, 77);
 }
 
 #[test]
@@ -434,29 +444,15 @@ fn eight_stages_pack_the_same_arithmetic_into_fewer_passes() {
 
 #[test]
 fn eight_stages_gpu_equals_soft() {
-    for ctx in common::gpus() {
-        let mut gpu = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
-        let mut soft = common::twin(&ctx);
-        for bf in [4u32, 2] {
-            let o = CombinerOptions {
-                format: FixedPoint::new(bf).unwrap(),
-                stages: 8,
-                ..CombinerOptions::default()
-            };
-            let (w, h) = (64u32, 8u32);
-            let c = combiner::program(w, h, &o).unwrap();
-            let inputs = sgi::slice_inputs(w, h, 99).unwrap();
-            let ins = [&inputs[0], &inputs[1], &inputs[2]];
-            gpu.run(&c.program, &ins).unwrap();
-            soft.run(&c.program, &ins).unwrap();
-            common::assert_same_textures(
-                &c.program,
-                &mut gpu,
-                &mut soft,
-                &format!("{}: b_f {bf}", common::name(&ctx)),
-            );
-        }
-    }
+    let options: Vec<CombinerOptions> = [4u32, 2]
+        .into_iter()
+        .map(|bf| CombinerOptions {
+            format: FixedPoint::new(bf).unwrap(),
+            stages: 8,
+            ..CombinerOptions::default()
+        })
+        .collect();
+    assert_gpu_equals_soft(&options, 99);
 }
 
 #[test]

@@ -383,18 +383,7 @@ fn a_render_pass_per_draw_where_the_framebuffer_is_wider_within_one() {
     // f32 tile cache keeps 72.5 between draws in one render pass and gives 24.
     for ctx in common::gpus() {
         let rules = ctx.probe().unwrap().rules.unwrap();
-        let mut p = Program::new(4, 1);
-        let src = p.input("src");
-        p.push(Op::Clear { color: [215; 4] });
-        for _ in 0..2 {
-            p.push(Op::Draw {
-                src,
-                transfer: Transfer::IDENTITY,
-                map: None,
-                blend: Blend::Modulate,
-                mask: ColorMask::ALL,
-            });
-        }
+        let p = mpnoise::gpu::probe::modulate_chain(4, 1, 215);
         let img = Image::new(4, 1, vec![86; 16]).unwrap();
         let mut by_grouping = Vec::new();
         for grouping in [

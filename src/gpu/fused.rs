@@ -17,14 +17,13 @@ use super::context::{extent, Context, FORMAT};
 use super::shaders;
 use crate::fb::{Modulate, Rules};
 use crate::machine::{check_run, Machine, Target};
-use crate::pass::fuse::{output_targets, ByteOp, Data, Inst, Plan, Ref, Shape};
-use crate::pass::{Image, Program, TexId};
+use crate::pass::fuse::{output_targets, Data, Inst, Plan, Ref, Shape};
+use crate::pass::{Blend, Image, Program, TexId};
 use crate::{Error, Result};
 use std::fmt::Write;
 
 /// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
-/// after `common.wgsl`. `inputs` is the program's input count, `rows` where the
-/// uniforms and the two-byte tables start in the tables texture.
+/// after `common.wgsl`, for a program of `inputs` inputs.
 pub fn fused_source(plan: &Plan, inputs: usize) -> String {
     let (uniform_row, table2_row) = rows(plan);
     let mut decl = String::new();
@@ -40,7 +39,7 @@ pub fn fused_source(plan: &Plan, inputs: usize) -> String {
         let _ = writeln!(decl, "    @location({o}) o{o}: vec4<f32>,");
     }
     let _ = writeln!(decl, "}}");
-    let mul = match plan.modulate() {
+    let mul = match plan.rules().modulate {
         Modulate::Llvmpipe => "mul_llvmpipe",
         Modulate::Nearest => "mul_nearest",
         Modulate::Floor => "mul_floor",
@@ -74,11 +73,12 @@ pub fn fused_source(plan: &Plan, inputs: usize) -> String {
             Inst::Blend { op, s, d } => {
                 let (s, d) = (operand(s), operand(d));
                 match op {
-                    ByteOp::Add => format!("add_sat({s}, {d})"),
-                    ByteOp::Subtract => format!("sub_sat({s}, {d})"),
-                    ByteOp::ReverseSubtract => format!("sub_sat({d}, {s})"),
-                    ByteOp::Modulate => format!("{mul}({s}, {d})"),
-                    ByteOp::ModulateInverse => format!("{mul}(255u - {s}, {d})"),
+                    Blend::Replace => s,
+                    Blend::Add => format!("add_sat({s}, {d})"),
+                    Blend::Subtract => format!("sub_sat({s}, {d})"),
+                    Blend::ReverseSubtract => format!("sub_sat({d}, {s})"),
+                    Blend::Modulate => format!("{mul}({s}, {d})"),
+                    Blend::ModulateInverse => format!("{mul}(255u - {s}, {d})"),
                 }
             }
             Inst::Table2 { table, s, d } => format!(
@@ -210,6 +210,8 @@ struct Compiled {
     inputs: Vec<wgpu::Texture>,
     tables: wgpu::Texture,
     outputs: Vec<(Option<TexId>, wgpu::Texture)>,
+    /// A view of each output, made once.
+    output_views: Vec<wgpu::TextureView>,
     /// What each input texture holds (empty: not uploaded yet).
     uploaded: Vec<Vec<u8>>,
 }
@@ -418,6 +420,10 @@ impl FusedGpu {
                 bind_group,
                 inputs: input_textures,
                 tables,
+                output_views: outputs
+                    .iter()
+                    .map(|(_, t)| t.create_view(&Default::default()))
+                    .collect(),
                 outputs,
                 uploaded: vec![Vec::new(); inputs],
             })
@@ -500,12 +506,8 @@ impl Machine for FusedGpu {
         let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
         let ctx = &self.ctx;
         ctx.scoped("fused program run", || {
-            let views: Vec<wgpu::TextureView> = c
-                .outputs
-                .iter()
-                .map(|(_, t)| t.create_view(&Default::default()))
-                .collect();
-            let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+            let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = c
+                .output_views
                 .iter()
                 .map(|view| {
                     Some(wgpu::RenderPassColorAttachment {

@@ -833,9 +833,11 @@ fn run_blend_over(
     gpu.read(Target::Framebuffer)
 }
 
-/// `row` modulated twice onto a framebuffer cleared to `under`.
-fn run_modulate_chain(gpu: &mut GpuMachine, row: &Image, under: u8) -> Result<Image> {
-    let mut p = Program::new(row.width(), row.height());
+/// A program that modulates its one input twice onto a framebuffer cleared to
+/// `under`: two draws in a row, which tell an 8-bit framebuffer between draws from a
+/// wider one.
+pub fn modulate_chain(width: u32, height: u32, under: u8) -> Program {
+    let mut p = Program::new(width, height);
     let src = p.input("probe bytes");
     p.push(Op::Clear { color: [under; 4] });
     for _ in 0..2 {
@@ -847,6 +849,12 @@ fn run_modulate_chain(gpu: &mut GpuMachine, row: &Image, under: u8) -> Result<Im
             mask: ColorMask::ALL,
         });
     }
+    p
+}
+
+/// `row` modulated twice onto a framebuffer cleared to `under`.
+fn run_modulate_chain(gpu: &mut GpuMachine, row: &Image, under: u8) -> Result<Image> {
+    let p = modulate_chain(row.width(), row.height(), under);
     gpu.run(&p, &[row])?;
     gpu.read(Target::Framebuffer)
 }

@@ -9,8 +9,8 @@
 //! ([`Program::outputs`]) are computed; every other texture stays in registers.
 
 use super::{check_run, Machine, Target};
-use crate::fb::{Modulate, Rules};
-use crate::pass::fuse::{ByteOp, Data, Inst, Plan, Ref, Shape};
+use crate::fb::{ByteLoop, Rules};
+use crate::pass::fuse::{Data, Inst, Plan, Ref, Shape};
 use crate::pass::{Image, Program, TexId};
 use crate::{Error, Result};
 
@@ -80,7 +80,7 @@ impl FusedMachine {
 struct Tile<'a> {
     plan: &'a Plan,
     data: &'a Data,
-    modulate: Modulate,
+    rules: Rules,
     /// Registers: the plan's vars, then its uniforms, then one per instruction.
     regs: Vec<u8>,
     var_slot: Vec<usize>,
@@ -108,7 +108,7 @@ impl<'a> Tile<'a> {
         Tile {
             plan,
             data,
-            modulate: plan.modulate(),
+            rules: *plan.rules(),
             regs,
             var_slot,
         }
@@ -155,7 +155,10 @@ impl<'a> Tile<'a> {
                         *o = lut[usize::from(x)];
                     }
                 }
-                Inst::Blend { op, s, d } => blend_loop(op, self.modulate, out, arg(s), arg(d)),
+                Inst::Blend { op, s, d } => {
+                    let (s, d) = (arg(s), arg(d));
+                    self.rules.dispatch_blend(op, BlendTile { out, s, d })
+                }
                 Inst::Table2 { table, s, d } => {
                     let lut = self.plan.table2(table);
                     for ((o, &s), &d) in out.iter_mut().zip(arg(s)).zip(arg(d)) {
@@ -205,31 +208,18 @@ pub(crate) fn stale(held: Option<(&Program, &Plan)>, program: &Program, shape: &
     held.is_none_or(|(p, plan)| p != program || !plan.fits(shape))
 }
 
-/// One blend over a tile, monomorphized per blend and multiply so it vectorizes.
-#[inline]
-fn blend_loop(op: ByteOp, modulate: Modulate, out: &mut [u8], s: &[u8], d: &[u8]) {
-    #[inline(always)]
-    fn each(out: &mut [u8], s: &[u8], d: &[u8], f: impl Fn(u8, u8) -> u8) {
-        for ((o, &s), &d) in out.iter_mut().zip(s).zip(d) {
+/// One blend over a tile, as a [`ByteLoop`].
+struct BlendTile<'a> {
+    out: &'a mut [u8],
+    s: &'a [u8],
+    d: &'a [u8],
+}
+
+impl ByteLoop for BlendTile<'_> {
+    #[inline]
+    fn run<F: Fn(u8, u8) -> u8 + Copy>(self, f: F) {
+        for ((o, &s), &d) in self.out.iter_mut().zip(self.s).zip(self.d) {
             *o = f(s, d);
-        }
-    }
-    use crate::fb::{mul255_floor, mul255_llvmpipe, mul255_nearest};
-    match (op, modulate) {
-        (ByteOp::Add, _) => each(out, s, d, u8::saturating_add),
-        (ByteOp::Subtract, _) => each(out, s, d, u8::saturating_sub),
-        (ByteOp::ReverseSubtract, _) => each(out, s, d, |s, d| d.saturating_sub(s)),
-        (ByteOp::Modulate, Modulate::Llvmpipe) => each(out, s, d, mul255_llvmpipe),
-        (ByteOp::Modulate, Modulate::Nearest) => each(out, s, d, mul255_nearest),
-        (ByteOp::Modulate, Modulate::Floor) => each(out, s, d, mul255_floor),
-        (ByteOp::ModulateInverse, Modulate::Llvmpipe) => {
-            each(out, s, d, |s, d| mul255_llvmpipe(255 - s, d))
-        }
-        (ByteOp::ModulateInverse, Modulate::Nearest) => {
-            each(out, s, d, |s, d| mul255_nearest(255 - s, d))
-        }
-        (ByteOp::ModulateInverse, Modulate::Floor) => {
-            each(out, s, d, |s, d| mul255_floor(255 - s, d))
         }
     }
 }

@@ -1,6 +1,8 @@
 //! Machines run [`Program`]s. [`SoftMachine`] is a byte-exact CPU model of the 8-bit
 //! framebuffer; [`GpuMachine`](crate::gpu::GpuMachine) draws with wgpu. Both follow the
-//! rules in [`fb`](crate::fb) and must give the same bytes.
+//! rules in [`fb`](crate::fb) and must give the same bytes. [`FusedMachine`] and
+//! [`FusedGpu`](crate::gpu::FusedGpu) run a whole program per texel (see
+//! [`fuse`](crate::pass::fuse)), with the same bytes, and keep only its outputs.
 
 pub mod fused;
 pub mod soft;

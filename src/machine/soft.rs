@@ -14,7 +14,7 @@
 //! in every texture the program never saves.
 
 use super::{check_run, Machine, Target};
-use crate::fb::{self, Modulate, Rules};
+use crate::fb::{ByteLoop, Rules};
 use crate::pass::{
     lower, Blend, ColorMask, Combiner, Image, PixelMap, Program, Shade, Source, Step,
 };
@@ -312,6 +312,21 @@ fn draw_tile(
     }
 }
 
+/// [`draw_tile`] as a [`ByteLoop`], for [`Rules::dispatch_blend`].
+struct DrawTile<'a> {
+    dst: &'a mut [u8],
+    src: &'a [u8],
+    kernel: &'a Kernel,
+    mask: ColorMask,
+}
+
+impl ByteLoop for DrawTile<'_> {
+    #[inline]
+    fn run<F: Fn(u8, u8) -> u8 + Copy>(self, f: F) {
+        draw_tile(self.dst, self.src, self.kernel, self.mask, f);
+    }
+}
+
 /// A draw texel by texel through [`Rules::draw_texel`].
 fn draw_texels(
     dst: &mut [u8],
@@ -485,7 +500,6 @@ fn run_tile(
     tex: &mut [&mut [u8]],
     scratch: &mut [u8],
 ) {
-    let modulate = ctx.0.modulate;
     // Whether each texture's tile is grey, found when first needed, forgotten when the
     // texture is saved into.
     let mut grey: Vec<Option<bool>> = vec![None; tex.len()];
@@ -534,32 +548,15 @@ fn run_tile(
                     continue;
                 }
                 // One monomorphized loop per blend and multiply.
-                match (blend, modulate) {
-                    (Blend::Replace, _) => draw_tile(fb_tile, src, k, m, |s, _| s),
-                    (Blend::Add, _) => draw_tile(fb_tile, src, k, m, u8::saturating_add),
-                    (Blend::Subtract, _) => draw_tile(fb_tile, src, k, m, u8::saturating_sub),
-                    (Blend::ReverseSubtract, _) => {
-                        draw_tile(fb_tile, src, k, m, |s, d| d.saturating_sub(s))
-                    }
-                    (Blend::Modulate, Modulate::Llvmpipe) => {
-                        draw_tile(fb_tile, src, k, m, fb::mul255_llvmpipe)
-                    }
-                    (Blend::Modulate, Modulate::Nearest) => {
-                        draw_tile(fb_tile, src, k, m, fb::mul255_nearest)
-                    }
-                    (Blend::Modulate, Modulate::Floor) => {
-                        draw_tile(fb_tile, src, k, m, fb::mul255_floor)
-                    }
-                    (Blend::ModulateInverse, Modulate::Llvmpipe) => {
-                        draw_tile(fb_tile, src, k, m, |s, d| fb::mul255_llvmpipe(255 - s, d))
-                    }
-                    (Blend::ModulateInverse, Modulate::Nearest) => {
-                        draw_tile(fb_tile, src, k, m, |s, d| fb::mul255_nearest(255 - s, d))
-                    }
-                    (Blend::ModulateInverse, Modulate::Floor) => {
-                        draw_tile(fb_tile, src, k, m, |s, d| fb::mul255_floor(255 - s, d))
-                    }
-                }
+                ctx.0.dispatch_blend(
+                    *blend,
+                    DrawTile {
+                        dst: fb_tile,
+                        src,
+                        kernel: k,
+                        mask: m,
+                    },
+                );
             }
         }
     }

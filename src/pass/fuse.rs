@@ -26,56 +26,11 @@ use super::combiner::Combiner;
 use super::lower::{lower, Shade, Source, Step};
 use super::op::{Blend, PixelMap, TexId};
 use super::program::Program;
-use crate::fb::{BlendSource, Modulate, Rules};
+use crate::fb::{BlendSource, Rules};
 use std::collections::HashMap;
 
 /// A node of a [`Graph`].
 pub type NodeId = u32;
-
-/// The byte blends, with the rules' multiply.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum ByteOp {
-    /// `min(s + d, 255)`.
-    Add,
-    /// `max(s - d, 0)`.
-    Subtract,
-    /// `max(d - s, 0)`.
-    ReverseSubtract,
-    /// `s * d / 255` by the rules' [`Modulate`].
-    Modulate,
-    /// `(255 - s) * d / 255` by the rules' [`Modulate`].
-    ModulateInverse,
-}
-
-impl ByteOp {
-    fn of(blend: Blend) -> Option<ByteOp> {
-        Some(match blend {
-            Blend::Replace => return None,
-            Blend::Add => ByteOp::Add,
-            Blend::Subtract => ByteOp::Subtract,
-            Blend::ReverseSubtract => ByteOp::ReverseSubtract,
-            Blend::Modulate => ByteOp::Modulate,
-            Blend::ModulateInverse => ByteOp::ModulateInverse,
-        })
-    }
-
-    /// The blend of `s` onto `d`.
-    #[inline]
-    pub fn apply(self, modulate: Modulate, s: u8, d: u8) -> u8 {
-        let mul = |a: u8, b: u8| match modulate {
-            Modulate::Llvmpipe => crate::fb::mul255_llvmpipe(a, b),
-            Modulate::Nearest => crate::fb::mul255_nearest(a, b),
-            Modulate::Floor => crate::fb::mul255_floor(a, b),
-        };
-        match self {
-            ByteOp::Add => s.saturating_add(d),
-            ByteOp::Subtract => s.saturating_sub(d),
-            ByteOp::ReverseSubtract => d.saturating_sub(s),
-            ByteOp::Modulate => mul(s, d),
-            ByteOp::ModulateInverse => mul(255 - s, d),
-        }
-    }
-}
 
 /// What a node computes.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -87,8 +42,9 @@ pub enum Node {
     Input(u16),
     /// `tables[table][x]`.
     Table(u32, NodeId),
-    /// A byte blend of a source onto a destination.
-    Blend(ByteOp, NodeId, NodeId),
+    /// A byte blend ([`Rules::blend`]; never [`Blend::Replace`]) of a source onto a
+    /// destination.
+    Blend(Blend, NodeId, NodeId),
     /// `tables2[table][s << 8 | d]`: a draw that is not a table and a byte blend (a
     /// blend of an f32 source).
     Table2(u32, NodeId, NodeId),
@@ -160,7 +116,7 @@ pub struct Graph {
     table_index: HashMap<Box<[u8; 256]>, u32>,
     tables2: Vec<Box<[u8]>>,
     combiners: Vec<Combiner>,
-    modulate: Modulate,
+    rules: Rules,
     /// Per output (the program's [`Program::outputs`], or the framebuffer), the nodes
     /// of its four channels.
     outputs: Vec<[NodeId; 4]>,
@@ -200,7 +156,7 @@ impl Graph {
             table_index: HashMap::new(),
             tables2: Vec::new(),
             combiners: program.combiners().to_vec(),
-            modulate: rules.modulate,
+            rules: *rules,
             outputs: Vec::new(),
         };
         let maps: &[PixelMap] = program.maps();
@@ -283,12 +239,12 @@ impl Graph {
                                 continue;
                             }
                         };
-                        fb[c] = match ByteOp::of(d.blend) {
-                            None => value,
-                            Some(op) if !exact || rules.blend_source == BlendSource::Byte => {
+                        fb[c] = match d.blend {
+                            Blend::Replace => value,
+                            op if !exact || rules.blend_source == BlendSource::Byte => {
                                 g.intern(Node::Blend(op, value, dst))
                             }
-                            Some(_) => {
+                            _ => {
                                 let table: Box<[u8]> = (0..65536usize)
                                     .map(|i| rules.blend_exact(d.blend, (i >> 8) as u8, i as u8))
                                     .collect();
@@ -325,7 +281,7 @@ impl Graph {
             Node::Const(c) => c,
             Node::Input(_) => 0,
             Node::Table(t, x) => self.tables[t as usize][usize::from(arg(x))],
-            Node::Blend(op, s, d) => op.apply(self.modulate, arg(s), arg(d)),
+            Node::Blend(op, s, d) => self.rules.blend(op, arg(s), arg(d)),
             Node::Table2(t, s, d) => {
                 self.tables2[t as usize][usize::from(arg(s)) << 8 | usize::from(arg(d))]
             }
@@ -370,8 +326,8 @@ pub enum Inst {
     },
     /// A byte blend.
     Blend {
-        /// The blend.
-        op: ByteOp,
+        /// The blend ([`Rules::blend`]).
+        op: Blend,
         /// Source.
         s: Ref,
         /// Destination.
@@ -606,14 +562,9 @@ impl Plan {
         &self.graph.combiners[usize::from(combiner)]
     }
 
-    /// The rules' multiply, for [`ByteOp::apply`].
-    pub fn modulate(&self) -> Modulate {
-        self.graph.modulate
-    }
-
-    /// The nodes of the graph the plan came from.
-    pub fn graph_len(&self) -> usize {
-        self.graph.nodes.len()
+    /// The rules the plan computes.
+    pub fn rules(&self) -> &Rules {
+        &self.graph.rules
     }
 
     /// The uniforms and lookup tables for inputs of `shape` (of this plan's

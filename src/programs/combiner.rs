@@ -254,6 +254,22 @@ pub fn blend_hi_bit(zero: u8, one: u8, over_tex1: bool) -> Combiner {
 
 const AXES: [&str; 3] = ["s", "t", "r"];
 
+impl CombinerTextures {
+    /// Declares the textures both variants of the program share, inputs first.
+    fn declare(p: &mut Program) -> Self {
+        let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+        Self {
+            coords,
+            int: AXES.map(|a| p.texture(&format!("tex_{a}i"))),
+            int_succ: AXES.map(|a| p.texture(&format!("tex_{a}ipp"))),
+            weight: AXES.map(|a| p.texture(&format!("tex_{a}f"))),
+            corran: p.texture("tex_corran"),
+            corranran: p.texture("tex_corranran"),
+            noise: p.texture("tex_noise"),
+        }
+    }
+}
+
 /// Counts passes and saves of the ops recorded since the last call, as a phase.
 struct Phases {
     at: usize,
@@ -261,6 +277,52 @@ struct Phases {
 }
 
 impl Phases {
+    /// The phases of a program that starts by clearing `noise` to black.
+    fn start(p: &mut Program, noise: TexId) -> Phases {
+        Recorder::new(p).clear([0, 0, 0, 0]).savetex(noise);
+        let mut phases = Phases {
+            at: 0,
+            list: Vec::new(),
+        };
+        phases.close("initialize tex_noise", p);
+        phases
+    }
+
+    /// Corner `k`'s end, once `tex_corranran` holds its random value: the mark after
+    /// the second randomization, then the weights and the sum into the noise.
+    fn weigh_corner(
+        &mut self,
+        p: &mut Program,
+        k: u32,
+        t: &CombinerTextures,
+        marks: &mut Vec<(String, usize)>,
+    ) {
+        let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        marks.push((format!("corner{k}/corranran"), p.ops().len()));
+        self.close(&format!("corner {k}: second randomization"), p);
+        let mut rec = Recorder::new(p);
+        rec.blendtex(t.corranran);
+        let weighted = super::weigh_and_add(&mut rec, hi, t.weight, t.noise);
+        marks.push((format!("corner{k}/weighted"), weighted[2]));
+        self.close(&format!("corner {k}: weights and sum"), p);
+    }
+
+    /// The finished program, its noise declared as the output.
+    fn finish(
+        self,
+        mut p: Program,
+        textures: CombinerTextures,
+        marks: Vec<(String, usize)>,
+    ) -> CombinerProgram {
+        p.output(textures.noise);
+        CombinerProgram {
+            program: p,
+            textures,
+            marks,
+            phases: self.list,
+        }
+    }
+
     fn close(&mut self, name: &str, p: &Program) {
         let ops = &p.ops()[self.at..];
         let passes = ops.iter().filter(|o| o.is_pass()).count();
@@ -311,27 +373,25 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
         }
     }
     let mut p = Program::new(width, height);
-    let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+    let textures = CombinerTextures::declare(&mut p);
+    let CombinerTextures {
+        coords,
+        int,
+        int_succ,
+        weight,
+        corran,
+        corranran,
+        noise,
+    } = textures;
     let frac_hi = AXES.map(|a| p.texture(&format!("tex_{a}fh")));
     // Shifts right of frac_hi, by 1 ..= the largest needed.
     let deepest = bi.max((7 / bf) * bf);
     let shifted: Vec<[TexId; 3]> = (1..=deepest)
         .map(|k| AXES.map(|a| p.texture(&format!("tex_{a}fh{k}"))))
         .collect();
-    let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
-    let int_succ = AXES.map(|a| p.texture(&format!("tex_{a}ipp")));
-    let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
     let comp = AXES.map(|a| p.texture(&format!("tex_comp{a}")));
-    let corran = p.texture("tex_corran");
     let corran_shifted = p.texture("tex_corransh");
-    let corranran = p.texture("tex_corranran");
-    let noise = p.texture("tex_noise");
-    let mut phases = Phases {
-        at: 0,
-        list: Vec::new(),
-    };
-    Recorder::new(&mut p).clear([0, 0, 0, 0]).savetex(noise);
-    phases.close("initialize tex_noise", &p);
+    let mut phases = Phases::start(&mut p, noise);
 
     for a in 0..3 {
         for k in 0..bi {
@@ -405,29 +465,9 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
                 cur = corran_shifted;
             }
         }
-        marks.push((format!("corner{k}/corranran"), p.ops().len()));
-        phases.close(&format!("corner {k}: second randomization"), &p);
-        let mut rec = Recorder::new(&mut p);
-        rec.blendtex(corranran);
-        let weighted = super::weigh_and_add(&mut rec, hi, weight, noise);
-        marks.push((format!("corner{k}/weighted"), weighted[2]));
-        phases.close(&format!("corner {k}: weights and sum"), &p);
+        phases.weigh_corner(&mut p, k, &textures, &mut marks);
     }
-    p.output(noise);
-    Ok(CombinerProgram {
-        program: p,
-        textures: CombinerTextures {
-            coords,
-            int,
-            int_succ,
-            weight,
-            corran,
-            corranran,
-            noise,
-        },
-        marks,
-        phases: phases.list,
-    })
+    Ok(phases.finish(p, textures, marks))
 }
 
 /// The shift left of register `r` into spare0 in two stages: the paper's routine on
@@ -596,7 +636,16 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
     let f = options.format;
     let (bf, bi) = (f.frac_bits(), f.int_bits());
     let mut p = Program::new(width, height);
-    let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+    let textures = CombinerTextures::declare(&mut p);
+    let CombinerTextures {
+        coords,
+        int,
+        int_succ,
+        weight,
+        corran,
+        corranran,
+        noise,
+    } = textures;
     let frac_hi = AXES.map(|a| p.texture(&format!("tex_{a}fh")));
     let deepest = bi.max((7 / bf) * bf) as usize;
     // The shifts right that are used: by b_i (the fraction) and by multiples of b_f.
@@ -608,19 +657,8 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         .iter()
         .map(|&k| (k, AXES.map(|a| p.texture(&format!("tex_{a}fh{k}")))))
         .collect();
-    let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
-    let int_succ = AXES.map(|a| p.texture(&format!("tex_{a}ipp")));
-    let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
     let scratch = p.texture("tex_scratch");
-    let corran = p.texture("tex_corran");
-    let corranran = p.texture("tex_corranran");
-    let noise = p.texture("tex_noise");
-    let mut phases = Phases {
-        at: 0,
-        list: Vec::new(),
-    };
-    Recorder::new(&mut p).clear([0, 0, 0, 0]).savetex(noise);
-    phases.close("initialize tex_noise", &p);
+    let mut phases = Phases::start(&mut p, noise);
     let value_out = FinalCombiner::passing(Reg::Spare0).with_alpha(Input::blue(Reg::Spare0));
     for a in 0..3 {
         chain(
@@ -696,27 +734,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         marks.push((format!("corner{k}/corran"), p.ops().len()));
         phases.close(&format!("corner {k}: randomize"), &p);
         randomize(&mut p, corran, &t.second, None, corranran, scratch);
-        marks.push((format!("corner{k}/corranran"), p.ops().len()));
-        phases.close(&format!("corner {k}: second randomization"), &p);
-        let mut rec = Recorder::new(&mut p);
-        rec.blendtex(corranran);
-        let weighted = super::weigh_and_add(&mut rec, hi, weight, noise);
-        marks.push((format!("corner{k}/weighted"), weighted[2]));
-        phases.close(&format!("corner {k}: weights and sum"), &p);
+        phases.weigh_corner(&mut p, k, &textures, &mut marks);
     }
-    p.output(noise);
-    Ok(CombinerProgram {
-        program: p,
-        textures: CombinerTextures {
-            coords,
-            int,
-            int_succ,
-            weight,
-            corran,
-            corranran,
-            noise,
-        },
-        marks,
-        phases: phases.list,
-    })
+    Ok(phases.finish(p, textures, marks))
 }
