@@ -5,17 +5,21 @@
 // - `src` (binding 0, from common.wgsl) is the program's first input, the others
 //   follow from binding 2; a texel byte c reads as c / 255 under every read rule, so
 //   round(255 x) is c again;
-// - `tables` (binding 1) holds one 256-entry table per row: the lookups, then the
+// - `tables` (binding 1, a texture or a storage buffer) holds one 256-entry table per row: the lookups, then the
 //   values computed once per run, then 256 rows per two-byte table (row s, column d);
 // - the outputs are written as exactly n / 255, which every store rule stores as n.
 // The generated parts replace what `// DECLARATIONS` and `// BODY` mark; the
 // template's own (one output, the first input) is the identity.
 
+// Where the adapter has storage buffers the crate reads the same bytes from one
+// instead, `array<u32>` with four entries a word (a texture fetch costs more).
+// TABLES
 @group(0) @binding(1) var tables: texture_2d<u32>;
 
 fn lut(row: u32, x: u32) -> u32 {
     return textureLoad(tables, vec2<u32>(x, row), 0).x;
 }
+// END TABLES
 
 fn byte(c: f32) -> u32 {
     return u32(round(c * 255.0));

@@ -140,17 +140,27 @@ fn gpu_fused_equals_the_multipass_twin_for_every_program_and_split() {
     }
 }
 
-/// The fused GPU run against the multipass GPU run itself, on every adapter.
+/// The fused GPU run against the multipass GPU run itself, on every adapter, with
+/// the tables in a storage buffer (where the adapter has one: lavapipe, not GL 3.3)
+/// and in a texture.
 #[test]
 fn gpu_fused_equals_the_gpu_multipass_run() {
     for ctx in common::gpus() {
         let mut multipass = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
-        let mut fused = FusedGpu::new(&ctx).unwrap();
-        for case in cases(64, 64, 77)
-            .into_iter()
-            .filter(|c| c.name.contains("b_f=4 "))
-        {
-            assert_same(&mut multipass, &mut fused, &case, &common::name(&ctx));
+        let has_storage = ctx.device().limits().max_storage_buffers_per_shader_stage > 0;
+        if ctx.backend().to_lowercase().contains("vulkan") {
+            assert!(has_storage, "{}", common::name(&ctx));
+        }
+        for storage in [true, false] {
+            let mut fused = FusedGpu::new(&ctx).unwrap().storage_tables(storage);
+            for case in cases(64, 64, 77)
+                .into_iter()
+                .filter(|c| c.name.contains("b_f=4 "))
+            {
+                let on = format!("{} (storage tables {storage})", common::name(&ctx));
+                assert_same(&mut multipass, &mut fused, &case, &on);
+                assert_eq!(fused.uses_storage(), storage && has_storage, "{on}");
+            }
         }
     }
 }

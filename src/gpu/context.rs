@@ -150,9 +150,21 @@ impl Context {
     fn on(adapter: wgpu::Adapter) -> Result<Self> {
         let info = adapter.get_info();
         let supported = adapter.limits();
-        let limits = wgpu::Limits::downlevel_webgl2_defaults()
+        let mut limits = wgpu::Limits::downlevel_webgl2_defaults()
             .using_resolution(supported.clone())
-            .using_alignment(supported);
+            .using_alignment(supported.clone());
+        // Read-only storage buffers where the adapter has them (the fused shaders'
+        // tables). OpenGL has them only with its compute shaders (GLSL 4.30); an
+        // adapter without those gets none, whatever limit it reports.
+        let compute = adapter
+            .get_downlevel_capabilities()
+            .flags
+            .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS);
+        if compute {
+            limits.max_storage_buffers_per_shader_stage =
+                supported.max_storage_buffers_per_shader_stage.min(4);
+            limits.max_storage_buffer_binding_size = supported.max_storage_buffer_binding_size;
+        }
         let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mpnoise device"),
             required_limits: limits,

@@ -3,8 +3,9 @@
 //!
 //! The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)) and the plan
 //! written as straight-line WGSL from the template `shaders/fused.wgsl`: one `let`
-//! per instruction, all in `u32` arithmetic on bytes, the tables in one `R8Uint`
-//! texture filled per run. One draw computes every output (a colour target each,
+//! per instruction, all in `u32` arithmetic on bytes, the tables in one storage
+//! buffer (where the adapter has storage buffers) or one `R8Uint` texture, filled
+//! per run. One draw computes every output (a colour target each,
 //! written as exactly `n / 255`); nothing else is stored. The generated source is
 //! validated by naga before a pipeline is made ([`Error::FusedShader`] quotes the
 //! offending line).
@@ -24,7 +25,7 @@ use std::fmt::Write;
 
 /// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
 /// after `common.wgsl`, for a program of `inputs` inputs.
-pub fn fused_source(plan: &Plan, inputs: usize) -> String {
+pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
     let (uniform_row, table2_row) = rows(plan);
     let mut decl = String::new();
     for k in 1..inputs {
@@ -147,8 +148,29 @@ pub fn fused_source(plan: &Plan, inputs: usize) -> String {
             "fn comb{c}(t0: vec4<i32>, t1: vec4<i32>) -> vec4<i32> {{\n    var r3 = t0;\n    var r4 = t1;\n{stages}    return vec4<i32>(rgb.xyz, alpha);\n}}"
         );
     }
-    let source = shaders::replace_region(shaders::FUSED, "DECLARATIONS", &decl);
+    let mut source = shaders::replace_region(shaders::FUSED, "DECLARATIONS", &decl);
+    if storage {
+        source = shaders::replace_region(&source, "TABLES", STORAGE_TABLES);
+    }
     shaders::module_source(&shaders::replace_region(&source, "BODY", &body))
+}
+
+/// The tables as a storage buffer: the texture's bytes, row by row, four a word.
+const STORAGE_TABLES: &str = "@group(0) @binding(1) var<storage, read> tables: array<u32>;
+
+fn lut(row: u32, x: u32) -> u32 {
+    let i = row * 256u + x;
+    return (tables[i >> 2u] >> ((i & 3u) * 8u)) & 255u;
+}
+";
+
+/// Where the tables live.
+#[derive(Debug)]
+enum Tables {
+    /// An `R8Uint` texture, a table a row.
+    Texture(wgpu::Texture),
+    /// A storage buffer of the same bytes.
+    Buffer(wgpu::Buffer),
 }
 
 /// The rows of the tables texture where the uniforms and the two-byte tables start.
@@ -208,7 +230,8 @@ struct Compiled {
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
     inputs: Vec<wgpu::Texture>,
-    tables: wgpu::Texture,
+    tables: Tables,
+    table_rows: u32,
     outputs: Vec<(Option<TexId>, wgpu::Texture)>,
     /// A view of each output, made once.
     output_views: Vec<wgpu::TextureView>,
@@ -222,6 +245,7 @@ struct Compiled {
 pub struct FusedGpu {
     ctx: Context,
     rules: Rules,
+    storage: bool,
     compiled: Option<Compiled>,
     ran: bool,
 }
@@ -250,9 +274,26 @@ impl FusedGpu {
         Self {
             ctx: ctx.clone(),
             rules,
+            storage: true,
             compiled: None,
             ran: false,
         }
+    }
+
+    /// The same machine reading its tables from a texture even where the adapter has
+    /// storage buffers (`false`), or from a storage buffer where it has them (`true`,
+    /// the default: faster). The bytes are the same.
+    pub fn storage_tables(mut self, on: bool) -> Self {
+        self.storage = on;
+        self.compiled = None;
+        self
+    }
+
+    /// Whether the last run read its tables from a storage buffer.
+    pub fn uses_storage(&self) -> bool {
+        self.compiled
+            .as_ref()
+            .is_some_and(|c| matches!(c.tables, Tables::Buffer(_)))
     }
 
     /// The rules it computes.
@@ -301,7 +342,11 @@ impl FusedGpu {
         }
         let (_, table2_row) = rows(&plan);
         let table_rows = (table2_row + 256 * plan.table2_count() as u32).max(1);
-        if table_rows > limits.max_texture_dimension_2d {
+        let storage = self.storage && limits.max_storage_buffers_per_shader_stage > 0;
+        if storage
+            && u64::from(table_rows) * 256 > u64::from(limits.max_storage_buffer_binding_size)
+            || !storage && table_rows > limits.max_texture_dimension_2d
+        {
             return Err(Error::FusedTooLarge {
                 what: format!(
                     "{table_rows} table rows (the adapter allows {})",
@@ -309,7 +354,7 @@ impl FusedGpu {
                 ),
             });
         }
-        let source = fused_source(&plan, inputs);
+        let source = fused_source(&plan, inputs, storage);
         validate_wgsl(&source)?;
         let (w, h) = (program.width(), program.height());
         ctx.scoped("fused program setup", || {
@@ -327,7 +372,15 @@ impl FusedGpu {
                 .map(|binding| wgpu::BindGroupLayoutEntry {
                     binding,
                     visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: if binding == 1 { uint } else { float },
+                    ty: match binding {
+                        1 if storage => wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: true },
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        1 => uint,
+                        _ => float,
+                    },
                     count: None,
                 })
                 .collect();
@@ -372,16 +425,25 @@ impl FusedGpu {
                     ctx.create_texture(&format!("mpnoise fused input {name}"), tw, th)
                 })
                 .collect::<Result<Vec<_>>>()?;
-            let tables = device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("mpnoise fused tables"),
-                size: extent(256, table_rows),
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::R8Uint,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            });
+            let tables = if storage {
+                Tables::Buffer(device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("mpnoise fused tables"),
+                    size: u64::from(table_rows) * 256,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }))
+            } else {
+                Tables::Texture(device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("mpnoise fused tables"),
+                    size: extent(256, table_rows),
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::R8Uint,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                    view_formats: &[],
+                }))
+            };
             let outputs = targets
                 .iter()
                 .map(|&t| {
@@ -396,15 +458,19 @@ impl FusedGpu {
                 .iter()
                 .map(|t| t.create_view(&Default::default()))
                 .collect();
-            let table_view = tables.create_view(&Default::default());
+            let table_view = match &tables {
+                Tables::Texture(t) => Some(t.create_view(&Default::default())),
+                Tables::Buffer(_) => None,
+            };
             let bind_entries: Vec<wgpu::BindGroupEntry> = (0..views.len() + 1)
                 .map(|binding| wgpu::BindGroupEntry {
                     binding: binding as u32,
-                    resource: wgpu::BindingResource::TextureView(match binding {
-                        0 => &views[0],
-                        1 => &table_view,
-                        b => &views[b - 1],
-                    }),
+                    resource: match (binding, &tables, &table_view) {
+                        (0, ..) => wgpu::BindingResource::TextureView(&views[0]),
+                        (1, Tables::Buffer(b), _) => b.as_entire_binding(),
+                        (1, _, Some(v)) => wgpu::BindingResource::TextureView(v),
+                        (b, ..) => wgpu::BindingResource::TextureView(&views[b - 1]),
+                    },
                 })
                 .collect();
             let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -420,6 +486,7 @@ impl FusedGpu {
                 bind_group,
                 inputs: input_textures,
                 tables,
+                table_rows,
                 output_views: outputs
                     .iter()
                     .map(|(_, t)| t.create_view(&Default::default()))
@@ -432,7 +499,7 @@ impl FusedGpu {
 
     fn upload_tables(&self, c: &Compiled, data: &Data) -> Result<()> {
         let (uniform_row, table2_row) = rows(&c.plan);
-        let rows_total = c.tables.height() as usize;
+        let rows_total = c.table_rows as usize;
         let mut bytes = vec![0u8; 256 * rows_total];
         for (k, t) in data.lookups.iter().enumerate() {
             bytes[256 * k..256 * (k + 1)].copy_from_slice(t);
@@ -443,9 +510,9 @@ impl FusedGpu {
             let at = 256 * (table2_row as usize + 256 * t);
             bytes[at..at + 65536].copy_from_slice(c.plan.table2(t as u32));
         }
-        self.ctx.scoped("fused tables upload", || {
-            self.ctx.queue().write_texture(
-                c.tables.as_image_copy(),
+        self.ctx.scoped("fused tables upload", || match &c.tables {
+            Tables::Texture(t) => self.ctx.queue().write_texture(
+                t.as_image_copy(),
                 &bytes,
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
@@ -453,7 +520,8 @@ impl FusedGpu {
                     rows_per_image: Some(rows_total as u32),
                 },
                 extent(256, rows_total as u32),
-            );
+            ),
+            Tables::Buffer(b) => self.ctx.queue().write_buffer(b, 0, &bytes),
         })
     }
 }
