@@ -343,8 +343,7 @@ impl FusedGpu {
         let (_, table2_row) = rows(&plan);
         let table_rows = (table2_row + 256 * plan.table2_count() as u32).max(1);
         let storage = self.storage && limits.max_storage_buffers_per_shader_stage > 0;
-        if storage
-            && u64::from(table_rows) * 256 > u64::from(limits.max_storage_buffer_binding_size)
+        if storage && u64::from(table_rows) * 256 > limits.max_storage_buffer_binding_size
             || !storage && table_rows > limits.max_texture_dimension_2d
         {
             return Err(Error::FusedTooLarge {
