@@ -125,6 +125,24 @@ fn peer(size: u32, threads: usize, f: &(impl Fn(f32, f32, f32) -> f32 + Sync)) -
     f64::from(size) * f64::from(size) / secs / 1e6
 }
 
+/// The pass program of the `size` x `size` slice at r = 0, b_f = 4.
+fn slice_of(
+    method: Method,
+    size: u32,
+    options: &ProgramOptions,
+) -> Result<slice::SliceProgram, String> {
+    let spec = SliceSpec {
+        method,
+        width: size,
+        height: size,
+        r: 0.0,
+        format: FixedPoint::default(),
+    };
+    slice::slice_program(&spec, options)
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| "not a program".to_owned())
+}
+
 fn run(a: &Args) -> Result<(), String> {
     let e = |e: mpnoise::Error| e.to_string();
     let ctx = Context::new_headless().map_err(e)?;
@@ -160,16 +178,7 @@ fn run(a: &Args) -> Result<(), String> {
     };
     for &size in sizes {
         for (name, method, options) in &progs {
-            let spec = SliceSpec {
-                method: *method,
-                width: size,
-                height: size,
-                r: 0.0,
-                format: FixedPoint::default(),
-            };
-            let sp = slice::slice_program(&spec, options)
-                .map_err(e)?
-                .ok_or("not a program")?;
+            let sp = slice_of(*method, size, options)?;
             let mut machines: Vec<(String, Box<dyn Machine>)> = vec![
                 (
                     format!("soft multipass ({threads} threads)"),
@@ -213,6 +222,44 @@ fn run(a: &Args) -> Result<(), String> {
                     size,
                     msamples: f64::from(size * size) / secs / 1e6,
                     passes: multipass.then(|| sp.program.passes()),
+                    rms: Some(err.rms),
+                    max: Some(err.max),
+                });
+            }
+        }
+        // Fused32: the SGI and general programs' algorithm in f32, no quantization
+        // (once per method: the SGI program's variants share one algorithm).
+        let mut seen = Vec::new();
+        for (name, method, options) in progs.iter() {
+            if *method == Method::Combiner || seen.contains(method) {
+                continue;
+            }
+            seen.push(*method);
+            let sp = slice_of(*method, size, options)?;
+            let algorithm = mpnoise::float::Float32::of_sgi(&options.sgi);
+            let mut gpu = mpnoise::float::Float32Gpu::new(&ctx).map_err(e)?;
+            for (backend, t) in [
+                ("fused32 cpu (1 thread)".to_owned(), Some(1)),
+                (format!("fused32 cpu ({threads} threads)"), Some(threads)),
+                ("fused32 gpu".to_owned(), None),
+            ] {
+                let mut values = Vec::new();
+                let secs = best(if size >= 1024 { 2 } else { 3 }, || {
+                    values = match t {
+                        Some(t) => algorithm.run(&sp.input_refs(), t),
+                        None => gpu.run(&algorithm, &sp.input_refs()),
+                    }
+                    .map_err(e)?;
+                    Ok(())
+                })?;
+                let err = mpnoise::accuracy::LsbError::measure_values(&values, &sp.expected)
+                    .map_err(e)?;
+                emit(Row {
+                    program: name.to_string(),
+                    backend,
+                    size,
+                    msamples: f64::from(size * size) / secs / 1e6,
+                    passes: None,
                     rms: Some(err.rms),
                     max: Some(err.max),
                 });
@@ -319,7 +366,7 @@ fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), String> {
         .iter()
         .filter_map(|r| r.rms)
         .fold(f64::INFINITY, f64::min)
-        .max(1e-3);
+        .max(1e-7);
     let hi_e = ours
         .iter()
         .filter_map(|r| r.rms)
@@ -328,7 +375,7 @@ fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), String> {
     let (ls0, ls1) = ((lo_s / 2.0).log10(), (hi_s * 2.0).log10());
     let (le0, le1) = ((lo_e / 2.0).log10(), (hi_e * 2.0).log10());
     let at = |e: f64, s: f64| {
-        let x = 40.0 + (e.max(1e-3).log10() - le0) / (le1 - le0) * f64::from(w - 80);
+        let x = 40.0 + (e.max(1e-7).log10() - le0) / (le1 - le0) * f64::from(w - 80);
         let y = f64::from(h - 40) - (s.log10() - ls0) / (ls1 - ls0) * f64::from(h - 80);
         (x as i32, y as i32)
     };

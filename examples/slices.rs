@@ -18,6 +18,7 @@ use clap::{Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
+use mpnoise::float::{Float32, Float32Gpu};
 use mpnoise::gpu::Context;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::combiner::CombinerOptions;
@@ -124,8 +125,9 @@ struct Args {
     /// How many slices, stepping r by 2^-b_f.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     volume: u32,
-    /// Run the pass program fused into one per-texel function (8: every op's 8-bit
-    /// result kept, the multipass bytes) on the chosen backend; absent: multipass.
+    /// Run the pass program fused into one per-texel function on the chosen backend:
+    /// 8 keeps every op's 8-bit result (the multipass bytes), 32 computes the SGI and
+    /// general programs' algorithm in f32 with no quantization; absent: multipass.
     #[arg(long, value_parser = parse_fused)]
     fused: Option<u32>,
 }
@@ -133,7 +135,10 @@ struct Args {
 fn parse_fused(s: &str) -> Result<u32, String> {
     match s {
         "8" => Ok(8),
-        _ => Err(format!("{s:?} is not 8 (the 8-bit fused backend)")),
+        "32" => Ok(32),
+        _ => Err(format!(
+            "{s:?} is not 8 (every op's 8-bit result) or 32 (f32, no quantization)"
+        )),
     }
 }
 
@@ -161,6 +166,9 @@ fn parse_rules(name: &str) -> Result<RulesArg, String> {
 /// Checks what clap cannot: every slice's r wraps into the 8-bit format exactly.
 fn check(a: &Args) -> Result<FixedPoint, String> {
     let format = FixedPoint::new(a.frac_bits).map_err(|e| e.to_string())?;
+    if a.fused == Some(32) && !matches!(a.method, MethodArg::Sgi | MethodArg::General) {
+        return Err("--fused 32 computes the sgi and general programs only".into());
+    }
     let last = a.r + f64::from(a.volume - 1) / f64::from(format.shift());
     for r in [a.r, last] {
         format.encode_wrapping(r).map_err(|e| format!("--r: {e}"))?;
@@ -285,10 +293,73 @@ fn throughput(
     Ok(f64::from(spec.width) * f64::from(spec.height) / best / 1e6)
 }
 
+/// Fused32 on the GPU (as `machine` picks one), or `None` for the CPU; with the
+/// backend's name and description.
+fn float_backend(a: &Args) -> Result<(Option<Float32Gpu>, &'static str, String), String> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cpu = (None, "soft", format!("fused32 cpu ({threads} threads)"));
+    if a.backend == Some(Backend::Soft) {
+        return Ok(cpu);
+    }
+    match context(&a.adapter).and_then(|ctx| Ok((Float32Gpu::new(&ctx)?, ctx))) {
+        Ok((g, ctx)) => Ok((Some(g), "gpu", ctx.adapter_name().to_owned())),
+        Err(e) if a.backend == Some(Backend::Gpu) || a.adapter.is_some() => Err(e.to_string()),
+        Err(e) => {
+            eprintln!("notice: {e}; running on the CPU instead");
+            Ok(cpu)
+        }
+    }
+}
+
+fn float_on(gpu: &mut Option<Float32Gpu>) -> slice::FloatBackend<'_> {
+    match gpu {
+        Some(g) => slice::FloatBackend::Gpu(g),
+        None => {
+            slice::FloatBackend::Cpu(std::thread::available_parallelism().map_or(1, |n| n.get()))
+        }
+    }
+}
+
+/// As [`throughput`], for Fused32: the f32 evaluation and its readback alone.
+fn throughput_float(
+    gpu: &mut Option<Float32Gpu>,
+    spec: &SliceSpec,
+    programs: &slice::ProgramOptions,
+) -> Result<f64, String> {
+    let e = |e: mpnoise::Error| e.to_string();
+    let sp = slice::slice_program(spec, programs)
+        .map_err(e)?
+        .ok_or("not a pass program")?;
+    let algorithm = Float32::of_sgi(&SgiOptions {
+        format: spec.format,
+        ..programs.sgi.clone()
+    });
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut best = f64::INFINITY;
+    for k in 0..4 {
+        let start = Instant::now();
+        match gpu {
+            Some(g) => g.run(&algorithm, &sp.input_refs()).map_err(e)?,
+            None => algorithm.run(&sp.input_refs(), threads).map_err(e)?,
+        };
+        if k > 0 {
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+    }
+    Ok(f64::from(spec.width) * f64::from(spec.height) / best / 1e6)
+}
+
 fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     prepare_dir(&a.out)?;
     let method = a.method.method();
-    let (mut m, backend, adapter, rules) = if method.is_program() {
+    let float = a.fused == Some(32);
+    let mut float_gpu = None;
+    let (mut m, backend, adapter, rules) = if float {
+        let (g, backend, adapter) = float_backend(&a)?;
+        float_gpu = g;
+        let m: Box<dyn Machine> = Box::new(SoftMachine::new());
+        (m, backend, adapter, None)
+    } else if method.is_program() {
         machine(&a)?
     } else {
         let m: Box<dyn Machine> = Box::new(SoftMachine::new());
@@ -320,12 +391,21 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             r: a.r + f64::from(k) * step,
             format,
         };
-        let (s, stats) = slice::render_with(&spec, m.as_mut(), &programs(&sgi, a.stages))
-            .map_err(|e| e.to_string())?;
-        if let Some(stats) = stats {
-            error.merge(&stats.error);
-            (passes, copies) = (stats.passes, stats.copies);
-        }
+        let s = if float {
+            let (s, e) =
+                slice::render_float(&spec, &programs(&sgi, a.stages), float_on(&mut float_gpu))
+                    .map_err(|e| e.to_string())?;
+            error.merge(&e);
+            s
+        } else {
+            let (s, stats) = slice::render_with(&spec, m.as_mut(), &programs(&sgi, a.stages))
+                .map_err(|e| e.to_string())?;
+            if let Some(stats) = stats {
+                error.merge(&stats.error);
+                (passes, copies) = (stats.passes, stats.copies);
+            }
+            s
+        };
         let stem = if a.volume == 1 {
             method.name().to_string()
         } else {
@@ -354,7 +434,12 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             r: a.r,
             format,
         };
-        Some(throughput(m.as_mut(), &spec, &programs(&sgi, a.stages))?)
+        let programs = programs(&sgi, a.stages);
+        Some(if float {
+            throughput_float(&mut float_gpu, &spec, &programs)?
+        } else {
+            throughput(m.as_mut(), &spec, &programs)?
+        })
     } else {
         None
     };
@@ -378,8 +463,9 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "stages": a.stages,
         "fused": a.fused,
         "msamples_per_s": msamples,
-        "passes": passes,
-        "copies": copies,
+        // Fused32 runs no pass program.
+        "passes": if float { json!(null) } else { json!(passes) },
+        "copies": if float { json!(null) } else { json!(copies) },
         "rms_lsb": rms,
         "max_lsb": max,
         "files": files,

@@ -22,17 +22,29 @@ impl LsbError {
     /// Compares `bytes` with `expected`, pairwise; [`Error::LengthMismatch`] unless
     /// they have one length.
     pub fn measure(bytes: &[u8], expected: &[f64]) -> Result<Self> {
-        if bytes.len() != expected.len() {
+        Self::measure_lsb(bytes.iter().map(|&b| f64::from(b)), bytes.len(), expected)
+    }
+
+    /// Compares values in [0, 1] (unquantized results) with `expected`, in LSB of 8
+    /// bits; [`Error::LengthMismatch`] unless they have one length.
+    pub fn measure_values(values: &[f32], expected: &[f64]) -> Result<Self> {
+        let lsb = values.iter().map(|&v| 255.0 * f64::from(v));
+        Self::measure_lsb(lsb, values.len(), expected)
+    }
+
+    /// Results already in LSB (`n` of them) against `expected` in [0, 1].
+    fn measure_lsb(got: impl Iterator<Item = f64>, n: usize, expected: &[f64]) -> Result<Self> {
+        if n != expected.len() {
             return Err(Error::LengthMismatch {
                 what: "LsbError::measure",
-                a: bytes.len(),
+                a: n,
                 b: expected.len(),
             });
         }
         let mut out = LsbError::default();
         let (mut sum, mut sum2) = (0.0, 0.0);
-        for (&b, &e) in bytes.iter().zip(expected) {
-            let d = f64::from(b) - 255.0 * e;
+        for (b, &e) in got.zip(expected) {
+            let d = b - 255.0 * e;
             sum += d;
             sum2 += d * d;
             out.max = out.max.max(d.abs());

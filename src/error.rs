@@ -179,6 +179,12 @@ pub enum Error {
         /// What exceeds which limit.
         what: String,
     },
+    /// Fused32 asked of a method it does not cover.
+    #[error("Fused32 computes the SGI and general programs' algorithm; {method} has none: use --fused 8 or a multipass run")]
+    NoFloat32 {
+        /// The method's name.
+        method: &'static str,
+    },
     /// A named point of a program that it does not have.
     #[error("the program has no mark {name:?}; use one of: {known}")]
     UnknownMark {

@@ -47,6 +47,18 @@ pub enum WeightScale {
     Exact,
 }
 
+impl WeightScale {
+    /// The weight of the high corner in [0, 1] for fraction code `frac` of `format`
+    /// (0 where there is no fraction).
+    pub fn weight(self, format: crate::FixedPoint, frac: u8) -> f64 {
+        match (format.frac_bits(), self) {
+            (0, _) => 0.0,
+            (_, WeightScale::Fracshift) => f64::from(frac) / f64::from(format.frac_mask()),
+            (_, WeightScale::Exact) => f64::from(frac) / f64::from(format.shift()),
+        }
+    }
+}
+
 /// The four 256-entry lattice tables of the SGI program, as 8-bit codes.
 ///
 /// Every entry is an exact framebuffer value (`code / 255`), so the table sums and the

@@ -5,6 +5,7 @@ pub mod accuracy;
 pub mod error;
 pub mod fb;
 pub mod fixed;
+pub mod float;
 pub mod gpu;
 #[cfg(feature = "io")]
 pub mod io;

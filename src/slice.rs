@@ -309,6 +309,52 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
     }))
 }
 
+/// Where [`render_float`] runs Fused32.
+#[derive(Debug)]
+pub enum FloatBackend<'a> {
+    /// The CPU, on this many threads.
+    Cpu(usize),
+    /// A GPU.
+    Gpu(&'a mut crate::float::Float32Gpu),
+}
+
+/// A slice of the SGI or general program by Fused32 ([`crate::float`]): the
+/// algorithm in f32 with no 8-bit quantization, and its error against the f64 model
+/// (same tables, weights and interpolation). [`Error::NoFloat32`] for the combiner
+/// program and the references.
+pub fn render_float(
+    spec: &SliceSpec,
+    programs: &ProgramOptions,
+    backend: FloatBackend<'_>,
+) -> Result<(Slice, LsbError)> {
+    if !matches!(spec.method, Method::Sgi | Method::General) {
+        return Err(Error::NoFloat32 {
+            method: spec.method.name(),
+        });
+    }
+    let sp = slice_program(spec, programs)?.ok_or(Error::NotRun)?;
+    let algorithm = crate::float::Float32::of_sgi(&SgiOptions {
+        format: spec.format,
+        ..programs.sgi.clone()
+    });
+    let values = match backend {
+        FloatBackend::Cpu(threads) => algorithm.run(&sp.input_refs(), threads)?,
+        FloatBackend::Gpu(gpu) => gpu.run(&algorithm, &sp.input_refs())?,
+    };
+    let error = LsbError::measure_values(&values, &sp.expected)?;
+    let map = spec.method.unit_map();
+    let grey = values.iter().map(|&v| to_grey(f64::from(v), map)).collect();
+    Ok((
+        Slice {
+            width: spec.width,
+            height: spec.height,
+            values,
+            grey,
+        },
+        error,
+    ))
+}
+
 /// A reference method's value at a solid point; `None` for a pass program.
 type Eval = Box<dyn Fn(DVec3) -> f64>;
 

@@ -149,6 +149,18 @@ fn combiner_params_match_the_wgsl() {
 }
 
 #[test]
+fn float32_params_match_the_wgsl() {
+    use mpnoise::float::Float32Params;
+    use mpnoise::gpu::shaders;
+    check_struct(
+        &shaders::module_source(shaders::FLOAT32),
+        "Float32Params",
+        &Float32Params::fields(),
+        std::mem::size_of::<Float32Params>(),
+    );
+}
+
+#[test]
 fn generated_combiner_shaders_validate() {
     use mpnoise::programs::combiner::{self, CombinerOptions};
     let p = combiner::program(8, 8, &CombinerOptions::default()).unwrap();

@@ -286,6 +286,14 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--stages".into(), "3".into(), "--out".into(), d.clone()],
         vec!["--fused".into(), "16".into(), "--out".into(), d.clone()],
         vec![
+            "--fused".into(),
+            "32".into(),
+            "--method".into(),
+            "combiner".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec![
             "--interp".into(),
             "quadratic".into(),
             "--out".into(),
@@ -450,5 +458,42 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
             p == &pngs[0],
             "a fused or GPU slice differs from the soft multipass one"
         );
+    }
+}
+
+#[test]
+fn fused32_slices_are_within_1e_5_of_the_model() {
+    let backends: &[&str] = if gpu_required() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    };
+    for backend in backends {
+        for method in ["sgi", "general"] {
+            let dir = fresh_dir(&format!("fused32-{backend}-{method}"));
+            let (code, stdout, stderr) = run(&[
+                "--backend",
+                backend,
+                "--fused",
+                "32",
+                "--method",
+                method,
+                "--size",
+                "64",
+                "--interp",
+                "cubic",
+                "--out",
+                dir.to_str().unwrap(),
+            ]);
+            assert_eq!(code, 0, "{stderr}");
+            assert_eq!(field(&stdout, "fused"), 32.0, "{stdout}");
+            assert!(stdout.contains("\"passes\":null"), "{stdout}");
+            // 1e-5 of full scale is 0.00255 LSB.
+            assert!(field(&stdout, "max_lsb") <= 255.0 * 1e-5, "{stdout}");
+            assert!(field(&stdout, "msamples_per_s") > 0.0, "{stdout}");
+            let (_, _, values) = read_exr(&dir.join(format!("{method}.exr")));
+            assert!(values.iter().all(|v| (0.0..=1.0).contains(v)));
+            std::fs::remove_dir_all(dir).unwrap();
+        }
     }
 }

@@ -27,12 +27,17 @@ pub const COMBINER: &str = include_str!("../../shaders/combiner.wgsl");
 /// [`FusedGpu`](crate::gpu::FusedGpu)).
 pub const FUSED: &str = include_str!("../../shaders/fused.wgsl");
 
+/// `shaders/float32.wgsl`: Fused32, the algorithm in f32 (see
+/// [`Float32Gpu`](crate::float::Float32Gpu)).
+pub const FLOAT32: &str = include_str!("../../shaders/float32.wgsl");
+
 /// Every op shader as `(file name, fragment source)`, for validation and caching.
 pub const OPS: &[(&str, &str)] = &[
     ("transfer.wgsl", TRANSFER),
     ("lookup.wgsl", LOOKUP),
     ("combiner.wgsl", COMBINER),
     ("fused.wgsl", FUSED),
+    ("float32.wgsl", FLOAT32),
     ("probe.wgsl", PROBE),
 ];
 

@@ -100,11 +100,7 @@ impl PaperModel {
         let f = self.format;
         let int = f.int_part(code);
         let frac = f.frac_part(code);
-        let weight = match (f.frac_bits(), self.scale) {
-            (0, _) => 0.0,
-            (_, WeightScale::Fracshift) => f64::from(frac) / f64::from(f.frac_mask()),
-            (_, WeightScale::Exact) => f64::from(frac) / f64::from(f.shift()),
-        };
+        let weight = self.scale.weight(f, frac);
         Decomposition {
             int,
             succ: int.saturating_add(1),
