@@ -41,6 +41,7 @@ fn one_per_op(ctx: &Context) -> GpuMachine {
         ctx,
         GpuOptions {
             grouping: PassGrouping::OnePerOp,
+            ..GpuOptions::default()
         },
     )
     .unwrap()

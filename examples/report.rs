@@ -15,7 +15,8 @@
 //! measures 64 and 256 only and fewer programs.
 
 use clap::Parser;
-use mpnoise::gpu::{Context, FusedGpu, GpuMachine};
+use mpnoise::accuracy::LsbError;
+use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
@@ -44,8 +45,29 @@ struct Row {
     size: u32,
     msamples: f64,
     passes: Option<usize>,
+    /// Texture copies per frame (multipass runs).
+    copies: Option<usize>,
     rms: Option<f64>,
     max: Option<f64>,
+}
+
+/// The best time of a run and readback of `sp` on `m` (best of 3, 2 at 1024 and
+/// above, after a warm-up run), and the result's error against the model.
+fn measure(
+    m: &mut dyn Machine,
+    sp: &slice::SliceProgram,
+    size: u32,
+) -> Result<(f64, LsbError), String> {
+    let e = |e: mpnoise::Error| e.to_string();
+    let secs = best(if size >= 1024 { 2 } else { 3 }, || {
+        m.run(&sp.program, &sp.input_refs()).map_err(e)?;
+        m.read(Target::Texture(sp.noise)).map(|_| ()).map_err(e)
+    })?;
+    let grey = m
+        .read(Target::Texture(sp.noise))
+        .and_then(|i| i.channel(0))
+        .map_err(e)?;
+    Ok((secs, LsbError::measure(&grey, &sp.expected).map_err(e)?))
 }
 
 /// The best of `repeats` timings of `f` after one warm-up call, in seconds.
@@ -169,7 +191,7 @@ fn run(a: &Args) -> Result<(), String> {
             "{}",
             json!({
                 "program": row.program, "backend": row.backend, "size": row.size,
-                "msamples_per_s": row.msamples, "passes": row.passes,
+                "msamples_per_s": row.msamples, "passes": row.passes, "copies": row.copies,
                 "rms_lsb": row.rms, "max_lsb": row.max,
                 "adapter": adapter, "rules": rules.to_string(),
             })
@@ -179,7 +201,7 @@ fn run(a: &Args) -> Result<(), String> {
     for &size in sizes {
         for (name, method, options) in &progs {
             let sp = slice_of(*method, size, options)?;
-            let mut machines: Vec<(String, Box<dyn Machine>)> = vec![
+            let machines: Vec<(String, Box<dyn Machine>)> = vec![
                 (
                     format!("soft multipass ({threads} threads)"),
                     Box::new(SoftMachine::with_rules(rules)),
@@ -197,34 +219,39 @@ fn run(a: &Args) -> Result<(), String> {
                     Box::new(FusedGpu::new(&ctx).map_err(e)?),
                 ),
             ];
-            // The multipass GPU run of the long programs at 1024 takes seconds a frame
-            // on a software adapter: measured at the smaller sizes only.
-            if size <= 256 || !name.starts_with("combiner") {
-                machines.push((
-                    "gpu multipass".into(),
-                    Box::new(GpuMachine::new(&ctx).map_err(e)?),
-                ));
-            }
+            let row = |backend: String, secs: f64, err: LsbError, copies: Option<usize>| Row {
+                program: name.to_string(),
+                passes: copies.map(|_| sp.program.passes()),
+                copies,
+                backend,
+                size,
+                msamples: f64::from(size * size) / secs / 1e6,
+                rms: Some(err.rms),
+                max: Some(err.max),
+            };
             for (backend, mut m) in machines {
-                let secs = best(if size >= 1024 { 2 } else { 3 }, || {
-                    m.run(&sp.program, &sp.input_refs()).map_err(e)?;
-                    m.read(Target::Texture(sp.noise)).map(|_| ()).map_err(e)
-                })?;
-                let grey = m
-                    .read(Target::Texture(sp.noise))
-                    .and_then(|i| i.channel(0))
-                    .map_err(e)?;
-                let err = mpnoise::accuracy::LsbError::measure(&grey, &sp.expected).map_err(e)?;
-                let multipass = backend.contains("multipass");
-                emit(Row {
-                    program: name.to_string(),
-                    backend,
-                    size,
-                    msamples: f64::from(size * size) / secs / 1e6,
-                    passes: multipass.then(|| sp.program.passes()),
-                    rms: Some(err.rms),
-                    max: Some(err.max),
-                });
+                let (secs, err) = measure(m.as_mut(), &sp, size)?;
+                let copies = backend.contains("multipass").then(|| sp.program.copies());
+                emit(row(backend, secs, err, copies));
+            }
+            // The multipass GPU run of the long programs at 1024 takes seconds a frame
+            // on a software adapter: measured at the smaller sizes only. With every
+            // save a copy, and rendering to texture (the copies it still makes).
+            if size <= 256 || !name.starts_with("combiner") {
+                for render_to_texture in [false, true] {
+                    let options = GpuOptions {
+                        render_to_texture,
+                        ..GpuOptions::default()
+                    };
+                    let mut m = GpuMachine::with_options(&ctx, options).map_err(e)?;
+                    let (secs, err) = measure(&mut m, &sp, size)?;
+                    let backend = if render_to_texture {
+                        "gpu multipass, render to texture"
+                    } else {
+                        "gpu multipass"
+                    };
+                    emit(row(backend.into(), secs, err, Some(m.texture_copies())));
+                }
             }
         }
         // Fused32: the SGI and general programs' algorithm in f32, no quantization
@@ -252,14 +279,14 @@ fn run(a: &Args) -> Result<(), String> {
                     .map_err(e)?;
                     Ok(())
                 })?;
-                let err = mpnoise::accuracy::LsbError::measure_values(&values, &sp.expected)
-                    .map_err(e)?;
+                let err = LsbError::measure_values(&values, &sp.expected).map_err(e)?;
                 emit(Row {
                     program: name.to_string(),
                     backend,
                     size,
                     msamples: f64::from(size * size) / secs / 1e6,
                     passes: None,
+                    copies: None,
                     rms: Some(err.rms),
                     max: Some(err.max),
                 });
@@ -286,6 +313,7 @@ fn run(a: &Args) -> Result<(), String> {
                     size,
                     msamples,
                     passes: None,
+                    copies: None,
                     rms: None,
                     max: None,
                 });
@@ -311,15 +339,15 @@ fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<
     let _ = writeln!(md, "![speed against error](speed-vs-error.png)\n");
     let _ = writeln!(
         md,
-        "| program | backend | size | M samples/s | frames/s | passes/s | RMS LSB | max LSB |"
+        "| program | backend | size | M samples/s | frames/s | passes/s | copies/frame | RMS LSB | max LSB |"
     );
-    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let fps = r.msamples * 1e6 / f64::from(r.size * r.size);
         let opt = |v: Option<f64>, p: usize| v.map_or("".to_owned(), |v| format!("{v:.p$}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.2} | {:.1} | {} | {} | {} |",
+            "| {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} |",
             r.program,
             r.backend,
             r.size,
@@ -327,6 +355,7 @@ fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<
             fps,
             r.passes
                 .map_or(String::new(), |p| format!("{:.0}", p as f64 * fps)),
+            r.copies.map_or(String::new(), |c| c.to_string()),
             opt(r.rms, 2),
             opt(r.max, 1),
         );

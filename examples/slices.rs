@@ -130,6 +130,18 @@ struct Args {
     /// general programs' algorithm in f32 with no quantization; absent: multipass.
     #[arg(long, value_parser = parse_fused)]
     fused: Option<u32>,
+    /// `on`: every save an explicit texture copy (as written); `off`: render to
+    /// texture (section 6.2), the same bytes with the copies left out (the multipass
+    /// GPU machine only).
+    #[arg(long, value_enum, default_value = "on")]
+    copies: Copies,
+}
+
+/// Whether saves copy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Copies {
+    On,
+    Off,
 }
 
 fn parse_fused(s: &str) -> Result<u32, String> {
@@ -168,6 +180,9 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
     let format = FixedPoint::new(a.frac_bits).map_err(|e| e.to_string())?;
     if a.fused == Some(32) && !matches!(a.method, MethodArg::Sgi | MethodArg::General) {
         return Err("--fused 32 computes the sgi and general programs only".into());
+    }
+    if a.copies == Copies::Off && (a.fused.is_some() || a.backend == Some(Backend::Soft)) {
+        return Err("--copies off renders to texture on the multipass GPU machine only; drop --fused and --backend soft".into());
     }
     let last = a.r + f64::from(a.volume - 1) / f64::from(format.shift());
     for r in [a.r, last] {
@@ -226,7 +241,13 @@ fn machine(a: &Args) -> Result<Chosen, String> {
     let gpu = context(&a.adapter).and_then(|ctx| {
         let m: Box<dyn Machine> = match a.fused {
             Some(_) => Box::new(mpnoise::gpu::FusedGpu::new(&ctx)?),
-            None => Box::new(mpnoise::gpu::GpuMachine::new(&ctx)?),
+            None => Box::new(mpnoise::gpu::GpuMachine::with_options(
+                &ctx,
+                mpnoise::gpu::GpuOptions {
+                    render_to_texture: a.copies == Copies::Off,
+                    ..Default::default()
+                },
+            )?),
         };
         Ok((ctx, m))
     });
@@ -239,7 +260,13 @@ fn machine(a: &Args) -> Result<Chosen, String> {
                 .map(|r| r.to_string());
             Ok((m, "gpu", ctx.adapter_name().to_owned(), rules))
         }
-        Err(e) if a.backend == Some(Backend::Gpu) || a.adapter.is_some() => Err(e.to_string()),
+        Err(e)
+            if a.backend == Some(Backend::Gpu)
+                || a.adapter.is_some()
+                || a.copies == Copies::Off =>
+        {
+            Err(e.to_string())
+        }
         Err(e) => {
             eprintln!("notice: {e}; running on the soft machine instead");
             Ok(soft(a.rules.0.unwrap_or_default(), a.fused.is_some()))
@@ -462,6 +489,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "interp": sgi.interp.name(),
         "stages": a.stages,
         "fused": a.fused,
+        "render_to_texture": a.copies == Copies::Off,
         "msamples_per_s": msamples,
         // Fused32 runs no pass program.
         "passes": if float { json!(null) } else { json!(passes) },

@@ -5,82 +5,11 @@ mod common;
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::FusedGpu;
-use mpnoise::lattice::Interp;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Image, Program};
-use mpnoise::programs::combiner::{self, CombinerOptions};
-use mpnoise::programs::general::{self, GeneralOptions};
 use mpnoise::programs::sgi::{self, SgiOptions};
-use mpnoise::FixedPoint;
 
-/// A program, its inputs for slice `r`, and a name for messages.
-pub struct Case {
-    pub name: String,
-    pub program: Program,
-    pub inputs: Vec<Image>,
-}
-
-/// Every program of the crate at a `w` x `h` slice: SGI as written, folded and
-/// shared, general, combiner with 2 and 8 stages; every split each takes; linear
-/// and cubic (cubic at two splits per program, to bound the run time).
-pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
-    let mut out = Vec::new();
-    for bf in 0..=8u32 {
-        let format = FixedPoint::new(bf).unwrap();
-        let interps: &[Interp] = if bf == 2 || bf == 4 {
-            &[Interp::Linear, Interp::Cubic]
-        } else {
-            &[Interp::Linear]
-        };
-        for &interp in interps {
-            let slice = sgi::slice_inputs(w, h, r).unwrap().to_vec();
-            for (label, fold, share) in [
-                ("as written", false, false),
-                ("folded", true, false),
-                ("folded+shared", true, true),
-            ] {
-                let o = SgiOptions {
-                    format,
-                    interp,
-                    fold_transfers: fold,
-                    share_lookups: share,
-                    ..SgiOptions::default()
-                };
-                out.push(Case {
-                    name: format!("sgi {label} b_f={bf} {interp:?} r={r}"),
-                    program: sgi::program(w, h, &o).unwrap().program,
-                    inputs: slice.clone(),
-                });
-            }
-            let o = GeneralOptions {
-                format,
-                interp,
-                ..GeneralOptions::default()
-            };
-            out.push(Case {
-                name: format!("general b_f={bf} {interp:?} r={r}"),
-                program: general::program(w, h, &o).unwrap().program,
-                inputs: vec![general::slice_input(w, h, r).unwrap()],
-            });
-            if (1..=7).contains(&bf) {
-                for stages in [2, 8] {
-                    let o = CombinerOptions {
-                        format,
-                        interp,
-                        stages,
-                        ..CombinerOptions::default()
-                    };
-                    out.push(Case {
-                        name: format!("combiner {stages} stages b_f={bf} {interp:?} r={r}"),
-                        program: combiner::program(w, h, &o).unwrap().program,
-                        inputs: slice.clone(),
-                    });
-                }
-            }
-        }
-    }
-    out
-}
+use common::{cases, Case};
 
 fn refs(inputs: &[Image]) -> Vec<&Image> {
     inputs.iter().collect()

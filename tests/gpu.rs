@@ -391,7 +391,14 @@ fn a_render_pass_per_draw_where_the_framebuffer_is_wider_within_one() {
             PassGrouping::Auto,
             PassGrouping::OnePerOp,
         ] {
-            let mut gpu = GpuMachine::with_options(&ctx, GpuOptions { grouping }).unwrap();
+            let mut gpu = GpuMachine::with_options(
+                &ctx,
+                GpuOptions {
+                    grouping,
+                    ..GpuOptions::default()
+                },
+            )
+            .unwrap();
             gpu.run(&p, &[&img]).unwrap();
             by_grouping.push(gpu.read(Target::Framebuffer).unwrap().rgba()[0]);
         }

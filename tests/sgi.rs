@@ -134,6 +134,7 @@ fn gpu_equals_soft(ctx: &mpnoise::gpu::Context) {
     let mut merged = GpuMachine::new(ctx).unwrap();
     let literal = GpuOptions {
         grouping: PassGrouping::OnePerOp,
+        ..GpuOptions::default()
     };
     let mut one_per_op = GpuMachine::with_options(ctx, literal).unwrap();
     let mut soft = common::twin(ctx);

@@ -285,6 +285,15 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--out".into(), unwritable.to_str().unwrap().into()],
         vec!["--stages".into(), "3".into(), "--out".into(), d.clone()],
         vec!["--fused".into(), "16".into(), "--out".into(), d.clone()],
+        vec!["--copies".into(), "maybe".into(), "--out".into(), d.clone()],
+        vec![
+            "--copies".into(),
+            "off".into(),
+            "--backend".into(),
+            "soft".into(),
+            "--out".into(),
+            d.clone(),
+        ],
         vec![
             "--fused".into(),
             "32".into(),
@@ -438,6 +447,9 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
             ];
             if fused {
                 args.extend(["--fused", "8"]);
+            } else if *backend == "gpu" {
+                // The multipass GPU run without copies: the same bytes.
+                args.extend(["--copies", "off"]);
             }
             let (code, stdout, stderr) = run(&args);
             assert_eq!(code, 0, "{stderr}");
@@ -447,6 +459,11 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
                 assert!(stdout.contains("\"fused\":null"), "{stdout}");
             }
             assert!(field(&stdout, "msamples_per_s") > 0.0, "{stdout}");
+            let rtt = !fused && *backend == "gpu";
+            assert!(
+                stdout.contains(&format!("\"render_to_texture\":{rtt}")),
+                "{stdout}"
+            );
             pngs.push(std::fs::read(dir.join("sgi.png")).unwrap());
             std::fs::remove_dir_all(dir).unwrap();
         }

@@ -5,7 +5,9 @@
 //!   `combiner.wgsl`, which reads a second texture) and per
 //!   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
 //!   mask), created lazily and cached;
-//! - every save is an explicit `copy_texture_to_texture`, never elided;
+//! - every save is an explicit `copy_texture_to_texture`, never elided, unless
+//!   [`GpuOptions::render_to_texture`] asks for section 6.2's render to texture
+//!   (a save then renames the framebuffer's texture; the bytes are the same);
 //! - `CopyPixels` draws the framebuffer into a second framebuffer texture, which
 //!   becomes the framebuffer (ping-pong), so it needs no hidden copy;
 //! - consecutive draws into one framebuffer share a wgpu render pass where the
@@ -79,20 +81,16 @@ struct DrawCmd {
 /// draws (or none: a clear), or a save.
 #[derive(Debug)]
 enum Step {
+    /// Into surface `fb`.
     Pass {
         fb: usize,
         clear: Option<wgpu::Color>,
         draws: Vec<DrawCmd>,
     },
-    Save {
-        fb: usize,
-        dst: usize,
-    },
-    /// The framebuffer copied into the other one, before a draw that reads the
-    /// framebuffer and blends onto it.
-    Copy {
-        from: usize,
-    },
+    /// A texture copy between surfaces: a save, or the framebuffer's bytes carried
+    /// to the surface that becomes the framebuffer (before a draw that blends onto
+    /// them).
+    Copy { from: usize, to: usize },
 }
 
 /// How the GPU machine groups a program's draws into wgpu render passes.
@@ -119,18 +117,29 @@ pub enum PassGrouping {
 pub struct GpuOptions {
     /// How draws are grouped into wgpu render passes.
     pub grouping: PassGrouping,
+    /// Render to texture (section 6.2's wish) instead of copying: a save makes the
+    /// framebuffer's texture the saved texture, and the next draw that overwrites
+    /// every byte renders into a free texture instead, so no bytes move; only where a
+    /// draw blends onto (or masks over) the bytes just saved are they copied. The same
+    /// bytes as the copy mode (tested); off by default (every save an explicit copy,
+    /// as written).
+    pub render_to_texture: bool,
 }
 
 /// The GPU objects of one program, made once.
 #[derive(Debug)]
 struct Compiled {
     program: Program,
-    framebuffers: [wgpu::Texture; 2],
-    fb_views: [wgpu::TextureView; 2],
-    textures: Vec<wgpu::Texture>,
+    /// The program's textures, in order, then two more: the surfaces that the
+    /// textures and the framebuffer live in.
+    surfaces: Vec<wgpu::Texture>,
+    views: Vec<wgpu::TextureView>,
     bind_groups: Vec<wgpu::BindGroup>,
     steps: Vec<Step>,
+    /// Where the framebuffer and each texture are at the end of a run (a run starts
+    /// with texture `i` in surface `i`).
     final_fb: usize,
+    final_textures: Vec<usize>,
     // Kept alive for the bind groups.
     _params: wgpu::Buffer,
 }
@@ -278,9 +287,23 @@ impl GpuMachine {
     pub fn texture(&self, target: Target) -> Option<&wgpu::Texture> {
         let c = self.compiled.as_ref().filter(|_| self.ran)?;
         match target {
-            Target::Framebuffer => Some(&c.framebuffers[c.final_fb]),
-            Target::Texture(t) => c.textures.get(usize::from(t.0)),
+            Target::Framebuffer => Some(&c.surfaces[c.final_fb]),
+            Target::Texture(t) => c
+                .final_textures
+                .get(usize::from(t.0))
+                .map(|&s| &c.surfaces[s]),
         }
+    }
+
+    /// How many texture copies the last program run records: one per save, or with
+    /// [`GpuOptions::render_to_texture`] only those a blend onto saved bytes needs.
+    pub fn texture_copies(&self) -> usize {
+        self.compiled.as_ref().map_or(0, |c| {
+            c.steps
+                .iter()
+                .filter(|s| matches!(s, Step::Copy { .. }))
+                .count()
+        })
     }
 
     /// How many render pipelines have been created so far.
@@ -336,29 +359,25 @@ impl GpuMachine {
         let ctx = self.ctx.clone();
         let device = ctx.device();
         let (w, h) = (program.width(), program.height());
-        let framebuffers = [
-            ctx.create_texture("mpnoise framebuffer 0", w, h)?,
-            ctx.create_texture("mpnoise framebuffer 1", w, h)?,
-        ];
-        let textures = program
+        let labels: Vec<String> = program
             .textures()
             .iter()
-            .map(|t| ctx.create_texture(&format!("mpnoise texture {}", t.name), w, h))
-            .collect::<Result<Vec<_>>>()?;
-        let view = |t: &wgpu::Texture, label: &str| {
-            t.create_view(&wgpu::TextureViewDescriptor {
-                label: Some(label),
-                ..Default::default()
-            })
-        };
-        let fb_views = [
-            view(&framebuffers[0], "mpnoise framebuffer 0 view"),
-            view(&framebuffers[1], "mpnoise framebuffer 1 view"),
-        ];
-        let tex_views: Vec<wgpu::TextureView> = textures
+            .map(|t| format!("mpnoise texture {}", t.name))
+            .chain((0..2).map(|k| format!("mpnoise framebuffer {k}")))
+            .collect();
+        let surfaces = labels
             .iter()
-            .zip(program.textures())
-            .map(|(t, info)| view(t, &format!("mpnoise texture {} view", info.name)))
+            .map(|l| ctx.create_texture(l, w, h))
+            .collect::<Result<Vec<_>>>()?;
+        let views: Vec<wgpu::TextureView> = surfaces
+            .iter()
+            .zip(&labels)
+            .map(|(t, l)| {
+                t.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some(&format!("{l} view")),
+                    ..Default::default()
+                })
+            })
             .collect();
 
         // Every draw's parameters in one uniform buffer, at aligned offsets: a lookup's
@@ -419,11 +438,24 @@ impl GpuMachine {
 
         let mut steps = Vec::with_capacity(lowered.steps.len());
         let mut bind_groups = Vec::new();
-        let mut fb = 0usize;
+        // Where each texture and the framebuffer are; with render to texture the
+        // framebuffer may share its surface with the texture saved last.
+        let mut phys: Vec<usize> = (0..program.textures().len()).collect();
+        let mut fb = phys.len();
+        let mut shared = false;
+        let rtt = self.options.render_to_texture;
+        let free = |phys: &[usize], fb: usize| {
+            (0..phys.len() + 2)
+                .find(|s| *s != fb && !phys.contains(s))
+                .unwrap_or(fb)
+        };
         let mut draw = 0usize;
         for step in &lowered.steps {
             let d = match *step {
                 LoweredStep::Clear(color) => {
+                    if shared {
+                        (fb, shared) = (free(&phys, fb), false);
+                    }
                     let c = |i: usize| f64::from(color[i]) / 255.0;
                     steps.push(Step::Pass {
                         fb,
@@ -437,26 +469,46 @@ impl GpuMachine {
                     });
                     continue;
                 }
+                LoweredStep::Save(dst) if rtt => {
+                    phys[usize::from(dst.0)] = fb;
+                    shared = true;
+                    continue;
+                }
                 LoweredStep::Save(dst) => {
-                    steps.push(Step::Save {
-                        fb,
-                        dst: usize::from(dst.0),
+                    steps.push(Step::Copy {
+                        from: fb,
+                        to: phys[usize::from(dst.0)],
                     });
                     continue;
                 }
                 LoweredStep::Draw(d) => d,
             };
+            let keeps_bytes = d.blend != Blend::Replace || d.mask != ColorMask::ALL;
             let src_view = match d.src {
-                Source::Texture(t) => &tex_views[usize::from(t.0)],
-                // Draw the framebuffer into the other one, which becomes the framebuffer
-                // (ping-pong). A blend or mask needs the old bytes under it as well.
+                Source::Texture(t) => {
+                    if shared {
+                        // The bytes under the framebuffer are a texture's now: draw
+                        // into another surface, with them copied there if the draw
+                        // keeps any.
+                        let to = free(&phys, fb);
+                        if keeps_bytes {
+                            steps.push(Step::Copy { from: fb, to });
+                        }
+                        (fb, shared) = (to, false);
+                    }
+                    &views[phys[usize::from(t.0)]]
+                }
+                // Draw the framebuffer into another surface, which becomes the
+                // framebuffer (ping-pong). A blend or mask needs the old bytes under it
+                // as well.
                 Source::Framebuffer => {
                     let old = fb;
-                    if d.blend != Blend::Replace || d.mask != ColorMask::ALL {
-                        steps.push(Step::Copy { from: old });
+                    let to = free(&phys, fb);
+                    if keeps_bytes {
+                        steps.push(Step::Copy { from: old, to });
                     }
-                    fb = 1 - fb;
-                    &fb_views[old]
+                    (fb, shared) = (to, false);
+                    &views[old]
                 }
             };
             let (kind, tex1) = match d.shade {
@@ -471,7 +523,7 @@ impl GpuMachine {
                 Kind::Combine => size_of::<CombinerParams>(),
             };
             // Without a texture 1 the shader ignores binding 2: texture 0 fills it.
-            let tex1_view = tex1.map(|t| t.map_or(src_view, |t| &tex_views[usize::from(t.0)]));
+            let tex1_view = tex1.map(|t| t.map_or(src_view, |t| &views[phys[usize::from(t.0)]]));
             let mut entries = vec![
                 wgpu::BindGroupEntry {
                     binding: 0,
@@ -531,12 +583,12 @@ impl GpuMachine {
         ctx.queue().write_buffer(&params_buffer, 0, &params);
         Ok(Compiled {
             program: program.clone(),
-            framebuffers,
-            fb_views,
-            textures,
+            surfaces,
+            views,
             bind_groups,
             steps,
             final_fb: fb,
+            final_textures: phys,
             _params: params_buffer,
         })
     }
@@ -552,22 +604,15 @@ impl GpuMachine {
             match step {
                 Step::Pass { fb, clear, draws } => {
                     let load = clear.map_or(wgpu::LoadOp::Load, wgpu::LoadOp::Clear);
-                    let mut pass = begin_pass(&mut encoder, "mpnoise pass", &c.fb_views[*fb], load);
+                    let mut pass = begin_pass(&mut encoder, "mpnoise pass", &c.views[*fb], load);
                     for d in draws {
                         pass.set_pipeline(&self.pipelines[&d.key]);
                         pass.set_bind_group(0, &c.bind_groups[d.bind_group], &[d.offset]);
                         pass.draw(0..3, 0..1);
                     }
                 }
-                Step::Save { fb, dst } => {
-                    copy(&mut encoder, &c.framebuffers[*fb], &c.textures[*dst]);
-                }
-                Step::Copy { from } => {
-                    copy(
-                        &mut encoder,
-                        &c.framebuffers[*from],
-                        &c.framebuffers[1 - from],
-                    );
+                Step::Copy { from, to } => {
+                    copy(&mut encoder, &c.surfaces[*from], &c.surfaces[*to]);
                 }
             }
         }
@@ -626,7 +671,7 @@ impl Machine for GpuMachine {
             }
             let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
             for (tex, image) in program.inputs().into_iter().zip(inputs) {
-                ctx.upload(&c.textures[usize::from(tex.0)], image.rgba())?;
+                ctx.upload(&c.surfaces[usize::from(tex.0)], image.rgba())?;
             }
             let commands = self.record(c);
             ctx.queue().submit([commands]);
@@ -649,7 +694,7 @@ impl Machine for GpuMachine {
                 Target::Texture(t) => usize::from(t.0),
                 Target::Framebuffer => 0,
             },
-            textures: self.compiled.as_ref().map_or(0, |c| c.textures.len()),
+            textures: self.compiled.as_ref().map_or(0, |c| c.final_textures.len()),
         })?;
         let rgba = self.ctx.read_texture(texture)?;
         Image::new(texture.width(), texture.height(), rgba)

@@ -172,6 +172,7 @@ impl Rules {
         };
         let merged = GpuOptions {
             grouping: PassGrouping::Merged,
+            ..GpuOptions::default()
         };
         let mut gpu = GpuMachine::with_options(ctx, merged)?;
         gpu.probing = true;
@@ -356,6 +357,7 @@ impl Rules {
             ctx,
             GpuOptions {
                 grouping: PassGrouping::OnePerOp,
+                ..GpuOptions::default()
             },
         )?;
         let in_each = chained(&mut apart)?;
