@@ -16,7 +16,7 @@
 
 use clap::Parser;
 use mpnoise::accuracy::LsbError;
-use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
+use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Precision};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
@@ -251,6 +251,33 @@ fn run(a: &Args) -> Result<(), String> {
                         "gpu multipass"
                     };
                     emit(row(backend.into(), secs, err, Some(m.texture_copies())));
+                }
+            }
+            // The precision sweep: the multipass GPU machine on float targets, judged by
+            // the error of the values it stores (at 256 and below).
+            if size <= 256 {
+                for precision in [Precision::Float16, Precision::Float32] {
+                    let options = GpuOptions {
+                        precision,
+                        ..GpuOptions::default()
+                    };
+                    let mut m = match GpuMachine::with_options(&ctx, options) {
+                        Ok(m) => m,
+                        Err(err) => {
+                            eprintln!("{}: {err}", precision.name());
+                            continue;
+                        }
+                    };
+                    let mut values = Vec::new();
+                    let secs = best(3, || {
+                        m.run(&sp.program, &sp.input_refs()).map_err(e)?;
+                        values = m.read_values(Target::Texture(sp.noise)).map_err(e)?;
+                        Ok(())
+                    })?;
+                    let red: Vec<f32> = values.iter().map(|t| t[0]).collect();
+                    let err = LsbError::measure_values(&red, &sp.expected).map_err(e)?;
+                    let backend = format!("gpu multipass {}", precision.name());
+                    emit(row(backend, secs, err, Some(m.texture_copies())));
                 }
             }
         }

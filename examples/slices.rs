@@ -19,7 +19,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::float::{Float32, Float32Gpu};
-use mpnoise::gpu::Context;
+use mpnoise::gpu::{Context, GpuMachine, GpuOptions, Precision};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
@@ -135,6 +135,28 @@ struct Args {
     /// GPU machine only).
     #[arg(long, value_enum, default_value = "on")]
     copies: Copies,
+    /// The multipass GPU machine's framebuffer format: rgba8 (the paper's), rgba16f or
+    /// rgba32f (the precision sweep, judged by the error against the model).
+    #[arg(long, value_enum, default_value = "rgba8")]
+    format: FormatArg,
+}
+
+/// `--format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FormatArg {
+    Rgba8,
+    Rgba16f,
+    Rgba32f,
+}
+
+impl FormatArg {
+    fn precision(self) -> Precision {
+        match self {
+            Self::Rgba8 => Precision::Unorm8,
+            Self::Rgba16f => Precision::Float16,
+            Self::Rgba32f => Precision::Float32,
+        }
+    }
 }
 
 /// Whether saves copy.
@@ -180,6 +202,13 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
     let format = FixedPoint::new(a.frac_bits).map_err(|e| e.to_string())?;
     if a.fused == Some(32) && !matches!(a.method, MethodArg::Sgi | MethodArg::General) {
         return Err("--fused 32 computes the sgi and general programs only".into());
+    }
+    if a.format != FormatArg::Rgba8
+        && (a.fused.is_some()
+            || a.backend == Some(Backend::Soft)
+            || !a.method.method().is_program())
+    {
+        return Err("--format rgba16f|rgba32f runs a pass program on the multipass GPU machine only; drop --fused and --backend soft".into());
     }
     if a.copies == Copies::Off && (a.fused.is_some() || a.backend == Some(Backend::Soft)) {
         return Err("--copies off renders to texture on the multipass GPU machine only; drop --fused and --backend soft".into());
@@ -381,7 +410,19 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     let method = a.method.method();
     let float = a.fused == Some(32);
     let mut float_gpu = None;
-    let (mut m, backend, adapter, rules) = if float {
+    // The precision sweep: the multipass GPU machine on a float format.
+    let mut sweep = None;
+    let (mut m, backend, adapter, rules) = if a.format != FormatArg::Rgba8 {
+        let ctx = context(&a.adapter).map_err(|e| e.to_string())?;
+        let options = GpuOptions {
+            precision: a.format.precision(),
+            render_to_texture: a.copies == Copies::Off,
+            ..GpuOptions::default()
+        };
+        sweep = Some(GpuMachine::with_options(&ctx, options).map_err(|e| e.to_string())?);
+        let m: Box<dyn Machine> = Box::new(SoftMachine::new());
+        (m, "gpu", ctx.adapter_name().to_owned(), None)
+    } else if float {
         let (g, backend, adapter) = float_backend(&a)?;
         float_gpu = g;
         let m: Box<dyn Machine> = Box::new(SoftMachine::new());
@@ -418,7 +459,13 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             r: a.r + f64::from(k) * step,
             format,
         };
-        let s = if float {
+        let s = if let Some(gpu) = &mut sweep {
+            let (s, stats) = slice::render_values(&spec, gpu, &programs(&sgi, a.stages))
+                .map_err(|e| e.to_string())?;
+            error.merge(&stats.error);
+            (passes, copies) = (stats.passes, stats.copies);
+            s
+        } else if float {
             let (s, e) =
                 slice::render_float(&spec, &programs(&sgi, a.stages), float_on(&mut float_gpu))
                     .map_err(|e| e.to_string())?;
@@ -462,7 +509,9 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             format,
         };
         let programs = programs(&sgi, a.stages);
-        Some(if float {
+        Some(if let Some(gpu) = &mut sweep {
+            throughput(gpu, &spec, &programs)?
+        } else if float {
             throughput_float(&mut float_gpu, &spec, &programs)?
         } else {
             throughput(m.as_mut(), &spec, &programs)?
@@ -490,6 +539,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "stages": a.stages,
         "fused": a.fused,
         "render_to_texture": a.copies == Copies::Off,
+        "format": a.format.precision().name(),
         "msamples_per_s": msamples,
         // Fused32 runs no pass program.
         "passes": if float { json!(null) } else { json!(passes) },

@@ -185,6 +185,16 @@ pub enum Error {
         /// The method's name.
         method: &'static str,
     },
+    /// A device feature a setting needs and the adapter lacks.
+    #[error("{what} needs the wgpu feature {feature}, which {adapter} does not have; choose another format or adapter")]
+    MissingFeature {
+        /// The feature.
+        feature: &'static str,
+        /// What needs it.
+        what: &'static str,
+        /// The adapter.
+        adapter: String,
+    },
     /// A named point of a program that it does not have.
     #[error("the program has no mark {name:?}; use one of: {known}")]
     UnknownMark {

@@ -144,6 +144,20 @@ pub struct Slice {
     pub grey: Vec<u8>,
 }
 
+impl Slice {
+    /// A slice of `spec`'s size holding `values`, grey by the method's unit map.
+    pub fn of_values(spec: &SliceSpec, values: Vec<f32>) -> Slice {
+        let map = spec.method.unit_map();
+        let grey = values.iter().map(|&v| to_grey(f64::from(v), map)).collect();
+        Slice {
+            width: spec.width,
+            height: spec.height,
+            values,
+            grey,
+        }
+    }
+}
+
 /// The grey level of `v` under the map `(a, b)`: `round_half_even(255 * clamp(a v + b))`.
 pub fn to_grey(v: f64, (a, b): (f64, f64)) -> u8 {
     let u = (a * v + b).clamp(0.0, 1.0);
@@ -309,6 +323,29 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
     }))
 }
 
+/// A pass-program slice on a GPU machine of any [`Precision`](crate::gpu::Precision),
+/// the noise read as values (floats for the float formats), with the error of those
+/// values against the f64 model.
+pub fn render_values(
+    spec: &SliceSpec,
+    gpu: &mut crate::gpu::GpuMachine,
+    programs: &ProgramOptions,
+) -> Result<(Slice, ProgramStats)> {
+    let sp = slice_program(spec, programs)?.ok_or(Error::NotRun)?;
+    gpu.run(&sp.program, &sp.input_refs())?;
+    let values: Vec<f32> = gpu
+        .read_values(Target::Texture(sp.noise))?
+        .iter()
+        .map(|t| t[0])
+        .collect();
+    let stats = ProgramStats {
+        passes: sp.program.passes(),
+        copies: sp.program.copies(),
+        error: LsbError::measure_values(&values, &sp.expected)?,
+    };
+    Ok((Slice::of_values(spec, values), stats))
+}
+
 /// Where [`render_float`] runs Fused32.
 #[derive(Debug)]
 pub enum FloatBackend<'a> {
@@ -342,17 +379,7 @@ pub fn render_float(
         FloatBackend::Gpu(gpu) => gpu.run(&algorithm, &sp.input_refs())?,
     };
     let error = LsbError::measure_values(&values, &sp.expected)?;
-    let map = spec.method.unit_map();
-    let grey = values.iter().map(|&v| to_grey(f64::from(v), map)).collect();
-    Ok((
-        Slice {
-            width: spec.width,
-            height: spec.height,
-            values,
-            grey,
-        },
-        error,
-    ))
+    Ok((Slice::of_values(spec, values), error))
 }
 
 /// A reference method's value at a solid point; `None` for a pass program.

@@ -286,6 +286,15 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--stages".into(), "3".into(), "--out".into(), d.clone()],
         vec!["--fused".into(), "16".into(), "--out".into(), d.clone()],
         vec!["--copies".into(), "maybe".into(), "--out".into(), d.clone()],
+        vec!["--format".into(), "rgba4".into(), "--out".into(), d.clone()],
+        vec![
+            "--format".into(),
+            "rgba16f".into(),
+            "--backend".into(),
+            "soft".into(),
+            "--out".into(),
+            d.clone(),
+        ],
         vec![
             "--copies".into(),
             "off".into(),
@@ -513,4 +522,28 @@ fn fused32_slices_are_within_1e_5_of_the_model() {
             std::fs::remove_dir_all(dir).unwrap();
         }
     }
+}
+
+#[test]
+fn the_format_flag_runs_the_precision_sweep() {
+    if !gpu_required() {
+        eprintln!("skipping: the precision sweep runs on a GPU (MPNOISE_REQUIRE_GPU unset)");
+        return;
+    }
+    let dir = fresh_dir("format");
+    let (code, stdout, stderr) = run(&[
+        "--format",
+        "rgba16f",
+        "--backend",
+        "gpu",
+        "--size",
+        "64",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("\"format\":\"rgba16f\""), "{stdout}");
+    // The SGI program's integer parts need the 8-bit store (tests/precision.rs).
+    assert!(field(&stdout, "rms_lsb") > 5.0, "{stdout}");
+    std::fs::remove_dir_all(dir).unwrap();
 }

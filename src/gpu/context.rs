@@ -165,8 +165,11 @@ impl Context {
                 supported.max_storage_buffers_per_shader_stage.min(4);
             limits.max_storage_buffer_binding_size = supported.max_storage_buffer_binding_size;
         }
+        // Blending into Rgba32Float targets (the precision sweep), where there is.
+        let features = adapter.features() & wgpu::Features::FLOAT32_BLENDABLE;
         let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mpnoise device"),
+            required_features: features,
             required_limits: limits,
             ..Default::default()
         }))
@@ -244,6 +247,17 @@ impl Context {
     /// A labelled `Rgba8Unorm` texture that can be drawn into, sampled, copied from
     /// and to.
     pub fn create_texture(&self, label: &str, width: u32, height: u32) -> Result<wgpu::Texture> {
+        self.create_texture_as(label, width, height, FORMAT)
+    }
+
+    /// As [`Context::create_texture`], of another colour format.
+    pub fn create_texture_as(
+        &self,
+        label: &str,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+    ) -> Result<wgpu::Texture> {
         self.check_size(width, height)?;
         self.scoped("create_texture", || {
             self.device.create_texture(&wgpu::TextureDescriptor {
@@ -252,7 +266,7 @@ impl Context {
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
-                format: FORMAT,
+                format,
                 usage: wgpu::TextureUsages::TEXTURE_BINDING
                     | wgpu::TextureUsages::RENDER_ATTACHMENT
                     | wgpu::TextureUsages::COPY_SRC
@@ -263,17 +277,36 @@ impl Context {
     }
 
     /// Writes RGBA8 texels (`4 * width * height` bytes, rows top to bottom) into a
-    /// texture of that size.
+    /// texture of that size; into an `Rgba16Float` or `Rgba32Float` texture as the
+    /// values `c / 255`.
     pub fn upload(&self, texture: &wgpu::Texture, rgba: &[u8]) -> Result<()> {
         let (width, height) = (texture.width(), texture.height());
         check_data_len("upload", rgba.len(), width, height, TEXEL_BYTES as usize)?;
+        let converted: Vec<u8>;
+        let (data, texel) = match texture.format() {
+            wgpu::TextureFormat::Rgba32Float => {
+                converted = rgba
+                    .iter()
+                    .flat_map(|&c| (f32::from(c) / 255.0).to_le_bytes())
+                    .collect();
+                (&converted[..], 16)
+            }
+            wgpu::TextureFormat::Rgba16Float => {
+                converted = rgba
+                    .iter()
+                    .flat_map(|&c| f16_bits(f32::from(c) / 255.0).to_le_bytes())
+                    .collect();
+                (&converted[..], 8)
+            }
+            _ => (rgba, TEXEL_BYTES),
+        };
         self.scoped("upload", || {
             self.queue.write_texture(
                 texture.as_image_copy(),
-                rgba,
+                data,
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(width * TEXEL_BYTES),
+                    bytes_per_row: Some(width * texel),
                     rows_per_image: Some(height),
                 },
                 extent(width, height),
@@ -411,6 +444,39 @@ fn gpu_error(during: &'static str, e: wgpu::Error) -> Error {
         kind,
         during,
         message: e.to_string(),
+    }
+}
+
+/// The IEEE half-precision bits nearest to `v` (ties to even), for `v` in
+/// [0, 65504]; the crate only converts values in [0, 1].
+pub fn f16_bits(v: f32) -> u16 {
+    if v == 0.0 {
+        return 0;
+    }
+    let bits = v.to_bits();
+    let exp = ((bits >> 23) & 0xff) as i32 - 127 + 15;
+    let mant = bits & 0x7f_ffff;
+    if exp <= 0 {
+        // Subnormal: 2^-24 steps.
+        let q = v / 2f32.powi(-24);
+        return q.round_ties_even() as u16;
+    }
+    // Round the 23-bit mantissa to 10 bits, ties to even; a carry moves the exponent.
+    let half = (exp as u32) << 10 | mant >> 13;
+    let rest = mant & 0x1fff;
+    let up = rest > 0x1000 || (rest == 0x1000 && half & 1 == 1);
+    (half + u32::from(up)) as u16
+}
+
+/// The value of IEEE half-precision bits.
+pub fn f16_value(h: u16) -> f32 {
+    let exp = i32::from(h >> 10 & 0x1f);
+    let mant = f32::from(h & 0x3ff);
+    let sign = if h >> 15 == 1 { -1.0 } else { 1.0 };
+    sign * match exp {
+        0 => mant * 2f32.powi(-24),
+        31 => f32::INFINITY,
+        e => (1.0 + mant / 1024.0) * 2f32.powi(e - 15),
     }
 }
 

@@ -124,6 +124,42 @@ pub struct GpuOptions {
     /// bytes as the copy mode (tested); off by default (every save an explicit copy,
     /// as written).
     pub render_to_texture: bool,
+    /// The format of the framebuffer and the textures: the paper's 8 bits (the
+    /// default), or the precision sweep's floats. Float runs are judged by their error
+    /// against the model ([`GpuMachine::read_values`]), not by bytes.
+    pub precision: Precision,
+}
+
+/// The colour format a [`GpuMachine`] computes in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Precision {
+    /// `Rgba8Unorm`: the paper's framebuffers, byte for byte the probed rules.
+    #[default]
+    Unorm8,
+    /// `Rgba16Float`.
+    Float16,
+    /// `Rgba32Float` (blending needs `Features::FLOAT32_BLENDABLE`).
+    Float32,
+}
+
+impl Precision {
+    /// The texture format.
+    pub fn format(self) -> wgpu::TextureFormat {
+        match self {
+            Precision::Unorm8 => FORMAT,
+            Precision::Float16 => wgpu::TextureFormat::Rgba16Float,
+            Precision::Float32 => wgpu::TextureFormat::Rgba32Float,
+        }
+    }
+
+    /// The name `slices --format` takes: `rgba8`, `rgba16f`, `rgba32f`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::Unorm8 => "rgba8",
+            Precision::Float16 => "rgba16f",
+            Precision::Float32 => "rgba32f",
+        }
+    }
 }
 
 /// The GPU objects of one program, made once.
@@ -190,6 +226,17 @@ impl GpuMachine {
     /// A machine with the given options.
     pub fn with_options(ctx: &Context, options: GpuOptions) -> Result<Self> {
         let device = ctx.device();
+        if options.precision == Precision::Float32
+            && !device
+                .features()
+                .contains(wgpu::Features::FLOAT32_BLENDABLE)
+        {
+            return Err(Error::MissingFeature {
+                feature: "FLOAT32_BLENDABLE",
+                what: "blending into Rgba32Float",
+                adapter: ctx.adapter_name().to_owned(),
+            });
+        }
         ctx.scoped("GPU machine setup", || {
             let params = wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Uniform,
@@ -295,6 +342,39 @@ impl GpuMachine {
         }
     }
 
+    /// The texture of a target of the last run, or why there is none.
+    fn target_texture(&self, target: Target) -> Result<&wgpu::Texture> {
+        if !self.ran {
+            return Err(Error::NotRun);
+        }
+        self.texture(target).ok_or_else(|| Error::UnknownTarget {
+            index: match target {
+                Target::Texture(t) => usize::from(t.0),
+                Target::Framebuffer => 0,
+            },
+            textures: self.compiled.as_ref().map_or(0, |c| c.final_textures.len()),
+        })
+    }
+
+    /// A texture or the framebuffer as the last run left it, as values: the bytes
+    /// over 255 for [`Precision::Unorm8`], the stored floats otherwise.
+    pub fn read_values(&self, target: Target) -> Result<Vec<[f32; 4]>> {
+        let texture = self.target_texture(target)?;
+        let raw = self.ctx.read_texture(texture)?;
+        let values: Vec<f32> = match self.options.precision {
+            Precision::Unorm8 => raw.iter().map(|&b| f32::from(b) / 255.0).collect(),
+            Precision::Float16 => raw
+                .chunks_exact(2)
+                .map(|b| super::context::f16_value(u16::from_le_bytes([b[0], b[1]])))
+                .collect(),
+            Precision::Float32 => bytemuck::pod_collect_to_vec(&raw),
+        };
+        Ok(values
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect())
+    }
+
     /// How many texture copies the last program run records: one per save, or with
     /// [`GpuOptions::render_to_texture`] only those a blend onto saved bytes needs.
     pub fn texture_copies(&self) -> usize {
@@ -347,7 +427,7 @@ impl GpuMachine {
             },
             "fs_main",
             wgpu::ColorTargetState {
-                format: FORMAT,
+                format: self.options.precision.format(),
                 blend: blend_state(key.blend),
                 write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
             },
@@ -365,9 +445,10 @@ impl GpuMachine {
             .map(|t| format!("mpnoise texture {}", t.name))
             .chain((0..2).map(|k| format!("mpnoise framebuffer {k}")))
             .collect();
+        let format = self.options.precision.format();
         let surfaces = labels
             .iter()
-            .map(|l| ctx.create_texture(l, w, h))
+            .map(|l| ctx.create_texture_as(l, w, h, format))
             .collect::<Result<Vec<_>>>()?;
         let views: Vec<wgpu::TextureView> = surfaces
             .iter()
@@ -686,17 +767,18 @@ impl Machine for GpuMachine {
     }
 
     fn read(&mut self, target: Target) -> Result<Image> {
-        if !self.ran {
-            return Err(Error::NotRun);
+        let texture = self.target_texture(target)?;
+        let (w, h) = (texture.width(), texture.height());
+        if self.options.precision == Precision::Unorm8 {
+            return Image::new(w, h, self.ctx.read_texture(texture)?);
         }
-        let texture = self.texture(target).ok_or_else(|| Error::UnknownTarget {
-            index: match target {
-                Target::Texture(t) => usize::from(t.0),
-                Target::Framebuffer => 0,
-            },
-            textures: self.compiled.as_ref().map_or(0, |c| c.final_textures.len()),
-        })?;
-        let rgba = self.ctx.read_texture(texture)?;
-        Image::new(texture.width(), texture.height(), rgba)
+        // Float targets: each value stored as the nearest byte.
+        let bytes = self
+            .read_values(target)?
+            .iter()
+            .flatten()
+            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round_ties_even() as u8)
+            .collect();
+        Image::new(w, h, bytes)
     }
 }

@@ -9,6 +9,6 @@ pub mod shaders;
 
 pub use context::{Context, ADAPTER_VAR, FORMAT};
 pub use fused::FusedGpu;
-pub use machine::{GpuMachine, GpuOptions, PassGrouping};
+pub use machine::{GpuMachine, GpuOptions, PassGrouping, Precision};
 pub use probe::{Probe, ProbePart};
 pub use shaders::DrawParams;
