@@ -20,6 +20,7 @@ use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::float::{Float32, Float32Gpu};
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions, Precision};
+use mpnoise::lattice::Hash;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
@@ -139,6 +140,17 @@ struct Args {
     /// rgba32f (the precision sweep, judged by the error against the model).
     #[arg(long, value_enum, default_value = "rgba8")]
     format: FormatArg,
+    /// How the SGI program combines a lattice point's component randoms: sum (the
+    /// paper's additive blends) or xor (section 6.3's exclusive-or blend).
+    #[arg(long, value_enum, default_value = "sum")]
+    hash: HashArg,
+}
+
+/// `--hash`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum HashArg {
+    Sum,
+    Xor,
 }
 
 /// `--format`.
@@ -209,6 +221,9 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
             || !a.method.method().is_program())
     {
         return Err("--format rgba16f|rgba32f runs a pass program on the multipass GPU machine only; drop --fused and --backend soft".into());
+    }
+    if a.hash == HashArg::Xor && a.method != MethodArg::Sgi {
+        return Err("--hash xor builds the sgi program only".into());
     }
     if a.copies == Copies::Off && (a.fused.is_some() || a.backend == Some(Backend::Soft)) {
         return Err("--copies off renders to texture on the multipass GPU machine only; drop --fused and --backend soft".into());
@@ -440,6 +455,10 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         },
         ..SgiOptions::default()
     };
+    sgi.hash = match a.hash {
+        HashArg::Sum => Hash::Sum,
+        HashArg::Xor => Hash::Xor,
+    };
     (sgi.fold_transfers, sgi.share_lookups) = match a.variant {
         Variant::AsWritten => (false, false),
         Variant::Folded => (true, false),
@@ -540,6 +559,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "fused": a.fused,
         "render_to_texture": a.copies == Copies::Off,
         "format": a.format.precision().name(),
+        "hash": sgi.hash.name(),
         "msamples_per_s": msamples,
         // Fused32 runs no pass program.
         "passes": if float { json!(null) } else { json!(passes) },

@@ -1,7 +1,8 @@
 // Fused32: the SGI and general programs' algorithm per texel in f32, with no 8-bit
 // quantization (`Float32` in src/float.rs, whose CPU twin `Float32::eval_codes` does
 // the same arithmetic): the lattice indices from the codes by integer shifts, the
-// random value nran[sran[i] + tran[j] + rran[k]] / 255, the weights from a table of
+// random value nran[sran[i] + tran[j] + rran[k]] / 255 (or the exclusive-or of the
+// full-range components), the weights from a table of
 // the high corner's weight per code, eight corners summed.
 // `Float32Params` is defined once, in src/float.rs; a test compares this struct with
 // it field by field (name, type, offset).
@@ -14,7 +15,8 @@ struct Float32Params {
     // nran, four a vector.
     nran: array<vec4<u32>, 64>,
     // x: b_f; y: 1 where the codes are R, G, B of the first input (the general
-    // program's), 0 where they are the R of three inputs (the SGI program's).
+    // program's), 0 where they are the R of three inputs (the SGI program's); z: 1 for
+    // the exclusive-or hash (the components `ran` holds are then its).
     info: vec4<u32>,
 }
 
@@ -51,7 +53,8 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         for (var a = 0u; a < 3u; a++) {
             let hi = (k >> a) & 1u;
             let i = min((c[a] >> bf) + hi, 255u);
-            index += ran(a, i);
+            let r = ran(a, i);
+            index = select(index + r, index ^ r, params.info.z == 1u);
             let u = weight(c[a]);
             w *= select(1.0 - u, u, hi == 1u);
         }

@@ -195,6 +195,12 @@ pub enum Error {
         /// The adapter.
         adapter: String,
     },
+    /// An exclusive-or blend on a draw that is not a plain texture draw.
+    #[error("op {op} blends with Xor through a transfer, a PixelMap or the combiners; Xor blends only plain draws: draw through them and save first, then blendtex the result with Xor")]
+    XorDraw {
+        /// The op's index.
+        op: usize,
+    },
     /// A named point of a program that it does not have.
     #[error("the program has no mark {name:?}; use one of: {known}")]
     UnknownMark {

@@ -304,6 +304,7 @@ impl Rules {
             Blend::ReverseSubtract => d.saturating_sub(s),
             Blend::Modulate => self.mul255(s, d),
             Blend::ModulateInverse => self.mul255(255 - s, d),
+            Blend::Xor => s ^ d,
         }
     }
 
@@ -362,6 +363,10 @@ impl Rules {
     /// The f32 blend of source value `v` onto byte `d`, stored.
     #[inline]
     fn blend_float(&self, blend: Blend, v: f32, d: u8) -> u8 {
+        if blend == Blend::Xor {
+            // A logic op on the stored source byte.
+            return self.store(v) ^ d;
+        }
         let d = self.read(d);
         self.store(match blend {
             Blend::Replace => v,
@@ -370,6 +375,7 @@ impl Rules {
             Blend::ReverseSubtract => d - v,
             Blend::Modulate => v * d,
             Blend::ModulateInverse => (1.0 - v) * d,
+            Blend::Xor => unreachable!("handled above"),
         })
     }
 
@@ -449,6 +455,7 @@ impl Rules {
             }
             (Blend::ModulateInverse, Modulate::Nearest) => l.run(|s, d| mul255_nearest(255 - s, d)),
             (Blend::ModulateInverse, Modulate::Floor) => l.run(|s, d| mul255_floor(255 - s, d)),
+            (Blend::Xor, _) => l.run(|s, d| s ^ d),
         }
     }
 }

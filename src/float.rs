@@ -15,7 +15,7 @@
 
 use crate::gpu::shaders;
 use crate::gpu::Context;
-use crate::lattice::{Interp, LatticeTables, WeightScale};
+use crate::lattice::{Hash, Interp, LatticeTables, WeightScale};
 use crate::pass::Image;
 use crate::programs::sgi::SgiOptions;
 use crate::{Error, FixedPoint, Result};
@@ -26,6 +26,9 @@ use bytemuck::{Pod, Zeroable};
 pub struct Float32 {
     format: FixedPoint,
     tables: LatticeTables,
+    /// The component tables the hash reads: the sum's or the exclusive-or's.
+    components: [[u8; 256]; 3],
+    hash: Hash,
     /// The high corner's weight per coordinate code.
     weights: [f32; 256],
 }
@@ -43,9 +46,21 @@ impl Float32 {
         });
         Self {
             format,
+            components: tables.components().map(|c| *c),
             tables,
             weights,
+            hash: Hash::Sum,
         }
+    }
+
+    /// The same algorithm with the sum or the exclusive-or hash.
+    pub fn with_hash(mut self, hash: Hash) -> Self {
+        self.hash = hash;
+        self.components = match hash {
+            Hash::Sum => self.tables.components().map(|c| *c),
+            Hash::Xor => self.tables.xor_components(),
+        };
+        self
     }
 
     /// The algorithm of the SGI (and general) program built with `options`.
@@ -56,13 +71,15 @@ impl Float32 {
             options.weights,
             options.interp,
         )
+        .with_hash(options.hash)
     }
 
     /// The noise in [0, 1] at the point with codes `codes` (s, t, r).
     #[inline]
     pub fn eval_codes(&self, codes: [u8; 3]) -> f32 {
         let bf = self.format.frac_bits();
-        let ran = [&self.tables.sran, &self.tables.tran, &self.tables.rran];
+        let ran = &self.components;
+        let xor = self.hash == Hash::Xor;
         let mut sum = 0.0f32;
         for k in 0..8u32 {
             let mut index = 0usize;
@@ -71,7 +88,8 @@ impl Float32 {
                 let hi = k >> a & 1;
                 let c = u32::from(codes[a]);
                 let i = ((c >> bf) + hi).min(255) as usize;
-                index += usize::from(ran[a][i]);
+                let r = usize::from(ran[a][i]);
+                index = if xor { index ^ r } else { index + r };
                 let u = self.weights[codes[a] as usize];
                 w *= if hi == 1 { u } else { 1.0 - u };
             }
@@ -106,10 +124,7 @@ impl Float32 {
                 .collect()
         };
         let mut ran = [[0u32; 4]; 192];
-        for (a, t) in [&self.tables.sran, &self.tables.tran, &self.tables.rran]
-            .into_iter()
-            .enumerate()
-        {
+        for (a, t) in self.components.iter().enumerate() {
             ran[64 * a..64 * (a + 1)].copy_from_slice(&pack(t));
         }
         let mut nran = [[0u32; 4]; 64];
@@ -118,7 +133,12 @@ impl Float32 {
             weights: std::array::from_fn(|i| std::array::from_fn(|j| self.weights[4 * i + j])),
             ran,
             nran,
-            info: [self.format.frac_bits(), u32::from(general), 0, 0],
+            info: [
+                self.format.frac_bits(),
+                u32::from(general),
+                u32::from(self.hash == Hash::Xor),
+                0,
+            ],
         }
     }
 }
@@ -170,7 +190,7 @@ pub struct Float32Params {
     pub ran: [[u32; 4]; 192],
     /// `nran` (`nran: array<vec4<u32>, 64>`).
     pub nran: [[u32; 4]; 64],
-    /// `b_f`, and 1 for one RGB input (`info: vec4<u32>`).
+    /// `b_f`, 1 for one RGB input, 1 for the exclusive-or hash (`info: vec4<u32>`).
     pub info: [u32; 4],
 }
 

@@ -120,6 +120,61 @@ impl LatticeTables {
     }
 }
 
+impl LatticeTables {
+    /// The component tables of the exclusive-or hash ([`Hash::Xor`]): per axis a
+    /// permutation of 0..=255, each byte's rank when the indices are ordered by the
+    /// axis's sum-hash component, then by `nran`, then by index (so they follow the
+    /// same seed).
+    pub fn xor_components(&self) -> [[u8; 256]; 3] {
+        self.components().map(|t| {
+            let mut order: Vec<usize> = (0..256).collect();
+            order.sort_by_key(|&i| (t[i], self.nran[i], i));
+            let mut rank = [0u8; 256];
+            for (r, &i) in order.iter().enumerate() {
+                rank[i] = r as u8;
+            }
+            rank
+        })
+    }
+
+    /// The random code of lattice point `(i, j, k)` under `hash`:
+    /// [`LatticeTables::lattice_code`] for the sum, `nran[xs[i] ^ xt[j] ^ xr[k]]` over
+    /// [`LatticeTables::xor_components`] for the exclusive-or (`xor` is those tables,
+    /// passed in so a caller makes them once).
+    pub fn hashed_code(&self, hash: Hash, xor: &[[u8; 256]; 3], i: u8, j: u8, k: u8) -> u8 {
+        match hash {
+            Hash::Sum => self.lattice_code(i, j, k),
+            Hash::Xor => {
+                let x = xor[0][usize::from(i)] ^ xor[1][usize::from(j)] ^ xor[2][usize::from(k)];
+                self.nran[usize::from(x)]
+            }
+        }
+    }
+}
+
+/// How a lattice point's three component randoms become one (the final `nran` lookup
+/// follows either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Hash {
+    /// The paper's: components in 0..=85 added by additive blends, a sum whose
+    /// distribution is not uniform (footnote 4's "slight Gaussian bias").
+    #[default]
+    Sum,
+    /// Section 6.3's wish: full-range components combined by exclusive-or blends
+    /// ([`Blend::Xor`](crate::pass::Blend::Xor)), uniform over the lattice.
+    Xor,
+}
+
+impl Hash {
+    /// `sum` or `xor`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hash::Sum => "sum",
+            Hash::Xor => "xor",
+        }
+    }
+}
+
 /// The random colours of the register-combiner program (section 5.3): for each bit
 /// tested, the luminance shown when it is 0 (`ranzero`) and when it is 1 (`ranone`),
 /// blended in with alpha [`CombinerTables::ALPHA`] (1/8).

@@ -270,9 +270,10 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
     let w = spec.width as usize;
     let codes = |i: usize| [(i % w) as u8, (i / w) as u8, r];
     let n = (spec.width * spec.height) as usize;
-    let paper = || {
+    let paper = |hash| {
         let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
-            .with_interp(options.interp);
+            .with_interp(options.interp)
+            .with_hash(hash);
         (0..n)
             .map(|i| model.eval_codes(codes(i)))
             .collect::<Vec<f64>>()
@@ -303,11 +304,15 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
                 interp: options.interp,
             };
             let p = general::program(spec.width, spec.height, &o)?;
-            (p.program, p.textures.noise, paper())
+            (
+                p.program,
+                p.textures.noise,
+                paper(crate::lattice::Hash::Sum),
+            )
         }
         _ => {
             let p = sgi::program(spec.width, spec.height, &options)?;
-            (p.program, p.textures.noise, paper())
+            (p.program, p.textures.noise, paper(options.hash))
         }
     };
     let inputs = if spec.method == Method::General {
@@ -372,6 +377,11 @@ pub fn render_float(
     let sp = slice_program(spec, programs)?.ok_or(Error::NotRun)?;
     let algorithm = crate::float::Float32::of_sgi(&SgiOptions {
         format: spec.format,
+        // The general program has the sum hash only.
+        hash: match spec.method {
+            Method::General => crate::lattice::Hash::Sum,
+            _ => programs.sgi.hash,
+        },
         ..programs.sgi.clone()
     });
     let values = match backend {

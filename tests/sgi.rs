@@ -20,6 +20,7 @@ fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> Sgi
         fold_transfers: false,
         share_lookups: false,
         interp: Default::default(),
+        hash: Default::default(),
     }
 }
 

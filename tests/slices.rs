@@ -288,6 +288,14 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
         vec!["--copies".into(), "maybe".into(), "--out".into(), d.clone()],
         vec!["--format".into(), "rgba4".into(), "--out".into(), d.clone()],
         vec![
+            "--hash".into(),
+            "xor".into(),
+            "--method".into(),
+            "combiner".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec![
             "--format".into(),
             "rgba16f".into(),
             "--backend".into(),
@@ -546,4 +554,31 @@ fn the_format_flag_runs_the_precision_sweep() {
     // The SGI program's integer parts need the 8-bit store (tests/precision.rs).
     assert!(field(&stdout, "rms_lsb") > 5.0, "{stdout}");
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn the_xor_hash_slice_reports_its_error_against_its_model() {
+    let backends: &[&str] = if gpu_required() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    };
+    for backend in backends {
+        let dir = fresh_dir(&format!("xor-{backend}"));
+        let (code, stdout, stderr) = run(&[
+            "--hash",
+            "xor",
+            "--backend",
+            backend,
+            "--size",
+            "64",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stdout.contains("\"hash\":\"xor\""), "{stdout}");
+        // The same 8-bit error as the summed hash's, against the exclusive-or model.
+        assert!(field(&stdout, "rms_lsb") < 1.5, "{stdout}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

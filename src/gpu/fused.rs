@@ -80,6 +80,7 @@ pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
                     Blend::ReverseSubtract => format!("sub_sat({d}, {s})"),
                     Blend::Modulate => format!("{mul}({s}, {d})"),
                     Blend::ModulateInverse => format!("{mul}(255u - {s}, {d})"),
+                    Blend::Xor => format!("({s} ^ {d})"),
                 }
             }
             Inst::Table2 { table, s, d } => format!(

@@ -37,6 +37,8 @@ enum Kind {
     Transfer,
     Lookup,
     Combine,
+    /// A plain draw with [`Blend::Xor`].
+    Xor,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -56,7 +58,8 @@ fn blend_state(blend: Blend) -> Option<wgpu::BlendState> {
         operation,
     };
     let component = match blend {
-        Blend::Replace => return None,
+        // The exclusive-or is the shader's (`xor.wgsl`), written as it is.
+        Blend::Replace | Blend::Xor => return None,
         Blend::Add => c(F::One, F::One, O::Add),
         Blend::Subtract => c(F::One, F::One, O::Subtract),
         Blend::ReverseSubtract => c(F::One, F::One, O::ReverseSubtract),
@@ -185,10 +188,12 @@ struct Compiled {
 pub struct GpuMachine {
     ctx: Context,
     options: GpuOptions,
-    layouts: [wgpu::BindGroupLayout; 3],
-    pipeline_layouts: [wgpu::PipelineLayout; 3],
+    /// Per [`Kind`], in its order.
+    layouts: [wgpu::BindGroupLayout; 4],
+    pipeline_layouts: [wgpu::PipelineLayout; 4],
     /// The transfer and lookup shaders; combiner shaders are generated per setup shape.
-    modules: [wgpu::ShaderModule; 2],
+    /// The transfer, lookup and exclusive-or shaders.
+    modules: [wgpu::ShaderModule; 3],
     /// Set for the probe's own machine, which must not wait on the probe.
     pub(crate) probing: bool,
     /// One generated module per combiner shape (setup without its constants, and
@@ -272,6 +277,14 @@ impl GpuMachine {
                     layout_entry(2, texture_binding()),
                 ],
             });
+            let xor = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("mpnoise xor bind group layout"),
+                entries: &[
+                    layout_entry(0, texture_binding()),
+                    layout_entry(1, params),
+                    layout_entry(2, texture_binding()),
+                ],
+            });
             let pipeline_layout = |label, layout: &wgpu::BindGroupLayout| {
                 device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                     label: Some(label),
@@ -292,11 +305,13 @@ impl GpuMachine {
                     pipeline_layout("mpnoise transfer pipeline layout", &transfer),
                     pipeline_layout("mpnoise lookup pipeline layout", &lookup),
                     pipeline_layout("mpnoise combiner pipeline layout", &combine),
+                    pipeline_layout("mpnoise xor pipeline layout", &xor),
                 ],
-                layouts: [transfer, lookup, combine],
+                layouts: [transfer, lookup, combine, xor],
                 modules: [
                     module("mpnoise transfer shader", shaders::TRANSFER),
                     module("mpnoise lookup shader", shaders::LOOKUP),
+                    module("mpnoise xor shader", shaders::XOR),
                 ],
                 probing: false,
                 combiner_modules: Vec::new(),
@@ -423,6 +438,7 @@ impl GpuMachine {
             Some(&self.pipeline_layouts[k]),
             match key.kind {
                 Kind::Combine => &self.combiner_modules[key.module].1,
+                Kind::Xor => &self.modules[2],
                 _ => &self.modules[k],
             },
             "fs_main",
@@ -474,6 +490,7 @@ impl GpuMachine {
             matches!(
                 s,
                 LoweredStep::Draw(d) if matches!(d.shade, Shade::Combine { tex1: Some(_), .. })
+                    || d.blend == Blend::Xor
             )
         });
         if two_textures && !self.probing && !ctx.probe()?.second_texture {
@@ -565,6 +582,17 @@ impl GpuMachine {
                 LoweredStep::Draw(d) => d,
             };
             let keeps_bytes = d.blend != Blend::Replace || d.mask != ColorMask::ALL;
+            // An exclusive-or reads the framebuffer's bytes in its shader: it draws into
+            // another surface (with the bytes copied there where a mask keeps some).
+            let mut prior = None;
+            if d.blend == Blend::Xor {
+                let to = free(&phys, fb);
+                if d.mask != ColorMask::ALL {
+                    steps.push(Step::Copy { from: fb, to });
+                }
+                prior = Some(fb);
+                (fb, shared) = (to, false);
+            }
             let src_view = match d.src {
                 Source::Texture(t) => {
                     if shared {
@@ -593,18 +621,22 @@ impl GpuMachine {
                 }
             };
             let (kind, tex1) = match d.shade {
+                _ if d.blend == Blend::Xor => (Kind::Xor, None),
                 Shade::Lookup { .. } => (Kind::Lookup, None),
                 Shade::Combine { tex1, .. } => (Kind::Combine, Some(tex1)),
                 Shade::Copy | Shade::Transfer(_) => (Kind::Transfer, None),
             };
             let offset = offsets[draw];
             let size = match kind {
-                Kind::Transfer => size_of::<DrawParams>(),
+                Kind::Transfer | Kind::Xor => size_of::<DrawParams>(),
                 Kind::Lookup => size_of::<LookupParams>(),
                 Kind::Combine => size_of::<CombinerParams>(),
             };
             // Without a texture 1 the shader ignores binding 2: texture 0 fills it.
-            let tex1_view = tex1.map(|t| t.map_or(src_view, |t| &views[phys[usize::from(t.0)]]));
+            let tex1_view = match prior {
+                Some(p) => Some(&views[p]),
+                None => tex1.map(|t| t.map_or(src_view, |t| &views[phys[usize::from(t.0)]])),
+            };
             let mut entries = vec![
                 wgpu::BindGroupEntry {
                     binding: 0,

@@ -23,6 +23,10 @@ pub const PROBE: &str = include_str!("../../shaders/probe.wgsl");
 /// [`CombinerParams`] in integer arithmetic.
 pub const COMBINER: &str = include_str!("../../shaders/combiner.wgsl");
 
+/// `shaders/xor.wgsl`: a plain draw with the exclusive-or blend
+/// ([`Blend::Xor`](crate::pass::Blend::Xor)), which reads the framebuffer.
+pub const XOR: &str = include_str!("../../shaders/xor.wgsl");
+
 /// `shaders/fused.wgsl`: the template of a whole program per texel (see
 /// [`FusedGpu`](crate::gpu::FusedGpu)).
 pub const FUSED: &str = include_str!("../../shaders/fused.wgsl");
@@ -36,6 +40,7 @@ pub const OPS: &[(&str, &str)] = &[
     ("transfer.wgsl", TRANSFER),
     ("lookup.wgsl", LOOKUP),
     ("combiner.wgsl", COMBINER),
+    ("xor.wgsl", XOR),
     ("fused.wgsl", FUSED),
     ("float32.wgsl", FLOAT32),
     ("probe.wgsl", PROBE),

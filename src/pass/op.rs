@@ -120,10 +120,15 @@ pub enum Blend {
     Modulate,
     /// `BlendFunc(ZERO, ONE_MINUS_SRC)`: `d * (1 - s)`.
     ModulateInverse,
+    /// `LogicOp(XOR)` on the bytes, `s ^ d`: the exclusive-or blend the paper wished
+    /// accelerated (section 6.3). Not a fixed-function blend of WebGPU: the GPU machine
+    /// draws it with a shader that reads the framebuffer. Only for plain draws of a
+    /// texture (identity transfer, no PixelMap); exact on every adapter.
+    Xor,
 }
 
 impl Blend {
-    /// Every blend.
+    /// Every fixed-function blend (all but [`Blend::Xor`]).
     pub const ALL: [Blend; 6] = [
         Blend::Replace,
         Blend::Add,

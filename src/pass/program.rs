@@ -202,6 +202,21 @@ impl Program {
                     return Err(Error::NonFiniteTransfer { op: n, what, value });
                 }
             }
+            let xor_draw_ok = match *op {
+                Op::Draw {
+                    blend: Blend::Xor,
+                    transfer,
+                    map,
+                    ..
+                } => transfer.is_identity() && map.is_none(),
+                Op::Combine {
+                    blend: Blend::Xor, ..
+                } => false,
+                _ => true,
+            };
+            if !xor_draw_ok {
+                return Err(Error::XorDraw { op: n });
+            }
             match *op {
                 Op::Clear { .. } => {}
                 Op::Draw { src, map: m, .. } => {

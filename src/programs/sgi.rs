@@ -74,6 +74,9 @@ pub struct SgiOptions {
     pub share_lookups: bool,
     /// Linear weights (as written) or the conclusion's cubic ones.
     pub interp: super::Interp,
+    /// The paper's summed components (as written) or section 6.3's exclusive-or of
+    /// full-range ones ([`Blend::Xor`]): the same pass and copy counts.
+    pub hash: crate::lattice::Hash,
 }
 
 impl SgiOptions {
@@ -147,10 +150,14 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
     };
     let noise = p.texture("tex_noise");
     let t = &options.tables;
+    let (ran, combine) = match options.hash {
+        crate::lattice::Hash::Sum => (t.components().map(|c| *c), Blend::Add),
+        crate::lattice::Hash::Xor => (t.xor_components(), Blend::Xor),
+    };
     let ran = [
-        p.map(PixelMap::luminance(&t.sran)?),
-        p.map(PixelMap::luminance(&t.tran)?),
-        p.map(PixelMap::luminance(&t.rran)?),
+        p.map(PixelMap::luminance(&ran[0])?),
+        p.map(PixelMap::luminance(&ran[1])?),
+        p.map(PixelMap::luminance(&ran[2])?),
     ];
     let nran = p.map(PixelMap::luminance(&t.nran)?);
     let shift = f.shift() as f32;
@@ -204,9 +211,9 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
                 lookup(&mut rec, a, hi[a], random[a]);
             }
         }
-        // Add them up into a single random number.
+        // Add them up (or exclusive-or them) into a single random number.
         rec.blendtex(component(0))
-            .blend(Blend::Add)
+            .blend(combine)
             .blendtex(component(1))
             .blendtex(component(2))
             .blend(Blend::Replace);

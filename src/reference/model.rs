@@ -32,7 +32,7 @@
 //!   15 interpolates toward entry 16, not back to entry 0.
 
 use crate::fixed::FixedPoint;
-pub use crate::lattice::{Interp, LatticeTables, WeightScale, COMPONENT_MAX};
+pub use crate::lattice::{Hash, Interp, LatticeTables, WeightScale, COMPONENT_MAX};
 use crate::Result;
 use glam::DVec3;
 
@@ -56,6 +56,8 @@ pub struct PaperModel {
     tables: LatticeTables,
     scale: WeightScale,
     interp: Interp,
+    hash: Hash,
+    xor: [[u8; 256]; 3],
 }
 
 impl PaperModel {
@@ -63,10 +65,18 @@ impl PaperModel {
     pub fn new(format: FixedPoint, tables: LatticeTables, scale: WeightScale) -> Self {
         Self {
             format,
+            xor: tables.xor_components(),
             tables,
             scale,
             interp: Interp::Linear,
+            hash: Hash::Sum,
         }
+    }
+
+    /// The same model with the sum or the exclusive-or hash ([`enum@Hash`]).
+    pub fn with_hash(mut self, hash: Hash) -> Self {
+        self.hash = hash;
+        self
     }
 
     /// The same model with linear or cubic (`SCURVE`) weights.
@@ -121,7 +131,10 @@ impl PaperModel {
             let u = self.interp.weight(d[a].weight);
             w *= if hi { u } else { 1.0 - u };
         }
-        let v = f64::from(self.tables.lattice_code(idx[0], idx[1], idx[2])) / 255.0;
+        let code = self
+            .tables
+            .hashed_code(self.hash, &self.xor, idx[0], idx[1], idx[2]);
+        let v = f64::from(code) / 255.0;
         (v, w)
     }
 
