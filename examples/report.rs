@@ -6,7 +6,8 @@
 //! cargo run --release --example report -- [--quick] [--out docs]
 //! ```
 //!
-//! Writes `speed-vs-error.md` (a table: M samples/s, frames/s, passes/s, RMS and max
+//! Writes `speed-vs-error.md` (a table: M samples/s, frames/s, passes/s, copies and
+//! memory per frame (`Machine::memory_bytes`), RMS and max
 //! error in LSB against the f64 model, the adapter and its rule set) and
 //! `speed-vs-error.png` (M samples/s against RMS error, both log scales: our rows as
 //! dots, the Pareto front joined, the peers as horizontal lines) into `--out`, and
@@ -47,6 +48,8 @@ struct Row {
     passes: Option<usize>,
     /// Texture copies per frame (multipass runs).
     copies: Option<usize>,
+    /// The bytes the backend holds for the program (`Machine::memory_bytes`).
+    memory: Option<u64>,
     rms: Option<f64>,
     max: Option<f64>,
 }
@@ -192,6 +195,7 @@ fn run(a: &Args) -> Result<(), String> {
             json!({
                 "program": row.program, "backend": row.backend, "size": row.size,
                 "msamples_per_s": row.msamples, "passes": row.passes, "copies": row.copies,
+                "memory_bytes": row.memory,
                 "rms_lsb": row.rms, "max_lsb": row.max,
                 "adapter": adapter, "rules": rules.to_string(),
             })
@@ -219,10 +223,15 @@ fn run(a: &Args) -> Result<(), String> {
                     Box::new(FusedGpu::new(&ctx).map_err(e)?),
                 ),
             ];
-            let row = |backend: String, secs: f64, err: LsbError, copies: Option<usize>| Row {
+            let row = |backend: String,
+                       m: &dyn Machine,
+                       secs: f64,
+                       err: LsbError,
+                       copies: Option<usize>| Row {
                 program: name.to_string(),
                 passes: copies.map(|_| sp.program.passes()),
                 copies,
+                memory: Some(m.memory_bytes()),
                 backend,
                 size,
                 msamples: f64::from(size * size) / secs / 1e6,
@@ -232,7 +241,7 @@ fn run(a: &Args) -> Result<(), String> {
             for (backend, mut m) in machines {
                 let (secs, err) = measure(m.as_mut(), &sp, size)?;
                 let copies = backend.contains("multipass").then(|| sp.program.copies());
-                emit(row(backend, secs, err, copies));
+                emit(row(backend, m.as_ref(), secs, err, copies));
             }
             // The multipass GPU run of the long programs at 1024 takes seconds a frame
             // on a software adapter: measured at the smaller sizes only. With every
@@ -250,7 +259,8 @@ fn run(a: &Args) -> Result<(), String> {
                     } else {
                         "gpu multipass"
                     };
-                    emit(row(backend.into(), secs, err, Some(m.texture_copies())));
+                    let copies = Some(m.texture_copies());
+                    emit(row(backend.into(), &m, secs, err, copies));
                 }
             }
             // The precision sweep: the multipass GPU machine on float targets, judged by
@@ -277,7 +287,8 @@ fn run(a: &Args) -> Result<(), String> {
                     let red: Vec<f32> = values.iter().map(|t| t[0]).collect();
                     let err = LsbError::measure_values(&red, &sp.expected).map_err(e)?;
                     let backend = format!("gpu multipass {}", precision.name());
-                    emit(row(backend, secs, err, Some(m.texture_copies())));
+                    let copies = Some(m.texture_copies());
+                    emit(row(backend, &m, secs, err, copies));
                 }
             }
         }
@@ -314,6 +325,10 @@ fn run(a: &Args) -> Result<(), String> {
                     msamples: f64::from(size * size) / secs / 1e6,
                     passes: None,
                     copies: None,
+                    memory: Some(match t {
+                        Some(_) => mpnoise::float::Float32::memory_bytes((size * size) as usize),
+                        None => gpu.memory_bytes(),
+                    }),
                     rms: Some(err.rms),
                     max: Some(err.max),
                 });
@@ -341,6 +356,7 @@ fn run(a: &Args) -> Result<(), String> {
                     msamples,
                     passes: None,
                     copies: None,
+                    memory: None,
                     rms: None,
                     max: None,
                 });
@@ -366,15 +382,15 @@ fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<
     let _ = writeln!(md, "![speed against error](speed-vs-error.png)\n");
     let _ = writeln!(
         md,
-        "| program | backend | size | M samples/s | frames/s | passes/s | copies/frame | RMS LSB | max LSB |"
+        "| program | backend | size | M samples/s | frames/s | passes/s | copies/frame | memory MiB | RMS LSB | max LSB |"
     );
-    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let fps = r.msamples * 1e6 / f64::from(r.size * r.size);
         let opt = |v: Option<f64>, p: usize| v.map_or("".to_owned(), |v| format!("{v:.p$}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.2} | {:.1} | {} | {} | {} | {} | {} |",
             r.program,
             r.backend,
             r.size,
@@ -383,6 +399,10 @@ fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<
             r.passes
                 .map_or(String::new(), |p| format!("{:.0}", p as f64 * fps)),
             r.copies.map_or(String::new(), |c| c.to_string()),
+            r.memory.map_or(String::new(), |b| format!(
+                "{:.2}",
+                b as f64 / f64::from(1 << 20)
+            )),
             opt(r.rms, 2),
             opt(r.max, 1),
         );

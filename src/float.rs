@@ -116,6 +116,12 @@ impl Float32 {
         Ok(out)
     }
 
+    /// The host bytes [`Float32::run`] allocates for `texels` texels: their codes and
+    /// their values.
+    pub fn memory_bytes(texels: usize) -> u64 {
+        (texels * (3 + 4)) as u64
+    }
+
     /// The uniforms of [`Float32Gpu`]'s shader.
     pub fn params(&self, general: bool) -> Float32Params {
         let pack = |t: &[u8]| -> Vec<[u32; 4]> {
@@ -370,6 +376,16 @@ impl Float32Gpu {
             bind_group: sized.1,
         });
         Ok(())
+    }
+
+    /// The device bytes of the last size's textures and the uniforms.
+    pub fn memory_bytes(&self) -> u64 {
+        use crate::gpu::machine::texture_bytes;
+        self.sized.as_ref().map_or(0, |s| {
+            s.inputs.iter().map(texture_bytes).sum::<u64>()
+                + texture_bytes(&s.target)
+                + self.params.size()
+        })
     }
 
     /// The noise of every texel of a program's inputs (as [`Float32::run`] takes

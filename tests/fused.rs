@@ -200,3 +200,45 @@ fn the_sgi_slice_fuses_to_49_instructions() {
     assert_eq!(plan.insts().len(), 49);
     assert_eq!(p.program.passes(), 131);
 }
+
+/// What each machine holds for the SGI program at 256 x 256: the multipass machines
+/// every texture (and the framebuffers), the fused ones the output and their tables
+/// and registers only.
+#[test]
+fn fused_machines_hold_less_than_multipass_ones() {
+    let p = sgi::program(256, 256, &SgiOptions::default()).unwrap();
+    let inputs = sgi::slice_inputs(256, 256, 3).unwrap();
+    let image = 256 * 256 * 4u64;
+    let textures = p.program.textures().len() as u64;
+    let mut soft = SoftMachine::new();
+    assert_eq!(soft.memory_bytes(), 0);
+    soft.run(&p.program, &refs(&inputs)).unwrap();
+    assert!(soft.memory_bytes() >= (textures + 1) * image);
+    let mut fused = FusedMachine::new();
+    fused.run(&p.program, &refs(&inputs)).unwrap();
+    let held = fused.memory_bytes();
+    eprintln!(
+        "soft {} bytes, fused {held} ({} textures)",
+        soft.memory_bytes(),
+        textures
+    );
+    assert!(held >= image && held < 2 * image, "{held}");
+    for ctx in common::gpus() {
+        let mut gpu = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
+        gpu.run(&p.program, &refs(&inputs)).unwrap();
+        assert!(
+            gpu.memory_bytes() >= (textures + 2) * image,
+            "{}",
+            common::name(&ctx)
+        );
+        let mut fgpu = FusedGpu::new(&ctx).unwrap();
+        fgpu.run(&p.program, &refs(&inputs)).unwrap();
+        // Three inputs, one output, the tables.
+        let f = fgpu.memory_bytes();
+        assert!(
+            f >= 4 * image && f < 5 * image,
+            "{}: {f}",
+            common::name(&ctx)
+        );
+    }
+}

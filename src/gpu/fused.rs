@@ -527,6 +527,16 @@ impl FusedGpu {
 }
 
 impl Machine for FusedGpu {
+    fn memory_bytes(&self) -> u64 {
+        use super::machine::texture_bytes;
+        self.compiled.as_ref().map_or(0, |c| {
+            let tables = u64::from(c.table_rows) * 256;
+            c.inputs.iter().map(texture_bytes).sum::<u64>()
+                + c.outputs.iter().map(|(_, t)| texture_bytes(t)).sum::<u64>()
+                + tables
+        })
+    }
+
     fn describe(&self) -> String {
         format!(
             "fused8 gpu ({}, {} rules)",

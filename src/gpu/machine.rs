@@ -733,6 +733,12 @@ impl GpuMachine {
     }
 }
 
+/// The bytes of a texture's one mip level.
+pub(crate) fn texture_bytes(t: &wgpu::Texture) -> u64 {
+    let texel = t.format().block_copy_size(None).unwrap_or(4);
+    u64::from(t.width()) * u64::from(t.height()) * u64::from(texel)
+}
+
 /// The whole of `src` into `dst` (one size): the explicit copy of every save.
 fn copy(encoder: &mut wgpu::CommandEncoder, src: &wgpu::Texture, dst: &wgpu::Texture) {
     encoder.copy_texture_to_texture(
@@ -768,6 +774,12 @@ pub(crate) fn begin_pass<'e>(
 }
 
 impl Machine for GpuMachine {
+    fn memory_bytes(&self) -> u64 {
+        self.compiled.as_ref().map_or(0, |c| {
+            c.surfaces.iter().map(texture_bytes).sum::<u64>() + c._params.size()
+        })
+    }
+
     fn describe(&self) -> String {
         format!("gpu ({})", self.ctx.adapter_name())
     }

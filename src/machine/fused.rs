@@ -33,6 +33,8 @@ pub struct FusedMachine {
     outputs: Vec<(Option<TexId>, Vec<u8>)>,
     size: (u32, u32),
     ran: bool,
+    /// The registers the last run's threads held.
+    registers: u64,
 }
 
 impl Default for FusedMachine {
@@ -56,6 +58,7 @@ impl FusedMachine {
             outputs: Vec::new(),
             size: (0, 0),
             ran: false,
+            registers: 0,
         }
     }
 
@@ -225,6 +228,11 @@ impl ByteLoop for BlendTile<'_> {
 }
 
 impl Machine for FusedMachine {
+    fn memory_bytes(&self) -> u64 {
+        let outputs: usize = self.outputs.iter().map(|(_, o)| o.len()).sum();
+        outputs as u64 + self.registers
+    }
+
     fn describe(&self) -> String {
         format!(
             "fused8 cpu ({} rules, {} threads)",
@@ -290,6 +298,8 @@ impl Machine for FusedMachine {
         // Whole tiles per thread.
         let tiles = texels.div_ceil(TILE);
         let per_thread = tiles.div_ceil(self.threads) * TILE;
+        let slots = plan.vars().len() + data.uniforms.len() + plan.insts().len();
+        let registers = (slots * TILE * texels.div_ceil(per_thread.max(1))) as u64;
         let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = self
             .outputs
             .iter_mut()
@@ -323,6 +333,7 @@ impl Machine for FusedMachine {
             }
         });
         self.ran = true;
+        self.registers = registers;
         Ok(())
     }
 

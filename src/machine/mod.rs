@@ -36,6 +36,11 @@ pub trait Machine {
 
     /// Reads a texture or the framebuffer as the last run left it.
     fn read(&mut self, target: Target) -> Result<Image>;
+
+    /// The bytes of images, tables and registers the machine holds for the last
+    /// program it ran (device memory on a GPU, host memory on the CPU): what running
+    /// the program costs in memory, 0 before a run.
+    fn memory_bytes(&self) -> u64;
 }
 
 /// [`Error::NotAnOutput`] for a target a fused machine did not compute.

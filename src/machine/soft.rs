@@ -563,6 +563,15 @@ fn run_tile(
 }
 
 impl Machine for SoftMachine {
+    fn memory_bytes(&self) -> u64 {
+        if self.compiled.is_none() {
+            return 0;
+        }
+        let images = self.framebuffer.len() + self.textures.iter().map(Vec::len).sum::<usize>();
+        // Plus one tile of scratch per thread.
+        (images + self.threads * TILE_TEXELS * 4) as u64
+    }
+
     fn describe(&self) -> String {
         format!("soft ({} rules, {} threads)", self.rules, self.threads)
     }
