@@ -3,6 +3,9 @@
 //! on the GPU and soft machines, and the GPU machine's overhead against bare wgpu loops
 //! of the same passes (and, for the combiner program, the same copies).
 //!
+//! The planner's gain (`pruning`): the SGI program at an integer and a fractional r,
+//! and the sphere scene's atlas, pruned and not.
+//!
 //! The GPU benches run when an adapter exists (set `MPNOISE_REQUIRE_GPU=1` to fail
 //! instead of skipping them). Each GPU iteration runs the program and waits for it.
 
@@ -493,12 +496,85 @@ impl BareProgram {
     }
 }
 
+/// The planner's gain: the SGI program at 256x256 at an integer r (code 48, where
+/// four corners weigh nothing) and a fractional one (code 56), pruned and not, on the
+/// soft and GPU machines (each pruned for its own rules); and the sphere scene's
+/// atlas noise pruned (to its covered texels) and not. Each prints its passes and
+/// texels before and after.
+fn pruning(c: &mut Criterion) {
+    use mpnoise::fb::Rules;
+    use mpnoise::pass::fuse::Shape;
+    use mpnoise::pass::optimize::prune;
+    use mpnoise::scene::{self, Atlas, Mesh};
+    let ctx = gpu();
+    let mut g = c.benchmark_group("pruning 256x256");
+    g.throughput(Throughput::Elements(1));
+    let mut runs: Vec<(&'static str, Box<dyn Machine>, Rules)> =
+        vec![("soft", Box::new(SoftMachine::new()), Rules::default())];
+    if let Some(ctx) = &ctx {
+        let rules = ctx
+            .probe()
+            .unwrap()
+            .rules
+            .expect("the adapter's rules are known");
+        runs.push(("gpu", Box::new(GpuMachine::new(ctx).unwrap()), rules));
+    }
+    let p = sgi::program(SIDE, SIDE, &SgiOptions::default())
+        .unwrap()
+        .program;
+    for (name, m, rules) in &mut runs {
+        for (r_name, r) in [("integer-r", 48u8), ("fractional-r", 56)] {
+            let inputs = sgi::slice_inputs(SIDE, SIDE, r).unwrap();
+            let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
+            let pruned = prune(&p, rules, &Shape::of(&rgba), &[]);
+            eprintln!(
+                "sgi {r_name}: {} passes, {} copies; pruned {} and {}",
+                pruned.before.passes,
+                pruned.before.copies,
+                pruned.after.passes,
+                pruned.after.copies
+            );
+            for (variant, program) in [("as-written", &p), ("pruned", &pruned.program)] {
+                g.bench_function(format!("{name}/sgi/{r_name}/{variant}"), |b| {
+                    b.iter(|| {
+                        m.run(program, &[&inputs[0], &inputs[1], &inputs[2]])
+                            .unwrap();
+                        m.finish().unwrap();
+                    })
+                });
+            }
+        }
+        let mesh = Mesh::uv_sphere(16, 32).unwrap();
+        let atlas = Atlas::new(&mesh, 16).unwrap();
+        let codes = scene::vertex_codes(&mesh, mpnoise::FixedPoint::default(), 8.0).unwrap();
+        let coords = scene::rasterize(&mesh, &atlas, &codes).unwrap();
+        for (variant, on) in [("whole-atlas", false), ("pruned", true)] {
+            let noise = mpnoise::Noise::sgi().prune(on);
+            let out = noise
+                .render_atlas(m.as_mut(), Some(rules), &coords)
+                .unwrap();
+            eprintln!(
+                "sphere atlas {}x{} {variant}: {} passes over {} texels",
+                atlas.width, atlas.height, out.after.passes, out.after.texels
+            );
+            g.bench_function(format!("{name}/sphere-atlas/{variant}"), |b| {
+                b.iter(|| {
+                    noise
+                        .render_atlas(m.as_mut(), Some(rules), &coords)
+                        .unwrap()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds
+    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning
 }
 criterion_main!(benches);

@@ -20,13 +20,15 @@ use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::float::{Float32, Float32Gpu};
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions, Precision};
-use mpnoise::lattice::Hash;
+use mpnoise::lattice::{Hash, Octaves, Sum};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::pass::optimize::Cost;
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::programs::Interp;
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
+use mpnoise::Noise;
 use serde_json::json;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -144,6 +146,25 @@ struct Args {
     /// paper's additive blends) or xor (section 6.3's exclusive-or blend).
     #[arg(long, value_enum, default_value = "sum")]
     hash: HashArg,
+    /// Octaves of a 1/f^beta sum of the sgi program (1: the noise itself).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
+    octaves: u32,
+    /// The sum's spectral exponent: octave i has amplitude 2^(-beta i).
+    #[arg(long, default_value_t = 1.0)]
+    beta: f64,
+    /// How the octaves combine: fbm or turbulence.
+    #[arg(long, value_enum, default_value = "fbm")]
+    sum: SumArg,
+    /// Prune the program for the slice (the same bytes): on or off.
+    #[arg(long, value_enum, default_value = "on")]
+    prune: Copies,
+}
+
+/// `--sum`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SumArg {
+    Fbm,
+    Turbulence,
 }
 
 /// `--hash`.
@@ -222,6 +243,16 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
     {
         return Err("--format rgba16f|rgba32f runs a pass program on the multipass GPU machine only; drop --fused and --backend soft".into());
     }
+    if !(a.beta.is_finite() && a.beta >= 0.0) {
+        return Err(format!("--beta {} is not a finite number >= 0", a.beta));
+    }
+    let sum = a.octaves > 1 || a.sum == SumArg::Turbulence;
+    if sum && a.method != MethodArg::Sgi {
+        return Err("--octaves and --sum turbulence sum octaves of the sgi program only".into());
+    }
+    if sum && (a.fused == Some(32) || a.format != FormatArg::Rgba8) {
+        return Err("--octaves and --sum turbulence run on 8-bit framebuffers: drop --fused 32 and --format".into());
+    }
     if a.hash == HashArg::Xor && a.method != MethodArg::Sgi {
         return Err("--hash xor builds the sgi program only".into());
     }
@@ -255,7 +286,7 @@ fn context(adapter: &Option<String>) -> mpnoise::Result<Context> {
 
 /// What a pass program runs on: the machine, its backend name, the adapter and the
 /// rule set it follows (`None` where no probe matched one).
-type Chosen = (Box<dyn Machine>, &'static str, String, Option<String>);
+type Chosen = (Box<dyn Machine>, &'static str, String, Option<Rules>);
 
 fn soft(rules: Rules, fused: bool) -> Chosen {
     let m: Box<dyn Machine> = if fused {
@@ -264,7 +295,7 @@ fn soft(rules: Rules, fused: bool) -> Chosen {
         Box::new(SoftMachine::with_rules(rules))
     };
     let d = m.describe();
-    (m, "soft", d, Some(rules.to_string()))
+    (m, "soft", d, Some(rules))
 }
 
 fn machine(a: &Args) -> Result<Chosen, String> {
@@ -297,11 +328,7 @@ fn machine(a: &Args) -> Result<Chosen, String> {
     });
     match gpu {
         Ok((ctx, m)) => {
-            let rules = ctx
-                .probe()
-                .ok()
-                .and_then(|p| p.rules)
-                .map(|r| r.to_string());
+            let rules = ctx.probe().ok().and_then(|p| p.rules);
             Ok((m, "gpu", ctx.adapter_name().to_owned(), rules))
         }
         Err(e)
@@ -330,28 +357,43 @@ fn progress(total: u32) -> Option<ProgressBar> {
     Some(bar)
 }
 
-fn programs(sgi: &SgiOptions, stages: usize) -> slice::ProgramOptions {
+fn programs(sgi: &SgiOptions, a: &Args) -> slice::ProgramOptions {
     slice::ProgramOptions {
         sgi: sgi.clone(),
         combiner: CombinerOptions {
             interp: sgi.interp,
-            stages,
+            stages: a.stages,
             ..CombinerOptions::default()
+        },
+        octaves: Octaves {
+            count: a.octaves,
+            beta: a.beta,
+            sum: match a.sum {
+                SumArg::Fbm => Sum::Fbm,
+                SumArg::Turbulence => Sum::Turbulence,
+            },
         },
     }
 }
 
+/// The pass-program run: the [`Noise`] builder of the arguments.
+fn noise(a: &Args, sgi: &SgiOptions, format: FixedPoint) -> Result<Noise, String> {
+    Ok(Noise::of_method(a.method.method())
+        .map_err(|e| e.to_string())?
+        .split(format)
+        .programs(programs(sgi, a))
+        .prune(a.prune == Copies::On))
+}
+
 /// Million samples per second of the render and readback alone: the best of three
-/// runs after a warm-up run (which makes the pipelines and tables).
+/// runs after a warm-up run (which makes the pipelines and tables), of the program
+/// as it runs (pruned where it is).
 fn throughput(
     m: &mut dyn Machine,
+    sp: &slice::SliceProgram,
     spec: &SliceSpec,
-    programs: &slice::ProgramOptions,
 ) -> Result<f64, String> {
     let e = |e: mpnoise::Error| e.to_string();
-    let Some(sp) = slice::slice_program(spec, programs).map_err(e)? else {
-        return Err("not a pass program".into());
-    };
     let mut best = f64::INFINITY;
     for k in 0..4 {
         let start = Instant::now();
@@ -466,6 +508,13 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     };
     let mut error = LsbError::default();
     let (mut passes, mut copies) = (0, 0);
+    // The program's cost as built and as run (pruned), over the slice.
+    let (mut before, mut after) = (Cost::default(), Cost::default());
+    let builder = if method.is_program() {
+        Some(noise(&a, &sgi, format)?)
+    } else {
+        None
+    };
     let start = Instant::now();
     let mut files = Vec::new();
     let step = 1.0 / f64::from(format.shift());
@@ -479,25 +528,34 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             format,
         };
         let s = if let Some(gpu) = &mut sweep {
-            let (s, stats) = slice::render_values(&spec, gpu, &programs(&sgi, a.stages))
-                .map_err(|e| e.to_string())?;
+            let (s, stats) =
+                slice::render_values(&spec, gpu, &programs(&sgi, &a)).map_err(|e| e.to_string())?;
             error.merge(&stats.error);
             (passes, copies) = (stats.passes, stats.copies);
+            before = Cost {
+                passes,
+                copies,
+                texels: (passes + copies) as u64 * u64::from(a.size) * u64::from(a.size),
+            };
+            after = before;
             s
         } else if float {
-            let (s, e) =
-                slice::render_float(&spec, &programs(&sgi, a.stages), float_on(&mut float_gpu))
-                    .map_err(|e| e.to_string())?;
+            let (s, e) = slice::render_float(&spec, &programs(&sgi, &a), float_on(&mut float_gpu))
+                .map_err(|e| e.to_string())?;
             error.merge(&e);
             s
         } else {
-            let (s, stats) = slice::render_with(&spec, m.as_mut(), &programs(&sgi, a.stages))
-                .map_err(|e| e.to_string())?;
-            if let Some(stats) = stats {
-                error.merge(&stats.error);
-                (passes, copies) = (stats.passes, stats.copies);
+            if let Some(builder) = &builder {
+                let r = builder
+                    .render_on(m.as_mut(), rules.as_ref(), a.size, a.size, spec.r)
+                    .map_err(|e| e.to_string())?;
+                error.merge(&r.error);
+                (passes, copies) = (r.after.passes, r.after.copies);
+                (before, after) = (r.before, r.after);
+                r.slice
+            } else {
+                slice::render(&spec).map_err(|e| e.to_string())?
             }
-            s
         };
         let stem = if a.volume == 1 {
             method.name().to_string()
@@ -527,13 +585,21 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             r: a.r,
             format,
         };
-        let programs = programs(&sgi, a.stages);
+        let programs = programs(&sgi, &a);
+        let e = |e: mpnoise::Error| e.to_string();
         Some(if let Some(gpu) = &mut sweep {
-            throughput(gpu, &spec, &programs)?
+            let sp = slice::slice_program(&spec, &programs)
+                .map_err(e)?
+                .ok_or("not a program")?;
+            throughput(gpu, &sp, &spec)?
         } else if float {
             throughput_float(&mut float_gpu, &spec, &programs)?
         } else {
-            throughput(m.as_mut(), &spec, &programs)?
+            let builder = builder.as_ref().ok_or("not a program")?;
+            let plan = builder
+                .plan(a.size, a.size, a.r, rules.as_ref())
+                .map_err(e)?;
+            throughput(m.as_mut(), &plan.slice, &spec)?
         })
     } else {
         None
@@ -549,7 +615,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "method": method.name(),
         "backend": backend,
         "adapter": adapter,
-        "rules": rules,
+        "rules": rules.map(|r| r.to_string()),
         "width": a.size,
         "height": a.size,
         "r": a.r,
@@ -564,6 +630,14 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         // Fused32 runs no pass program.
         "passes": if float { json!(null) } else { json!(passes) },
         "copies": if float { json!(null) } else { json!(copies) },
+        "texels": if float { json!(null) } else { json!(after.texels) },
+        "passes_before": if float { json!(null) } else { json!(before.passes) },
+        "copies_before": if float { json!(null) } else { json!(before.copies) },
+        "texels_before": if float { json!(null) } else { json!(before.texels) },
+        "prune": a.prune == Copies::On,
+        "octaves": a.octaves,
+        "beta": a.beta,
+        "sum": programs(&sgi, &a).octaves.sum.name(),
         "rms_lsb": rms,
         "max_lsb": max,
         "files": files,

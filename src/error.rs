@@ -10,6 +10,100 @@ pub enum Error {
         /// The rejected number of fraction bits.
         frac_bits: u32,
     },
+    /// An octave count outside 1 to 8.
+    #[error(
+        "{count} octaves: choose 1 to {max} (at octave {max} every 8-bit code has shifted out)"
+    )]
+    InvalidOctaves {
+        /// The rejected count.
+        count: u32,
+        /// The most octaves.
+        max: u32,
+    },
+    /// A spectral exponent that is negative or not finite.
+    #[error("beta {value} is not a finite number >= 0; pass the exponent of 1/f^beta, 1 for 1/f")]
+    InvalidBeta {
+        /// The rejected exponent.
+        value: f64,
+    },
+    /// Octave sums of a program that has none.
+    #[error("the {method} program has no octave sums; use the sgi method for fBm and turbulence, or one octave")]
+    OctavesUnsupported {
+        /// The method asked for.
+        method: &'static str,
+    },
+    /// A texture [`Noise::render_into`](crate::Noise::render_into) cannot write.
+    #[error("cannot render noise into a {format} texture with usage {usage}: make a 2D Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
+    TargetTexture {
+        /// The texture's format (or what the settings would write).
+        format: String,
+        /// The texture's usage.
+        usage: String,
+    },
+    /// A pass program asked of a reference method.
+    #[error(
+        "{method} is a reference, not a pass program; use the sgi, general or combiner method"
+    )]
+    NotAProgram {
+        /// The method asked for.
+        method: &'static str,
+    },
+    /// A built-in mesh too coarse to be a surface.
+    #[error("a mesh of {rings} rings and {segments} segments is too coarse; use at least {min_rings} rings and {min_segments} segments")]
+    MeshResolution {
+        /// Rings asked for.
+        rings: u32,
+        /// Segments asked for.
+        segments: u32,
+        /// The fewest rings.
+        min_rings: u32,
+        /// The fewest segments.
+        min_segments: u32,
+    },
+    /// Torus radii that make no torus.
+    #[error("a torus needs radii major > minor > 0; got major {major} and minor {minor}")]
+    TorusRadii {
+        /// The centre circle's radius.
+        major: f32,
+        /// The tube's radius.
+        minor: f32,
+    },
+    /// A mesh with no triangles.
+    #[error("the mesh has no triangles; give it at least one")]
+    EmptyMesh,
+    /// A triangle that names a vertex the mesh does not have.
+    #[error("triangle {triangle} names vertex {index} but the mesh has {vertices}; fix the mesh's indices")]
+    MeshIndex {
+        /// The triangle.
+        triangle: usize,
+        /// The index.
+        index: u32,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
+    /// An atlas cell too small to hold a chart and its margin.
+    #[error(
+        "an atlas cell of {cell} texels cannot hold a triangle and its margin; use at least {min}"
+    )]
+    AtlasCell {
+        /// The cell side asked for.
+        cell: u32,
+        /// The smallest.
+        min: u32,
+    },
+    /// Lattice cells across a mesh that its 8-bit codes cannot hold.
+    #[error("{cells} lattice cells across the mesh do not fit 8-bit codes at {frac_bits} fraction bits; use a positive number up to {max}")]
+    SceneCells {
+        /// Cells asked for.
+        cells: f64,
+        /// The most.
+        max: f64,
+        /// The split's fraction bits.
+        frac_bits: u32,
+    },
+    /// An atlas pruned to no texels.
+    #[error("no texel is covered, so there is nothing to compute; cover at least one texel")]
+    EmptyCoverage,
     /// A number that must be finite is NaN or infinite.
     #[error("{what} {value} is not finite; pass a finite number")]
     NonFinite {

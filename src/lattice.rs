@@ -237,3 +237,104 @@ impl Interp {
         }
     }
 }
+
+/// How the octaves of a 1/f^beta sum are combined (the paper's Figure 1b).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Sum {
+    /// fBm: `sum_i w_i n_i`, the signed octaves `n_i - 1/2` summed and centred on 1/2
+    /// (the weights `w_i` add up to 1, so the two are the same).
+    #[default]
+    Fbm,
+    /// Turbulence: `sum_i w_i |2 n_i - 1|`.
+    Turbulence,
+}
+
+impl Sum {
+    /// `fbm` or `turbulence`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Sum::Fbm => "fbm",
+            Sum::Turbulence => "turbulence",
+        }
+    }
+}
+
+/// A 1/f^beta sum of octaves: octave `i` (from 0) samples the noise at the codes
+/// scaled by `2^i`, wrapping in the 8-bit fixed point (`(c << i) mod 256`), with
+/// amplitude `2^(-beta i)`. The amplitudes are normalized to add up to 1
+/// ([`Octaves::weights`]), so every sum stays in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Octaves {
+    /// How many octaves, 1 to [`Octaves::MAX`].
+    pub count: u32,
+    /// The spectral exponent: amplitude `2^(-beta i)` (1 is the paper's 1/f).
+    pub beta: f64,
+    /// fBm or turbulence.
+    pub sum: Sum,
+}
+
+impl Default for Octaves {
+    /// One octave of fBm: the noise itself.
+    fn default() -> Self {
+        Self {
+            count: 1,
+            beta: 1.0,
+            sum: Sum::Fbm,
+        }
+    }
+}
+
+impl Octaves {
+    /// The most octaves: at octave 8 every code has shifted out.
+    pub const MAX: u32 = 8;
+
+    /// Checks the count (1 to [`Octaves::MAX`]) and that beta is finite and not
+    /// negative.
+    pub fn validate(&self) -> crate::Result<()> {
+        if !(1..=Self::MAX).contains(&self.count) {
+            return Err(crate::Error::InvalidOctaves {
+                count: self.count,
+                max: Self::MAX,
+            });
+        }
+        if !self.beta.is_finite() || self.beta < 0.0 {
+            return Err(crate::Error::InvalidBeta { value: self.beta });
+        }
+        Ok(())
+    }
+
+    /// Whether this is the single octave of plain noise (a turbulence of one octave is
+    /// not).
+    pub fn is_plain(&self) -> bool {
+        self.count == 1 && self.sum == Sum::Fbm
+    }
+
+    /// The weights `w_i = 2^(-beta i) / sum_j 2^(-beta j)`, one per octave.
+    pub fn weights(&self) -> Vec<f64> {
+        let a: Vec<f64> = (0..self.count)
+            .map(|i| (-self.beta * f64::from(i)).exp2())
+            .collect();
+        let total: f64 = a.iter().sum();
+        a.iter().map(|v| v / total).collect()
+    }
+
+    /// Octave `i`'s code of coordinate code `code`: `(code << i) mod 256`.
+    pub fn code(code: u8, octave: u32) -> u8 {
+        (u32::from(code) << octave) as u8
+    }
+
+    /// The sum of `noise(codes of octave i)` over the octaves, in f64.
+    pub fn combine(&self, mut noise: impl FnMut(u32) -> f64) -> f64 {
+        self.weights()
+            .iter()
+            .enumerate()
+            .map(|(i, w)| {
+                let n = noise(i as u32);
+                w * match self.sum {
+                    Sum::Fbm => n,
+                    Sum::Turbulence => (2.0 * n - 1.0).abs(),
+                }
+            })
+            .sum()
+    }
+}

@@ -11,10 +11,13 @@ pub mod gpu;
 pub mod io;
 pub mod lattice;
 pub mod machine;
+pub mod noise;
 pub mod pass;
 pub mod programs;
 pub mod reference;
+pub mod scene;
 pub mod slice;
 
 pub use error::{Error, Result};
 pub use fixed::FixedPoint;
+pub use noise::Noise;

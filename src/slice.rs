@@ -10,11 +10,13 @@
 
 use crate::accuracy::LsbError;
 use crate::fixed::FixedPoint;
+use crate::lattice::Octaves;
 use crate::lattice::{LatticeTables, WeightScale};
 use crate::machine::{Machine, SoftMachine, Target};
 use crate::programs::combiner::{self, CombinerOptions};
 use crate::programs::general::{self, GeneralOptions};
 use crate::programs::sgi::{self, SgiOptions};
+use crate::programs::turbulence::{self, TurbulenceOptions};
 use crate::reference::combiner::BitOrder;
 use crate::reference::{CombinerModel, Interpolation, PaperModel, Rayshade, ValueNoise};
 use crate::{Error, Result};
@@ -199,6 +201,10 @@ pub struct ProgramOptions {
     pub sgi: SgiOptions,
     /// The combiner program's options.
     pub combiner: CombinerOptions,
+    /// The octaves of a 1/f^beta sum ([`turbulence`](crate::programs::turbulence::program)) of
+    /// the SGI program; the default, one octave of fBm, is the SGI program itself.
+    /// The other programs take one octave only ([`Error::OctavesUnsupported`]).
+    pub octaves: Octaves,
 }
 
 /// As [`render_on`], with the programs built from `programs`.
@@ -262,14 +268,56 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
     if !spec.method.is_program() {
         return Ok(None);
     }
-    let options = SgiOptions {
-        format: spec.format,
-        ..programs.sgi.clone()
-    };
     let r = spec.format.encode_wrapping(spec.r)?;
     let w = spec.width as usize;
-    let codes = |i: usize| [(i % w) as u8, (i / w) as u8, r];
     let n = (spec.width * spec.height) as usize;
+    let codes: Vec<[u8; 3]> = (0..n).map(|i| [(i % w) as u8, (i / w) as u8, r]).collect();
+    program_over(
+        spec.method,
+        spec.format,
+        programs,
+        spec.width,
+        spec.height,
+        &codes,
+    )
+    .map(Some)
+}
+
+/// The pass program of `method` over any solid coordinates: texel `i` of the
+/// `width` x `height` inputs holds the s, t, r codes `codes[i]` (an atlas of a mesh's
+/// surface, or a slice). The expected values are the f64 model's at those codes.
+pub fn program_over(
+    method: Method,
+    format: FixedPoint,
+    programs: &ProgramOptions,
+    width: u32,
+    height: u32,
+    codes: &[[u8; 3]],
+) -> Result<SliceProgram> {
+    if !method.is_program() {
+        return Err(Error::NotAProgram {
+            method: method.name(),
+        });
+    }
+    let n = width as usize * height as usize;
+    if codes.len() != n {
+        return Err(Error::LengthMismatch {
+            what: "solid coordinate codes against texels",
+            a: codes.len(),
+            b: n,
+        });
+    }
+    let options = SgiOptions {
+        format,
+        ..programs.sgi.clone()
+    };
+    programs.octaves.validate()?;
+    if !programs.octaves.is_plain() && method != Method::Sgi {
+        return Err(Error::OctavesUnsupported {
+            method: method.name(),
+        });
+    }
+    let codes = |i: usize| codes[i];
     let paper = |hash| {
         let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
             .with_interp(options.interp)
@@ -278,54 +326,78 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
             .map(|i| model.eval_codes(codes(i)))
             .collect::<Vec<f64>>()
     };
-    let (program, noise, expected): (_, _, Vec<f64>) = match spec.method {
+    let (program, noise, expected): (_, _, Vec<f64>) = match method {
         Method::Combiner => {
             let o = CombinerOptions {
-                format: spec.format,
+                format,
                 ..programs.combiner.clone()
             };
-            let p = combiner::program(spec.width, spec.height, &o)?;
+            let p = combiner::program(width, height, &o)?;
             let order = if o.stages == crate::pass::Combiner::MAX_STAGES {
                 BitOrder::AxisMajor
             } else {
                 BitOrder::Interleaved
             };
-            let model =
-                CombinerModel::new(spec.format, o.tables.clone(), o.interp).with_order(order);
+            let model = CombinerModel::new(format, o.tables.clone(), o.interp).with_order(order);
             let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
             (p.program, p.textures.noise, expected)
         }
         Method::General => {
             let o = GeneralOptions {
-                format: spec.format,
+                format,
                 tables: options.tables.clone(),
                 weights: options.weights,
                 rounding: options.rounding,
                 interp: options.interp,
             };
-            let p = general::program(spec.width, spec.height, &o)?;
+            let p = general::program(width, height, &o)?;
             (
                 p.program,
                 p.textures.noise,
                 paper(crate::lattice::Hash::Sum),
             )
         }
+        _ if !programs.octaves.is_plain() => {
+            let o = TurbulenceOptions {
+                noise: options.clone(),
+                octaves: programs.octaves,
+            };
+            let p = turbulence::program(width, height, &o)?;
+            let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
+                .with_interp(options.interp)
+                .with_hash(options.hash);
+            let expected = (0..n)
+                .map(|i| model.eval_octaves(codes(i), &o.octaves))
+                .collect();
+            (p.program, p.textures.sum, expected)
+        }
         _ => {
-            let p = sgi::program(spec.width, spec.height, &options)?;
+            let p = sgi::program(width, height, &options)?;
             (p.program, p.textures.noise, paper(options.hash))
         }
     };
-    let inputs = if spec.method == Method::General {
-        vec![general::slice_input(spec.width, spec.height, r)?]
+    let inputs = if method == Method::General {
+        let rgba = (0..n)
+            .flat_map(|i| {
+                let [s, t, r] = codes(i);
+                [s, t, r, 255]
+            })
+            .collect();
+        vec![crate::pass::Image::new(width, height, rgba)?]
     } else {
-        sgi::slice_inputs(spec.width, spec.height, r)?.to_vec()
+        (0..3)
+            .map(|a| {
+                let l: Vec<u8> = (0..n).map(|i| codes(i)[a]).collect();
+                crate::pass::Image::luminance(width, height, &l)
+            })
+            .collect::<Result<Vec<_>>>()?
     };
-    Ok(Some(SliceProgram {
+    Ok(SliceProgram {
         program,
         inputs,
         noise,
         expected,
-    }))
+    })
 }
 
 /// A pass-program slice on a GPU machine of any [`Precision`](crate::gpu::Precision),
@@ -372,6 +444,11 @@ pub fn render_float(
     if !matches!(spec.method, Method::Sgi | Method::General) {
         return Err(Error::NoFloat32 {
             method: spec.method.name(),
+        });
+    }
+    if !programs.octaves.is_plain() {
+        return Err(Error::NoFloat32 {
+            method: "an octave sum",
         });
     }
     let sp = slice_program(spec, programs)?.ok_or(Error::NotRun)?;

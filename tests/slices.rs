@@ -189,8 +189,11 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
             "{line}"
         );
         assert!(line.contains("\"rules\":\""), "{line}");
-        assert_eq!(field(line, "passes"), 131.0);
-        assert_eq!(field(line, "copies"), 39.0);
+        // The program as written, and pruned for the slice (r = 0.3 is fractional:
+        // only the uniform r axis goes).
+        assert_eq!(field(line, "passes_before"), 131.0);
+        assert_eq!(field(line, "copies_before"), 39.0);
+        assert!(field(line, "passes") < 131.0, "{line}");
         let (rms, max) = (field(line, "rms_lsb"), field(line, "max_lsb"));
         assert!(
             rms > 0.0 && rms <= 1.0 && max <= 4.0 && max >= rms,
@@ -226,7 +229,10 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
         ]);
         assert_eq!(code, 0, "{stderr}");
         assert_eq!(
-            (field(&stdout, "passes"), field(&stdout, "copies")),
+            (
+                field(&stdout, "passes_before"),
+                field(&stdout, "copies_before")
+            ),
             (passes, copies)
         );
         let png = image::open(dir.join("sgi.png"))
@@ -333,6 +339,27 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
             "--out".into(),
             d.clone(),
         ],
+        vec!["--octaves".into(), "0".into(), "--out".into(), d.clone()],
+        vec!["--octaves".into(), "9".into(), "--out".into(), d.clone()],
+        vec!["--beta".into(), "-1".into(), "--out".into(), d.clone()],
+        vec!["--sum".into(), "ridged".into(), "--out".into(), d.clone()],
+        vec!["--prune".into(), "maybe".into(), "--out".into(), d.clone()],
+        vec![
+            "--octaves".into(),
+            "3".into(),
+            "--method".into(),
+            "general".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec![
+            "--sum".into(),
+            "turbulence".into(),
+            "--fused".into(),
+            "32".into(),
+            "--out".into(),
+            d.clone(),
+        ],
     ];
     for args in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -435,7 +462,7 @@ fn the_json_line_names_the_interpolation_and_stages() {
     assert!(stdout.contains("\"interp\":\"cubic\""), "{stdout}");
     assert_eq!(field(&stdout, "stages"), 8.0);
     // The eight-stage program with cubic weights: 99 passes and 4 per axis more.
-    assert_eq!(field(&stdout, "passes"), 111.0);
+    assert_eq!(field(&stdout, "passes_before"), 111.0);
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -580,5 +607,69 @@ fn the_xor_hash_slice_reports_its_error_against_its_model() {
         // The same 8-bit error as the summed hash's, against the exclusive-or model.
         assert!(field(&stdout, "rms_lsb") < 1.5, "{stdout}");
         std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+/// `--prune on|off` and the octave flags: the same PNG either way, and the JSON line
+/// reports the passes, copies and texels before and after pruning (4 corners of 8 at
+/// an integer r).
+#[test]
+fn pruning_keeps_the_png_and_reports_the_cost_before_and_after() {
+    let backends: &[&str] = if gpu_required() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    };
+    for backend in backends {
+        for octaves in [
+            &["--r", "3"][..],
+            &["--octaves", "3", "--sum", "turbulence", "--beta", "2"],
+        ] {
+            let mut pngs = Vec::new();
+            let mut lines = Vec::new();
+            for prune in ["on", "off"] {
+                let dir = fresh_dir(&format!("prune-{backend}-{prune}-{}", octaves.len()));
+                let mut args = vec![
+                    "--backend",
+                    backend,
+                    "--size",
+                    "64",
+                    "--prune",
+                    prune,
+                    "--out",
+                    dir.to_str().unwrap(),
+                ];
+                args.extend(octaves);
+                let (code, stdout, stderr) = run(&args);
+                assert_eq!(code, 0, "{stderr}");
+                pngs.push(std::fs::read(dir.join("sgi.png")).unwrap());
+                lines.push(stdout);
+                std::fs::remove_dir_all(dir).unwrap();
+            }
+            assert!(
+                pngs[0] == pngs[1],
+                "{backend} {octaves:?}: pruning changed the slice"
+            );
+            let (on, off) = (&lines[0], &lines[1]);
+            assert!(on.contains("\"prune\":true") && off.contains("\"prune\":false"));
+            for f in ["passes", "copies", "texels"] {
+                let before = format!("{f}_before");
+                assert_eq!(field(on, &before), field(off, &before), "{f}");
+                assert_eq!(field(off, f), field(off, &before), "{f}");
+                assert!(field(on, f) < field(on, &before), "{f}: {on}");
+            }
+            assert_eq!(
+                field(on, "texels"),
+                (field(on, "passes") + field(on, "copies")) * 4096.0
+            );
+            if octaves.len() > 2 {
+                assert_eq!(field(on, "octaves"), 3.0);
+                assert!(on.contains("\"sum\":\"turbulence\""));
+            } else {
+                // An integer r: the corners of the high r weigh nothing.
+                assert_eq!(field(off, "passes"), 131.0);
+                assert!(field(on, "passes") < 70.0, "{on}");
+            }
+        }
     }
 }

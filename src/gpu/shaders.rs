@@ -35,6 +35,10 @@ pub const FUSED: &str = include_str!("../../shaders/fused.wgsl");
 /// [`Float32Gpu`](crate::float::Float32Gpu)).
 pub const FLOAT32: &str = include_str!("../../shaders/float32.wgsl");
 
+/// `shaders/scene.wgsl`: the atlas rasterization and the textured mesh of Figure 13
+/// (see [`scene`](crate::scene)).
+pub const SCENE: &str = include_str!("../../shaders/scene.wgsl");
+
 /// Every op shader as `(file name, fragment source)`, for validation and caching.
 pub const OPS: &[(&str, &str)] = &[
     ("transfer.wgsl", TRANSFER),
@@ -44,6 +48,7 @@ pub const OPS: &[(&str, &str)] = &[
     ("fused.wgsl", FUSED),
     ("float32.wgsl", FLOAT32),
     ("probe.wgsl", PROBE),
+    ("scene.wgsl", SCENE),
 ];
 
 /// The complete module source of an op: the common part, then the op's own.

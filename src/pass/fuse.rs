@@ -101,6 +101,11 @@ impl Shape {
                 .all(|(a, b)| a.is_some() == b.is_some())
     }
 
+    /// Input channel `var`'s value where it is uniform.
+    pub fn uniform(&self, var: usize) -> Option<u8> {
+        self.uniform.get(var).copied().flatten()
+    }
+
     /// The uniform values, per input channel.
     pub fn values(&self) -> Vec<Option<u8>> {
         self.uniform.clone()

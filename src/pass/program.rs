@@ -72,10 +72,16 @@ impl Program {
         self.declare(name, false)
     }
 
-    /// Adds a PixelMap table set.
+    /// Adds a PixelMap table set (the same set added twice is stored once).
     pub fn map(&mut self, map: PixelMap) -> MapId {
-        self.maps.push(map);
-        MapId((self.maps.len() - 1) as u16)
+        let i = match self.maps.iter().position(|m| *m == map) {
+            Some(i) => i,
+            None => {
+                self.maps.push(map);
+                self.maps.len() - 1
+            }
+        };
+        MapId(i as u16)
     }
 
     /// Adds a register-combiner setup (the same setup added twice is stored once).

@@ -3,6 +3,7 @@
 pub mod combiner;
 pub mod general;
 pub mod sgi;
+pub mod turbulence;
 
 pub use crate::lattice::Interp;
 use crate::pass::{Blend, Recorder, TexId};

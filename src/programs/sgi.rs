@@ -137,9 +137,27 @@ const AXES: [&str; 3] = ["s", "t", "r"];
 
 /// Builds the program for a `width` x `height` framebuffer.
 pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgram> {
-    let f = options.format;
     let mut p = Program::new(width, height);
     let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
+    let textures = declare(&mut p, coords, options);
+    let mut marks = record(&mut p, &textures, options)?;
+    if options.fold_transfers {
+        let (folded, positions) = fold_transfers(&p);
+        p = folded;
+        for (_, at) in &mut marks {
+            *at = positions[*at];
+        }
+    }
+    p.output(textures.noise);
+    Ok(SgiProgram {
+        program: p,
+        textures,
+        marks,
+    })
+}
+
+/// Declares the textures of one noise evaluation over `coords` in `p`.
+pub(crate) fn declare(p: &mut Program, coords: [TexId; 3], options: &SgiOptions) -> SgiTextures {
     let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
     let weight = AXES.map(|a| p.texture(&format!("tex_{a}f")));
     let random = AXES.map(|a| p.texture(&format!("tex_{a}in")));
@@ -149,6 +167,32 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
         random
     };
     let noise = p.texture("tex_noise");
+    SgiTextures {
+        coords,
+        int,
+        weight,
+        random,
+        random_succ,
+        noise,
+    }
+}
+
+/// Records one noise evaluation of `textures.coords` into `textures.noise` (which it
+/// clears first); the framebuffer ends holding the noise. Returns the marks.
+pub(crate) fn record(
+    p: &mut Program,
+    textures: &SgiTextures,
+    options: &SgiOptions,
+) -> Result<Vec<(String, usize)>> {
+    let f = options.format;
+    let SgiTextures {
+        coords,
+        int,
+        weight,
+        random,
+        random_succ,
+        noise,
+    } = *textures;
     let t = &options.tables;
     let (ran, combine) = match options.hash {
         crate::lattice::Hash::Sum => (t.components().map(|c| *c), Blend::Add),
@@ -165,7 +209,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
     let fracshift = options.weight_scale();
 
     let mut marks = Vec::new();
-    let mut rec = Recorder::new(&mut p);
+    let mut rec = Recorder::new(p);
     // Initialize texture noise = black.
     rec.clear([0, 0, 0, 0]).savetex(noise);
     for a in 0..3 {
@@ -227,26 +271,7 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
         marks.push((format!("corner{k}/weighted_st"), weighted[1]));
         marks.push((format!("corner{k}/weighted"), weighted[2]));
     }
-    if options.fold_transfers {
-        let (folded, positions) = fold_transfers(&p);
-        p = folded;
-        for (_, at) in &mut marks {
-            *at = positions[*at];
-        }
-    }
-    p.output(noise);
-    Ok(SgiProgram {
-        program: p,
-        textures: SgiTextures {
-            coords,
-            int,
-            weight,
-            random,
-            random_succ,
-            noise,
-        },
-        marks,
-    })
+    Ok(marks)
 }
 
 /// The three coordinate textures of a slice: pixel `(x, y)` holds the codes

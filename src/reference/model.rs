@@ -32,7 +32,7 @@
 //!   15 interpolates toward entry 16, not back to entry 0.
 
 use crate::fixed::FixedPoint;
-pub use crate::lattice::{Hash, Interp, LatticeTables, WeightScale, COMPONENT_MAX};
+pub use crate::lattice::{Hash, Interp, LatticeTables, Octaves, Sum, WeightScale, COMPONENT_MAX};
 use crate::Result;
 use glam::DVec3;
 
@@ -146,6 +146,12 @@ impl PaperModel {
                 v * w
             })
             .sum()
+    }
+
+    /// The 1/f^beta sum of `octaves` at the point with codes `codes`: octave `i`
+    /// evaluates [`PaperModel::eval_codes`] at the codes `(c << i) mod 256`.
+    pub fn eval_octaves(&self, codes: [u8; 3], octaves: &Octaves) -> f64 {
+        octaves.combine(|i| self.eval_codes(codes.map(|c| Octaves::code(c, i))))
     }
 
     /// The noise at a solid point, each coordinate wrapped into the 8-bit format

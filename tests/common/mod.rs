@@ -129,11 +129,12 @@ pub fn assert_same_textures(
     }
 }
 
-use mpnoise::lattice::Interp;
+use mpnoise::lattice::{Interp, Octaves, Sum};
 use mpnoise::pass::Image;
 use mpnoise::programs::combiner::{self, CombinerOptions};
 use mpnoise::programs::general::{self, GeneralOptions};
 use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::programs::turbulence::{self, TurbulenceOptions};
 use mpnoise::FixedPoint;
 
 /// A program, its inputs for slice `r`, and a name for messages.
@@ -185,6 +186,26 @@ pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
                 program: general::program(w, h, &o).unwrap().program,
                 inputs: vec![general::slice_input(w, h, r).unwrap()],
             });
+            if interp == Interp::Linear {
+                for (sum, beta) in [(Sum::Fbm, 1.0), (Sum::Turbulence, 2.0)] {
+                    let o = TurbulenceOptions {
+                        noise: SgiOptions {
+                            format,
+                            ..SgiOptions::default()
+                        },
+                        octaves: Octaves {
+                            count: 3,
+                            beta,
+                            sum,
+                        },
+                    };
+                    out.push(Case {
+                        name: format!("{} 3 octaves beta {beta} b_f={bf} r={r}", sum.name()),
+                        program: turbulence::program(w, h, &o).unwrap().program,
+                        inputs: slice.clone(),
+                    });
+                }
+            }
             if (1..=7).contains(&bf) {
                 for stages in [2, 8] {
                     let o = CombinerOptions {

@@ -1,0 +1,480 @@
+//! [`Noise`]: one entry point for applications.
+//!
+//! A builder names what to compute (the method, interpolation, octaves and their sum)
+//! and how (multipass or fused, the framebuffer format, pruned or not); it builds the
+//! pass program, plans it with the pruner ([`prune`]) for the slice it will render,
+//! and runs it on the soft machine, on the application's GPU, or into the
+//! application's own texture:
+//!
+//! ```no_run
+//! # fn main() -> mpnoise::Result<()> {
+//! use mpnoise::Noise;
+//! let noise = Noise::sgi().octaves(4).beta(1.0);
+//! let slice = noise.render(256, 256, 0.0)?; // the soft machine, 8-bit exact
+//! println!("{} passes (of {})", slice.after.passes, slice.before.passes);
+//! # Ok(()) }
+//! ```
+//!
+//! On a GPU, [`Noise::render_gpu`] reads the slice back and [`Noise::render_into`]
+//! copies it into a texture the application made, on its borrowed `Device` and
+//! `Queue` ([`Context::from_device`]).
+
+use crate::accuracy::LsbError;
+use crate::fb::Rules;
+use crate::fixed::FixedPoint;
+use crate::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Precision};
+use crate::lattice::{Hash, Interp, Octaves, Sum};
+use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
+use crate::pass::fuse::Shape;
+use crate::pass::optimize::{prune, Compaction, Cost};
+use crate::pass::ColorMask;
+use crate::scene::Coordinates;
+use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec};
+use crate::{Error, Result};
+
+/// What to compute and how: see the [module](self).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Noise {
+    method: Method,
+    format: FixedPoint,
+    programs: ProgramOptions,
+    fused: bool,
+    precision: Precision,
+    prune: bool,
+}
+
+impl Default for Noise {
+    /// [`Noise::sgi`].
+    fn default() -> Self {
+        Self::sgi()
+    }
+}
+
+/// A planned slice: the program to run (pruned where asked), its inputs, and its cost
+/// before and after pruning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Planned {
+    /// The program, its inputs, the output texture and the model's values.
+    pub slice: SliceProgram,
+    /// The cost of the program as built.
+    pub before: Cost,
+    /// The cost of the program that runs.
+    pub after: Cost,
+}
+
+/// A rendered slice with its cost and its error against the f64 model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rendered {
+    /// The slice: values in [0, 1] and grey levels.
+    pub slice: Slice,
+    /// The cost of the program as built.
+    pub before: Cost,
+    /// The cost of the program that ran.
+    pub after: Cost,
+    /// The error against the f64 model, in LSB.
+    pub error: LsbError,
+}
+
+impl Noise {
+    fn of(method: Method) -> Self {
+        Self {
+            method,
+            format: FixedPoint::default(),
+            programs: ProgramOptions::default(),
+            fused: false,
+            precision: Precision::Unorm8,
+            prune: true,
+        }
+    }
+
+    /// A pass-program method by its [`Method`]; [`Error::NotAProgram`] for a
+    /// reference.
+    pub fn of_method(method: Method) -> Result<Self> {
+        if !method.is_program() {
+            return Err(Error::NotAProgram {
+                method: method.name(),
+            });
+        }
+        Ok(Self::of(method))
+    }
+
+    /// The SGI PixelTransfer/PixelMap program (section 4), the only one with octave
+    /// sums.
+    pub fn sgi() -> Self {
+        Self::of(Method::Sgi)
+    }
+
+    /// The general program of Figure 3 on one RGB texture.
+    pub fn general() -> Self {
+        Self::of(Method::General)
+    }
+
+    /// The GeForce2 register-combiner program (section 5).
+    pub fn combiner() -> Self {
+        Self::of(Method::Combiner)
+    }
+
+    /// Linear or cubic (`SCURVE`) weights.
+    pub fn interp(mut self, interp: Interp) -> Self {
+        self.programs.sgi.interp = interp;
+        self.programs.combiner.interp = interp;
+        self
+    }
+
+    /// The fixed-point split of the coordinates (default 4.4).
+    pub fn split(mut self, format: FixedPoint) -> Self {
+        self.format = format;
+        self
+    }
+
+    /// How many octaves (1 to 8), checked when a slice is planned.
+    pub fn octaves(mut self, count: u32) -> Self {
+        self.programs.octaves.count = count;
+        self
+    }
+
+    /// The spectral exponent of the octave sum (amplitude `2^(-beta i)`).
+    pub fn beta(mut self, beta: f64) -> Self {
+        self.programs.octaves.beta = beta;
+        self
+    }
+
+    /// fBm or turbulence.
+    pub fn sum(mut self, sum: Sum) -> Self {
+        self.programs.octaves.sum = sum;
+        self
+    }
+
+    /// The summed (the paper's) or exclusive-or hash of the SGI program.
+    pub fn hash(mut self, hash: Hash) -> Self {
+        self.programs.sgi.hash = hash;
+        self
+    }
+
+    /// General combiner stages per pass of the combiner program (2 or 8).
+    pub fn stages(mut self, stages: usize) -> Self {
+        self.programs.combiner.stages = stages;
+        self
+    }
+
+    /// Every program option at once (the SGI variants, tables, weights, rounding).
+    pub fn programs(mut self, programs: ProgramOptions) -> Self {
+        self.programs = programs;
+        self
+    }
+
+    /// Run the whole program per texel ([`FusedMachine`], [`FusedGpu`]): the same
+    /// bytes as the multipass run, much faster.
+    pub fn fused(mut self, on: bool) -> Self {
+        self.fused = on;
+        self
+    }
+
+    /// The multipass GPU machine's framebuffer format (the precision sweep); the float
+    /// formats are not pruned, as the pruner's constants are 8-bit ones.
+    pub fn precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
+        self
+    }
+
+    /// Prune the program for the slice (default on): the same output bytes, fewer
+    /// passes.
+    pub fn prune(mut self, on: bool) -> Self {
+        self.prune = on;
+        self
+    }
+
+    /// The octaves asked for.
+    pub fn octave_settings(&self) -> Octaves {
+        self.programs.octaves
+    }
+
+    fn spec(&self, width: u32, height: u32, r: f64) -> SliceSpec {
+        SliceSpec {
+            method: self.method,
+            width,
+            height,
+            r,
+            format: self.format,
+        }
+    }
+
+    /// Builds the slice's program and, where pruning is on, prunes it for a machine
+    /// that follows `rules` (`None`: not pruned), reading the noise's red channel.
+    pub fn plan(&self, width: u32, height: u32, r: f64, rules: Option<&Rules>) -> Result<Planned> {
+        let spec = self.spec(width, height, r);
+        let mut sp = slice::slice_program(&spec, &self.programs)?.ok_or(Error::NotRun)?;
+        let before = Cost::of(&sp.program);
+        let mut after = before;
+        if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
+            let rgba: Vec<&[u8]> = sp.inputs.iter().map(|i| i.rgba()).collect();
+            let pruned = prune(
+                &sp.program,
+                rules,
+                &Shape::of(&rgba),
+                &[(sp.noise, ColorMask::R)],
+            );
+            after = pruned.after;
+            sp.program = pruned.program;
+        }
+        Ok(Planned {
+            slice: sp,
+            before,
+            after,
+        })
+    }
+
+    /// Renders a slice on `machine`, which follows `rules` (`None` where they are not
+    /// known: the program then runs unpruned).
+    pub fn render_on(
+        &self,
+        machine: &mut dyn Machine,
+        rules: Option<&Rules>,
+        width: u32,
+        height: u32,
+        r: f64,
+    ) -> Result<Rendered> {
+        let plan = self.plan(width, height, r, rules)?;
+        let sp = &plan.slice;
+        machine.run(&sp.program, &sp.input_refs())?;
+        let grey = machine.read(Target::Texture(sp.noise))?.channel(0)?;
+        let error = LsbError::measure(&grey, &sp.expected)?;
+        let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
+        Ok(Rendered {
+            slice: Slice::of_values(&self.spec(width, height, r), values),
+            before: plan.before,
+            after: plan.after,
+            error,
+        })
+    }
+
+    /// Renders a slice on the CPU: the soft machine (exact rules), or fused on all
+    /// threads.
+    pub fn render(&self, width: u32, height: u32, r: f64) -> Result<Rendered> {
+        let rules = Rules::default();
+        if self.fused {
+            self.render_on(
+                &mut FusedMachine::with_rules(rules),
+                Some(&rules),
+                width,
+                height,
+                r,
+            )
+        } else {
+            self.render_on(
+                &mut SoftMachine::with_rules(rules),
+                Some(&rules),
+                width,
+                height,
+                r,
+            )
+        }
+    }
+
+    /// Renders a slice on `ctx`'s GPU and reads it back, pruned for the adapter's
+    /// probed rules (unpruned where the probe matched none).
+    pub fn render_gpu(&self, ctx: &Context, width: u32, height: u32, r: f64) -> Result<Rendered> {
+        let rules = ctx.probe()?.rules;
+        if self.precision != Precision::Unorm8 {
+            let spec = self.spec(width, height, r);
+            let options = GpuOptions {
+                precision: self.precision,
+                ..GpuOptions::default()
+            };
+            let (slice, stats) = slice::render_values(
+                &spec,
+                &mut GpuMachine::with_options(ctx, options)?,
+                &self.programs,
+            )?;
+            let before = Cost::of(&self.plan(width, height, r, None)?.slice.program);
+            return Ok(Rendered {
+                slice,
+                before,
+                after: before,
+                error: stats.error,
+            });
+        }
+        let mut machine = self.gpu_machine(ctx)?;
+        self.render_on(machine.as_mut(), rules.as_ref(), width, height, r)
+    }
+
+    fn gpu_machine(&self, ctx: &Context) -> Result<Box<dyn GpuTarget>> {
+        Ok(if self.fused {
+            Box::new(FusedGpu::new(ctx)?)
+        } else {
+            Box::new(GpuMachine::with_options(
+                ctx,
+                GpuOptions {
+                    precision: self.precision,
+                    ..GpuOptions::default()
+                },
+            )?)
+        })
+    }
+
+    /// Renders the slice at `r` the size of `texture` into it, on `ctx`'s device: an
+    /// `Rgba8Unorm` texture with `COPY_DST` usage that the application made on the
+    /// device it lent ([`Context::from_device`]). Every channel holds the noise byte
+    /// but alpha, which holds what the program leaves there. Returns the cost.
+    pub fn render_into(&self, ctx: &Context, texture: &wgpu::Texture, r: f64) -> Result<Planned> {
+        if texture.format() != crate::gpu::FORMAT
+            || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
+            || texture.dimension() != wgpu::TextureDimension::D2
+        {
+            return Err(Error::TargetTexture {
+                format: format!("{:?}", texture.format()),
+                usage: format!("{:?}", texture.usage()),
+            });
+        }
+        if self.precision != Precision::Unorm8 {
+            return Err(Error::TargetTexture {
+                format: format!("{:?} framebuffers", self.precision.format()),
+                usage: format!("{:?}", texture.usage()),
+            });
+        }
+        let (width, height) = (texture.width(), texture.height());
+        let rules = ctx.probe()?.rules;
+        let plan = self.plan(width, height, r, rules.as_ref())?;
+        let mut machine = self.gpu_machine(ctx)?;
+        let sp = &plan.slice;
+        machine.run(&sp.program, &sp.input_refs())?;
+        let target = Target::Texture(sp.noise);
+        let source = machine.gpu_texture(target).ok_or(Error::NotRun)?;
+        ctx.scoped("copying the noise into the application's texture", || {
+            let mut encoder =
+                ctx.device()
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("mpnoise render_into"),
+                    });
+            encoder.copy_texture_to_texture(
+                source.as_image_copy(),
+                texture.as_image_copy(),
+                wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+            );
+            ctx.queue().submit([encoder.finish()]);
+        })?;
+        ctx.wait()?;
+        Ok(plan)
+    }
+}
+
+/// Noise over an atlas ([`Noise::render_atlas`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderedAtlas {
+    /// The noise byte per atlas texel (0 where no chart covers it).
+    pub noise: Vec<u8>,
+    /// The cost of the program as built, over the whole atlas.
+    pub before: Cost,
+    /// The cost of the program that ran (pruned to the covered texels, where asked).
+    pub after: Cost,
+    /// The error against the f64 model at the covered texels, in LSB.
+    pub error: LsbError,
+}
+
+impl Noise {
+    /// Runs the noise over the solid coordinates of an atlas ([`Coordinates`]) on
+    /// `machine` (which follows `rules`, where known). Pruned, the program runs over
+    /// the covered texels alone ([`Compaction`]) and is pruned as [`Noise::plan`]
+    /// prunes; the covered texels' bytes are the unpruned run's either way.
+    pub fn render_atlas(
+        &self,
+        machine: &mut dyn Machine,
+        rules: Option<&Rules>,
+        coords: &Coordinates,
+    ) -> Result<RenderedAtlas> {
+        let (width, height) = (coords.width, coords.height);
+        let n = width as usize * height as usize;
+        if coords.codes.len() != n || coords.coverage.len() != n {
+            return Err(Error::LengthMismatch {
+                what: "atlas codes and coverage against texels",
+                a: coords.codes.len().min(coords.coverage.len()),
+                b: n,
+            });
+        }
+        let area = |w: u32, h: u32| u64::from(w) * u64::from(h);
+        let (sp, before, after, compaction) = if self.prune {
+            let c = Compaction::new(&coords.coverage, width)?;
+            let codes = c.gather(&coords.codes);
+            let mut sp = slice::program_over(
+                self.method,
+                self.format,
+                &self.programs,
+                c.width(),
+                c.height(),
+                &codes,
+            )?;
+            let built = Cost::of(&sp.program);
+            let before = Cost {
+                texels: (built.passes + built.copies) as u64 * area(width, height),
+                ..built
+            };
+            let mut after = built;
+            if let Some(rules) = rules {
+                let rgba: Vec<&[u8]> = sp.inputs.iter().map(|i| i.rgba()).collect();
+                let pruned = prune(
+                    &sp.program,
+                    rules,
+                    &Shape::of(&rgba),
+                    &[(sp.noise, ColorMask::R)],
+                );
+                after = pruned.after;
+                sp.program = pruned.program;
+            }
+            (sp, before, after, Some(c))
+        } else {
+            let sp = slice::program_over(
+                self.method,
+                self.format,
+                &self.programs,
+                width,
+                height,
+                &coords.codes,
+            )?;
+            let cost = Cost::of(&sp.program);
+            (sp, cost, cost, None)
+        };
+        machine.run(&sp.program, &sp.input_refs())?;
+        let grey = machine.read(Target::Texture(sp.noise))?.channel(0)?;
+        let (noise, expected) = match &compaction {
+            Some(c) => (c.scatter(&grey, 0, n), c.scatter(&sp.expected, 0.0, n)),
+            None => (grey, sp.expected),
+        };
+        let noise: Vec<u8> = noise
+            .iter()
+            .zip(&coords.coverage)
+            .map(|(&v, &on)| if on { v } else { 0 })
+            .collect();
+        let covered: Vec<usize> = (0..n).filter(|&i| coords.coverage[i]).collect();
+        let error = LsbError::measure(
+            &covered.iter().map(|&i| noise[i]).collect::<Vec<_>>(),
+            &covered.iter().map(|&i| expected[i]).collect::<Vec<_>>(),
+        )?;
+        Ok(RenderedAtlas {
+            noise,
+            before,
+            after,
+            error,
+        })
+    }
+}
+
+/// A GPU machine whose results are textures.
+trait GpuTarget: Machine {
+    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture>;
+}
+
+impl GpuTarget for GpuMachine {
+    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
+        self.texture(target)
+    }
+}
+
+impl GpuTarget for FusedGpu {
+    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
+        self.texture(target)
+    }
+}

@@ -1,0 +1,142 @@
+//! 1/f^beta sums of the SGI program's noise: fBm and turbulence (the paper's
+//! Figure 1b), 8 bits throughout.
+//!
+//! Octave `i` samples the noise at the coordinates scaled by `2^i`. A PixelTransfer
+//! scale of 2 would clamp every code above 127 (section 5.2 shows the same for the
+//! combiners), so the scaling is a PixelMap, `c -> 2c mod 256`, applied once per
+//! octave to the last octave's coordinates: a DrawPixels and a save per axis, exact.
+//! Each octave runs the whole SGI program ([`sgi`](super::sgi::program)) into `tex_noise`, over
+//! the same textures, and is added into `tex_sum` with its weight `w_i`
+//! ([`Octaves::weights`]) as a PixelTransfer scale:
+//!
+//! - fBm: `sum += store(w_i n_i)`. The signed octaves centred on 1/2 need no signed
+//!   arithmetic, as the weights add up to 1.
+//! - Turbulence: `|2 n - 1| = 2 (max(h - n, 0) + max(n - h, 0))` with `h` the byte 128
+//!   (a framebuffer holds no 1/2): two clamped reverse-subtract blends between the
+//!   noise and a constant texture `tex_half`, the first saved in `tex_above`, an add,
+//!   then `sum += store(2 w_i (..))`.
+//!
+//! The 8-bit sum rounds once per octave, so its error against
+//! [`PaperModel::eval_octaves`](crate::reference::PaperModel::eval_octaves) grows with
+//! the octave count while the octaves' own contribution shrinks as `2^(-beta i)`:
+//! past the octave whose weight is under an LSB, more octaves add rounding and no
+//! detail (measured by `tests/turbulence.rs` and the `octaves` example).
+
+use super::sgi::{self, SgiOptions, SgiTextures};
+use crate::lattice::{Octaves, Sum};
+use crate::pass::{Blend, PixelMap, Program, Recorder, TexId};
+use crate::Result;
+
+/// What the sum is built with.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TurbulenceOptions {
+    /// The noise of each octave (split, tables, weights, interpolation, hash).
+    pub noise: SgiOptions,
+    /// The octaves.
+    pub octaves: Octaves,
+}
+
+/// The textures of a sum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TurbulenceTextures {
+    /// The SGI program's textures (with the inputs as `coords`).
+    pub noise: SgiTextures,
+    /// The scaled coordinates of the octaves after the first (`tex_so`, `tex_to`,
+    /// `tex_ro`).
+    pub octave_coords: [TexId; 3],
+    /// The constant byte 128 (turbulence).
+    pub half: TexId,
+    /// `max(h - n, 0)` of the octave (turbulence).
+    pub above: TexId,
+    /// The sum, the program's output.
+    pub sum: TexId,
+}
+
+/// A sum program and its textures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TurbulenceProgram {
+    /// The program.
+    pub program: Program,
+    /// Its textures.
+    pub textures: TurbulenceTextures,
+    /// Per octave, the op count at its end (after `tex_sum` is saved).
+    pub octave_ends: Vec<usize>,
+}
+
+/// The byte that stands for 1/2 in the turbulence's absolute value.
+pub const HALF: u8 = 128;
+
+/// Builds the sum for a `width` x `height` framebuffer; the inputs are the SGI
+/// program's `tex_s`, `tex_t`, `tex_r`.
+pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<TurbulenceProgram> {
+    let o = &options.octaves;
+    o.validate()?;
+    let mut p = Program::new(width, height);
+    let axes = ["s", "t", "r"];
+    let inputs = axes.map(|a| p.input(&format!("tex_{a}")));
+    let mut noise = sgi::declare(&mut p, inputs, &options.noise);
+    let octave_coords = axes.map(|a| p.texture(&format!("tex_{a}o")));
+    let half = p.texture("tex_half");
+    let above = p.texture("tex_above");
+    let sum = p.texture("tex_sum");
+    let double: Vec<u8> = (0..=255u8).map(|c| Octaves::code(c, 1)).collect();
+    let double = p.map(PixelMap::luminance(&double)?);
+    if o.sum == Sum::Turbulence {
+        Recorder::new(&mut p).clear([HALF; 4]).savetex(half);
+    }
+    let mut octave_ends = Vec::new();
+    for (i, w) in o.weights().into_iter().enumerate() {
+        if i > 0 {
+            let mut rec = Recorder::new(&mut p);
+            for (&from, &to) in noise.coords.iter().zip(&octave_coords) {
+                rec.set_pixel_map(double)
+                    .draw_pixels(from)
+                    .reset_pixel_transfer()
+                    .savetex(to);
+            }
+            noise.coords = octave_coords;
+        }
+        sgi::record(&mut p, &noise, &options.noise)?;
+        let mut rec = Recorder::new(&mut p);
+        let scale = match o.sum {
+            Sum::Fbm => w,
+            Sum::Turbulence => {
+                // Drawn fresh rather than blended onto the noise just saved, so that
+                // rendering to texture needs no copy.
+                rec.blendtex(half)
+                    .blend(Blend::ReverseSubtract)
+                    .blendtex(noise.noise)
+                    .blend(Blend::Replace)
+                    .savetex(above)
+                    .blendtex(noise.noise)
+                    .blend(Blend::ReverseSubtract)
+                    .blendtex(half)
+                    .blend(Blend::Add)
+                    .blendtex(above)
+                    .blend(Blend::Replace);
+                2.0 * w
+            }
+        };
+        rec.set_pixel_transfer(scale as f32, 0.0)
+            .copy_pixels()
+            .reset_pixel_transfer();
+        if i > 0 {
+            rec.blend(Blend::Add).blendtex(sum).blend(Blend::Replace);
+        }
+        rec.savetex(sum);
+        octave_ends.push(rec.len());
+    }
+    noise.coords = inputs;
+    p.output(sum);
+    Ok(TurbulenceProgram {
+        program: p,
+        textures: TurbulenceTextures {
+            noise,
+            octave_coords,
+            half,
+            above,
+            sum,
+        },
+        octave_ends,
+    })
+}

@@ -1,0 +1,95 @@
+//! The `Noise` builder: the same bytes as assembling the program by hand, pruned or
+//! not, on the CPU, on every adapter and into an application's own texture.
+
+mod common;
+
+use mpnoise::fb::Rules;
+use mpnoise::gpu::Context;
+use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::slice::Method;
+use mpnoise::{Error, Noise};
+
+#[test]
+fn the_builder_renders_the_hand_assembled_program() {
+    let (w, h) = (64, 32);
+    for (r, code) in [(0.0, 0u8), (0.3125, 5)] {
+        let p = sgi::program(w, h, &SgiOptions::default()).unwrap();
+        let inputs = sgi::slice_inputs(w, h, code).unwrap();
+        let mut soft = SoftMachine::new();
+        soft.run(&p.program, &inputs.iter().collect::<Vec<_>>())
+            .unwrap();
+        let want = soft
+            .read(Target::Texture(p.textures.noise))
+            .unwrap()
+            .channel(0)
+            .unwrap();
+        let unpruned = Noise::sgi().prune(false).render(w, h, r).unwrap();
+        let pruned = Noise::sgi().render(w, h, r).unwrap();
+        let fused = Noise::sgi().fused(true).render(w, h, r).unwrap();
+        assert_eq!(unpruned.slice.grey, want);
+        assert_eq!(pruned.slice.grey, want);
+        assert_eq!(fused.slice.grey, want);
+        assert_eq!(unpruned.before, unpruned.after);
+        assert!(pruned.after.passes < pruned.before.passes);
+        assert_eq!(pruned.error, unpruned.error);
+    }
+    for m in [Method::Rayshade, Method::Model] {
+        assert!(matches!(
+            Noise::of_method(m),
+            Err(Error::NotAProgram { .. })
+        ));
+    }
+}
+
+#[test]
+fn on_every_adapter_and_into_the_applications_texture() {
+    let (w, h) = (64, 16);
+    for ctx in common::gpus() {
+        let mut twin = common::twin(&ctx);
+        let rules: Rules = *twin.rules();
+        for noise in [Noise::sgi(), Noise::sgi().octaves(2), Noise::general()] {
+            let want = noise.render_on(&mut twin, Some(&rules), w, h, 0.5).unwrap();
+            let got = noise.render_gpu(&ctx, w, h, 0.5).unwrap();
+            assert_eq!(got.slice.grey, want.slice.grey, "{}", common::name(&ctx));
+            assert_eq!(got.after, want.after);
+        }
+        // The application's device and queue, lent to the crate.
+        let app = Context::from_device(ctx.device(), ctx.queue(), ctx.adapter_name());
+        let texture = |format, usage| {
+            ctx.device().create_texture(&wgpu::TextureDescriptor {
+                label: Some("application texture"),
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let usage = wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC;
+        let mine = texture(wgpu::TextureFormat::Rgba8Unorm, usage);
+        let noise = Noise::sgi().fused(true);
+        let plan = noise.render_into(&app, &mine, 0.5).unwrap();
+        assert!(plan.after.passes <= plan.before.passes);
+        let bytes = ctx.read_texture(&mine).unwrap();
+        let red: Vec<u8> = bytes.chunks_exact(4).map(|t| t[0]).collect();
+        let want = noise.render_gpu(&ctx, w, h, 0.5).unwrap();
+        assert_eq!(red, want.slice.grey, "{}", common::name(&ctx));
+        for bad in [
+            texture(wgpu::TextureFormat::Rgba16Float, usage),
+            texture(
+                wgpu::TextureFormat::Rgba8Unorm,
+                wgpu::TextureUsages::COPY_SRC,
+            ),
+        ] {
+            let e = noise.render_into(&app, &bad, 0.5).unwrap_err();
+            assert!(matches!(e, Error::TargetTexture { .. }), "{e}");
+        }
+    }
+}

@@ -1,0 +1,237 @@
+//! 1/f^beta sums (`programs::turbulence`): the model's octaves, the program's
+//! coordinates and bytes, its error per octave count, and where more octaves stop
+//! helping.
+
+use mpnoise::accuracy::LsbError;
+use mpnoise::fb::Rules;
+use mpnoise::lattice::{LatticeTables, Octaves, Sum, WeightScale};
+use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::pass::Op;
+use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::programs::turbulence::{self, TurbulenceOptions};
+use mpnoise::reference::PaperModel;
+use mpnoise::{Error, FixedPoint, Noise};
+
+#[test]
+fn octave_weights_and_codes() {
+    for beta in [0.0, 0.5, 1.0, 2.0] {
+        for count in 1..=8 {
+            let o = Octaves {
+                count,
+                beta,
+                sum: Sum::Fbm,
+            };
+            let w = o.weights();
+            assert_eq!(w.len(), count as usize);
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            for pair in w.windows(2) {
+                assert!((pair[1] / pair[0] - (-beta).exp2()).abs() < 1e-12);
+            }
+        }
+    }
+    // Wrap-around, not a clamp.
+    assert_eq!(Octaves::code(200, 1), 144);
+    assert_eq!(Octaves::code(0x81, 7), 0x80);
+    assert!(matches!(
+        Octaves {
+            count: 0,
+            ..Octaves::default()
+        }
+        .validate(),
+        Err(Error::InvalidOctaves { .. })
+    ));
+    assert!(matches!(
+        Octaves {
+            count: 9,
+            ..Octaves::default()
+        }
+        .validate(),
+        Err(Error::InvalidOctaves { .. })
+    ));
+    assert!(matches!(
+        Octaves {
+            beta: -1.0,
+            ..Octaves::default()
+        }
+        .validate(),
+        Err(Error::InvalidBeta { .. })
+    ));
+}
+
+#[test]
+fn the_model_sums_octaves_of_the_single_noise() {
+    let model = PaperModel::new(
+        FixedPoint::default(),
+        LatticeTables::default(),
+        WeightScale::Fracshift,
+    );
+    let one = Octaves::default();
+    for codes in [[0u8, 0, 0], [17, 200, 3], [255, 128, 77]] {
+        assert_eq!(model.eval_octaves(codes, &one), model.eval_codes(codes));
+        let two = Octaves {
+            count: 2,
+            beta: 1.0,
+            sum: Sum::Turbulence,
+        };
+        let n0 = model.eval_codes(codes);
+        let n1 = model.eval_codes(codes.map(|c| c.wrapping_mul(2)));
+        let want = (2.0 * (2.0 * n0 - 1.0).abs() + (2.0 * n1 - 1.0).abs()) / 3.0;
+        assert!((model.eval_octaves(codes, &two) - want).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn one_octave_of_fbm_is_the_sgi_program_and_octaves_scale_with_wrap() {
+    let (w, h) = (256, 4);
+    let noise = SgiOptions::default();
+    let inputs = sgi::slice_inputs(w, h, 77).unwrap();
+    let refs: Vec<_> = inputs.iter().collect();
+    let mut soft = SoftMachine::with_rules(Rules::LAVAPIPE);
+    let p = sgi::program(w, h, &noise).unwrap();
+    soft.run(&p.program, &refs).unwrap();
+    let want = soft.read(Target::Texture(p.textures.noise)).unwrap();
+    let o = TurbulenceOptions {
+        noise: noise.clone(),
+        octaves: Octaves::default(),
+    };
+    let t = turbulence::program(w, h, &o).unwrap();
+    soft.run(&t.program, &refs).unwrap();
+    assert_eq!(soft.read(Target::Texture(t.textures.sum)).unwrap(), want);
+    // Three octaves: the last octave's coordinates are the codes times 4, wrapped.
+    let o = TurbulenceOptions {
+        noise,
+        octaves: Octaves {
+            count: 3,
+            beta: 1.0,
+            sum: Sum::Fbm,
+        },
+    };
+    let t = turbulence::program(w, h, &o).unwrap();
+    soft.run(&t.program, &refs).unwrap();
+    let s = soft
+        .read(Target::Texture(t.textures.octave_coords[0]))
+        .unwrap()
+        .channel(0)
+        .unwrap();
+    let want: Vec<u8> = (0..w * h)
+        .map(|i| Octaves::code((i % w) as u8, 2))
+        .collect();
+    assert_eq!(s, want);
+    assert_eq!(t.octave_ends.len(), 3);
+}
+
+/// Per octave count, the error of the 8-bit sum against its own model and against
+/// the 8-octave model it approaches (the numbers `examples/octaves.rs` prints).
+fn errors(sum: Sum, beta: f64) -> Vec<(LsbError, LsbError)> {
+    let (size, r) = (128u32, 0.3);
+    let rules = Rules::LAVAPIPE;
+    let mut m = FusedMachine::with_rules(rules);
+    let format = FixedPoint::default();
+    let model = PaperModel::new(format, LatticeTables::default(), WeightScale::Fracshift);
+    let rc = format.encode_wrapping(r).unwrap();
+    let limit = Octaves {
+        count: 8,
+        beta,
+        sum,
+    };
+    let expected: Vec<f64> = (0..size * size)
+        .map(|i| model.eval_octaves([(i % size) as u8, (i / size) as u8, rc], &limit))
+        .collect();
+    (1..=8)
+        .map(|k| {
+            let out = Noise::sgi()
+                .octaves(k)
+                .beta(beta)
+                .sum(sum)
+                .render_on(&mut m, Some(&rules), size, size, r)
+                .unwrap();
+            (
+                out.error,
+                LsbError::measure(&out.slice.grey, &expected).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn the_rounding_of_k_octaves_accumulates_and_the_sum_stops_improving() {
+    // Turbulence doubles the noise's error (|2n - 1|).
+    for (sum, bound, max) in [(Sum::Fbm, 1.0, 6.5), (Sum::Turbulence, 2.1, 9.6)] {
+        for beta in [1.0, 2.0] {
+            let e = errors(sum, beta);
+            // Each octave's store rounds once more: the error against the own model
+            // stays bounded, and in fBm grows from the third octave on (turbulence's
+            // doubled first octave dominates its own).
+            for (k, (own, _)) in e.iter().enumerate() {
+                assert!(
+                    own.rms < bound,
+                    "{sum:?} beta {beta} K={}: {}",
+                    k + 1,
+                    own.rms
+                );
+                assert!(
+                    own.max < max,
+                    "{sum:?} beta {beta} K={}: {}",
+                    k + 1,
+                    own.max
+                );
+            }
+            if sum == Sum::Fbm {
+                assert!(e[7].0.rms > e[2].0.rms, "beta {beta}: no accumulation");
+            }
+            let limit: Vec<f64> = e.iter().map(|(_, l)| l.rms).collect();
+            let best = (0..8)
+                .min_by(|&a, &b| limit[a].total_cmp(&limit[b]))
+                .unwrap();
+            if beta == 1.0 {
+                // Octave 7's weight is still 1 LSB: every octave helps.
+                assert!(limit.windows(2).all(|p| p[1] < p[0]), "{sum:?}: {limit:?}");
+            } else {
+                // 4^-i falls under an LSB by octave 5: the 8-bit sum stops improving
+                // at 4 or 5 octaves, and more change it by under 0.05 LSB.
+                assert!(
+                    (3..5).contains(&best),
+                    "{sum:?} beta 2 best K = {}",
+                    best + 1
+                );
+                assert!(limit[7] - limit[best] < 0.05, "{sum:?}: {limit:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn pruning_drops_octaves_under_half_an_lsb() {
+    let (w, h) = (256, 4);
+    let o = Octaves {
+        count: 8,
+        beta: 2.0,
+        sum: Sum::Fbm,
+    };
+    let plan = Noise::sgi()
+        .octaves(8)
+        .beta(2.0)
+        .plan(w, h, 0.3, Some(&Rules::LAVAPIPE))
+        .unwrap();
+    let p = &plan.slice.program;
+    let sum = p.find("tex_sum").unwrap();
+    let kept = p
+        .ops()
+        .iter()
+        .filter(|op| **op == Op::Save { dst: sum })
+        .count();
+    let want = o.weights().iter().filter(|&&w| 255.0 * w >= 0.5).count();
+    assert_eq!(kept, want);
+    assert!(want < 8);
+    assert!(plan.after.passes < plan.before.passes);
+}
+
+#[test]
+fn octave_sums_are_for_the_sgi_program_only() {
+    for noise in [Noise::general(), Noise::combiner()] {
+        let e = noise.octaves(2).render(16, 16, 0.0).unwrap_err();
+        assert!(matches!(e, Error::OctavesUnsupported { .. }), "{e}");
+    }
+    let e = Noise::sgi().octaves(0).render(16, 16, 0.0).unwrap_err();
+    assert!(matches!(e, Error::InvalidOctaves { .. }));
+}
