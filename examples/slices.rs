@@ -158,6 +158,10 @@ struct Args {
     /// Prune the program for the slice (the same bytes): on or off.
     #[arg(long, value_enum, default_value = "on")]
     prune: Copies,
+    /// Band-limit the octave sum: octaves above the slice's Nyquist limit add their
+    /// mean instead of aliasing (changes the bytes; judged against its own model).
+    #[arg(long)]
+    band_limit: bool,
 }
 
 /// `--sum`.
@@ -373,6 +377,7 @@ fn programs(sgi: &SgiOptions, a: &Args) -> slice::ProgramOptions {
                 SumArg::Turbulence => Sum::Turbulence,
             },
         },
+        band_limit: None,
     }
 }
 
@@ -382,7 +387,8 @@ fn noise(a: &Args, sgi: &SgiOptions, format: FixedPoint) -> Result<Noise, String
         .map_err(|e| e.to_string())?
         .split(format)
         .programs(programs(sgi, a))
-        .prune(a.prune == Copies::On))
+        .prune(a.prune == Copies::On)
+        .band_limit(a.band_limit))
 }
 
 /// Million samples per second of the render and readback alone: the best of three
@@ -510,6 +516,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     let (mut passes, mut copies) = (0, 0);
     // The program's cost as built and as run (pruned), over the slice.
     let (mut before, mut after) = (Cost::default(), Cost::default());
+    let mut band_limit = None;
     let builder = if method.is_program() {
         Some(noise(&a, &sgi, format)?)
     } else {
@@ -552,6 +559,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
                 error.merge(&r.error);
                 (passes, copies) = (r.after.passes, r.after.copies);
                 (before, after) = (r.before, r.after);
+                band_limit = r.band_limit;
                 r.slice
             } else {
                 slice::render(&spec).map_err(|e| e.to_string())?
@@ -635,6 +643,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "copies_before": if float { json!(null) } else { json!(before.copies) },
         "texels_before": if float { json!(null) } else { json!(before.texels) },
         "prune": a.prune == Copies::On,
+        "band_limit": band_limit,
         "octaves": a.octaves,
         "beta": a.beta,
         "sum": programs(&sgi, &a).octaves.sum.name(),

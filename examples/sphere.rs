@@ -1,7 +1,7 @@
 //! Figure 13: noise on a mesh's surface through a solid-texture atlas.
 //!
 //! ```text
-//! cargo run --release --example sphere -- --out DIR [--mesh sphere|torus] [--size N]
+//! cargo run --release --example sphere -- --out DIR [--mesh sphere|torus|FILE.obj] [--size N]
 //! ```
 //!
 //! Builds the mesh and its atlas, rasterizes the solid coordinates into the atlas (on
@@ -24,10 +24,31 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+/// `--mesh`: a built-in mesh or an OBJ file.
+#[derive(Debug, Clone, PartialEq, Eq)]
 enum MeshArg {
     Sphere,
     Torus,
+    Obj(PathBuf),
+}
+
+fn parse_mesh(s: &str) -> Result<MeshArg, String> {
+    match s {
+        "sphere" => Ok(MeshArg::Sphere),
+        "torus" => Ok(MeshArg::Torus),
+        f if f.to_ascii_lowercase().ends_with(".obj") => Ok(MeshArg::Obj(PathBuf::from(f))),
+        _ => Err(format!("{s:?} is not sphere, torus or a FILE.obj")),
+    }
+}
+
+impl MeshArg {
+    fn name(&self) -> String {
+        match self {
+            Self::Sphere => "sphere".into(),
+            Self::Torus => "torus".into(),
+            Self::Obj(p) => p.display().to_string(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -55,8 +76,8 @@ struct Args {
     /// The output folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// The mesh.
-    #[arg(long, value_enum, default_value = "sphere")]
+    /// The mesh: sphere, torus or FILE.obj.
+    #[arg(long, default_value = "sphere", value_parser = parse_mesh)]
     mesh: MeshArg,
     /// Width and height of the renders in pixels.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=4096))]
@@ -88,6 +109,9 @@ struct Args {
     /// Run the noise program fused into one per-texel function.
     #[arg(long)]
     fused: bool,
+    /// Band-limit the octave sum to the atlas's sampling.
+    #[arg(long)]
+    band_limit: bool,
 }
 
 /// What the arguments build, checked before anything is written.
@@ -104,9 +128,10 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         return Err(format!("--beta {} is not a finite number >= 0", a.beta));
     }
     let format = FixedPoint::new(a.frac_bits).map_err(e)?;
-    let mesh = match a.mesh {
+    let mesh = match &a.mesh {
         MeshArg::Sphere => Mesh::uv_sphere(16, 32),
         MeshArg::Torus => Mesh::torus(32, 16, 1.0, 0.4),
+        MeshArg::Obj(path) => Mesh::load_obj(path),
     }
     .map_err(e)?;
     let codes = scene::vertex_codes(&mesh, format, a.cells).map_err(e)?;
@@ -119,7 +144,8 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
             SumArg::Fbm => Sum::Fbm,
             SumArg::Turbulence => Sum::Turbulence,
         })
-        .prune(a.prune == OnOff::On);
+        .prune(a.prune == OnOff::On)
+        .band_limit(a.band_limit);
     noise.plan(1, 1, 0.0, None).map_err(e)?;
     Ok(Prepared {
         mesh,
@@ -224,7 +250,7 @@ fn run(a: &Args, p: Prepared) -> Result<String, String> {
     )?;
     Ok(json!({
         "method": "sgi",
-        "mesh": format!("{:?}", a.mesh).to_lowercase(),
+        "mesh": a.mesh.name(),
         "backend": backend,
         "adapter": adapter,
         "rules": rules.map(|r| r.to_string()),
@@ -240,6 +266,7 @@ fn run(a: &Args, p: Prepared) -> Result<String, String> {
         "sum": format!("{:?}", a.sum).to_lowercase(),
         "fused": a.fused.then_some(8),
         "prune": a.prune == OnOff::On,
+        "band_limit": result.band_limit,
         "passes": result.after.passes,
         "copies": result.after.copies,
         "texels": result.after.texels,

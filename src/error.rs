@@ -68,6 +68,14 @@ pub enum Error {
         /// The tube's radius.
         minor: f32,
     },
+    /// An OBJ file that could not be read as a mesh.
+    #[error("cannot read the OBJ mesh {path}: {message}; give a Wavefront OBJ file with at least one face")]
+    Obj {
+        /// The file.
+        path: String,
+        /// Why.
+        message: String,
+    },
     /// A mesh with no triangles.
     #[error("the mesh has no triangles; give it at least one")]
     EmptyMesh,

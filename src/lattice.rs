@@ -137,6 +137,29 @@ impl LatticeTables {
         })
     }
 
+    /// The share of lattice points `(i, j, k)`, each equally likely, whose hashed index
+    /// (what `nran` looks up) is each byte: the three component histograms convolved
+    /// for the sum, uniform for the exclusive-or of permutations.
+    pub fn index_distribution(&self, hash: Hash) -> [f64; 256] {
+        match hash {
+            Hash::Xor => [1.0 / 256.0; 256],
+            Hash::Sum => {
+                let mut share = [0.0f64; 256];
+                share[0] = 1.0;
+                for t in self.components() {
+                    let mut next = [0.0f64; 256];
+                    for (v, &p) in share.iter().enumerate().filter(|(_, p)| **p > 0.0) {
+                        for &c in t.iter() {
+                            next[(v + usize::from(c)).min(255)] += p / 256.0;
+                        }
+                    }
+                    share = next;
+                }
+                share
+            }
+        }
+    }
+
     /// The random code of lattice point `(i, j, k)` under `hash`:
     /// [`LatticeTables::lattice_code`] for the sum, `nran[xs[i] ^ xt[j] ^ xr[k]]` over
     /// [`LatticeTables::xor_components`] for the exclusive-or (`xor` is those tables,
@@ -323,18 +346,52 @@ impl Octaves {
         (u32::from(code) << octave) as u8
     }
 
-    /// The sum of `noise(codes of octave i)` over the octaves, in f64.
-    pub fn combine(&self, mut noise: impl FnMut(u32) -> f64) -> f64 {
+    /// What octave noise `n` adds before its weight: `n` (fBm) or `|2n - 1|`
+    /// (turbulence).
+    pub fn term(&self, n: f64) -> f64 {
+        match self.sum {
+            Sum::Fbm => n,
+            Sum::Turbulence => (2.0 * n - 1.0).abs(),
+        }
+    }
+
+    /// The sum of the terms of `noise(i)` (octave `i`'s noise at its codes), in f64.
+    pub fn combine(&self, noise: impl FnMut(u32) -> f64) -> f64 {
+        self.combine_limited(noise, Self::MAX, 0.0)
+    }
+
+    /// [`Octaves::combine`] band-limited: octaves from `limit` on add `mean` (their
+    /// term's mean over the lattice, [`Octaves::mean`]) in place of their term.
+    pub fn combine_limited(&self, mut noise: impl FnMut(u32) -> f64, limit: u32, mean: f64) -> f64 {
         self.weights()
             .iter()
             .enumerate()
             .map(|(i, w)| {
-                let n = noise(i as u32);
-                w * match self.sum {
-                    Sum::Fbm => n,
-                    Sum::Turbulence => (2.0 * n - 1.0).abs(),
+                if i as u32 >= limit {
+                    w * mean
+                } else {
+                    w * self.term(noise(i as u32))
                 }
             })
             .sum()
+    }
+
+    /// The mean of an octave's term over all lattice points, each equally likely: what
+    /// an octave too fine to sample averages to. Exact, from the distribution of the
+    /// hashed index.
+    pub fn mean(&self, tables: &LatticeTables, hash: Hash) -> f64 {
+        let share = tables.index_distribution(hash);
+        (0..256)
+            .map(|i| share[i] * self.term(f64::from(tables.nran[i]) / 255.0))
+            .sum()
+    }
+
+    /// The first octave too fine for a sampling of `step` codes per texel at split
+    /// `format`: octave `i`'s lattice spacing is `2^(b_f - i) / step` texels, under the
+    /// two of Nyquist from `i = b_f - log2(step)` on. At least 1 (the first octave is
+    /// always sampled).
+    pub fn nyquist_limit(format: crate::FixedPoint, step: f64) -> u32 {
+        let limit = (f64::from(format.frac_bits()) - step.max(1.0).log2()).floor();
+        (limit.max(1.0) as u32).min(Self::MAX)
     }
 }

@@ -41,6 +41,7 @@ pub struct Noise {
     fused: bool,
     precision: Precision,
     prune: bool,
+    band_limit: bool,
 }
 
 impl Default for Noise {
@@ -60,6 +61,8 @@ pub struct Planned {
     pub before: Cost,
     /// The cost of the program that runs.
     pub after: Cost,
+    /// The first octave band-limited ([`Noise::band_limit`]), if any.
+    pub band_limit: Option<u32>,
 }
 
 /// A rendered slice with its cost and its error against the f64 model.
@@ -71,6 +74,8 @@ pub struct Rendered {
     pub before: Cost,
     /// The cost of the program that ran.
     pub after: Cost,
+    /// The first octave band-limited ([`Noise::band_limit`]), if any.
+    pub band_limit: Option<u32>,
     /// The error against the f64 model, in LSB.
     pub error: LsbError,
 }
@@ -84,6 +89,7 @@ impl Noise {
             fused: false,
             precision: Precision::Unorm8,
             prune: true,
+            band_limit: false,
         }
     }
 
@@ -184,6 +190,31 @@ impl Noise {
         self
     }
 
+    /// Band-limit the octave sum (default off): octaves too fine for the sampling
+    /// ([`Octaves::nyquist_limit`]: one code per texel for a slice, the atlas's largest
+    /// step between neighbouring texels for an atlas) add their mean over the lattice
+    /// instead of aliasing, and cost no noise passes. This changes the bytes (it is
+    /// judged against [`PaperModel::eval_octaves_limited`](crate::reference::PaperModel::eval_octaves_limited)),
+    /// so it is a setting, not a pruning.
+    pub fn band_limit(mut self, on: bool) -> Self {
+        self.band_limit = on;
+        self
+    }
+
+    /// The first octave band-limited for a sampling of `step` codes per texel, if any.
+    fn limit_for(&self, step: f64) -> Option<u32> {
+        let limit = Octaves::nyquist_limit(self.format, step);
+        (self.band_limit && limit < self.programs.octaves.count).then_some(limit)
+    }
+
+    /// The programs' options with the band limit of a sampling of `step`.
+    fn programs_for(&self, step: f64) -> ProgramOptions {
+        ProgramOptions {
+            band_limit: self.limit_for(step),
+            ..self.programs.clone()
+        }
+    }
+
     /// The octaves asked for.
     pub fn octave_settings(&self) -> Octaves {
         self.programs.octaves
@@ -203,7 +234,7 @@ impl Noise {
     /// that follows `rules` (`None`: not pruned), reading the noise's red channel.
     pub fn plan(&self, width: u32, height: u32, r: f64, rules: Option<&Rules>) -> Result<Planned> {
         let spec = self.spec(width, height, r);
-        let mut sp = slice::slice_program(&spec, &self.programs)?.ok_or(Error::NotRun)?;
+        let mut sp = slice::slice_program(&spec, &self.programs_for(1.0))?.ok_or(Error::NotRun)?;
         let before = Cost::of(&sp.program);
         let mut after = before;
         if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
@@ -221,6 +252,7 @@ impl Noise {
             slice: sp,
             before,
             after,
+            band_limit: self.limit_for(1.0),
         })
     }
 
@@ -244,6 +276,7 @@ impl Noise {
             slice: Slice::of_values(&self.spec(width, height, r), values),
             before: plan.before,
             after: plan.after,
+            band_limit: plan.band_limit,
             error,
         })
     }
@@ -291,6 +324,7 @@ impl Noise {
                 slice,
                 before,
                 after: before,
+                band_limit: None,
                 error: stats.error,
             });
         }
@@ -371,6 +405,8 @@ pub struct RenderedAtlas {
     pub before: Cost,
     /// The cost of the program that ran (pruned to the covered texels, where asked).
     pub after: Cost,
+    /// The first octave band-limited ([`Noise::band_limit`]), if any.
+    pub band_limit: Option<u32>,
     /// The error against the f64 model at the covered texels, in LSB.
     pub error: LsbError,
 }
@@ -396,13 +432,15 @@ impl Noise {
             });
         }
         let area = |w: u32, h: u32| u64::from(w) * u64::from(h);
+        let programs = self.programs_for(largest_step(coords));
+        let band_limit = programs.band_limit;
         let (sp, before, after, compaction) = if self.prune {
             let c = Compaction::new(&coords.coverage, width)?;
             let codes = c.gather(&coords.codes);
             let mut sp = slice::program_over(
                 self.method,
                 self.format,
-                &self.programs,
+                &programs,
                 c.width(),
                 c.height(),
                 &codes,
@@ -429,7 +467,7 @@ impl Noise {
             let sp = slice::program_over(
                 self.method,
                 self.format,
-                &self.programs,
+                &programs,
                 width,
                 height,
                 &coords.codes,
@@ -457,9 +495,31 @@ impl Noise {
             noise,
             before,
             after,
+            band_limit,
             error,
         })
     }
+}
+
+/// The largest difference of a code between two covered texels side by side: the
+/// atlas's sampling step, in codes per texel.
+fn largest_step(coords: &Coordinates) -> f64 {
+    let w = coords.width as usize;
+    let mut step = 0u8;
+    for i in 0..coords.codes.len() {
+        if !coords.coverage[i] {
+            continue;
+        }
+        for j in [i + 1, i + w] {
+            let beside = j < coords.codes.len() && (j != i + 1 || j % w != 0);
+            if beside && coords.coverage[j] {
+                for a in 0..3 {
+                    step = step.max(coords.codes[i][a].abs_diff(coords.codes[j][a]));
+                }
+            }
+        }
+    }
+    f64::from(step)
 }
 
 /// A GPU machine whose results are textures.

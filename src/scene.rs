@@ -1,7 +1,7 @@
 //! The scene the paper was built for (Figure 13): noise on the surface of a mesh
 //! through a solid-texture atlas.
 //!
-//! 1. A [`Mesh`] (a built-in UV sphere or torus) gets an [`Atlas`]: a square cell of
+//! 1. A [`Mesh`] (a built-in UV sphere or torus, or an OBJ file) gets an [`Atlas`]: a square cell of
 //!    texels per triangle, holding the triangle as a right triangle (its *chart*), so
 //!    no two triangles share a texel.
 //! 2. The solid texture coordinates of the vertices, as 8-bit fixed-point codes
@@ -111,6 +111,43 @@ impl Mesh {
             positions,
             triangles,
         })
+    }
+
+    /// Every triangle of a Wavefront OBJ file (all its objects; polygons triangulated,
+    /// points and lines left out), through the `tobj` crate. [`Error::Obj`] where the
+    /// file cannot be read or holds no triangle.
+    #[cfg(feature = "obj")]
+    pub fn load_obj(path: &std::path::Path) -> Result<Mesh> {
+        let fail = |message: String| Error::Obj {
+            path: path.display().to_string(),
+            message,
+        };
+        let (models, _materials) =
+            tobj::load_obj(path, &tobj::GPU_LOAD_OPTIONS).map_err(|e| fail(e.to_string()))?;
+        let mut mesh = Mesh {
+            positions: Vec::new(),
+            triangles: Vec::new(),
+        };
+        for m in &models {
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend(
+                m.mesh
+                    .positions
+                    .chunks_exact(3)
+                    .map(|p| Vec3::new(p[0], p[1], p[2])),
+            );
+            mesh.triangles.extend(
+                m.mesh
+                    .indices
+                    .chunks_exact(3)
+                    .map(|t| [base + t[0], base + t[1], base + t[2]]),
+            );
+        }
+        if mesh.triangles.is_empty() {
+            return Err(fail("no triangles in it".into()));
+        }
+        mesh.validate().map_err(|e| fail(e.to_string()))?;
+        Ok(mesh)
     }
 
     /// The smallest and largest coordinates of the vertices.

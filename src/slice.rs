@@ -205,6 +205,9 @@ pub struct ProgramOptions {
     /// the SGI program; the default, one octave of fBm, is the SGI program itself.
     /// The other programs take one octave only ([`Error::OctavesUnsupported`]).
     pub octaves: Octaves,
+    /// Band-limit the octave sum from this octave on
+    /// ([`TurbulenceOptions::band_limit`]); `None`: sample every octave.
+    pub band_limit: Option<u32>,
 }
 
 /// As [`render_on`], with the programs built from `programs`.
@@ -361,13 +364,16 @@ pub fn program_over(
             let o = TurbulenceOptions {
                 noise: options.clone(),
                 octaves: programs.octaves,
+                band_limit: programs.band_limit,
             };
             let p = turbulence::program(width, height, &o)?;
             let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
                 .with_interp(options.interp)
                 .with_hash(options.hash);
+            let limit = o.band_limit.unwrap_or(Octaves::MAX);
+            let mean = model.octave_mean(&o.octaves);
             let expected = (0..n)
-                .map(|i| model.eval_octaves(codes(i), &o.octaves))
+                .map(|i| model.eval_octaves_limited(codes(i), &o.octaves, limit, mean))
                 .collect();
             (p.program, p.textures.sum, expected)
         }

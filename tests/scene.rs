@@ -229,3 +229,35 @@ fn the_render_shows_the_mesh_and_the_gpu_agrees() {
         Err(Error::LengthMismatch { .. })
     ));
 }
+
+/// An OBJ file: two objects, a quad triangulated; a missing or empty file is a typed
+/// error.
+#[test]
+fn obj_meshes_load_through_tobj() {
+    let dir = std::env::temp_dir().join(format!("mpnoise-obj-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("two.obj");
+    std::fs::write(
+        &path,
+        "o square\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n\
+         o triangle\nv 0 0 1\nv 1 0 1\nv 0 1 1\nf 5 6 7\n",
+    )
+    .unwrap();
+    let mesh = Mesh::load_obj(&path).unwrap();
+    assert_eq!(mesh.triangles.len(), 3);
+    assert_eq!(mesh.positions.len(), 7);
+    let atlas = Atlas::new(&mesh, 16).unwrap();
+    let codes = scene::vertex_codes(&mesh, FixedPoint::default(), 4.0).unwrap();
+    assert_eq!(codes[6], [0, 64, 64]);
+    assert!(scene::rasterize(&mesh, &atlas, &codes).unwrap().covered() > 0);
+    let empty = dir.join("empty.obj");
+    std::fs::write(&empty, "v 0 0 0\n").unwrap();
+    for bad in [empty, dir.join("missing.obj")] {
+        assert!(
+            matches!(Mesh::load_obj(&bad), Err(Error::Obj { .. })),
+            "{}",
+            bad.display()
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

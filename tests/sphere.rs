@@ -22,7 +22,15 @@ fn writes_figure_13_with_the_atlas_pruned_to_its_charts() {
     let gpu = std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1");
     let backends: &[&str] = if gpu { &["soft", "gpu"] } else { &["soft"] };
     for backend in backends {
-        for mesh in ["sphere", "torus"] {
+        let obj = std::env::temp_dir().join(format!("mpnoise-sphere-{}.obj", std::process::id()));
+        // An octahedron.
+        std::fs::write(
+            &obj,
+            "v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n\
+             f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n",
+        )
+        .unwrap();
+        for mesh in ["sphere", "torus", obj.to_str().unwrap()] {
             let dir = std::env::temp_dir().join(format!(
                 "mpnoise-sphere-{backend}-{mesh}-{}",
                 std::process::id()
@@ -67,9 +75,15 @@ fn writes_figure_13_with_the_atlas_pruned_to_its_charts() {
             assert!(per_pass >= covered && per_pass < covered + field(&stdout, "atlas_width"));
             assert!(field(&stdout, "texels") < field(&stdout, "texels_before"));
             assert!(field(&stdout, "rms_lsb") < 1.5, "{stdout}");
+            assert_eq!(v(&stdout)["mesh"], mesh);
             std::fs::remove_dir_all(&dir).unwrap();
         }
+        std::fs::remove_file(obj).unwrap();
     }
+}
+
+fn v(line: &str) -> serde_json::Value {
+    serde_json::from_str(line).unwrap()
 }
 
 #[test]
@@ -81,6 +95,7 @@ fn bad_arguments_exit_2_and_write_nothing() {
         &["--size", "0"],
         &["--beta", "nan"],
         &["--cell", "4"],
+        &["--mesh", "/no/such/file.obj"],
     ] {
         let out = Command::new(tool())
             .args(args)

@@ -93,6 +93,7 @@ fn one_octave_of_fbm_is_the_sgi_program_and_octaves_scale_with_wrap() {
     let o = TurbulenceOptions {
         noise: noise.clone(),
         octaves: Octaves::default(),
+        band_limit: None,
     };
     let t = turbulence::program(w, h, &o).unwrap();
     soft.run(&t.program, &refs).unwrap();
@@ -105,6 +106,7 @@ fn one_octave_of_fbm_is_the_sgi_program_and_octaves_scale_with_wrap() {
             beta: 1.0,
             sum: Sum::Fbm,
         },
+        band_limit: None,
     };
     let t = turbulence::program(w, h, &o).unwrap();
     soft.run(&t.program, &refs).unwrap();
@@ -234,4 +236,97 @@ fn octave_sums_are_for_the_sgi_program_only() {
     }
     let e = Noise::sgi().octaves(0).render(16, 16, 0.0).unwrap_err();
     assert!(matches!(e, Error::InvalidOctaves { .. }));
+}
+
+#[test]
+fn the_nyquist_limit_and_the_lattice_mean() {
+    let f = |b| FixedPoint::new(b).unwrap();
+    assert_eq!(Octaves::nyquist_limit(f(4), 1.0), 4);
+    assert_eq!(Octaves::nyquist_limit(f(4), 4.0), 2);
+    assert_eq!(Octaves::nyquist_limit(f(4), 5.0), 1);
+    assert_eq!(Octaves::nyquist_limit(f(0), 1.0), 1);
+    assert_eq!(Octaves::nyquist_limit(f(8), 1.0), 8);
+    let t = LatticeTables::default();
+    for hash in [mpnoise::lattice::Hash::Sum, mpnoise::lattice::Hash::Xor] {
+        let share = t.index_distribution(hash);
+        assert!((share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+    // The sum's distribution, counted over every lattice point of one plane of r and
+    // all of s and t (the r component only shifts it): the same shares.
+    let share = t.index_distribution(mpnoise::lattice::Hash::Sum);
+    let mut counts = [0u64; 256];
+    for i in 0..256 {
+        for j in 0..256 {
+            for k in 0..256 {
+                let s = usize::from(t.sran[i]) + usize::from(t.tran[j]) + usize::from(t.rran[k]);
+                counts[s] += 1;
+            }
+        }
+    }
+    for v in 0..256 {
+        assert!(
+            (counts[v] as f64 / 16_777_216.0 - share[v]).abs() < 1e-12,
+            "{v}"
+        );
+    }
+    let fbm = Octaves {
+        count: 8,
+        beta: 1.0,
+        sum: Sum::Fbm,
+    };
+    let xor_mean = fbm.mean(&t, mpnoise::lattice::Hash::Xor);
+    let nran_mean = t.nran.iter().map(|&v| f64::from(v)).sum::<f64>() / 256.0 / 255.0;
+    assert!((xor_mean - nran_mean).abs() < 1e-12);
+}
+
+/// Band-limited, the octaves above the slice's Nyquist limit add their mean: fewer
+/// passes, no aliased texel-to-texel noise, and within an LSB of its own model.
+#[test]
+fn band_limiting_replaces_the_aliased_octaves_by_their_mean() {
+    let (size, r) = (128u32, 0.3);
+    let rules = Rules::LAVAPIPE;
+    let mut m = FusedMachine::with_rules(rules);
+    for sum in [Sum::Fbm, Sum::Turbulence] {
+        let noise = Noise::sgi().octaves(8).sum(sum);
+        let full = noise
+            .render_on(&mut m, Some(&rules), size, size, r)
+            .unwrap();
+        let limited = noise
+            .clone()
+            .band_limit(true)
+            .render_on(&mut m, Some(&rules), size, size, r)
+            .unwrap();
+        assert_eq!(full.band_limit, None);
+        assert_eq!(limited.band_limit, Some(4));
+        assert!(limited.after.passes < full.after.passes);
+        assert!(
+            limited.error.rms < if sum == Sum::Fbm { 1.0 } else { 1.5 },
+            "{sum:?}: {}",
+            limited.error.rms
+        );
+        // The mean absolute step between horizontal neighbours: the aliased octaves
+        // (lattice spacing under two texels) make most of it.
+        let roughness = |g: &[u8]| {
+            let mut total = 0u64;
+            for y in 0..size as usize {
+                for x in 1..size as usize {
+                    let i = y * size as usize + x;
+                    total += u64::from(g[i].abs_diff(g[i - 1]));
+                }
+            }
+            total as f64 / f64::from(size * (size - 1))
+        };
+        let (a, b) = (roughness(&full.slice.grey), roughness(&limited.slice.grey));
+        // Turbulence's creases (|2n - 1| at n = 1/2) keep steep steps in the sampled
+        // octaves too, so less of its roughness goes.
+        let most = if sum == Sum::Fbm { 0.8 } else { 0.95 };
+        assert!(b < most * a, "{sum:?}: {b} against {a}");
+    }
+    // Without octaves above the limit there is nothing to band-limit.
+    let few = Noise::sgi()
+        .octaves(3)
+        .band_limit(true)
+        .render(32, 32, r)
+        .unwrap();
+    assert_eq!(few.band_limit, None);
 }

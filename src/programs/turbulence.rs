@@ -34,6 +34,11 @@ pub struct TurbulenceOptions {
     pub noise: SgiOptions,
     /// The octaves.
     pub octaves: Octaves,
+    /// Band-limiting: octaves from this one on are too fine for the sampling (see
+    /// [`Octaves::nyquist_limit`]) and add the byte nearest their term's mean over the
+    /// lattice ([`Octaves::mean`]) instead of their noise: a clear and the weighted
+    /// add, no noise passes. `None`: every octave is sampled.
+    pub band_limit: Option<u32>,
 }
 
 /// The textures of a sum.
@@ -85,7 +90,23 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
         Recorder::new(&mut p).clear([HALF; 4]).savetex(half);
     }
     let mut octave_ends = Vec::new();
+    let limit = options.band_limit.unwrap_or(Octaves::MAX);
+    let mean = o.mean(&options.noise.tables, options.noise.hash);
     for (i, w) in o.weights().into_iter().enumerate() {
+        if i as u32 >= limit {
+            let byte = (mean * 255.0).round().clamp(0.0, 255.0) as u8;
+            let mut rec = Recorder::new(&mut p);
+            rec.clear([byte; 4])
+                .set_pixel_transfer(w as f32, 0.0)
+                .copy_pixels()
+                .reset_pixel_transfer()
+                .blend(Blend::Add)
+                .blendtex(sum)
+                .blend(Blend::Replace)
+                .savetex(sum);
+            octave_ends.push(rec.len());
+            continue;
+        }
         if i > 0 {
             let mut rec = Recorder::new(&mut p);
             for (&from, &to) in noise.coords.iter().zip(&octave_coords) {

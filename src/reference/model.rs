@@ -154,6 +154,28 @@ impl PaperModel {
         octaves.combine(|i| self.eval_codes(codes.map(|c| Octaves::code(c, i))))
     }
 
+    /// The mean of an octave's term over the lattice under this model's tables and
+    /// hash ([`Octaves::mean`]).
+    pub fn octave_mean(&self, octaves: &Octaves) -> f64 {
+        octaves.mean(&self.tables, self.hash)
+    }
+
+    /// [`PaperModel::eval_octaves`] band-limited: octaves from `limit` on add `mean`
+    /// ([`PaperModel::octave_mean`], made once by the caller) instead of sampling.
+    pub fn eval_octaves_limited(
+        &self,
+        codes: [u8; 3],
+        octaves: &Octaves,
+        limit: u32,
+        mean: f64,
+    ) -> f64 {
+        octaves.combine_limited(
+            |i| self.eval_codes(codes.map(|c| Octaves::code(c, i))),
+            limit,
+            mean,
+        )
+    }
+
     /// The noise at a solid point, each coordinate wrapped into the 8-bit format
     /// ([`FixedPoint::encode_wrapping`]); an error for a non-finite coordinate or one
     /// too large to wrap exactly.

@@ -198,6 +198,7 @@ pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
                             beta,
                             sum,
                         },
+                        band_limit: None,
                     };
                     out.push(Case {
                         name: format!("{} 3 octaves beta {beta} b_f={bf} r={r}", sum.name()),
