@@ -351,21 +351,7 @@ impl Noise {
     /// device it lent ([`Context::from_device`]). Every channel holds the noise byte
     /// but alpha, which holds what the program leaves there. Returns the cost.
     pub fn render_into(&self, ctx: &Context, texture: &wgpu::Texture, r: f64) -> Result<Planned> {
-        if texture.format() != crate::gpu::FORMAT
-            || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
-            || texture.dimension() != wgpu::TextureDimension::D2
-        {
-            return Err(Error::TargetTexture {
-                format: format!("{:?}", texture.format()),
-                usage: format!("{:?}", texture.usage()),
-            });
-        }
-        if self.precision != Precision::Unorm8 {
-            return Err(Error::TargetTexture {
-                format: format!("{:?} framebuffers", self.precision.format()),
-                usage: format!("{:?}", texture.usage()),
-            });
-        }
+        check_target(texture, self.precision)?;
         let (width, height) = (texture.width(), texture.height());
         let rules = ctx.probe()?.rules;
         let plan = self.plan(width, height, r, rules.as_ref())?;
@@ -520,6 +506,78 @@ fn largest_step(coords: &Coordinates) -> f64 {
         }
     }
     f64::from(step)
+}
+
+impl Rendered {
+    /// The slice as an RGBA image, every channel the grey level but alpha (255).
+    pub fn image(&self) -> Result<crate::pass::Image> {
+        let rgba = self.slice.grey.iter().flat_map(|&g| [g, g, g, 255]).collect();
+        crate::pass::Image::new(self.slice.width, self.slice.height, rgba)
+    }
+}
+
+impl RenderedAtlas {
+    /// The atlas as an RGBA image: the noise byte in R, G and B, alpha 255 where a
+    /// chart covers the texel and 0 elsewhere.
+    pub fn image(&self, coords: &Coordinates) -> Result<crate::pass::Image> {
+        let rgba = self
+            .noise
+            .iter()
+            .zip(&coords.coverage)
+            .flat_map(|(&g, &on)| [g, g, g, if on { 255 } else { 0 }])
+            .collect();
+        crate::pass::Image::new(coords.width, coords.height, rgba)
+    }
+}
+
+/// Checks that `texture` is one [`Noise::render_into`] and
+/// [`Noise::render_atlas_into`] can write.
+fn check_target(texture: &wgpu::Texture, precision: Precision) -> Result<()> {
+    if texture.format() != crate::gpu::FORMAT
+        || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
+        || texture.dimension() != wgpu::TextureDimension::D2
+    {
+        return Err(Error::TargetTexture {
+            format: format!("{:?}", texture.format()),
+            usage: format!("{:?}", texture.usage()),
+        });
+    }
+    if precision != Precision::Unorm8 {
+        return Err(Error::TargetTexture {
+            format: format!("{:?} framebuffers", precision.format()),
+            usage: format!("{:?}", texture.usage()),
+        });
+    }
+    Ok(())
+}
+
+impl Noise {
+    /// Runs the noise over an atlas on `ctx`'s GPU ([`Noise::render_atlas`], pruned for
+    /// the adapter's probed rules) and writes it into `texture`, an `Rgba8Unorm`
+    /// texture of the atlas's size with `COPY_DST` usage on the device `ctx` lends:
+    /// the noise byte in R, G and B, alpha 255 on the charts and 0 elsewhere.
+    pub fn render_atlas_into(
+        &self,
+        ctx: &Context,
+        coords: &Coordinates,
+        texture: &wgpu::Texture,
+    ) -> Result<RenderedAtlas> {
+        check_target(texture, self.precision)?;
+        if (texture.width(), texture.height()) != (coords.width, coords.height) {
+            return Err(Error::SizeMismatch {
+                a_width: texture.width(),
+                a_height: texture.height(),
+                b_width: coords.width,
+                b_height: coords.height,
+            });
+        }
+        let rules = ctx.probe()?.rules;
+        let mut machine = self.gpu_machine(ctx)?;
+        let out = self.render_atlas(machine.as_mut(), rules.as_ref(), coords)?;
+        ctx.upload(texture, out.image(coords)?.rgba())?;
+        ctx.wait()?;
+        Ok(out)
+    }
 }
 
 /// A GPU machine whose results are textures.

@@ -261,3 +261,52 @@ fn obj_meshes_load_through_tobj() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The atlas noise into a texture the application made, on its lent device: the bytes
+/// of `render_atlas` on the adapter's twin, alpha marking the charts.
+#[test]
+fn the_atlas_noise_goes_into_the_applications_texture() {
+    let (mesh, atlas, _) = small_scene();
+    let codes = scene::vertex_codes(&mesh, FixedPoint::default(), 8.0).unwrap();
+    let coords = scene::rasterize(&mesh, &atlas, &codes).unwrap();
+    for ctx in common::gpus() {
+        let app = mpnoise::gpu::Context::from_device(ctx.device(), ctx.queue(), "app");
+        let texture = ctx.device().create_texture(&wgpu::TextureDescriptor {
+            label: Some("application atlas"),
+            size: wgpu::Extent3d {
+                width: atlas.width,
+                height: atlas.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let noise = Noise::sgi().fused(true);
+        let out = noise.render_atlas_into(&app, &coords, &texture).unwrap();
+        let mut twin = common::twin(&ctx);
+        let rules = *twin.rules();
+        let want = noise.render_atlas(&mut twin, Some(&rules), &coords).unwrap();
+        assert_eq!(out.noise, want.noise);
+        let bytes = ctx.read_texture(&texture).unwrap();
+        assert_eq!(bytes, want.image(&coords).unwrap().rgba(), "{}", common::name(&ctx));
+        assert!(bytes.chunks_exact(4).any(|t| t[3] == 0) && bytes.chunks_exact(4).any(|t| t[3] == 255));
+        let wrong = ctx.device().create_texture(&wgpu::TextureDescriptor {
+            label: Some("too small"),
+            size: wgpu::Extent3d { width: 4, height: 4, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        assert!(matches!(
+            noise.render_atlas_into(&app, &coords, &wrong),
+            Err(Error::SizeMismatch { .. })
+        ));
+    }
+}
