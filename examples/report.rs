@@ -19,6 +19,9 @@ use clap::Parser;
 use mpnoise::accuracy::LsbError;
 use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Precision};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::pass::fuse::Shape;
+use mpnoise::pass::optimize::prune;
+use mpnoise::pass::ColorMask;
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
 use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};
@@ -106,6 +109,17 @@ fn programs() -> Vec<(&'static str, Method, ProgramOptions)> {
             },
         ),
         ("general", Method::General, ProgramOptions::default()),
+        (
+            "sgi fbm 4 octaves",
+            Method::Sgi,
+            ProgramOptions {
+                octaves: mpnoise::lattice::Octaves {
+                    count: 4,
+                    ..Default::default()
+                },
+                ..ProgramOptions::default()
+            },
+        ),
         (
             "combiner 2 stages",
             Method::Combiner,
@@ -223,13 +237,16 @@ fn run(a: &Args) -> Result<(), String> {
                     Box::new(FusedGpu::new(&ctx).map_err(e)?),
                 ),
             ];
+            // A row of a run of `program` (its passes and copies counted only for the
+            // multipass runs, which have `copies`).
             let row = |backend: String,
                        m: &dyn Machine,
                        secs: f64,
                        err: LsbError,
+                       program: &mpnoise::pass::Program,
                        copies: Option<usize>| Row {
                 program: name.to_string(),
-                passes: copies.map(|_| sp.program.passes()),
+                passes: copies.map(|_| program.passes()),
                 copies,
                 memory: Some(m.memory_bytes()),
                 backend,
@@ -241,7 +258,7 @@ fn run(a: &Args) -> Result<(), String> {
             for (backend, mut m) in machines {
                 let (secs, err) = measure(m.as_mut(), &sp, size)?;
                 let copies = backend.contains("multipass").then(|| sp.program.copies());
-                emit(row(backend, m.as_ref(), secs, err, copies));
+                emit(row(backend, m.as_ref(), secs, err, &sp.program, copies));
             }
             // The multipass GPU run of the long programs at 1024 takes seconds a frame
             // on a software adapter: measured at the smaller sizes only. With every
@@ -260,7 +277,38 @@ fn run(a: &Args) -> Result<(), String> {
                         "gpu multipass"
                     };
                     let copies = Some(m.texture_copies());
-                    emit(row(backend.into(), &m, secs, err, copies));
+                    emit(row(backend.into(), &m, secs, err, &sp.program, copies));
+                }
+            }
+            // The planner: the program pruned for this slice (r = 0, an integer: the
+            // corners of the high r weigh nothing), the same bytes, on the multipass
+            // machines.
+            {
+                let rgba: Vec<&[u8]> = sp.inputs.iter().map(|i| i.rgba()).collect();
+                let pruned = prune(
+                    &sp.program,
+                    &rules,
+                    &Shape::of(&rgba),
+                    &[(sp.noise, ColorMask::R)],
+                );
+                let psp = slice::SliceProgram {
+                    program: pruned.program,
+                    ..sp.clone()
+                };
+                let mut machines: Vec<(String, Box<dyn Machine>)> = vec![(
+                    format!("soft multipass ({threads} threads), pruned"),
+                    Box::new(SoftMachine::with_rules(rules)),
+                )];
+                if size <= 256 || !name.starts_with("combiner") {
+                    machines.push((
+                        "gpu multipass, pruned".into(),
+                        Box::new(GpuMachine::new(&ctx).map_err(e)?),
+                    ));
+                }
+                for (backend, mut m) in machines {
+                    let (secs, err) = measure(m.as_mut(), &psp, size)?;
+                    let copies = Some(psp.program.copies());
+                    emit(row(backend, m.as_ref(), secs, err, &psp.program, copies));
                 }
             }
             // The precision sweep: the multipass GPU machine on float targets, judged by
@@ -288,7 +336,7 @@ fn run(a: &Args) -> Result<(), String> {
                     let err = LsbError::measure_values(&red, &sp.expected).map_err(e)?;
                     let backend = format!("gpu multipass {}", precision.name());
                     let copies = Some(m.texture_copies());
-                    emit(row(backend, &m, secs, err, copies));
+                    emit(row(backend, &m, secs, err, &sp.program, copies));
                 }
             }
         }

@@ -511,7 +511,12 @@ fn largest_step(coords: &Coordinates) -> f64 {
 impl Rendered {
     /// The slice as an RGBA image, every channel the grey level but alpha (255).
     pub fn image(&self) -> Result<crate::pass::Image> {
-        let rgba = self.slice.grey.iter().flat_map(|&g| [g, g, g, 255]).collect();
+        let rgba = self
+            .slice
+            .grey
+            .iter()
+            .flat_map(|&g| [g, g, g, 255])
+            .collect();
         crate::pass::Image::new(self.slice.width, self.slice.height, rgba)
     }
 }

@@ -289,14 +289,27 @@ fn the_atlas_noise_goes_into_the_applications_texture() {
         let out = noise.render_atlas_into(&app, &coords, &texture).unwrap();
         let mut twin = common::twin(&ctx);
         let rules = *twin.rules();
-        let want = noise.render_atlas(&mut twin, Some(&rules), &coords).unwrap();
+        let want = noise
+            .render_atlas(&mut twin, Some(&rules), &coords)
+            .unwrap();
         assert_eq!(out.noise, want.noise);
         let bytes = ctx.read_texture(&texture).unwrap();
-        assert_eq!(bytes, want.image(&coords).unwrap().rgba(), "{}", common::name(&ctx));
-        assert!(bytes.chunks_exact(4).any(|t| t[3] == 0) && bytes.chunks_exact(4).any(|t| t[3] == 255));
+        assert_eq!(
+            bytes,
+            want.image(&coords).unwrap().rgba(),
+            "{}",
+            common::name(&ctx)
+        );
+        assert!(
+            bytes.chunks_exact(4).any(|t| t[3] == 0) && bytes.chunks_exact(4).any(|t| t[3] == 255)
+        );
         let wrong = ctx.device().create_texture(&wgpu::TextureDescriptor {
             label: Some("too small"),
-            size: wgpu::Extent3d { width: 4, height: 4, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: 4,
+                height: 4,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
