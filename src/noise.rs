@@ -234,7 +234,8 @@ impl Noise {
     /// that follows `rules` (`None`: not pruned), reading the noise's red channel.
     pub fn plan(&self, width: u32, height: u32, r: f64, rules: Option<&Rules>) -> Result<Planned> {
         let spec = self.spec(width, height, r);
-        let mut sp = slice::slice_program(&spec, &self.programs_for(1.0))?.ok_or(Error::NotRun)?;
+        let programs = self.programs_for(1.0);
+        let mut sp = slice::slice_program(&spec, &programs)?.ok_or(Error::NotRun)?;
         let before = Cost::of(&sp.program);
         let mut after = before;
         if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
@@ -252,7 +253,7 @@ impl Noise {
             slice: sp,
             before,
             after,
-            band_limit: self.limit_for(1.0),
+            band_limit: programs.band_limit,
         })
     }
 
@@ -267,13 +268,9 @@ impl Noise {
         r: f64,
     ) -> Result<Rendered> {
         let plan = self.plan(width, height, r, rules)?;
-        let sp = &plan.slice;
-        machine.run(&sp.program, &sp.input_refs())?;
-        let grey = machine.read(Target::Texture(sp.noise))?.channel(0)?;
-        let error = LsbError::measure(&grey, &sp.expected)?;
-        let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
+        let (slice, error) = plan.slice.run_on(machine)?;
         Ok(Rendered {
-            slice: Slice::of_values(&self.spec(width, height, r), values),
+            slice,
             before: plan.before,
             after: plan.after,
             band_limit: plan.band_limit,
@@ -332,7 +329,10 @@ impl Noise {
         self.render_on(machine.as_mut(), rules.as_ref(), width, height, r)
     }
 
-    fn gpu_machine(&self, ctx: &Context) -> Result<Box<dyn GpuTarget>> {
+    /// The GPU machine these settings run on (the fused or the multipass one, at the
+    /// framebuffer format asked for), to keep between calls of
+    /// [`Noise::render_into_on`]: it makes its pipelines and tables once per program.
+    pub fn gpu_machine(&self, ctx: &Context) -> Result<Box<dyn GpuTarget>> {
         Ok(if self.fused {
             Box::new(FusedGpu::new(ctx)?)
         } else {
@@ -350,12 +350,27 @@ impl Noise {
     /// `Rgba8Unorm` texture with `COPY_DST` usage that the application made on the
     /// device it lent ([`Context::from_device`]). Every channel holds the noise byte
     /// but alpha, which holds what the program leaves there. Returns the cost.
+    ///
+    /// Each call makes a new machine (its pipelines and tables); an application that
+    /// renders every frame keeps one from [`Noise::gpu_machine`] and calls
+    /// [`Noise::render_into_on`].
     pub fn render_into(&self, ctx: &Context, texture: &wgpu::Texture, r: f64) -> Result<Planned> {
+        let mut machine = self.gpu_machine(ctx)?;
+        self.render_into_on(machine.as_mut(), ctx, texture, r)
+    }
+
+    /// [`Noise::render_into`] on a machine made by [`Noise::gpu_machine`] on `ctx`.
+    pub fn render_into_on(
+        &self,
+        machine: &mut dyn GpuTarget,
+        ctx: &Context,
+        texture: &wgpu::Texture,
+        r: f64,
+    ) -> Result<Planned> {
         check_target(texture, self.precision)?;
         let (width, height) = (texture.width(), texture.height());
         let rules = ctx.probe()?.rules;
         let plan = self.plan(width, height, r, rules.as_ref())?;
-        let mut machine = self.gpu_machine(ctx)?;
         let sp = &plan.slice;
         machine.run(&sp.program, &sp.input_refs())?;
         let target = Target::Texture(sp.noise);
@@ -585,8 +600,10 @@ impl Noise {
     }
 }
 
-/// A GPU machine whose results are textures.
-trait GpuTarget: Machine {
+/// A GPU machine whose results stay on the GPU as textures ([`GpuMachine`],
+/// [`FusedGpu`]).
+pub trait GpuTarget: Machine {
+    /// The texture of a target of the last run, if the machine computed it.
     fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture>;
 }
 

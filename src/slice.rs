@@ -223,25 +223,13 @@ pub fn render_with(
     let Some(sp) = slice_program(spec, programs)? else {
         return Err(Error::NotRun);
     };
-    machine.run(&sp.program, &sp.input_refs())?;
-    let (program, noise, expected) = (sp.program, sp.noise, sp.expected);
-    let grey = machine.read(Target::Texture(noise))?.channel(0)?;
-    let p = program;
+    let (slice, error) = sp.run_on(machine)?;
     let stats = ProgramStats {
-        passes: p.passes(),
-        copies: p.copies(),
-        error: LsbError::measure(&grey, &expected)?,
+        passes: sp.program.passes(),
+        copies: sp.program.copies(),
+        error,
     };
-    let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
-    Ok((
-        Slice {
-            width: spec.width,
-            height: spec.height,
-            values,
-            grey,
-        },
-        Some(stats),
-    ))
+    Ok((slice, Some(stats)))
 }
 
 /// A pass program of a slice, ready to run: the program, its input images and the
@@ -262,6 +250,22 @@ impl SliceProgram {
     /// The inputs as a machine takes them.
     pub fn input_refs(&self) -> Vec<&crate::pass::Image> {
         self.inputs.iter().collect()
+    }
+
+    /// Runs the program on `machine` and reads the noise back: the slice of its 8-bit
+    /// values (raw value `byte / 255`), and their error against the model.
+    pub fn run_on(&self, machine: &mut dyn Machine) -> Result<(Slice, LsbError)> {
+        machine.run(&self.program, &self.input_refs())?;
+        let grey = machine.read(Target::Texture(self.noise))?.channel(0)?;
+        let error = LsbError::measure(&grey, &self.expected)?;
+        let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
+        let slice = Slice {
+            width: self.program.width(),
+            height: self.program.height(),
+            values,
+            grey,
+        };
+        Ok((slice, error))
     }
 }
 

@@ -81,6 +81,18 @@ fn on_every_adapter_and_into_the_applications_texture() {
         let red: Vec<u8> = bytes.chunks_exact(4).map(|t| t[0]).collect();
         let want = noise.render_gpu(&ctx, w, h, 0.5).unwrap();
         assert_eq!(red, want.slice.grey, "{}", common::name(&ctx));
+        // A machine kept between frames gives each frame's bytes.
+        let mut kept = noise.gpu_machine(&app).unwrap();
+        for r in [0.25, 0.5] {
+            noise.render_into_on(kept.as_mut(), &app, &mine, r).unwrap();
+            let red: Vec<u8> = ctx
+                .read_texture(&mine)
+                .unwrap()
+                .chunks_exact(4)
+                .map(|t| t[0])
+                .collect();
+            assert_eq!(red, noise.render_gpu(&ctx, w, h, r).unwrap().slice.grey);
+        }
         for bad in [
             texture(wgpu::TextureFormat::Rgba16Float, usage),
             texture(

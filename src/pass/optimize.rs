@@ -160,10 +160,10 @@ pub fn prune(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> 
     }
     let mut fb = [Val::Const(0); 4];
     // Step 1 and 2: a rewritten op list (None: dropped as a no-op).
-    let mut kept: Vec<Option<Op>> = Vec::with_capacity(ops.len());
+    // Each op as rewritten, with the channels it changes (of the framebuffer, or of a
+    // saved texture); `None` where it is dropped as a no-op.
+    let mut kept: Vec<Option<(Op, u8)>> = Vec::with_capacity(ops.len());
     let (mut no_ops, mut cleared) = (0, 0);
-    // Per kept op, the channels it changes (of the framebuffer, or of a saved texture).
-    let mut changed: Vec<u8> = Vec::with_capacity(ops.len());
     for op in ops {
         let before = fb;
         let mut written: &mut [Val; 4] = &mut fb;
@@ -239,19 +239,20 @@ pub fn prune(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> 
             kept.push(None);
             continue;
         }
-        changed.push((0..4).fold(0u8, |m, c| m | u8::from(written[c] != after[c]) << c));
+        let changes = (0..4).fold(0u8, |m, c| m | u8::from(written[c] != after[c]) << c);
         *written = after;
         let constant = after.iter().all(|v| matches!(v, Val::Const(_)));
         if op.is_pass() && constant && !matches!(op, Op::Clear { .. }) {
             cleared += 1;
-            kept.push(Some(Op::Clear {
+            let clear = Op::Clear {
                 color: after.map(|v| match v {
                     Val::Const(b) => b,
                     _ => 0,
                 }),
-            }));
+            };
+            kept.push(Some((clear, changes)));
         } else {
-            kept.push(Some(op.clone()));
+            kept.push(Some((op.clone(), changes)));
         }
     }
     // Step 3: liveness, per channel of every texture and of the framebuffer.
@@ -275,10 +276,9 @@ pub fn prune(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> 
     // channel it writes, so what those channels are made from is read, changed or not.
     let mut dead = 0;
     let mut needed = vec![false; kept.len()];
-    let mut changes = changed.iter().rev();
     for (n, op) in kept.iter().enumerate().rev() {
-        let Some(op) = op else { continue };
-        let changes = changes.next().copied().unwrap_or(ColorMask::ALL.0);
+        let Some((op, changes)) = op else { continue };
+        let changes = *changes;
         let keep = match *op {
             Op::Clear { .. } => {
                 let keep = live_fb & changes != 0;
@@ -344,7 +344,7 @@ pub fn prune(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> 
     }
     let mut out = program.prefix(0);
     for (op, keep) in kept.into_iter().zip(needed) {
-        if let (Some(op), true) = (op, keep) {
+        if let (Some((op, _)), true) = (op, keep) {
             out.push(op);
         }
     }
