@@ -242,3 +242,94 @@ fn fused_machines_hold_less_than_multipass_ones() {
         );
     }
 }
+
+/// A lookup table's form is read off its bytes: the identity, a constant, a multiply
+/// by a constant byte under the rules' rounding (here the nearest, computed directly),
+/// and anything else a table, one byte off included.
+#[test]
+fn lookup_forms_are_read_off_the_tables() {
+    use mpnoise::pass::fuse::Form;
+    let rules = Rules::EXACT;
+    let table =
+        |f: &dyn Fn(u32) -> u32| -> [u8; 256] { std::array::from_fn(|x| f(x as u32) as u8) };
+    assert_eq!(Form::of(&table(&|x| x), &rules), Form::Identity);
+    assert_eq!(Form::of(&table(&|_| 0), &rules), Form::Const(0));
+    assert_eq!(Form::of(&table(&|_| 93), &rules), Form::Const(93));
+    for c in [1u32, 77, 128, 254] {
+        // round(x c / 255), ties up: no product of two bytes over 255 is a tie.
+        let t = table(&|x| (2 * x * c + 255) / 510);
+        assert_eq!(Form::of(&t, &rules), Form::Modulate(c as u8), "c {c}");
+        assert_eq!(Form::Modulate(c as u8).key(), Form::Modulate(0).key());
+        let mut off = t;
+        off[100] ^= 1;
+        assert_eq!(Form::of(&off, &rules), Form::Table, "c {c}, one byte off");
+    }
+    let mut off = table(&|x| x);
+    off[255] = 254;
+    assert_eq!(Form::of(&off, &rules), Form::Table);
+    assert_eq!(
+        Form::of(&table(&|x| (x * 37 + 11) % 256), &rules),
+        Form::Table
+    );
+}
+
+/// The GPU shader is specialized per run: on an integer slice of the SGI program the
+/// r weights are 0 and 255, so half the corners' products are constants 0 and the
+/// other half the identity (at a fractional r they are multiplies by the weight),
+/// and the lookups that share an index share one word read: 6 reads per texel
+/// against 22 lookups. Switching between integer and fractional
+/// slices on one machine rebuilds the shader and keeps the bytes the CPU's.
+#[test]
+fn gpu_fused_shader_is_specialized_per_run() {
+    use mpnoise::gpu::fused::{fused_source, specialized_source};
+    use mpnoise::pass::fuse::{Form, Inst, Plan, Shape};
+    let p = sgi::program(64, 64, &SgiOptions::default()).unwrap();
+    let reads = |src: &str| src.lines().filter(|l| l.starts_with("    let w")).count();
+    let lut_calls = |src: &str| src.matches("lut(").count();
+    for (r, want_identity, want_const, want_modulate) in [(0u8, 4, 4, 0), (77, 0, 0, 8)] {
+        let inputs = sgi::slice_inputs(64, 64, r).unwrap();
+        let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
+        let shape = Shape::of(&rgba);
+        let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape);
+        let lookups = plan
+            .insts()
+            .iter()
+            .filter(|i| matches!(i, Inst::Lookup { .. }))
+            .count();
+        assert_eq!(lookups, 22);
+        let forms = plan.prepare(&shape).forms(&Rules::LAVAPIPE);
+        let count = |f: fn(&Form) -> bool| forms.iter().filter(|x| f(x)).count();
+        assert_eq!(count(|f| *f == Form::Identity), want_identity, "r {r}");
+        assert_eq!(count(|f| matches!(f, Form::Const(_))), want_const, "r {r}");
+        assert_eq!(
+            count(|f| matches!(f, Form::Modulate(_))),
+            want_modulate,
+            "r {r}"
+        );
+        let generic = fused_source(&plan, 3, true);
+        let special = specialized_source(&plan, 3, true, &forms);
+        mpnoise::gpu::fused::validate_wgsl(&special).unwrap();
+        // 6 indices shared by the corners, and each corner's weighted product.
+        assert_eq!(reads(&generic), 14, "r {r}");
+        assert_eq!(reads(&special), 6, "r {r}");
+        // The texture path: one lut() per table lookup left, plus the template's.
+        let textured = specialized_source(&plan, 3, false, &forms);
+        let tables = count(|f| *f == Form::Table);
+        assert_eq!(tables, 22 - want_identity - want_const - want_modulate);
+        assert!(lut_calls(&textured) < lut_calls(&fused_source(&plan, 3, false)) || r != 0);
+    }
+    for ctx in common::gpus() {
+        let rules = *common::twin(&ctx).rules();
+        let mut cpu = FusedMachine::with_rules(rules);
+        let mut gpu = FusedGpu::new(&ctx).unwrap();
+        for r in [0u8, 77, 0, 16, 200] {
+            let inputs = sgi::slice_inputs(64, 64, r).unwrap();
+            let case = Case {
+                name: format!("sgi r={r}"),
+                program: p.program.clone(),
+                inputs: inputs.to_vec(),
+            };
+            assert_same(&mut cpu, &mut gpu, &case, &common::name(&ctx));
+        }
+    }
+}

@@ -18,15 +18,34 @@ use super::context::{extent, Context, FORMAT};
 use super::shaders;
 use crate::fb::{Modulate, Rules};
 use crate::machine::{check_run, Machine, Target};
-use crate::pass::fuse::{output_targets, Data, Inst, Plan, Ref, Shape};
+use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ref, Shape};
 use crate::pass::{Blend, Image, Program, TexId};
 use crate::{Error, Result};
 use std::fmt::Write;
 
 /// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
-/// after `common.wgsl`, for a program of `inputs` inputs.
+/// after `common.wgsl`, for a program of `inputs` inputs, every lookup a table read.
 pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
+    specialized_source(
+        plan,
+        inputs,
+        storage,
+        &vec![Form::Table; plan.lookup_count()],
+    )
+}
+
+/// [`fused_source`] with each lookup emitted in its run's [`Form`] (`forms`, one per
+/// lookup table: [`Data::forms`]): an identity is its operand, a constant a literal
+/// (so the shader compiler drops what only it fed, such as a corner of weight 0), a
+/// multiply by a constant byte the rules' multiply by a value read once per texel
+/// from the table's row (which the upload fills with the constant). With `storage`,
+/// the lookups that share an index share one word read: up to four tables
+/// interleaved, a byte each ([`word_groups`]).
+pub fn specialized_source(plan: &Plan, inputs: usize, storage: bool, forms: &[Form]) -> String {
     let (uniform_row, table2_row) = rows(plan);
+    let groups = word_groups(plan);
+    let word_base = 64 * table_rows(plan);
+    let mut word_loaded = vec![false; groups.len()];
     let mut decl = String::new();
     for k in 1..inputs {
         let _ = writeln!(
@@ -68,9 +87,37 @@ pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
     };
     // Combiner channels with the same inputs share one evaluation.
     let mut evaluated: Vec<(u16, [Ref; 8])> = Vec::new();
+    let live = plan.live(forms);
     for (k, inst) in plan.insts().iter().enumerate() {
+        if !live[k] {
+            continue;
+        }
         let value = match *inst {
-            Inst::Lookup { table, x } => format!("lut({table}u, {})", operand(x)),
+            Inst::Lookup { table, x } => {
+                let t = table as usize;
+                match forms.get(t).copied().unwrap_or(Form::Table) {
+                    Form::Identity => operand(x),
+                    Form::Const(c) => format!("{c}u"),
+                    Form::Modulate(_) => format!("{mul}({}, lut({table}u, 0u))", operand(x)),
+                    Form::Table if storage => {
+                        let (g, j) = groups
+                            .iter()
+                            .enumerate()
+                            .find_map(|(g, m)| m.iter().position(|&k| k == table).map(|j| (g, j)))
+                            .unwrap_or_default();
+                        if !std::mem::replace(&mut word_loaded[g], true) {
+                            let _ = writeln!(
+                                body,
+                                "    let w{g} = tables[{}u + {}];",
+                                word_base + 256 * g as u32,
+                                operand(x)
+                            );
+                        }
+                        format!("((w{g} >> {}u) & 255u)", 8 * j)
+                    }
+                    Form::Table => format!("lut({table}u, {})", operand(x)),
+                }
+            }
             Inst::Blend { op, s, d } => {
                 let (s, d) = (operand(s), operand(d));
                 match op {
@@ -175,6 +222,28 @@ enum Tables {
 }
 
 /// The rows of the tables texture where the uniforms and the two-byte tables start.
+/// The lookup tables in groups of at most four that read the same index, in the
+/// order the body first reads them: each group is 256 words, entry `x` holding the
+/// group's tables at `x`, a byte each (the first lowest), after the byte rows.
+pub fn word_groups(plan: &Plan) -> Vec<Vec<u32>> {
+    let mut groups: Vec<(Ref, Vec<u32>)> = Vec::new();
+    for inst in plan.insts() {
+        if let Inst::Lookup { table, x } = *inst {
+            match groups.iter_mut().find(|(r, m)| *r == x && m.len() < 4) {
+                Some((_, m)) => m.push(table),
+                None => groups.push((x, vec![table])),
+            }
+        }
+    }
+    groups.into_iter().map(|(_, m)| m).collect()
+}
+
+/// The byte rows of a plan's tables: lookups, uniforms, two-byte tables (at least 1).
+fn table_rows(plan: &Plan) -> u32 {
+    let (_, table2_row) = rows(plan);
+    (table2_row + 256 * plan.table2_count() as u32).max(1)
+}
+
 fn rows(plan: &Plan) -> (u32, u32) {
     let lookups = plan.lookup_count() as u32;
     let uniform_rows = (plan.uniform_count() as u32).div_ceil(256);
@@ -228,7 +297,10 @@ struct Compiled {
     program: Program,
     plan: Plan,
     data: Option<Vec<Option<u8>>>,
-    pipeline: wgpu::RenderPipeline,
+    storage: bool,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// The pipeline and the [`Form::key`]s it was generated for.
+    pipeline: Option<(Vec<Form>, wgpu::RenderPipeline)>,
     bind_group: wgpu::BindGroup,
     inputs: Vec<wgpu::Texture>,
     tables: Tables,
@@ -341,10 +413,15 @@ impl FusedGpu {
                 ),
             });
         }
-        let (_, table2_row) = rows(&plan);
-        let table_rows = (table2_row + 256 * plan.table2_count() as u32).max(1);
+        let table_rows = table_rows(&plan);
         let storage = self.storage && limits.max_storage_buffers_per_shader_stage > 0;
-        if storage && u64::from(table_rows) * 256 > limits.max_storage_buffer_binding_size
+        let words = if storage {
+            word_groups(&plan).len() as u64 * 1024
+        } else {
+            0
+        };
+        let table_bytes = u64::from(table_rows) * 256 + words;
+        if storage && table_bytes > limits.max_storage_buffer_binding_size
             || !storage && table_rows > limits.max_texture_dimension_2d
         {
             return Err(Error::FusedTooLarge {
@@ -354,8 +431,6 @@ impl FusedGpu {
                 ),
             });
         }
-        let source = fused_source(&plan, inputs, storage);
-        validate_wgsl(&source)?;
         let (w, h) = (program.width(), program.height());
         ctx.scoped("fused program setup", || {
             let float = wgpu::BindingType::Texture {
@@ -393,28 +468,7 @@ impl FusedGpu {
                 bind_group_layouts: &[Some(&layout)],
                 immediate_size: 0,
             });
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("mpnoise fused shader"),
-                source: wgpu::ShaderSource::Wgsl(source.as_str().into()),
-            });
-            let targets_state: Vec<Option<wgpu::ColorTargetState>> = targets
-                .iter()
-                .map(|_| {
-                    Some(wgpu::ColorTargetState {
-                        format: FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })
-                })
-                .collect();
-            let pipeline = shaders::fullscreen_pipeline_targets(
-                device,
-                "mpnoise fused pipeline",
-                Some(&pipeline_layout),
-                &module,
-                "fs_main",
-                &targets_state,
-            );
+
             let input_textures = (0..inputs.max(1))
                 .map(|k| {
                     let name = program
@@ -428,7 +482,7 @@ impl FusedGpu {
             let tables = if storage {
                 Tables::Buffer(device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("mpnoise fused tables"),
-                    size: u64::from(table_rows) * 256,
+                    size: table_bytes,
                     usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 }))
@@ -482,7 +536,9 @@ impl FusedGpu {
                 program: program.clone(),
                 data: None,
                 plan,
-                pipeline,
+                storage,
+                pipeline_layout,
+                pipeline: None,
                 bind_group,
                 inputs: input_textures,
                 tables,
@@ -497,12 +553,62 @@ impl FusedGpu {
         })?
     }
 
-    fn upload_tables(&self, c: &Compiled, data: &Data) -> Result<()> {
+    /// The pipeline of the shader specialized for `forms` ([`specialized_source`]).
+    fn pipeline(&self, c: &Compiled, forms: &[Form]) -> Result<wgpu::RenderPipeline> {
+        let source = specialized_source(&c.plan, c.program.inputs().len(), c.storage, forms);
+        validate_wgsl(&source)?;
+        let device = self.ctx.device();
+        self.ctx.scoped("fused pipeline", || {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("mpnoise fused shader"),
+                source: wgpu::ShaderSource::Wgsl(source.as_str().into()),
+            });
+            let targets_state: Vec<Option<wgpu::ColorTargetState>> = c
+                .outputs
+                .iter()
+                .map(|_| {
+                    Some(wgpu::ColorTargetState {
+                        format: FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })
+                })
+                .collect();
+            shaders::fullscreen_pipeline_targets(
+                device,
+                "mpnoise fused pipeline",
+                Some(&c.pipeline_layout),
+                &module,
+                "fs_main",
+                &targets_state,
+            )
+        })
+    }
+
+    fn upload_tables(&self, c: &Compiled, data: &Data, forms: &[Form]) -> Result<()> {
         let (uniform_row, table2_row) = rows(&c.plan);
         let rows_total = c.table_rows as usize;
-        let mut bytes = vec![0u8; 256 * rows_total];
+        let groups = if c.storage {
+            word_groups(&c.plan)
+        } else {
+            Vec::new()
+        };
+        let mut bytes = vec![0u8; 256 * rows_total + 1024 * groups.len()];
         for (k, t) in data.lookups.iter().enumerate() {
-            bytes[256 * k..256 * (k + 1)].copy_from_slice(t);
+            let row = &mut bytes[256 * k..256 * (k + 1)];
+            match forms.get(k) {
+                // The shader reads the constant from the row.
+                Some(Form::Modulate(c)) => row.fill(*c),
+                _ => row.copy_from_slice(t),
+            }
+        }
+        for (g, members) in groups.iter().enumerate() {
+            let words = &mut bytes[256 * rows_total + 1024 * g..][..1024];
+            for (j, &k) in members.iter().enumerate() {
+                for (x, &v) in data.lookups[k as usize].iter().enumerate() {
+                    words[4 * x + j] = v;
+                }
+            }
         }
         let u0 = 256 * uniform_row as usize;
         bytes[u0..u0 + data.uniforms.len()].copy_from_slice(&data.uniforms);
@@ -560,9 +666,18 @@ impl Machine for FusedGpu {
         let values = shape.values();
         if c.data.as_ref() != Some(&values) {
             let data = c.plan.prepare(&shape);
-            self.upload_tables(c, &data)?;
+            let forms = data.forms(&self.rules);
+            let keys: Vec<Form> = forms.iter().map(|f| f.key()).collect();
+            let pipeline = match &c.pipeline {
+                Some((k, _)) if *k == keys => None,
+                _ => Some(self.pipeline(c, &forms)?),
+            };
+            self.upload_tables(c, &data, &forms)?;
             if let Some(c) = self.compiled.as_mut() {
                 c.data = Some(values);
+                if let Some(p) = pipeline {
+                    c.pipeline = Some((keys, p));
+                }
             }
         }
         let c = self.compiled.as_mut().ok_or(Error::NotRun)?;
@@ -582,6 +697,7 @@ impl Machine for FusedGpu {
             }
         }
         let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
+        let (_, pipeline) = c.pipeline.as_ref().ok_or(Error::NotRun)?;
         let ctx = &self.ctx;
         ctx.scoped("fused program run", || {
             let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = c
@@ -613,7 +729,7 @@ impl Machine for FusedGpu {
                     occlusion_query_set: None,
                     multiview_mask: None,
                 });
-                pass.set_pipeline(&c.pipeline);
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &c.bind_group, &[]);
                 pass.draw(0..3, 0..1);
             }

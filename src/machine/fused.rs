@@ -10,7 +10,8 @@
 
 use super::{check_run, Machine, Target};
 use crate::fb::{ByteLoop, Rules};
-use crate::pass::fuse::{Data, Inst, Plan, Ref, Shape};
+use crate::pass::fuse::{Data, Form, Inst, Plan, Ref, Shape};
+use crate::pass::Blend;
 use crate::pass::{Image, Program, TexId};
 use crate::{Error, Result};
 
@@ -87,6 +88,9 @@ struct Tile<'a> {
     /// Registers: the plan's vars, then its uniforms, then one per instruction.
     regs: Vec<u8>,
     var_slot: Vec<usize>,
+    /// Per lookup table, its form this run; per instruction, whether it is needed.
+    forms: Vec<Form>,
+    live: Vec<bool>,
 }
 
 impl<'a> Tile<'a> {
@@ -108,12 +112,15 @@ impl<'a> Tile<'a> {
         for (k, &u) in data.uniforms.iter().enumerate() {
             regs[(base + k) * TILE..(base + k + 1) * TILE].fill(u);
         }
+        let forms = data.forms(plan.rules());
         Tile {
             plan,
             data,
             rules: *plan.rules(),
             regs,
             var_slot,
+            live: plan.live(&forms),
+            forms,
         }
     }
 
@@ -141,6 +148,9 @@ impl<'a> Tile<'a> {
         }
         let first = self.plan.vars().len() + self.data.uniforms.len();
         for (k, inst) in self.plan.insts().iter().enumerate() {
+            if !self.live[k] {
+                continue;
+            }
             let (before, after) = self.regs.split_at_mut((first + k) * t);
             let out = &mut after[..n];
             let arg = |r: Ref| -> &[u8] {
@@ -152,12 +162,24 @@ impl<'a> Tile<'a> {
                 &before[s * t..s * t + n]
             };
             match *inst {
-                Inst::Lookup { table, x } => {
-                    let lut = &self.data.lookups[table as usize];
-                    for (o, &x) in out.iter_mut().zip(arg(x)) {
-                        *o = lut[usize::from(x)];
+                Inst::Lookup { table, x } => match self.forms[table as usize] {
+                    Form::Identity => out.copy_from_slice(arg(x)),
+                    Form::Const(c) => out.fill(c),
+                    Form::Modulate(c) => self.rules.dispatch_blend(
+                        Blend::Modulate,
+                        BlendTile {
+                            out,
+                            s: arg(x),
+                            d: &[c; TILE][..n],
+                        },
+                    ),
+                    Form::Table => {
+                        let lut = &self.data.lookups[table as usize];
+                        for (o, &x) in out.iter_mut().zip(arg(x)) {
+                            *o = lut[usize::from(x)];
+                        }
                     }
-                }
+                },
                 Inst::Blend { op, s, d } => {
                     let (s, d) = (arg(s), arg(d));
                     self.rules.dispatch_blend(op, BlendTile { out, s, d })

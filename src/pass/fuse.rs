@@ -368,6 +368,59 @@ pub struct Data {
     pub lookups: Vec<[u8; 256]>,
 }
 
+impl Data {
+    /// What each lookup table of this run computes ([`Form::of`]).
+    pub fn forms(&self, rules: &Rules) -> Vec<Form> {
+        self.lookups.iter().map(|t| Form::of(t, rules)).collect()
+    }
+}
+
+/// What a 256-entry lookup table of one run computes, read off its bytes: a code
+/// generator may emit the cheaper form in its place (an identity or a constant costs
+/// nothing, a multiply by a constant byte less than a table read on a machine that
+/// gathers lane by lane), with the same bytes by construction. A table's form depends
+/// on the run's uniform values: at an integer lattice coordinate the weights of one
+/// side are 0 and of the other 255, so their corners' products are a constant 0 and
+/// the identity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Form {
+    /// A table lookup.
+    Table,
+    /// `T[x] = x`.
+    Identity,
+    /// `T[x] = c` for every `x`.
+    Const(u8),
+    /// `T[x] = x * c / 255` as the rules' blend unit multiplies ([`Rules::mul255`]).
+    Modulate(u8),
+}
+
+impl Form {
+    /// The cheapest form that gives every byte of `table` under `rules`.
+    pub fn of(table: &[u8; 256], rules: &Rules) -> Form {
+        if table.iter().enumerate().all(|(x, &t)| usize::from(t) == x) {
+            return Form::Identity;
+        }
+        if table.iter().all(|&t| t == table[0]) {
+            return Form::Const(table[0]);
+        }
+        // `x = 255` gives `c` under every rounding of `255 c / 255`.
+        let c = table[255];
+        if (0..=255u8).all(|x| rules.mul255(x, c) == table[usize::from(x)]) {
+            return Form::Modulate(c);
+        }
+        Form::Table
+    }
+
+    /// The form with its constant dropped where a generator reads the constant at
+    /// run time ([`Form::Modulate`]): equal keys, the same generated code.
+    pub fn key(self) -> Form {
+        match self {
+            Form::Modulate(_) => Form::Modulate(0),
+            f => f,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Class {
     Dead,
@@ -525,6 +578,42 @@ impl Plan {
                 Ref::Inst(k)
             }
         }
+    }
+
+    /// Which instructions the outputs need when the lookups take `forms` (one per
+    /// lookup table, [`Data::forms`]): a lookup of constant form reads nothing, so
+    /// what only fed it (a corner of weight 0) is dead.
+    pub fn live(&self, forms: &[Form]) -> Vec<bool> {
+        let mut live = vec![false; self.insts.len()];
+        let mut stack: Vec<u32> = self
+            .outputs
+            .iter()
+            .flatten()
+            .filter_map(|r| match *r {
+                Ref::Inst(k) => Some(k),
+                _ => None,
+            })
+            .collect();
+        while let Some(k) = stack.pop() {
+            if std::mem::replace(&mut live[k as usize], true) {
+                continue;
+            }
+            let reads: Vec<Ref> = match self.insts[k as usize] {
+                Inst::Lookup { table, .. }
+                    if matches!(forms.get(table as usize), Some(Form::Const(_))) =>
+                {
+                    Vec::new()
+                }
+                Inst::Lookup { x, .. } => vec![x],
+                Inst::Blend { s, d, .. } | Inst::Table2 { s, d, .. } => vec![s, d],
+                Inst::Combine { inputs, .. } => inputs.to_vec(),
+            };
+            stack.extend(reads.into_iter().filter_map(|r| match r {
+                Ref::Inst(i) => Some(i),
+                _ => None,
+            }));
+        }
+        live
     }
 
     /// The per-texel instructions, each reading only earlier ones.
