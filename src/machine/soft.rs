@@ -42,7 +42,7 @@ enum Kernel {
     Combine(Box<Combiner>, Option<usize>),
     /// A combiner setup whose every channel reads at most two source bytes, as one
     /// table per channel ([`Combiner::dependencies`]), and texture 1.
-    CombineTable(Box<[ChannelTable; 4]>, Option<usize>),
+    CombineTable(Box<SetupTables>, Option<usize>),
 }
 
 /// One output channel of a tabulated combiner setup: the source bytes it reads
@@ -52,55 +52,88 @@ enum Kernel {
 struct ChannelTable {
     reads: Vec<usize>,
     table: Vec<u8>,
-    /// On channel 0: R, G and B share this table and read the same textures, so
-    /// where those are grey (R = G = B) in a tile, one lookup gives all three.
-    grey_rgb: bool,
+    /// An earlier channel with the same table and reads: its lookup gives this
+    /// channel's value too.
+    twin: Option<usize>,
 }
 
-impl ChannelTable {
+/// A tabulated combiner setup: its channel tables, and the same channels on grey
+/// sources (R = G = B in both textures), where every read of R, G or B of one
+/// texture is one byte (read as R), so a channel that reads two of them is a table
+/// of one byte, and channels that compute the same thing share one lookup.
+#[derive(Debug, Clone)]
+struct SetupTables {
+    plain: [ChannelTable; 4],
+    grey: [ChannelTable; 4],
+}
+
+impl SetupTables {
     /// The tables of `c`, or `None` where a channel reads more than two bytes.
-    fn of(c: &Combiner) -> Option<Box<[ChannelTable; 4]>> {
+    fn of(c: &Combiner) -> Option<Box<SetupTables>> {
         let deps = c.dependencies();
         if deps.iter().any(|d| d.count_ones() > 2) {
             return None;
         }
-        Some(Box::new(std::array::from_fn(|ch| {
-            let reads: Vec<usize> = (0..8).filter(|b| deps[ch] >> b & 1 == 1).collect();
+        // A channel's table over `reads`, each read setting the bytes `sets` names.
+        let tabulate = |ch: usize, reads: &[usize], sets: &dyn Fn(usize) -> Vec<usize>| {
             let n = 1usize << (8 * reads.len());
-            let table = (0..n)
+            (0..n)
                 .map(|i| {
                     let mut t = [[0u8; 4]; 2];
                     for (j, &r) in reads.iter().enumerate() {
-                        let shift = 8 * (reads.len() - 1 - j);
-                        t[r / 4][r % 4] = (i >> shift) as u8;
+                        let byte = (i >> (8 * (reads.len() - 1 - j))) as u8;
+                        for b in sets(r) {
+                            t[b / 4][b % 4] = byte;
+                        }
                     }
                     c.eval(t[0], t[1])[ch]
                 })
+                .collect::<Vec<u8>>()
+        };
+        let plain: [ChannelTable; 4] = std::array::from_fn(|ch| {
+            let reads: Vec<usize> = (0..8).filter(|b| deps[ch] >> b & 1 == 1).collect();
+            ChannelTable {
+                table: tabulate(ch, &reads, &|r| vec![r]),
+                reads,
+                twin: None,
+            }
+        });
+        let grey: [ChannelTable; 4] = std::array::from_fn(|ch| {
+            // R, G and B of a texture read as its R.
+            let mut reads: Vec<usize> = plain[ch]
+                .reads
+                .iter()
+                .map(|&r| if r % 4 < 3 { r - r % 4 } else { r })
                 .collect();
+            reads.dedup();
+            let table = if reads.len() == plain[ch].reads.len() {
+                plain[ch].table.clone()
+            } else {
+                tabulate(ch, &reads, &|r| {
+                    if r % 4 == 3 {
+                        vec![r]
+                    } else {
+                        vec![r, r + 1, r + 2]
+                    }
+                })
+            };
             ChannelTable {
                 reads,
                 table,
-                grey_rgb: false,
+                twin: None,
             }
-        })))
-        .map(|mut t: Box<[ChannelTable; 4]>| {
-            t[0].grey_rgb = !t[0].reads.is_empty()
-                && (1..3).all(|c| {
-                    t[c].table == t[0].table
-                        && t[c].reads.len() == t[0].reads.len()
-                        && t[c]
-                            .reads
-                            .iter()
-                            .zip(&t[0].reads)
-                            .all(|(a, b)| a / 4 == b / 4)
-                })
-                // Each read is one component for all three channels, or R, G, B.
-                && (0..t[0].reads.len()).all(|j| {
-                    let comps = [0, 1, 2].map(|c| t[c].reads[j] % 4);
-                    comps.iter().all(|&k| k == comps[0]) || comps.iter().all(|&k| k < 3)
+        });
+        let mut t = Box::new(SetupTables { plain, grey });
+        for set in [&mut t.plain, &mut t.grey] {
+            for c in 1..4 {
+                set[c].twin = (0..c).find(|&e| {
+                    !set[e].reads.is_empty()
+                        && set[e].reads == set[c].reads
+                        && set[e].table == set[c].table
                 });
-            t
-        })
+            }
+        }
+        Some(t)
     }
 }
 
@@ -207,7 +240,7 @@ impl SoftMachine {
         let lowered = lower(program);
         let maps = program.maps();
         // Each setup tabulated once, however many draws use it.
-        let mut tabulated: Vec<Option<Option<Box<[ChannelTable; 4]>>>> =
+        let mut tabulated: Vec<Option<Option<Box<SetupTables>>>> =
             vec![None; program.combiners().len()];
         let steps = lowered
             .steps
@@ -220,7 +253,7 @@ impl SoftMachine {
                     let i = usize::from(combiner.0);
                     let c = &program.combiners()[i];
                     let tables = tabulated[i]
-                        .get_or_insert_with(|| ChannelTable::of(c).filter(|_| !self.per_texel))
+                        .get_or_insert_with(|| SetupTables::of(c).filter(|_| !self.per_texel))
                         .clone();
                     let tex1 = tex1.map(|t| usize::from(t.0));
                     SoftStep::Draw {
@@ -395,28 +428,34 @@ fn draw_combined_table(
     dst: &mut [u8],
     t0: &[u8],
     t1: Option<&[u8]>,
-    tables: &[ChannelTable; 4],
+    tables: &SetupTables,
     rules: &Rules,
     blend: Blend,
     mask: ColorMask,
     grey: bool,
 ) {
+    let tables = if grey { &tables.grey } else { &tables.plain };
     if blend == Blend::Replace {
-        table_loops(dst, t0, t1, tables, mask, grey, |v, _| v);
+        table_loops(dst, t0, t1, tables, mask, |v, _| v);
     } else {
-        table_loops(dst, t0, t1, tables, mask, grey, |v, d| {
+        table_loops(dst, t0, t1, tables, mask, |v, d| {
             rules.blend_exact(blend, v, d)
         });
     }
 }
 
-/// Whether every texel of a tile has `R = G = B`.
+/// Whether every texel of a tile has `R = G = B` (one pass with no early exit, so
+/// it vectorizes).
 fn is_grey(tile: &[u8]) -> bool {
-    tile.chunks_exact(4).all(|p| p[0] == p[1] && p[1] == p[2])
+    tile.chunks_exact(4)
+        .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
+        .fold(0u32, |acc, w| acc | ((w ^ (w >> 8)) & 0xFFFF))
+        == 0
 }
 
-/// The channels of a tabulated combiner draw, one tight loop of lookups each, `f`
-/// combining the looked-up byte with the framebuffer's.
+/// The channels of a tabulated combiner draw, one tight loop of lookups per group of
+/// channels that share a value (a channel and its twins), `f` combining the
+/// looked-up byte with the framebuffer's.
 #[inline]
 fn table_loops(
     dst: &mut [u8],
@@ -424,7 +463,6 @@ fn table_loops(
     t1: Option<&[u8]>,
     tables: &[ChannelTable; 4],
     mask: ColorMask,
-    grey: bool,
     f: impl Fn(u8, u8) -> u8,
 ) {
     let zero = vec![0u8; if t1.is_none() { t0.len() } else { 0 }];
@@ -436,58 +474,68 @@ fn table_loops(
             (t1, r - 4)
         }
     };
-    // Grey sources and a shared table: R, G and B from one lookup.
-    let first = if grey && tables[0].grey_rgb && (0..3).all(|c| mask.writes(c)) {
-        let t = &tables[0].table[..];
-        match tables[0].reads[..] {
-            [a] => {
-                let (sa, ca) = source(a);
-                for (d, x) in dst.chunks_exact_mut(4).zip(sa.chunks_exact(4)) {
-                    let v = t[usize::from(x[ca])];
-                    d[0] = f(v, d[0]);
-                    d[1] = f(v, d[1]);
-                    d[2] = f(v, d[2]);
-                }
-                3
-            }
-            [a, b] => {
-                let ((sa, ca), (sb, cb)) = (source(a), source(b));
-                let texels = dst.chunks_exact_mut(4);
-                for ((d, x), y) in texels.zip(sa.chunks_exact(4)).zip(sb.chunks_exact(4)) {
-                    let v = t[usize::from(x[ca]) << 8 | usize::from(y[cb])];
-                    d[0] = f(v, d[0]);
-                    d[1] = f(v, d[1]);
-                    d[2] = f(v, d[2]);
-                }
-                3
-            }
-            _ => 0,
-        }
-    } else {
-        0
-    };
-    for (c, table) in tables.iter().enumerate().skip(first) {
+    for (c, table) in tables.iter().enumerate() {
         if !mask.writes(c) {
             continue;
         }
-        let t = &table.table[..];
-        let texels = dst.chunks_exact_mut(4);
-        match table.reads[..] {
-            [] => texels.for_each(|d| d[c] = f(t[0], d[c])),
-            [a] => {
-                let (sa, ca) = source(a);
-                for (d, x) in texels.zip(sa.chunks_exact(4)) {
-                    d[c] = f(t[usize::from(x[ca])], d[c]);
-                }
-            }
-            [a, b] => {
-                let ((sa, ca), (sb, cb)) = (source(a), source(b));
-                for ((d, x), y) in texels.zip(sa.chunks_exact(4)).zip(sb.chunks_exact(4)) {
-                    d[c] = f(t[usize::from(x[ca]) << 8 | usize::from(y[cb])], d[c]);
-                }
-            }
-            _ => {}
+        // A twin whose own lookup is made (written by the mask) writes this one.
+        if table.twin.is_some_and(|e| mask.writes(e)) {
+            continue;
         }
+        let mut group = [c; 4];
+        let mut len = 1;
+        for (e, t) in tables.iter().enumerate().skip(c + 1) {
+            if t.twin == Some(c) && mask.writes(e) {
+                group[len] = e;
+                len += 1;
+            }
+        }
+        match len {
+            1 => lookup_loop(dst, [group[0]], table, &source, &f),
+            2 => lookup_loop(dst, [group[0], group[1]], table, &source, &f),
+            3 => lookup_loop(dst, [group[0], group[1], group[2]], table, &source, &f),
+            _ => lookup_loop(dst, group, table, &source, &f),
+        }
+    }
+}
+
+/// One channel table's lookups over a tile, the value written to the `N` channels of
+/// `group`.
+#[inline]
+fn lookup_loop<'a, const N: usize>(
+    dst: &mut [u8],
+    group: [usize; N],
+    table: &ChannelTable,
+    source: &impl Fn(usize) -> (&'a [u8], usize),
+    f: &impl Fn(u8, u8) -> u8,
+) {
+    let texels = dst.chunks_exact_mut(4);
+    match table.reads[..] {
+        [] => {
+            let v = table.table[0];
+            texels.for_each(|d| group.iter().for_each(|&g| d[g] = f(v, d[g])));
+        }
+        [a] => {
+            let Ok(t) = <&[u8; 256]>::try_from(&table.table[..]) else {
+                return;
+            };
+            let (sa, ca) = source(a);
+            for (d, x) in texels.zip(sa.chunks_exact(4)) {
+                let v = t[usize::from(x[ca])];
+                group.iter().for_each(|&g| d[g] = f(v, d[g]));
+            }
+        }
+        [a, b] => {
+            let Ok(t) = <&[u8; 65536]>::try_from(&table.table[..]) else {
+                return;
+            };
+            let ((sa, ca), (sb, cb)) = (source(a), source(b));
+            for ((d, x), y) in texels.zip(sa.chunks_exact(4)).zip(sb.chunks_exact(4)) {
+                let v = t[usize::from(x[ca]) << 8 | usize::from(y[cb])];
+                group.iter().for_each(|&g| d[g] = f(v, d[g]));
+            }
+        }
+        _ => {}
     }
 }
 
@@ -500,19 +548,24 @@ fn run_tile(
     tex: &mut [&mut [u8]],
     scratch: &mut [u8],
 ) {
-    // Whether each texture's tile is grey, found when first needed, forgotten when the
-    // texture is saved into.
+    // Whether each texture's tile is grey, found when first needed or carried over
+    // from the framebuffer by a save. The framebuffer's is known after a clear and
+    // after a combiner draw that wrote R, G and B from one lookup onto a grey tile;
+    // `None` where it is not known.
     let mut grey: Vec<Option<bool>> = vec![None; tex.len()];
+    let mut fb_grey: Option<bool> = None;
+    let rgb = |m: ColorMask| (0..3).filter(|&c| m.writes(c)).count();
     for step in steps {
         match step {
             SoftStep::Clear(color) => {
                 for px in fb_tile.chunks_exact_mut(4) {
                     px.copy_from_slice(color);
                 }
+                fb_grey = Some(color[0] == color[1] && color[1] == color[2]);
             }
             SoftStep::Save(dst) => {
                 tex[*dst].copy_from_slice(fb_tile);
-                grey[*dst] = None;
+                grey[*dst] = fb_grey;
             }
             SoftStep::Draw {
                 src,
@@ -529,13 +582,25 @@ fn run_tile(
                     }
                 };
                 let (m, k) = (*mask, kernel);
+                let fb_was = fb_grey;
+                fb_grey = if rgb(m) == 0 { fb_was } else { None };
                 if let Kernel::CombineTable(tables, tex1) = k {
                     let t1: Option<&[u8]> = tex1.map(|i| &tex[i][..]);
                     let mut is = |i: usize| *grey[i].get_or_insert_with(|| is_grey(&tex[i][..]));
-                    let g = tables[0].grey_rgb
-                        && src_id.is_some_and(&mut is)
-                        && tex1.is_none_or(&mut is);
+                    let src_grey = match src_id {
+                        Some(i) => is(i),
+                        None => fb_was.unwrap_or_else(|| is_grey(src)),
+                    };
+                    let g = src_grey && tex1.is_none_or(&mut is);
                     draw_combined_table(fb_tile, src, t1, tables, ctx.0, *blend, m, g);
+                    // R, G and B one value, onto a grey tile or replacing it.
+                    let one = |c: usize| c == 0 || tables.grey[c].twin == Some(0);
+                    if g && rgb(m) == 3 && (0..3).all(one) {
+                        fb_grey = match (blend, fb_was) {
+                            (Blend::Replace, _) | (_, Some(true)) => Some(true),
+                            _ => None,
+                        };
+                    }
                     continue;
                 }
                 if let Kernel::Combine(combiner, tex1) = k {
