@@ -21,9 +21,9 @@ use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Precision};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::fuse::Shape;
 use mpnoise::pass::optimize::prune;
-use mpnoise::pass::ColorMask;
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
+use mpnoise::programs::Accumulate;
 use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};
 use mpnoise::FixedPoint;
 use serde_json::json;
@@ -69,11 +69,9 @@ fn measure(
         m.run(&sp.program, &sp.input_refs()).map_err(e)?;
         m.read(Target::Texture(sp.noise)).map(|_| ()).map_err(e)
     })?;
-    let grey = m
-        .read(Target::Texture(sp.noise))
-        .and_then(|i| i.channel(0))
-        .map_err(e)?;
-    Ok((secs, LsbError::measure(&grey, &sp.expected).map_err(e)?))
+    // The error of one more run, read as the slice reads it (grey or packed).
+    let (_, err) = sp.run_on(m).map_err(e)?;
+    Ok((secs, err))
 }
 
 /// The best of `repeats` timings of `f` after one warm-up call, in seconds.
@@ -130,6 +128,28 @@ fn programs() -> Vec<(&'static str, Method, ProgramOptions)> {
             Method::Combiner,
             ProgramOptions {
                 combiner: eight,
+                ..ProgramOptions::default()
+            },
+        ),
+        (
+            "sgi packed24",
+            Method::Sgi,
+            ProgramOptions {
+                sgi: SgiOptions {
+                    accumulate: Accumulate::Packed24,
+                    ..SgiOptions::default()
+                },
+                ..ProgramOptions::default()
+            },
+        ),
+        (
+            "combiner 2 stages packed24",
+            Method::Combiner,
+            ProgramOptions {
+                combiner: CombinerOptions {
+                    accumulate: Accumulate::Packed24,
+                    ..CombinerOptions::default()
+                },
                 ..ProgramOptions::default()
             },
         ),
@@ -289,7 +309,7 @@ fn run(a: &Args) -> Result<(), String> {
                     &sp.program,
                     &rules,
                     &Shape::of(&rgba),
-                    &[(sp.noise, ColorMask::R)],
+                    &[(sp.noise, sp.noise_channels())],
                 );
                 let psp = slice::SliceProgram {
                     program: pruned.program,
@@ -313,7 +333,7 @@ fn run(a: &Args) -> Result<(), String> {
             }
             // The precision sweep: the multipass GPU machine on float targets, judged by
             // the error of the values it stores (at 256 and below).
-            if size <= 256 {
+            if size <= 256 && !sp.packed {
                 for precision in [Precision::Float16, Precision::Float32] {
                     let options = GpuOptions {
                         precision,

@@ -25,6 +25,7 @@ use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::optimize::Cost;
 use mpnoise::programs::combiner::CombinerOptions;
 use mpnoise::programs::sgi::SgiOptions;
+use mpnoise::programs::Accumulate;
 use mpnoise::programs::Interp;
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
@@ -138,8 +139,10 @@ struct Args {
     /// GPU machine only).
     #[arg(long, value_enum, default_value = "on")]
     copies: Copies,
-    /// The multipass GPU machine's framebuffer format: rgba8 (the paper's), rgba16f or
-    /// rgba32f (the precision sweep, judged by the error against the model).
+    /// The framebuffer format: rgba8 (the paper's), rgba16f or rgba32f (the precision
+    /// sweep on the multipass GPU machine, judged by the error against the model), or
+    /// packed24 (section 6.1: the weights and sum in packed 16.8 luminance combiners
+    /// over rgba8, on every machine; judged against its own model).
     #[arg(long, value_enum, default_value = "rgba8")]
     format: FormatArg,
     /// How the SGI program combines a lattice point's component randoms: sum (the
@@ -184,14 +187,34 @@ enum FormatArg {
     Rgba8,
     Rgba16f,
     Rgba32f,
+    Packed24,
 }
 
 impl FormatArg {
     fn precision(self) -> Precision {
         match self {
-            Self::Rgba8 => Precision::Unorm8,
+            Self::Rgba8 | Self::Packed24 => Precision::Unorm8,
             Self::Rgba16f => Precision::Float16,
             Self::Rgba32f => Precision::Float32,
+        }
+    }
+
+    /// A float format of the precision sweep.
+    fn is_float(self) -> bool {
+        matches!(self, Self::Rgba16f | Self::Rgba32f)
+    }
+
+    fn accumulate(self) -> Accumulate {
+        match self {
+            Self::Packed24 => Accumulate::Packed24,
+            _ => Accumulate::Blend8,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Packed24 => Accumulate::Packed24.name(),
+            f => f.precision().name(),
         }
     }
 }
@@ -240,7 +263,7 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
     if a.fused == Some(32) && !matches!(a.method, MethodArg::Sgi | MethodArg::General) {
         return Err("--fused 32 computes the sgi and general programs only".into());
     }
-    if a.format != FormatArg::Rgba8
+    if a.format.is_float()
         && (a.fused.is_some()
             || a.backend == Some(Backend::Soft)
             || !a.method.method().is_program())
@@ -253,6 +276,9 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
     let sum = a.octaves > 1 || a.sum == SumArg::Turbulence;
     if sum && a.method != MethodArg::Sgi {
         return Err("--octaves and --sum turbulence sum octaves of the sgi program only".into());
+    }
+    if a.format == FormatArg::Packed24 && (a.fused == Some(32) || !a.method.method().is_program()) {
+        return Err("--format packed24 weights and sums a pass program in packed combiners: drop --fused 32, use the sgi, general or combiner method".into());
     }
     if sum && (a.fused == Some(32) || a.format != FormatArg::Rgba8) {
         return Err("--octaves and --sum turbulence run on 8-bit framebuffers: drop --fused 32 and --format".into());
@@ -367,6 +393,7 @@ fn programs(sgi: &SgiOptions, a: &Args) -> slice::ProgramOptions {
         combiner: CombinerOptions {
             interp: sgi.interp,
             stages: a.stages,
+            accumulate: sgi.accumulate,
             ..CombinerOptions::default()
         },
         octaves: Octaves {
@@ -475,7 +502,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     let mut float_gpu = None;
     // The precision sweep: the multipass GPU machine on a float format.
     let mut sweep = None;
-    let (mut m, backend, adapter, rules) = if a.format != FormatArg::Rgba8 {
+    let (mut m, backend, adapter, rules) = if a.format.is_float() {
         let ctx = context(&a.adapter).map_err(|e| e.to_string())?;
         let options = GpuOptions {
             precision: a.format.precision(),
@@ -501,6 +528,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             InterpArg::Linear => Interp::Linear,
             InterpArg::Cubic => Interp::Cubic,
         },
+        accumulate: a.format.accumulate(),
         ..SgiOptions::default()
     };
     sgi.hash = match a.hash {
@@ -632,7 +660,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "stages": a.stages,
         "fused": a.fused,
         "render_to_texture": a.copies == Copies::Off,
-        "format": a.format.precision().name(),
+        "format": a.format.name(),
         "hash": sgi.hash.name(),
         "msamples_per_s": msamples,
         // Fused32 runs no pass program.

@@ -56,6 +56,50 @@ fn output(v: vec4<i32>, flags: u32) -> vec4<i32> {
     }
     return clamp(n, vec4<i32>(-255), vec4<i32>(255));
 }
+
+// Packed 16.8 luminance (section 6.1; `packed_product` in src/pass/combiner.rs): one
+// u32 scalar a register, 1 = 65280, saturating at 2^24 - 1.
+fn pack(v: vec4<i32>) -> u32 {
+    return u32(v.x) << 16u | u32(v.y) << 8u | u32(v.z);
+}
+
+fn packed_invert(l: u32) -> u32 {
+    return 65280u - min(l, 65280u);
+}
+
+// floor((a b + 32640) / 65280) for a, b < 2^24, saturated, in 32-bit words: the
+// 48-bit product from 12-bit limbs as hi 2^32 + lo, then with 2^32 = 65280 * 65793 +
+// 256, the quotient hi 65793 + floor(lo / 65280) + floor((256 hi + lo % 65280) / 65280).
+fn packed_product(a: u32, b: u32) -> u32 {
+    let a0 = a & 4095u;
+    let a1 = a >> 12u;
+    let b0 = b & 4095u;
+    let b1 = b >> 12u;
+    let mid = a0 * b1 + a1 * b0;
+    let top = a1 * b1;
+    var lo = a0 * b0 + 32640u;
+    var hi = (mid >> 20u) + (top >> 8u);
+    let m = (mid & 1048575u) << 12u;
+    lo = lo + m;
+    hi = hi + select(0u, 1u, lo < m);
+    let t = (top & 255u) << 24u;
+    lo = lo + t;
+    hi = hi + select(0u, 1u, lo < t);
+    if hi >= 256u {
+        return 16777215u;
+    }
+    let q = hi * 65793u + lo / 65280u + (hi * 256u + lo % 65280u) / 65280u;
+    return min(q, 16777215u);
+}
+
+fn packed_scale(v: u32, scale: u32) -> u32 {
+    switch scale {
+        case 0u: { return v; }
+        case 1u: { return min(2u * v, 16777215u); }
+        case 2u: { return min(4u * v, 16777215u); }
+        default: { return v / 2u; }
+    }
+}
 // END MATH
 
 

@@ -32,6 +32,17 @@ impl LsbError {
         Self::measure_lsb(lsb, values.len(), expected)
     }
 
+    /// Compares a texture of packed 16.8 luminance ([`crate::programs::Accumulate::Packed24`],
+    /// read by [`packed_code`](crate::pass::combiner::packed_code)) with `expected`,
+    /// in LSB of 8 bits.
+    pub fn measure_packed(image: &crate::pass::Image, expected: &[f64]) -> Result<Self> {
+        let codes = image
+            .rgba()
+            .chunks_exact(4)
+            .map(|p| crate::pass::combiner::packed_code([p[0], p[1], p[2], p[3]]));
+        Self::measure_lsb(codes, image.rgba().len() / 4, expected)
+    }
+
     /// Results already in LSB (`n` of them) against `expected` in [0, 1].
     fn measure_lsb(got: impl Iterator<Item = f64>, n: usize, expected: &[f64]) -> Result<Self> {
         if n != expected.len() {

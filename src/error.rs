@@ -32,6 +32,12 @@ pub enum Error {
         /// The method asked for.
         method: &'static str,
     },
+    /// Packed 16.8 accumulation where 8-bit blends would read the packed bytes.
+    #[error("{what} cannot take packed 16.8 luminance: its 8-bit blends would split the packed bytes; use the rgba8 format, or one octave of the sgi, general or combiner program")]
+    PackedUnsupported {
+        /// What was asked for.
+        what: &'static str,
+    },
     /// A texture [`Noise::render_into`](crate::Noise::render_into) cannot write.
     #[error("cannot render noise into a {format} texture with usage {usage}: make a 2D Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
     TargetTexture {

@@ -27,7 +27,6 @@ use crate::lattice::{Hash, Interp, Octaves, Sum};
 use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
 use crate::pass::fuse::Shape;
 use crate::pass::optimize::{prune, Compaction, Cost};
-use crate::pass::ColorMask;
 use crate::scene::Coordinates;
 use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec};
 use crate::{Error, Result};
@@ -244,7 +243,7 @@ impl Noise {
                 &sp.program,
                 rules,
                 &Shape::of(&rgba),
-                &[(sp.noise, ColorMask::R)],
+                &[(sp.noise, sp.noise_channels())],
             );
             after = pruned.after;
             sp.program = pruned.program;
@@ -458,7 +457,7 @@ impl Noise {
                     &sp.program,
                     rules,
                     &Shape::of(&rgba),
-                    &[(sp.noise, ColorMask::R)],
+                    &[(sp.noise, sp.noise_channels())],
                 );
                 after = pruned.after;
                 sp.program = pruned.program;

@@ -17,6 +17,7 @@ use crate::programs::combiner::{self, CombinerOptions};
 use crate::programs::general::{self, GeneralOptions};
 use crate::programs::sgi::{self, SgiOptions};
 use crate::programs::turbulence::{self, TurbulenceOptions};
+use crate::programs::Accumulate;
 use crate::reference::combiner::BitOrder;
 use crate::reference::{CombinerModel, Interpolation, PaperModel, Rayshade, ValueNoise};
 use crate::{Error, Result};
@@ -244,6 +245,8 @@ pub struct SliceProgram {
     pub noise: crate::pass::TexId,
     /// The model's value per pixel.
     pub expected: Vec<f64>,
+    /// Whether the noise is packed 16.8 luminance ([`Accumulate::Packed24`]).
+    pub packed: bool,
 }
 
 impl SliceProgram {
@@ -252,10 +255,37 @@ impl SliceProgram {
         self.inputs.iter().collect()
     }
 
+    /// The channels of the noise texture a reader needs: the grey noise's R, or R,
+    /// G and B of a packed one (for [`crate::pass::optimize::prune`]).
+    pub fn noise_channels(&self) -> crate::pass::ColorMask {
+        if self.packed {
+            crate::pass::ColorMask::ALL
+        } else {
+            crate::pass::ColorMask::R
+        }
+    }
+
     /// Runs the program on `machine` and reads the noise back: the slice of its 8-bit
-    /// values (raw value `byte / 255`), and their error against the model.
+    /// values (raw value `byte / 255`; a packed noise's `L / 65280`, grey the nearest
+    /// byte), and their error against the model.
     pub fn run_on(&self, machine: &mut dyn Machine) -> Result<(Slice, LsbError)> {
         machine.run(&self.program, &self.input_refs())?;
+        if self.packed {
+            let image = machine.read(Target::Texture(self.noise))?;
+            let error = LsbError::measure_packed(&image, &self.expected)?;
+            let codes: Vec<f64> = image
+                .rgba()
+                .chunks_exact(4)
+                .map(|p| crate::pass::combiner::packed_code([p[0], p[1], p[2], p[3]]))
+                .collect();
+            let slice = Slice {
+                width: self.program.width(),
+                height: self.program.height(),
+                values: codes.iter().map(|&c| (c / 255.0) as f32).collect(),
+                grey: codes.iter().map(|&c| c.round().min(255.0) as u8).collect(),
+            };
+            return Ok((slice, error));
+        }
         let grey = machine.read(Target::Texture(self.noise))?.channel(0)?;
         let error = LsbError::measure(&grey, &self.expected)?;
         let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
@@ -325,10 +355,16 @@ pub fn program_over(
         });
     }
     let codes = |i: usize| codes[i];
+    let packed = match method {
+        Method::Combiner => programs.combiner.accumulate,
+        _ => options.accumulate,
+    } == Accumulate::Packed24;
+    // The packed programs' own model keeps the weights their 8-bit textures store.
     let paper = |hash| {
         let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
             .with_interp(options.interp)
-            .with_hash(hash);
+            .with_hash(hash)
+            .with_byte_weights(packed);
         (0..n)
             .map(|i| model.eval_codes(codes(i)))
             .collect::<Vec<f64>>()
@@ -356,6 +392,7 @@ pub fn program_over(
                 weights: options.weights,
                 rounding: options.rounding,
                 interp: options.interp,
+                accumulate: options.accumulate,
             };
             let p = general::program(width, height, &o)?;
             (
@@ -407,6 +444,7 @@ pub fn program_over(
         inputs,
         noise,
         expected,
+        packed,
     })
 }
 

@@ -91,6 +91,7 @@ fn random_portion(rng: &mut Rng, alpha: bool) -> Portion {
 fn random_combiner(rng: &mut Rng, stages: usize) -> Combiner {
     let constants = |rng: &mut Rng| [[0; 4]; 2].map(|c: [u8; 4]| c.map(|_| rng.byte()));
     Combiner {
+        packed: false,
         constants: constants(rng),
         stages: (0..stages)
             .map(|_| Stage {
@@ -161,6 +162,7 @@ fn illegal_setups_are_typed_errors() {
     c.stages[0].rgb = c.stages[0].rgb.with(true, Scale::Four);
     assert!(c.validate(8).is_err());
     let c3 = Combiner {
+        packed: false,
         stages: vec![Stage::default(); 3],
         ..Combiner::default()
     };

@@ -21,6 +21,7 @@ fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> Sgi
         share_lookups: false,
         interp: Default::default(),
         hash: Default::default(),
+        accumulate: Default::default(),
     }
 }
 

@@ -318,6 +318,22 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
             d.clone(),
         ],
         vec![
+            "--format".into(),
+            "packed24".into(),
+            "--fused".into(),
+            "32".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec![
+            "--format".into(),
+            "packed24".into(),
+            "--octaves".into(),
+            "3".into(),
+            "--out".into(),
+            d.clone(),
+        ],
+        vec![
             "--fused".into(),
             "32".into(),
             "--method".into(),
@@ -581,6 +597,48 @@ fn the_format_flag_runs_the_precision_sweep() {
     // The SGI program's integer parts need the 8-bit store (tests/precision.rs).
     assert!(field(&stdout, "rms_lsb") > 5.0, "{stdout}");
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// `--format packed24`: the SGI and general programs weight and sum in packed
+/// combiners on every backend, the JSON line says so, and the error against their
+/// own model is under 0.02 LSB where the 8-bit program's is over 0.3 on the same slice.
+#[test]
+fn the_packed_format_reports_its_error_against_its_model() {
+    let backends: &[&str] = if gpu_required() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    };
+    for backend in backends {
+        for method in ["sgi", "general"] {
+            let mut rms = Vec::new();
+            for format in ["rgba8", "packed24"] {
+                let dir = fresh_dir(&format!("packed-{backend}-{method}-{format}"));
+                let (code, stdout, stderr) = run(&[
+                    "--method",
+                    method,
+                    "--format",
+                    format,
+                    "--backend",
+                    backend,
+                    "--size",
+                    "64",
+                    "--r",
+                    "0.3",
+                    "--out",
+                    dir.to_str().unwrap(),
+                ]);
+                assert_eq!(code, 0, "{stderr}");
+                assert!(
+                    stdout.contains(&format!("\"format\":\"{format}\"")),
+                    "{stdout}"
+                );
+                rms.push(field(&stdout, "rms_lsb"));
+                std::fs::remove_dir_all(dir).unwrap();
+            }
+            assert!(rms[0] > 0.3 && rms[1] < 0.02, "{backend} {method}: {rms:?}");
+        }
+    }
 }
 
 #[test]

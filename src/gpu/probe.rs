@@ -478,6 +478,7 @@ fn second_texture(gpu: &mut GpuMachine) -> Result<bool> {
     let a = p.input("texture 0");
     let b = p.input("texture 1");
     let c = p.combiner(Combiner {
+        packed: false,
         stages: vec![Stage {
             rgb: Portion::product(Input::rgb(Reg::Texture1), Input::ONE, Reg::Spare0),
             alpha: Portion::product(Input::alpha(Reg::Texture1), Input::one_alpha(), Reg::Spare0),

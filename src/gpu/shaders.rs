@@ -284,6 +284,98 @@ pub fn region<'a>(template: &'a str, marker: &str) -> &'a str {
     &template[start..end]
 }
 
+/// [`combiner_body`] of a packed setup (section 6.1, `Combiner::packed`): the spares
+/// are u32 scalars, every input a scalar read and mapped, and `rgb` the packed bytes.
+fn packed_body(
+    combiner: &crate::pass::Combiner,
+    constant: &dyn Fn(Option<usize>, usize) -> String,
+) -> String {
+    use crate::pass::combiner::{Input, Mapping, Part, Reg, Scale};
+    use std::fmt::Write;
+    let input = |i: Input| {
+        let bytes = match i.reg {
+            Reg::Zero => None,
+            Reg::Constant0 => Some("k0"),
+            Reg::Constant1 => Some("k1"),
+            Reg::Texture0 => Some("r3"),
+            Reg::Texture1 => Some("r4"),
+            Reg::Spare0 => return map(i.mapping, "r5".to_owned()),
+            Reg::Spare1 => return map(i.mapping, "r6".to_owned()),
+        };
+        let l = match (bytes, i.part) {
+            (None, _) => "0u".to_owned(),
+            (Some(r), Part::Rgb) => format!("pack({r})"),
+            (Some(r), Part::Alpha) => format!("(u32({r}.w) << 8u)"),
+            (Some(r), Part::Blue) => format!("(u32({r}.z) << 8u)"),
+        };
+        map(i.mapping, l)
+    };
+    fn map(mapping: Mapping, l: String) -> String {
+        match mapping {
+            Mapping::UnsignedInvert => format!("packed_invert({l})"),
+            _ => l,
+        }
+    }
+    let mut body = String::new();
+    let _ = writeln!(body, "    var r5 = 0u;");
+    let _ = writeln!(body, "    var r6 = 0u;");
+    for (s, stage) in combiner.stages.iter().enumerate() {
+        let p = &stage.rgb;
+        let _ = writeln!(body, "    {{");
+        let _ = writeln!(body, "        let k0 = {};", constant(Some(s), 0));
+        let _ = writeln!(body, "        let k1 = {};", constant(Some(s), 1));
+        let _ = writeln!(
+            body,
+            "        let ab = packed_product({}, {});",
+            input(p.a),
+            input(p.b)
+        );
+        let _ = writeln!(
+            body,
+            "        let cd = packed_product({}, {});",
+            input(p.c),
+            input(p.d)
+        );
+        let _ = writeln!(body, "        let s3 = min(ab + cd, 16777215u);");
+        let scale = match p.scale {
+            Scale::One => 0u32,
+            Scale::Two => 1,
+            Scale::Four => 2,
+            Scale::Half => 3,
+        };
+        for (out, v) in p.outputs().iter().zip(["ab", "cd", "s3"]) {
+            let r = match out {
+                Some(Reg::Spare0) => "r5",
+                Some(Reg::Spare1) => "r6",
+                _ => continue,
+            };
+            let _ = writeln!(body, "        {r} = packed_scale({v}, {scale}u);");
+        }
+        let _ = writeln!(body, "    }}");
+    }
+    let f = &combiner.final_combiner;
+    let _ = writeln!(body, "    let k0 = {};", constant(None, 0));
+    let _ = writeln!(body, "    let k1 = {};", constant(None, 1));
+    let _ = writeln!(body, "    let fa = {};", input(f.a));
+    let _ = writeln!(
+        body,
+        "    let l = min(packed_product(fa, {}) + packed_product(packed_invert(fa), {}) + {}, 16777215u);",
+        input(f.b),
+        input(f.c),
+        input(f.d)
+    );
+    let _ = writeln!(
+        body,
+        "    let rgb = vec4<i32>(i32(l >> 16u), i32((l >> 8u) & 255u), i32(l & 255u), 0);"
+    );
+    let _ = writeln!(
+        body,
+        "    let alpha = i32(min({} >> 8u, 255u));",
+        input(f.g)
+    );
+    body
+}
+
 /// Straight-line WGSL for `combiner`'s general stages and final combiner, over the
 /// registers `r3` (texture 0) and `r4` (texture 1) as `vec4<i32>` bytes, ending with
 /// `rgb` and `alpha`; `constant(stage, k)` spells constant `k` of a stage (`None`:
@@ -316,6 +408,9 @@ pub fn combiner_body(
         };
         format!("map_input({part}, {}u)", i.mapping as u32)
     };
+    if combiner.packed {
+        return packed_body(combiner, constant);
+    }
     let mut body = String::new();
     let _ = writeln!(body, "    var r5 = vec4<i32>(0, 0, 0, r3.w);");
     let _ = writeln!(body, "    var r6 = vec4<i32>(0);");

@@ -30,6 +30,28 @@
 //!   rule; the others are exact ([`map_input`]);
 //! - the outputs clamp to [-255, 255]; the final combiner's to [0, 255], which is the
 //!   stored byte: `n / 255` stores as `n` under every rule set of [`crate::fb`].
+//!
+//! # Packed luminance (section 6.1's proposal)
+//!
+//! With [`Combiner::packed`] the combiners work on one scalar per register instead,
+//! the paper's "packed luminance conversion to the input and output of the register
+//! combiners": unsigned 16.8 fixed point of the 8-bit code, `L` in `[0, 2^24 - 1]`
+//! with value `L / 65280`, so a byte `u` is `256 u` exactly and 1 is `65280`. The
+//! integer part (16 bits) leaves headroom above 1 for sums; the fraction (8 bits)
+//! keeps what an 8-bit framebuffer rounds away. Every machine computes it in integers
+//! ([`packed_product`], and `packed_product` in `shaders/combiner.wgsl`):
+//!
+//! - a texture or constant register's RGB reads as `R << 16 | G << 8 | B` (the
+//!   paper's input mapping), its alpha as `256 A` and its blue as `256 B` (how an
+//!   8-bit luminance image enters); a spare register holds a scalar, read alike by
+//!   every part;
+//! - unsigned identity, and unsigned invert `max(65280 - L, 0)`; no other mapping,
+//!   bias, mux, dot product or alpha portion (a typed error);
+//! - a product is `floor((a b + 32640) / 65280)`, the nearest 16.8 value (ties up);
+//!   sums and scales saturate at `2^24 - 1`, scale 1/2 rounds down;
+//! - the final combiner's RGB is packed out as `R = L >> 16`, `G = (L >> 8) & 255`,
+//!   `B = L & 255` (so G is the 8-bit code and B its fraction), alpha as
+//!   `min(L >> 8, 255)` of its G input.
 
 use crate::{Error, Result};
 
@@ -282,7 +304,8 @@ impl Portion {
         [self.a, self.b, self.c, self.d]
     }
 
-    fn outputs(&self) -> [Option<Reg>; 3] {
+    /// Where A*B, C*D and the third output go (`None`: discarded).
+    pub fn outputs(&self) -> [Option<Reg>; 3] {
         [self.ab, self.cd, self.third]
     }
 }
@@ -353,6 +376,34 @@ pub struct Combiner {
     pub stages: Vec<Stage>,
     /// The final combiner.
     pub final_combiner: FinalCombiner,
+    /// Section 6.1's packed 16.8 luminance instead of 9-bit signed components (see
+    /// the [module](self) documentation).
+    pub packed: bool,
+}
+
+/// 1 in packed 16.8 luminance: the byte 255 as `255 * 256`.
+pub const PACKED_ONE: u32 = 65280;
+
+/// The largest packed value, `2^24 - 1`.
+pub const PACKED_MAX: u32 = 0xFF_FFFF;
+
+/// `a * b` in packed 16.8 luminance: the nearest value, ties up, saturated.
+#[inline]
+pub fn packed_product(a: u32, b: u32) -> u32 {
+    let p = (u64::from(a) * u64::from(b) + u64::from(PACKED_ONE / 2)) / u64::from(PACKED_ONE);
+    p.min(u64::from(PACKED_MAX)) as u32
+}
+
+/// The packed scalar of a texel's R, G and B.
+#[inline]
+pub fn pack(texel: [u8; 4]) -> u32 {
+    u32::from(texel[0]) << 16 | u32::from(texel[1]) << 8 | u32::from(texel[2])
+}
+
+/// A packed texel's value in LSB of the 8-bit code: `L / 256`.
+#[inline]
+pub fn packed_code(texel: [u8; 4]) -> f64 {
+    f64::from(pack(texel)) / 256.0
 }
 
 /// A register file: `n` per component of every register of [`Reg::ALL`].
@@ -378,6 +429,26 @@ pub fn map_input(e: i32, mapping: Mapping) -> i32 {
 #[inline]
 pub fn product(a: i32, b: i32) -> i32 {
     (2 * a * b + 255).div_euclid(510)
+}
+
+/// A packed input mapping: identity, or `1 - L` clamped at 0.
+#[inline]
+fn packed_map(l: u32, mapping: Mapping) -> u32 {
+    match mapping {
+        Mapping::UnsignedInvert => PACKED_ONE.saturating_sub(l),
+        _ => l,
+    }
+}
+
+/// A packed portion's scale, saturated (1/2 rounds down).
+#[inline]
+fn packed_scale(v: u32, scale: Scale) -> u32 {
+    match scale {
+        Scale::One => v,
+        Scale::Two => (2 * v).min(PACKED_MAX),
+        Scale::Four => (4 * v).min(PACKED_MAX),
+        Scale::Half => v / 2,
+    }
 }
 
 /// A portion's output from its unscaled value `v`: bias, scale, toward -inf where
@@ -422,6 +493,9 @@ impl Combiner {
                 max: max_stages.min(Self::MAX_STAGES),
             });
         }
+        if self.packed {
+            self.validate_packed()?;
+        }
         for (s, stage) in self.stages.iter().enumerate() {
             for (name, portion, alpha) in
                 [("RGB", &stage.rgb, false), ("alpha", &stage.alpha, true)]
@@ -449,7 +523,7 @@ impl Combiner {
                         _ if input.reg == Reg::Zero => true,
                         Part::Rgb => !alpha,
                         Part::Alpha => true,
-                        Part::Blue => alpha,
+                        Part::Blue => alpha || self.packed,
                     };
                     if !ok {
                         return Err(bad(format!(
@@ -484,9 +558,48 @@ impl Combiner {
         Ok(())
     }
 
+    /// What a packed setup may not do: the mappings, bias, mux, dot products and
+    /// alpha portion that have no packed meaning.
+    fn validate_packed(&self) -> Result<()> {
+        let plain = |m: Mapping| matches!(m, Mapping::UnsignedIdentity | Mapping::UnsignedInvert);
+        for (s, stage) in self.stages.iter().enumerate() {
+            let bad = |portion: &'static str, what: &str| Error::InvalidCombiner {
+                stage: s,
+                portion,
+                what: format!(
+                    "{what} has no packed meaning; {}",
+                    "use unsigned identity or invert, products and sums, and no bias (section 6.1)"
+                ),
+            };
+            if stage.alpha.outputs().iter().any(Option::is_some) {
+                return Err(bad(
+                    "alpha",
+                    "an alpha portion (a packed register is one scalar)",
+                ));
+            }
+            let p = &stage.rgb;
+            if p.kind == Third::Mux {
+                return Err(bad("RGB", "the mux"));
+            }
+            if p.dot_ab || p.dot_cd {
+                return Err(bad("RGB", "a dot product"));
+            }
+            if p.bias_half {
+                return Err(bad("RGB", "the -1/2 bias"));
+            }
+            if !p.inputs().iter().all(|i| plain(i.mapping)) {
+                return Err(bad("RGB", "a signed or expanding mapping"));
+            }
+        }
+        Ok(())
+    }
+
     /// The bytes the combiners output for texels `t0` and `t1` (the model's
     /// arithmetic, see the module docs).
     pub fn eval(&self, t0: [u8; 4], t1: [u8; 4]) -> [u8; 4] {
+        if self.packed {
+            return self.eval_packed(t0, t1);
+        }
         let byte = |v: [u8; 4]| v.map(i32::from);
         let mut regs: Regs = [[0; 4]; 7];
         regs[Reg::Texture0 as usize] = byte(t0);
@@ -559,6 +672,98 @@ impl Combiner {
 }
 
 impl Combiner {
+    /// [`Combiner::eval`] of a packed setup.
+    fn eval_packed(&self, t0: [u8; 4], t1: [u8; 4]) -> [u8; 4] {
+        // Per register: the scalar of a spare, or the bytes of the others.
+        let mut spare = [0u32; 2];
+        let read = |i: Input, spare: &[u32; 2], k: [[u8; 4]; 2]| -> u32 {
+            let bytes = match i.reg {
+                Reg::Zero => [0; 4],
+                Reg::Constant0 => k[0],
+                Reg::Constant1 => k[1],
+                Reg::Texture0 => t0,
+                Reg::Texture1 => t1,
+                Reg::Spare0 => return packed_map(spare[0], i.mapping),
+                Reg::Spare1 => return packed_map(spare[1], i.mapping),
+            };
+            let l = match i.part {
+                Part::Rgb => pack(bytes),
+                Part::Alpha => u32::from(bytes[3]) << 8,
+                Part::Blue => u32::from(bytes[2]) << 8,
+            };
+            packed_map(l, i.mapping)
+        };
+        for stage in &self.stages {
+            let k = stage.constants.unwrap_or(self.constants);
+            let p = &stage.rgb;
+            let ab = packed_product(read(p.a, &spare, k), read(p.b, &spare, k));
+            let cd = packed_product(read(p.c, &spare, k), read(p.d, &spare, k));
+            for (reg, v) in p
+                .outputs()
+                .into_iter()
+                .zip([ab, cd, (ab + cd).min(PACKED_MAX)])
+            {
+                let v = packed_scale(v, p.scale);
+                match reg {
+                    Some(Reg::Spare0) => spare[0] = v,
+                    Some(Reg::Spare1) => spare[1] = v,
+                    _ => {}
+                }
+            }
+        }
+        let f = &self.final_combiner;
+        let k = self.constants;
+        let a = read(f.a, &spare, k);
+        let l = (packed_product(a, read(f.b, &spare, k))
+            + packed_product(PACKED_ONE.saturating_sub(a), read(f.c, &spare, k))
+            + read(f.d, &spare, k))
+        .min(PACKED_MAX);
+        let g = read(f.g, &spare, k);
+        [
+            (l >> 16) as u8,
+            (l >> 8) as u8,
+            l as u8,
+            (g >> 8).min(255) as u8,
+        ]
+    }
+
+    /// [`Combiner::dependencies`] of a packed setup: every byte an input reads,
+    /// followed through the spares.
+    fn packed_dependencies(&self) -> [u8; 4] {
+        let mut spare = [0u8; 2];
+        let reads = |i: Input, spare: &[u8; 2]| -> u8 {
+            let shift = match i.reg {
+                Reg::Texture0 => 0,
+                Reg::Texture1 => 4,
+                Reg::Spare0 => return spare[0],
+                Reg::Spare1 => return spare[1],
+                Reg::Zero | Reg::Constant0 | Reg::Constant1 => return 0,
+            };
+            (match i.part {
+                Part::Rgb => 0b0111,
+                Part::Alpha => 0b1000,
+                Part::Blue => 0b0100,
+            }) << shift
+        };
+        for stage in &self.stages {
+            let p = &stage.rgb;
+            let ab = reads(p.a, &spare) | reads(p.b, &spare);
+            let cd = reads(p.c, &spare) | reads(p.d, &spare);
+            for (reg, m) in p.outputs().into_iter().zip([ab, cd, ab | cd]) {
+                match reg {
+                    Some(Reg::Spare0) => spare[0] = m,
+                    Some(Reg::Spare1) => spare[1] = m,
+                    _ => {}
+                }
+            }
+        }
+        let f = &self.final_combiner;
+        let rgb = [f.a, f.b, f.c, f.d]
+            .iter()
+            .fold(0, |m, &i| m | reads(i, &spare));
+        [rgb, rgb, rgb, reads(f.g, &spare)]
+    }
+
     /// Which source bytes each output channel depends on: bit `c` is texture 0's
     /// component `c`, bit `4 + c` texture 1's, found by following every input through
     /// the stages (the mux adds spare0's alpha). Values known from the constants are
@@ -566,6 +771,9 @@ impl Combiner {
     /// selecting one channel) reads nothing. Lets a machine tabulate a setup whose
     /// channels each read few bytes.
     pub fn dependencies(&self) -> [u8; 4] {
+        if self.packed {
+            return self.packed_dependencies();
+        }
         // Per register component: the bytes it depends on, and its value where known.
         type Deps = [[(u8, Option<i32>); 4]; 7];
         let mut regs: Deps = [[(0, Some(0)); 4]; 7];

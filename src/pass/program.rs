@@ -407,6 +407,11 @@ impl<'a> Recorder<'a> {
         self
     }
 
+    /// Adds a register-combiner setup to the program ([`Program::combiner`]).
+    pub fn combiner(&mut self, combiner: Combiner) -> CombinerId {
+        self.program.combiner(combiner)
+    }
+
     /// `blend2tex(tex0, tex1)` through a register-combiner setup, blended and masked.
     pub fn blend2tex(
         &mut self,

@@ -54,6 +54,9 @@ pub struct CombinerOptions {
     /// written) or 8 (the GeForce3's, with NV_register_combiners2's per-stage
     /// constants: see [`program`]).
     pub stages: usize,
+    /// The weights and sum as in section 4 (8-bit blends), or packed 16.8
+    /// luminance combiners.
+    pub accumulate: super::Accumulate,
 }
 
 impl Default for CombinerOptions {
@@ -63,6 +66,7 @@ impl Default for CombinerOptions {
             tables: CombinerTables::default(),
             interp: super::Interp::Linear,
             stages: Combiner::GEFORCE2_STAGES,
+            accumulate: super::Accumulate::Blend8,
         }
     }
 }
@@ -122,6 +126,7 @@ impl CombinerProgram {
 /// stage 2 muxes between texture 0 and that, scaled by 2. Alpha out: 1.
 pub fn shift_left() -> Combiner {
     Combiner {
+        packed: false,
         stages: vec![
             Stage {
                 rgb: Portion::product(Input::rgb(Reg::Texture0), Input::ONE, Reg::Spare0)
@@ -157,6 +162,7 @@ pub const HALF_TEXEL: u8 = 128;
 /// The shift right: a modulate of texture 0 by the (0.5, 0.5, 0.5) texel.
 pub fn shift_right() -> Combiner {
     Combiner {
+        packed: false,
         constants: [[HALF_TEXEL; 4], [0; 4]],
         stages: vec![Stage {
             rgb: Portion::product(
@@ -177,6 +183,7 @@ pub fn wrap_increment(frac_bits: u32) -> Combiner {
     let step = 1u8 << frac_bits;
     let threshold = 128 - step;
     Combiner {
+        packed: false,
         constants: [[step; 4], [threshold; 4]],
         stages: vec![
             Stage {
@@ -217,6 +224,7 @@ pub fn wrap_increment(frac_bits: u32) -> Combiner {
 pub fn blend_hi_bit(zero: u8, one: u8, over_tex1: bool) -> Combiner {
     let a = CombinerTables::ALPHA;
     Combiner {
+        packed: false,
         constants: [[zero, zero, zero, a], [one, one, one, a]],
         stages: vec![
             Stage {
@@ -274,15 +282,20 @@ impl CombinerTextures {
 struct Phases {
     at: usize,
     list: Vec<Phase>,
+    /// The packed accumulation's textures, where it is packed.
+    packed: Option<super::PackedScratch>,
 }
 
 impl Phases {
     /// The phases of a program that starts by clearing `noise` to black.
-    fn start(p: &mut Program, noise: TexId) -> Phases {
+    fn start(p: &mut Program, noise: TexId, accumulate: super::Accumulate) -> Phases {
+        let packed =
+            (accumulate == super::Accumulate::Packed24).then(|| super::PackedScratch::declare(p));
         Recorder::new(p).clear([0, 0, 0, 0]).savetex(noise);
         let mut phases = Phases {
             at: 0,
             list: Vec::new(),
+            packed,
         };
         phases.close("initialize tex_noise", p);
         phases
@@ -302,7 +315,10 @@ impl Phases {
         self.close(&format!("corner {k}: second randomization"), p);
         let mut rec = Recorder::new(p);
         rec.blendtex(t.corranran);
-        let weighted = super::weigh_and_add(&mut rec, hi, t.weight, t.noise);
+        let weighted = match self.packed {
+            Some(scratch) => super::weigh_and_add_packed(&mut rec, hi, t.weight, t.noise, scratch),
+            None => super::weigh_and_add(&mut rec, hi, t.weight, t.noise),
+        };
         marks.push((format!("corner{k}/weighted"), weighted[2]));
         self.close(&format!("corner {k}: weights and sum"), p);
     }
@@ -391,7 +407,7 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
         .collect();
     let comp = AXES.map(|a| p.texture(&format!("tex_comp{a}")));
     let corran_shifted = p.texture("tex_corransh");
-    let mut phases = Phases::start(&mut p, noise);
+    let mut phases = Phases::start(&mut p, noise, options.accumulate);
 
     for a in 0..3 {
         for k in 0..bi {
@@ -551,6 +567,7 @@ fn fused(
     into: TexId,
 ) {
     let c = Combiner {
+        packed: false,
         stages,
         final_combiner,
         ..Combiner::default()
@@ -658,7 +675,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         .map(|&k| (k, AXES.map(|a| p.texture(&format!("tex_{a}fh{k}")))))
         .collect();
     let scratch = p.texture("tex_scratch");
-    let mut phases = Phases::start(&mut p, noise);
+    let mut phases = Phases::start(&mut p, noise, options.accumulate);
     let value_out = FinalCombiner::passing(Reg::Spare0).with_alpha(Input::blue(Reg::Spare0));
     for a in 0..3 {
         chain(
@@ -708,6 +725,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         rec.blend(Blend::Replace);
         super::cubic_weight(&mut rec, options.interp, weight[a]);
         let wrap = Combiner {
+            packed: false,
             final_combiner: value_out,
             ..wrap_increment(bf)
         };

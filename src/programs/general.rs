@@ -40,6 +40,8 @@ pub struct GeneralOptions {
     pub rounding: ShiftRounding,
     /// Linear or cubic weights.
     pub interp: Interp,
+    /// The 8-bit weights and sum, or packed 16.8 luminance combiners.
+    pub accumulate: super::Accumulate,
 }
 
 /// The textures of the general program.
@@ -74,6 +76,7 @@ pub struct GeneralProgram {
 /// channel, alpha 1.
 pub fn dot(weights: [u8; 3]) -> Combiner {
     Combiner {
+        packed: false,
         constants: [[weights[0], weights[1], weights[2], 0], [0; 4]],
         stages: vec![Stage {
             rgb: Portion {
@@ -108,6 +111,8 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
     let weights = ["R", "G", "B"].map(|c| p.texture(&format!("{c}(weight)")));
     let corner = p.texture("corner");
     let noise = p.texture("tex_noise");
+    let packed = (options.accumulate == super::Accumulate::Packed24)
+        .then(|| super::PackedScratch::declare(&mut p));
     let t = &options.tables;
     let ran = p.map(PixelMap::new(&t.sran, &t.tran, &t.rran, &t.nran)?);
     let nran = p.map(PixelMap::luminance(&t.nran)?);
@@ -155,7 +160,10 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
             .set_pixel_map(nran)
             .copy_pixels()
             .reset_pixel_transfer();
-        super::weigh_and_add(&mut rec, hi, weights, noise);
+        match packed {
+            Some(scratch) => super::weigh_and_add_packed(&mut rec, hi, weights, noise, scratch),
+            None => super::weigh_and_add(&mut rec, hi, weights, noise),
+        };
     }
     p.output(noise);
     Ok(GeneralProgram {

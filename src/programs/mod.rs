@@ -6,7 +6,130 @@ pub mod sgi;
 pub mod turbulence;
 
 pub use crate::lattice::Interp;
-use crate::pass::{Blend, Recorder, TexId};
+use crate::pass::combiner::{FinalCombiner, Input, Mapping, Portion, Reg, Stage};
+use crate::pass::{Blend, Combiner, Program, Recorder, TexId};
+
+/// How a program weights its corners and sums them into the noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Accumulate {
+    /// The paper's 8-bit modulate and add blends (as written).
+    #[default]
+    Blend8,
+    /// Section 6.1's proposal: packed 16.8 luminance register combiners
+    /// ([`Combiner::packed`]) weight and sum in 24 bits, the noise texture packed
+    /// (read it with [`crate::pass::combiner::packed_code`]). Four combiner passes
+    /// and five saves a corner instead of four blends and a save.
+    Packed24,
+}
+
+impl Accumulate {
+    /// The name the slices tool takes (`--format`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Accumulate::Blend8 => "rgba8",
+            Accumulate::Packed24 => "packed24",
+        }
+    }
+}
+
+/// The textures the packed accumulation needs besides the noise: the corner's
+/// random value and its running weighted product.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PackedScratch {
+    ran: TexId,
+    weighted: TexId,
+}
+
+impl PackedScratch {
+    /// The scratch textures of `p`, declared on first use.
+    pub(crate) fn declare(p: &mut Program) -> Self {
+        let mut texture = |name: &str| p.find(name).unwrap_or_else(|| p.texture(name));
+        Self {
+            ran: texture("packed_ran"),
+            weighted: texture("packed_weighted"),
+        }
+    }
+}
+
+/// A packed combiner setup of one stage `out = A*B + C*D` into spare0, passed out
+/// packed, alpha 1.
+fn packed_setup(a: Input, b: Input, c: Input, d: Input) -> Combiner {
+    Combiner {
+        stages: vec![Stage {
+            rgb: Portion::sum(a, b, c, d, Reg::Spare0),
+            ..Stage::default()
+        }],
+        final_combiner: FinalCombiner::passing(Reg::Spare0).with_alpha(Input::ONE),
+        packed: true,
+        ..Combiner::default()
+    }
+}
+
+/// [`weigh_and_add`] in packed 16.8 luminance: the framebuffer's random value is
+/// saved, the three weights (as bytes, `1 -` them for the low corner) multiplied
+/// together and by it, and the product added into the packed `noise`, each pass a
+/// packed combiner draw saved into a texture. Returns the op counts after the
+/// first, second and third product.
+pub(crate) fn weigh_and_add_packed(
+    rec: &mut Recorder,
+    hi: [bool; 3],
+    weights: [TexId; 3],
+    noise: TexId,
+    scratch: PackedScratch,
+) -> [usize; 3] {
+    let weight = |reg: Reg, hi: bool| {
+        let w = Input::blue(reg);
+        if hi {
+            w
+        } else {
+            w.map(Mapping::UnsignedInvert)
+        }
+    };
+    let packed = Input::rgb;
+    let product = |a: Input, b: Input| packed_setup(a, b, Input::ZERO, Input::ZERO);
+    let passes = [
+        (
+            product(weight(Reg::Texture0, hi[0]), weight(Reg::Texture1, hi[1])),
+            weights[0],
+            weights[1],
+            scratch.weighted,
+        ),
+        (
+            product(packed(Reg::Texture0), weight(Reg::Texture1, hi[2])),
+            scratch.weighted,
+            weights[2],
+            scratch.weighted,
+        ),
+        (
+            product(packed(Reg::Texture0), Input::blue(Reg::Texture1)),
+            scratch.weighted,
+            scratch.ran,
+            scratch.weighted,
+        ),
+        (
+            packed_setup(
+                packed(Reg::Texture0),
+                Input::ONE,
+                packed(Reg::Texture1),
+                Input::ONE,
+            ),
+            noise,
+            scratch.weighted,
+            noise,
+        ),
+    ];
+    rec.savetex(scratch.ran).blend(Blend::Replace);
+    let mut after = [0; 3];
+    for (i, (setup, tex0, tex1, into)) in passes.into_iter().enumerate() {
+        let id = rec.combiner(setup);
+        rec.blend2tex(id, tex0, Some(tex1));
+        if let Some(a) = after.get_mut(i) {
+            *a = rec.len();
+        }
+        rec.savetex(into);
+    }
+    after
+}
 
 /// The framebuffer holds a weight `u`: save it into `weight`, and for cubic
 /// interpolation replace it by `SCURVE(u)` with PixelTransfers: `3/4 - u/2` by a

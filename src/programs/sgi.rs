@@ -77,6 +77,9 @@ pub struct SgiOptions {
     /// The paper's summed components (as written) or section 6.3's exclusive-or of
     /// full-range ones ([`Blend::Xor`]): the same pass and copy counts.
     pub hash: crate::lattice::Hash,
+    /// The paper's 8-bit weights and sum (as written), or section 6.1's packed 16.8
+    /// luminance combiners ([`super::Accumulate::Packed24`]).
+    pub accumulate: super::Accumulate,
 }
 
 impl SgiOptions {
@@ -208,6 +211,8 @@ pub(crate) fn record(
     let bias = options.rounding.bias(f);
     let fracshift = options.weight_scale();
 
+    let packed = (options.accumulate == super::Accumulate::Packed24)
+        .then(|| super::PackedScratch::declare(p));
     let mut marks = Vec::new();
     let mut rec = Recorder::new(p);
     // Initialize texture noise = black.
@@ -267,7 +272,10 @@ pub(crate) fn record(
         marks.push((format!("corner{k}/random"), rec.len()));
         // Weight by the fractional parts (or their complements), add into the noise
         // sum and keep track of it.
-        let weighted = super::weigh_and_add(&mut rec, hi, weight, noise);
+        let weighted = match packed {
+            Some(scratch) => super::weigh_and_add_packed(&mut rec, hi, weight, noise, scratch),
+            None => super::weigh_and_add(&mut rec, hi, weight, noise),
+        };
         marks.push((format!("corner{k}/weighted_st"), weighted[1]));
         marks.push((format!("corner{k}/weighted"), weighted[2]));
     }

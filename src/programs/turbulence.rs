@@ -76,6 +76,11 @@ pub const HALF: u8 = 128;
 pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<TurbulenceProgram> {
     let o = &options.octaves;
     o.validate()?;
+    if options.noise.accumulate != super::Accumulate::Blend8 {
+        return Err(crate::Error::PackedUnsupported {
+            what: "an octave sum",
+        });
+    }
     let mut p = Program::new(width, height);
     let axes = ["s", "t", "r"];
     let inputs = axes.map(|a| p.input(&format!("tex_{a}")));

@@ -58,6 +58,7 @@ pub struct PaperModel {
     interp: Interp,
     hash: Hash,
     xor: [[u8; 256]; 3],
+    byte_weights: bool,
 }
 
 impl PaperModel {
@@ -70,7 +71,18 @@ impl PaperModel {
             scale,
             interp: Interp::Linear,
             hash: Hash::Sum,
+            byte_weights: false,
         }
+    }
+
+    /// The same model with each axis's weight rounded to the nearest byte (ties up)
+    /// before the corners are weighted: what a program that stores its weights in an
+    /// 8-bit texture and weights and sums at a higher precision computes, the model
+    /// of [`Accumulate::Packed24`](crate::programs::Accumulate::Packed24) (linear
+    /// weights).
+    pub fn with_byte_weights(mut self, on: bool) -> Self {
+        self.byte_weights = on;
+        self
     }
 
     /// The same model with the sum or the exclusive-or hash ([`enum@Hash`]).
@@ -128,7 +140,10 @@ impl PaperModel {
         for a in 0..3 {
             let hi = k >> a & 1 == 1;
             idx[a] = if hi { d[a].succ } else { d[a].int };
-            let u = self.interp.weight(d[a].weight);
+            let mut u = self.interp.weight(d[a].weight);
+            if self.byte_weights {
+                u = (255.0 * u + 0.5).floor() / 255.0;
+            }
             w *= if hi { u } else { 1.0 - u };
         }
         let code = self

@@ -135,6 +135,7 @@ use mpnoise::programs::combiner::{self, CombinerOptions};
 use mpnoise::programs::general::{self, GeneralOptions};
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::programs::turbulence::{self, TurbulenceOptions};
+use mpnoise::programs::Accumulate;
 use mpnoise::FixedPoint;
 
 /// A program, its inputs for slice `r`, and a name for messages.
@@ -145,7 +146,8 @@ pub struct Case {
 }
 
 /// Every program of the crate at a `w` x `h` slice: SGI as written, folded and
-/// shared, general, combiner with 2 and 8 stages; every split each takes; linear
+/// shared, general, combiner with 2 and 8 stages, fBm and turbulence, and SGI (and
+/// general at b_f = 4) with packed 16.8 accumulation; every split each takes; linear
 /// and cubic (cubic at two splits per program, to bound the run time).
 pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
     let mut out = Vec::new();
@@ -186,6 +188,31 @@ pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
                 program: general::program(w, h, &o).unwrap().program,
                 inputs: vec![general::slice_input(w, h, r).unwrap()],
             });
+            // Section 6.1's packed accumulation: SGI at every split, general at one.
+            let o = SgiOptions {
+                format,
+                interp,
+                accumulate: Accumulate::Packed24,
+                ..SgiOptions::default()
+            };
+            out.push(Case {
+                name: format!("sgi packed24 b_f={bf} {interp:?} r={r}"),
+                program: sgi::program(w, h, &o).unwrap().program,
+                inputs: slice.clone(),
+            });
+            if bf == 4 {
+                let o = GeneralOptions {
+                    format,
+                    interp,
+                    accumulate: Accumulate::Packed24,
+                    ..GeneralOptions::default()
+                };
+                out.push(Case {
+                    name: format!("general packed24 b_f={bf} {interp:?} r={r}"),
+                    program: general::program(w, h, &o).unwrap().program,
+                    inputs: vec![general::slice_input(w, h, r).unwrap()],
+                });
+            }
             if interp == Interp::Linear {
                 for (sum, beta) in [(Sum::Fbm, 1.0), (Sum::Turbulence, 2.0)] {
                     let o = TurbulenceOptions {
