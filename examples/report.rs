@@ -57,21 +57,32 @@ struct Row {
     max: Option<f64>,
 }
 
-/// The best time of a run and readback of `sp` on `m` (best of 3, 2 at 1024 and
-/// above, after a warm-up run), and the result's error against the model.
+/// The best time of a run and readback of `sp` on `m` ([`repeats`] after a warm-up
+/// run), and the result's error against the model.
 fn measure(
     m: &mut dyn Machine,
     sp: &slice::SliceProgram,
     size: u32,
 ) -> Result<(f64, LsbError), String> {
     let e = |e: mpnoise::Error| e.to_string();
-    let secs = best(if size >= 1024 { 2 } else { 3 }, || {
+    let secs = best(repeats(size), || {
         m.run(&sp.program, &sp.input_refs()).map_err(e)?;
         m.read(Target::Texture(sp.noise)).map(|_| ()).map_err(e)
     })?;
     // The error of one more run, read as the slice reads it (grey or packed).
     let (_, err) = sp.run_on(m).map_err(e)?;
     Ok((secs, err))
+}
+
+/// How many timed runs a row takes: 8 up to 256 square, where a run takes
+/// milliseconds and the first few after a machine is made run slower on lavapipe
+/// (its threads and caches warming), 2 above.
+fn repeats(size: u32) -> usize {
+    if size <= 256 {
+        8
+    } else {
+        2
+    }
 }
 
 /// The best of `repeats` timings of `f` after one warm-up call, in seconds.
@@ -180,7 +191,7 @@ fn peer(size: u32, threads: usize, f: &(impl Fn(f32, f32, f32) -> f32 + Sync)) -
         std::hint::black_box(sink.into_inner());
         Ok(())
     };
-    let secs = best(3, run).unwrap_or(f64::INFINITY);
+    let secs = best(repeats(size), run).unwrap_or(f64::INFINITY);
     f64::from(size) * f64::from(size) / secs / 1e6
 }
 
@@ -347,7 +358,7 @@ fn run(a: &Args) -> Result<(), String> {
                         }
                     };
                     let mut values = Vec::new();
-                    let secs = best(3, || {
+                    let secs = best(repeats(size), || {
                         m.run(&sp.program, &sp.input_refs()).map_err(e)?;
                         values = m.read_values(Target::Texture(sp.noise)).map_err(e)?;
                         Ok(())
@@ -377,7 +388,7 @@ fn run(a: &Args) -> Result<(), String> {
                 ("fused32 gpu".to_owned(), None),
             ] {
                 let mut values = Vec::new();
-                let secs = best(if size >= 1024 { 2 } else { 3 }, || {
+                let secs = best(repeats(size), || {
                     values = match t {
                         Some(t) => algorithm.run(&sp.input_refs(), t),
                         None => gpu.run(&algorithm, &sp.input_refs()),
@@ -443,7 +454,7 @@ fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<
     let _ = writeln!(md, "# Speed against error\n");
     let _ = writeln!(
         md,
-        "Written by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {} CPU threads, in one run. Speeds are the best of a few runs of the render and the readback after a warm-up run; errors are in LSB of the 8-bit noise against the f64 model of the same program (the paper's model; the combiner program's own exact model). The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n",
+        "Written by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {} CPU threads, in one run. Speeds are the best of a few runs of the render and the readback after a warm-up run; errors are in LSB of the 8-bit noise against the f64 model of the same program (the paper's model; the combiner program's own exact model; for the packed24 rows, section 6.1's packed 16.8 weights and sum, the paper's model with the weights as the bytes the program stores, and the combiner model). The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n",
         if a.quick { " -- --quick" } else { "" },
         std::thread::available_parallelism().map_or(1, |n| n.get()),
     );

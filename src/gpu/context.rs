@@ -29,6 +29,9 @@ pub struct Context {
     uncaptured: Option<Arc<Mutex<Vec<String>>>>,
     /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured.
     probe: Arc<Mutex<Option<Probe>>>,
+    /// The last readback's staging buffer, kept for the next one of the same size
+    /// (a frame loop reads the same texture every frame).
+    readback: Arc<Mutex<Option<wgpu::Buffer>>>,
 }
 
 /// How an adapter ranks as a choice: real GPUs first, then software rasterizers.
@@ -194,6 +197,7 @@ impl Context {
             backend: info.backend.to_string(),
             uncaptured: Some(sink),
             probe: Arc::default(),
+            readback: Arc::default(),
         })
     }
 
@@ -207,6 +211,7 @@ impl Context {
             backend: "external".to_owned(),
             uncaptured: None,
             probe: Arc::default(),
+            readback: Arc::default(),
         }
     }
 
@@ -348,12 +353,20 @@ impl Context {
         let row = width * texel;
         let padded =
             row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let size = u64::from(padded) * u64::from(height);
+        let kept = self
+            .readback
+            .lock()
+            .map_or(None, |mut k| k.take())
+            .filter(|b| b.size() == size);
         let buffer = self.scoped("readback", || {
-            let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("mpnoise readback"),
-                size: u64::from(padded) * u64::from(height),
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
+            let buffer = kept.unwrap_or_else(|| {
+                self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("mpnoise readback"),
+                    size,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                    mapped_at_creation: false,
+                })
             });
             let mut encoder = self
                 .device
@@ -396,6 +409,9 @@ impl Context {
             }
         }
         buffer.unmap();
+        if let Ok(mut k) = self.readback.lock() {
+            *k = Some(buffer);
+        }
         Ok(out)
     }
 

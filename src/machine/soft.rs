@@ -435,6 +435,9 @@ fn draw_combined_table(
     grey: bool,
 ) {
     let tables = if grey { &tables.grey } else { &tables.plain };
+    if blend == Blend::Replace && mask == ColorMask::ALL && word_loop(dst, t0, t1, tables) {
+        return;
+    }
     if blend == Blend::Replace {
         table_loops(dst, t0, t1, tables, mask, |v, _| v);
     } else {
@@ -442,6 +445,49 @@ fn draw_combined_table(
             rules.blend_exact(blend, v, d)
         });
     }
+}
+
+/// A replacing draw whose R, G and B are one lookup and whose alpha is a constant,
+/// written a texel word at a time; `false` (nothing done) for any other setup.
+fn word_loop(dst: &mut [u8], t0: &[u8], t1: Option<&[u8]>, tables: &[ChannelTable; 4]) -> bool {
+    let rgb_one = tables[1].twin == Some(0) && tables[2].twin == Some(0);
+    if !rgb_one || !tables[3].reads.is_empty() {
+        return false;
+    }
+    let alpha = u32::from(tables[3].table[0]) << 24;
+    let source = |r: usize| -> Option<(&[u8], usize)> {
+        match r {
+            0..4 => Some((t0, r)),
+            _ => t1.map(|t| (t, r - 4)),
+        }
+    };
+    let word = |v: u8| (u32::from(v) * 0x01_0101 | alpha).to_le_bytes();
+    let texels = dst.chunks_exact_mut(4);
+    match tables[0].reads[..] {
+        [a] => {
+            let (Ok(t), Some((sa, ca))) = (<&[u8; 256]>::try_from(&tables[0].table[..]), source(a))
+            else {
+                return false;
+            };
+            for (d, x) in texels.zip(sa.chunks_exact(4)) {
+                d.copy_from_slice(&word(t[usize::from(x[ca])]));
+            }
+        }
+        [a, b] => {
+            let (Ok(t), Some((sa, ca)), Some((sb, cb))) = (
+                <&[u8; 65536]>::try_from(&tables[0].table[..]),
+                source(a),
+                source(b),
+            ) else {
+                return false;
+            };
+            for ((d, x), y) in texels.zip(sa.chunks_exact(4)).zip(sb.chunks_exact(4)) {
+                d.copy_from_slice(&word(t[usize::from(x[ca]) << 8 | usize::from(y[cb])]));
+            }
+        }
+        _ => return false,
+    }
+    true
 }
 
 /// Whether every texel of a tile has `R = G = B` (one pass with no early exit, so
