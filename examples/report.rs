@@ -371,16 +371,23 @@ fn run(a: &Args) -> Result<(), String> {
                 }
             }
         }
-        // Fused32: the SGI and general programs' algorithm in f32, no quantization
+        // Fused32: each program's algorithm in f32, no quantization
         // (once per method: the SGI program's variants share one algorithm).
         let mut seen = Vec::new();
         for (name, method, options) in progs.iter() {
-            if *method == Method::Combiner || seen.contains(method) {
+            // One algorithm per method (the SGI program's variants share one), and
+            // per bit order of the combiner program; accumulation is not the
+            // algorithm's, nor are octave sums.
+            let key = (*method, options.combiner.stages);
+            if seen.contains(&key) || name.contains("packed") || name.contains("octaves") {
                 continue;
             }
-            seen.push(*method);
+            seen.push(key);
             let sp = slice_of(*method, size, options)?;
-            let algorithm = mpnoise::float::Float32::of_sgi(&options.sgi);
+            let algorithm = match method {
+                Method::Combiner => mpnoise::float::Float32::of_combiner(&options.combiner),
+                _ => mpnoise::float::Float32::of_sgi(&options.sgi),
+            };
             let mut gpu = mpnoise::float::Float32Gpu::new(&ctx).map_err(e)?;
             for (backend, t) in [
                 ("fused32 cpu (1 thread)".to_owned(), Some(1)),

@@ -260,8 +260,8 @@ fn parse_rules(name: &str) -> Result<RulesArg, String> {
 /// Checks what clap cannot: every slice's r wraps into the 8-bit format exactly.
 fn check(a: &Args) -> Result<FixedPoint, String> {
     let format = FixedPoint::new(a.frac_bits).map_err(|e| e.to_string())?;
-    if a.fused == Some(32) && !matches!(a.method, MethodArg::Sgi | MethodArg::General) {
-        return Err("--fused 32 computes the sgi and general programs only".into());
+    if a.fused == Some(32) && !a.method.method().is_program() {
+        return Err("--fused 32 computes the sgi, general and combiner programs only".into());
     }
     if a.format.is_float()
         && (a.fused.is_some()

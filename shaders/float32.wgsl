@@ -1,4 +1,4 @@
-// Fused32: the SGI and general programs' algorithm per texel in f32, with no 8-bit
+// Fused32: the SGI, general and combiner programs' algorithm per texel in f32, with no 8-bit
 // quantization (`Float32` in src/float.rs, whose CPU twin `Float32::eval_codes` does
 // the same arithmetic): the lattice indices from the codes by integer shifts, the
 // random value nran[sran[i] + tran[j] + rran[k]] / 255 (or the exclusive-or of the
@@ -23,6 +23,9 @@ struct Float32Params {
 @group(0) @binding(1) var<uniform> params: Float32Params;
 @group(0) @binding(2) var in1: texture_2d<f32>;
 @group(0) @binding(3) var in2: texture_2d<f32>;
+// The combiner program's corner value per lattice point (info.w == 1): entry
+// (i << 2 b_i) | (j << b_i) | k at (n % 2048, n / 2048), R32Float.
+@group(0) @binding(4) var corners: texture_2d<f32>;
 
 fn code(v: f32) -> u32 {
     return u32(round(v * 255.0));
@@ -47,6 +50,23 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     }
     let bf = params.info.x;
     var sum = 0.0;
+    if params.info.w == 1u {
+        // The combiner program: successors wrap at 2^b_i.
+        let bi = 8u - bf;
+        let wrap = (1u << bi) - 1u;
+        for (var k = 0u; k < 8u; k++) {
+            var n = 0u;
+            var w = 1.0;
+            for (var a = 0u; a < 3u; a++) {
+                let hi = (k >> a) & 1u;
+                n = (n << bi) | (((c[a] >> bf) + hi) & wrap);
+                let u = weight(c[a]);
+                w *= select(1.0 - u, u, hi == 1u);
+            }
+            sum += textureLoad(corners, vec2<u32>(n % 2048u, n / 2048u), 0).x * w;
+        }
+        return vec4<f32>(sum, 0.0, 0.0, 1.0);
+    }
     for (var k = 0u; k < 8u; k++) {
         var index = 0u;
         var w = 1.0;

@@ -288,7 +288,7 @@ pub enum Error {
         what: String,
     },
     /// Fused32 asked of a method it does not cover.
-    #[error("Fused32 computes the SGI and general programs' algorithm; {method} has none: use --fused 8 or a multipass run")]
+    #[error("Fused32 computes the SGI, general and combiner programs' algorithm; {method} has none: use --fused 8 or a multipass run")]
     NoFloat32 {
         /// The method's name.
         method: &'static str,

@@ -1,6 +1,7 @@
-//! Fused32: the SGI and general programs' algorithm per texel in `f32`, with no 8-bit
-//! quantization at all, on the CPU ([`Float32::run`]) and on a GPU ([`Float32Gpu`],
-//! `shaders/float32.wgsl`).
+//! Fused32: the SGI, general and combiner programs' algorithm per texel in `f32`,
+//! with no 8-bit quantization at all, on the CPU ([`Float32::run`]) and on a GPU
+//! ([`Float32Gpu`], `shaders/float32.wgsl`). The combiner program's is its own model's
+//! ([`Float32::of_combiner`]).
 //!
 //! A pass program cannot simply be run in `f32`: its integer parts *are* the 8-bit
 //! stores (a shift right that rounds to a byte), so without quantization it computes
@@ -31,6 +32,10 @@ pub struct Float32 {
     hash: Hash,
     /// The high corner's weight per coordinate code.
     weights: [f32; 256],
+    /// The combiner program's corner value per lattice point instead of the hash
+    /// ([`Float32::of_combiner`]): `tex_corranran` of the integer parts `(i, j, k)` at
+    /// `(i << 2 b_i) | (j << b_i) | k`.
+    corners: Option<Vec<f32>>,
 }
 
 impl Float32 {
@@ -50,7 +55,48 @@ impl Float32 {
             tables,
             weights,
             hash: Hash::Sum,
+            corners: None,
         }
+    }
+
+    /// The algorithm of the combiner program built with `options` (its own model,
+    /// [`CombinerModel`](crate::reference::CombinerModel)): each corner's value is the
+    /// model's `tex_corranran` of the corner's integer parts (successors wrapping at
+    /// `2^b_i`, as the program's), tabulated once over the lattice, since its bit tests
+    /// of an 8-bit `tex_corran` are the algorithm's own integer step; the weights
+    /// (`f / (2^b_f - 1)`, linear or SCURVE) and the sum in `f32`. The eight-stage
+    /// program's axis-major bit order where `options.stages` is 8.
+    pub fn of_combiner(options: &crate::programs::combiner::CombinerOptions) -> Self {
+        use crate::reference::combiner::{BitOrder, CombinerModel};
+        let f = options.format;
+        let order = if options.stages == crate::pass::Combiner::MAX_STAGES {
+            BitOrder::AxisMajor
+        } else {
+            BitOrder::Interleaved
+        };
+        let model = CombinerModel::new(f, options.tables.clone(), options.interp).with_order(order);
+        let bi = f.int_bits();
+        let cells = 1u32 << bi;
+        let corners = (0..cells.pow(3))
+            .map(|n| {
+                let ints = [n >> (2 * bi), n >> bi, n].map(|v| (v & (cells - 1)) as u8);
+                model.corranran(ints) as f32
+            })
+            .collect();
+        Self {
+            corners: Some(corners),
+            ..Self::new(
+                f,
+                LatticeTables::default(),
+                WeightScale::Fracshift,
+                options.interp,
+            )
+        }
+    }
+
+    /// The corner table of the combiner program's algorithm, if this is it.
+    pub fn corners(&self) -> Option<&[f32]> {
+        self.corners.as_deref()
     }
 
     /// The same algorithm with the sum or the exclusive-or hash.
@@ -78,6 +124,24 @@ impl Float32 {
     #[inline]
     pub fn eval_codes(&self, codes: [u8; 3]) -> f32 {
         let bf = self.format.frac_bits();
+        if let Some(corners) = &self.corners {
+            let bi = self.format.int_bits();
+            let wrap = (1u32 << bi) - 1;
+            let mut sum = 0.0f32;
+            for k in 0..8u32 {
+                let mut index = 0usize;
+                let mut w = 1.0f32;
+                for (a, &c) in codes.iter().enumerate() {
+                    let hi = k >> a & 1;
+                    let i = ((u32::from(c) >> bf) + hi) & wrap;
+                    index = index << bi | i as usize;
+                    let u = self.weights[usize::from(c)];
+                    w *= if hi == 1 { u } else { 1.0 - u };
+                }
+                sum += corners[index] * w;
+            }
+            return sum;
+        }
         let ran = &self.components;
         let xor = self.hash == Hash::Xor;
         let mut sum = 0.0f32;
@@ -143,7 +207,7 @@ impl Float32 {
                 self.format.frac_bits(),
                 u32::from(general),
                 u32::from(self.hash == Hash::Xor),
-                0,
+                u32::from(self.corners.is_some()),
             ],
         }
     }
@@ -196,7 +260,8 @@ pub struct Float32Params {
     pub ran: [[u32; 4]; 192],
     /// `nran` (`nran: array<vec4<u32>, 64>`).
     pub nran: [[u32; 4]; 64],
-    /// `b_f`, 1 for one RGB input, 1 for the exclusive-or hash (`info: vec4<u32>`).
+    /// `b_f`, 1 for one RGB input, 1 for the exclusive-or hash, 1 for the combiner
+    /// program's corner table (`info: vec4<u32>`).
     pub info: [u32; 4],
 }
 
@@ -242,7 +307,14 @@ struct Sized {
     inputs: Vec<wgpu::Texture>,
     target: wgpu::Texture,
     bind_group: wgpu::BindGroup,
+    /// The corner table it holds ([`Float32::of_combiner`]; one 0 otherwise), and
+    /// its `R32Float` texture, [`CORNER_ROW`] entries a row.
+    corners: (Vec<f32>, wgpu::Texture),
 }
+
+/// Entries per row of the corner table's texture (`shaders/float32.wgsl` reads entry
+/// `n` at `(n % CORNER_ROW, n / CORNER_ROW)`).
+const CORNER_ROW: usize = 2048;
 
 impl Float32Gpu {
     /// The pipeline on `ctx`'s device.
@@ -277,6 +349,7 @@ impl Float32Gpu {
                     },
                     texture(2),
                     texture(3),
+                    texture(4),
                 ],
             });
             let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -316,11 +389,11 @@ impl Float32Gpu {
         })
     }
 
-    fn sized(&mut self, width: u32, height: u32) -> Result<()> {
+    fn sized(&mut self, width: u32, height: u32, corners: &[f32]) -> Result<()> {
         if self
             .sized
             .as_ref()
-            .is_some_and(|s| s.size == (width, height))
+            .is_some_and(|s| s.size == (width, height) && s.corners.0 == corners)
         {
             return Ok(());
         }
@@ -330,7 +403,34 @@ impl Float32Gpu {
             .map(|k| ctx.create_texture(&format!("mpnoise float32 input {k}"), width, height))
             .collect::<Result<Vec<_>>>()?;
         ctx.check_size(width, height)?;
+        let (cw, ch) = (
+            corners.len().min(CORNER_ROW) as u32,
+            corners.len().div_ceil(CORNER_ROW) as u32,
+        );
         let sized = ctx.scoped("float32 target", || {
+            let table = ctx.device().create_texture(&wgpu::TextureDescriptor {
+                label: Some("mpnoise float32 corner table"),
+                size: crate::gpu::context::extent(cw, ch),
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            });
+            let mut padded = corners.to_vec();
+            padded.resize((cw * ch) as usize, 0.0);
+            ctx.queue().write_texture(
+                table.as_image_copy(),
+                bytemuck::cast_slice(&padded),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 * cw),
+                    rows_per_image: Some(ch),
+                },
+                crate::gpu::context::extent(cw, ch),
+            );
+            let table_view = table.create_view(&Default::default());
             let target = ctx.device().create_texture(&wgpu::TextureDescriptor {
                 label: Some("mpnoise float32 target"),
                 size: crate::gpu::context::extent(width, height),
@@ -365,15 +465,20 @@ impl Float32Gpu {
                         binding: 3,
                         resource: wgpu::BindingResource::TextureView(&views[2]),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::TextureView(&table_view),
+                    },
                 ],
             });
-            (target, bind_group)
+            (target, bind_group, table)
         })?;
         self.sized = Some(Sized {
             size: (width, height),
             inputs,
             target: sized.0,
             bind_group: sized.1,
+            corners: (corners.to_vec(), sized.2),
         });
         Ok(())
     }
@@ -384,6 +489,7 @@ impl Float32Gpu {
         self.sized.as_ref().map_or(0, |s| {
             s.inputs.iter().map(texture_bytes).sum::<u64>()
                 + texture_bytes(&s.target)
+                + texture_bytes(&s.corners.1)
                 + self.params.size()
         })
     }
@@ -393,7 +499,7 @@ impl Float32Gpu {
     pub fn run(&mut self, algorithm: &Float32, inputs: &[&Image]) -> Result<Vec<f32>> {
         codes_of(inputs)?;
         let (w, h) = (inputs[0].width(), inputs[0].height());
-        self.sized(w, h)?;
+        self.sized(w, h, algorithm.corners().unwrap_or(&[0.0]))?;
         let ctx = self.ctx.clone();
         let s = self.sized.as_ref().ok_or(Error::NotRun)?;
         let params = algorithm.params(inputs.len() == 1);

@@ -480,16 +480,16 @@ pub enum FloatBackend<'a> {
     Gpu(&'a mut crate::float::Float32Gpu),
 }
 
-/// A slice of the SGI or general program by Fused32 ([`crate::float`]): the
-/// algorithm in f32 with no 8-bit quantization, and its error against the f64 model
-/// (same tables, weights and interpolation). [`Error::NoFloat32`] for the combiner
-/// program and the references.
+/// A slice of a pass program by Fused32 ([`crate::float`]): the algorithm in f32
+/// with no 8-bit quantization, and its error against the f64 model (same tables,
+/// weights and interpolation; the combiner program's own model). [`Error::NoFloat32`]
+/// for the references and octave sums.
 pub fn render_float(
     spec: &SliceSpec,
     programs: &ProgramOptions,
     backend: FloatBackend<'_>,
 ) -> Result<(Slice, LsbError)> {
-    if !matches!(spec.method, Method::Sgi | Method::General) {
+    if !spec.method.is_program() {
         return Err(Error::NoFloat32 {
             method: spec.method.name(),
         });
@@ -499,16 +499,27 @@ pub fn render_float(
             method: "an octave sum",
         });
     }
-    let sp = slice_program(spec, programs)?.ok_or(Error::NotRun)?;
-    let algorithm = crate::float::Float32::of_sgi(&SgiOptions {
-        format: spec.format,
-        // The general program has the sum hash only.
-        hash: match spec.method {
-            Method::General => crate::lattice::Hash::Sum,
-            _ => programs.sgi.hash,
-        },
-        ..programs.sgi.clone()
-    });
+    // The algorithm is the same however a program accumulates: judged against the
+    // paper's (or the combiner's) model.
+    let mut programs = programs.clone();
+    programs.sgi.accumulate = Accumulate::Blend8;
+    programs.combiner.accumulate = Accumulate::Blend8;
+    let sp = slice_program(spec, &programs)?.ok_or(Error::NotRun)?;
+    let algorithm = match spec.method {
+        Method::Combiner => crate::float::Float32::of_combiner(&CombinerOptions {
+            format: spec.format,
+            ..programs.combiner.clone()
+        }),
+        _ => crate::float::Float32::of_sgi(&SgiOptions {
+            format: spec.format,
+            // The general program has the sum hash only.
+            hash: match spec.method {
+                Method::General => crate::lattice::Hash::Sum,
+                _ => programs.sgi.hash,
+            },
+            ..programs.sgi.clone()
+        }),
+    };
     let values = match backend {
         FloatBackend::Cpu(threads) => algorithm.run(&sp.input_refs(), threads)?,
         FloatBackend::Gpu(gpu) => gpu.run(&algorithm, &sp.input_refs())?,

@@ -1,4 +1,4 @@
-//! Fused32: the SGI and general programs' algorithm in f32, on the CPU and on every
+//! Fused32: the SGI, general and combiner programs' algorithm in f32, on the CPU and on every
 //! adapter, within 1e-5 of full scale of the f64 model at every split.
 
 mod common;
@@ -97,4 +97,58 @@ fn float32_takes_three_inputs_or_one() {
         let mut gpu = Float32Gpu::new(&ctx).unwrap();
         assert!(gpu.run(&f, &[&inputs[0], &inputs[1]]).is_err());
     }
+}
+
+/// The combiner program's algorithm (its own model, `CombinerModel`, which the 8-bit
+/// program is judged against): every split the program takes, linear and cubic, the
+/// two-stage bit order and the eight-stage one, on the CPU and on every adapter,
+/// within 1e-5 of full scale, the successors wrapping as the program's.
+#[test]
+fn combiner_float32_is_within_1e_5_of_its_model_at_every_split() {
+    use mpnoise::programs::combiner::CombinerOptions;
+    use mpnoise::reference::combiner::{BitOrder, CombinerModel};
+    let gpus = common::gpus();
+    let mut on_gpu: Vec<Float32Gpu> = gpus.iter().map(|c| Float32Gpu::new(c).unwrap()).collect();
+    let mut overall = 0.0f64;
+    for bf in 1..=7 {
+        for interp in [Interp::Linear, Interp::Cubic] {
+            for (stages, order) in [(2, BitOrder::Interleaved), (8, BitOrder::AxisMajor)] {
+                let o = CombinerOptions {
+                    format: FixedPoint::new(bf).unwrap(),
+                    interp,
+                    stages,
+                    ..CombinerOptions::default()
+                };
+                let f = Float32::of_combiner(&o);
+                assert_eq!(f.corners().map(<[f32]>::len), Some(1 << (3 * (8 - bf))));
+                let model =
+                    CombinerModel::new(o.format, o.tables.clone(), interp).with_order(order);
+                // r = 255: the top cell, whose successor wraps to 0.
+                for r in [77u8, 255] {
+                    let inputs = sgi::slice_inputs(256, 16, r).unwrap();
+                    let refs = [&inputs[0], &inputs[1], &inputs[2]];
+                    let worst = |v: &[f32]| {
+                        v.iter()
+                            .enumerate()
+                            .map(|(i, &x)| {
+                                let codes = [(i % 256) as u8, (i / 256) as u8, r];
+                                (f64::from(x) - model.eval_codes(codes)).abs()
+                            })
+                            .fold(0.0, f64::max)
+                    };
+                    let what = format!("b_f {bf} {interp:?} {stages} stages r={r}");
+                    let e = worst(&f.run(&refs, 2).unwrap());
+                    assert!(e <= 1e-5, "{what}: {e}");
+                    overall = overall.max(e);
+                    if r == 77 {
+                        for (gpu, ctx) in on_gpu.iter_mut().zip(&gpus) {
+                            let e = worst(&gpu.run(&f, &refs).unwrap());
+                            assert!(e <= 1e-5, "{}: {what}: {e}", common::name(ctx));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("largest combiner error: {overall:e}");
 }

@@ -337,7 +337,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
             "--fused".into(),
             "32".into(),
             "--method".into(),
-            "combiner".into(),
+            "rayshade".into(),
             "--out".into(),
             d.clone(),
         ],

@@ -461,7 +461,7 @@ fn word_loop(dst: &mut [u8], t0: &[u8], t1: Option<&[u8]>, tables: &[ChannelTabl
             _ => t1.map(|t| (t, r - 4)),
         }
     };
-    let word = |v: u8| (u32::from(v) * 0x01_0101 | alpha).to_le_bytes();
+    let word = |v: u8| ((u32::from(v) * 0x01_0101) | alpha).to_le_bytes();
     let texels = dst.chunks_exact_mut(4);
     match tables[0].reads[..] {
         [a] => {
