@@ -65,17 +65,40 @@ pub struct Shape {
 }
 
 impl Shape {
-    /// Measures the inputs of one run: uniform channels and G or B equal to R.
+    /// Measures the inputs of one run: uniform channels and G or B equal to R. One
+    /// pass over each input's texel words with no early exit, so it vectorizes: the
+    /// bits where any texel differs from the first, and where G or B differs from R.
     pub fn of(inputs: &[&[u8]]) -> Shape {
         let mut uniform = Vec::with_capacity(inputs.len() * 4);
         let mut alias = Vec::with_capacity(inputs.len() * 4);
         for (p, rgba) in inputs.iter().enumerate() {
             let first: [u8; 4] = std::array::from_fn(|c| rgba.get(c).copied().unwrap_or(0));
-            for c in 0..4 {
-                let same = rgba.chunks_exact(4).all(|t| t[c] == first[c]);
-                uniform.push(same.then_some(first[c]));
+            let f = u32::from_le_bytes(first);
+            let fold = |acc: (u32, u32, u32), w: u32| {
+                (
+                    acc.0 | (w ^ f),
+                    acc.1 | (w ^ (w >> 8)),
+                    acc.2 | (w ^ (w >> 16)),
+                )
+            };
+            // As words where the bytes are aligned (as allocations are), so the fold
+            // vectorizes; byte by byte otherwise.
+            let (diff, g_r, b_r) = match bytemuck::try_cast_slice::<u8, u32>(rgba) {
+                Ok(words) => words.iter().map(|&w| u32::from_le(w)).fold((0, 0, 0), fold),
+                Err(_) => rgba
+                    .chunks_exact(4)
+                    .map(|t| u32::from_le_bytes([t[0], t[1], t[2], t[3]]))
+                    .fold((0, 0, 0), fold),
+            };
+            for (c, &value) in first.iter().enumerate() {
+                let same = diff >> (8 * c) & 0xFF == 0;
+                uniform.push(same.then_some(value));
                 let v = (4 * p + c) as u16;
-                let equal_r = c > 0 && c < 3 && rgba.chunks_exact(4).all(|t| t[c] == t[0]);
+                let equal_r = match c {
+                    1 => g_r & 0xFF == 0,
+                    2 => b_r & 0xFF == 0,
+                    _ => false,
+                };
                 alias.push(if equal_r { v - c as u16 } else { v });
             }
         }
