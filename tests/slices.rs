@@ -26,6 +26,16 @@ fn gpu_required() -> bool {
     std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1")
 }
 
+/// The backends a slices test runs on: the soft machine, and the GPU where one is
+/// required (`MPNOISE_REQUIRE_GPU=1`).
+fn backends() -> &'static [&'static str] {
+    if gpu_required() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    }
+}
+
 fn fresh_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mpnoise-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -485,11 +495,7 @@ fn the_json_line_names_the_interpolation_and_stages() {
 #[test]
 fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
     let mut pngs = Vec::new();
-    let backends: &[&str] = if gpu_required() {
-        &["soft", "gpu"]
-    } else {
-        &["soft"]
-    };
+    let backends = backends();
     for backend in backends {
         for fused in [false, true] {
             let dir = fresh_dir(&format!("fused-{backend}-{fused}"));
@@ -540,11 +546,7 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
 
 #[test]
 fn fused32_slices_are_within_1e_5_of_the_model() {
-    let backends: &[&str] = if gpu_required() {
-        &["soft", "gpu"]
-    } else {
-        &["soft"]
-    };
+    let backends = backends();
     for backend in backends {
         for method in ["sgi", "general"] {
             let dir = fresh_dir(&format!("fused32-{backend}-{method}"));
@@ -604,11 +606,7 @@ fn the_format_flag_runs_the_precision_sweep() {
 /// own model is under 0.02 LSB where the 8-bit program's is over 0.3 on the same slice.
 #[test]
 fn the_packed_format_reports_its_error_against_its_model() {
-    let backends: &[&str] = if gpu_required() {
-        &["soft", "gpu"]
-    } else {
-        &["soft"]
-    };
+    let backends = backends();
     for backend in backends {
         for method in ["sgi", "general"] {
             let mut rms = Vec::new();
@@ -643,11 +641,7 @@ fn the_packed_format_reports_its_error_against_its_model() {
 
 #[test]
 fn the_xor_hash_slice_reports_its_error_against_its_model() {
-    let backends: &[&str] = if gpu_required() {
-        &["soft", "gpu"]
-    } else {
-        &["soft"]
-    };
+    let backends = backends();
     for backend in backends {
         let dir = fresh_dir(&format!("xor-{backend}"));
         let (code, stdout, stderr) = run(&[
@@ -673,11 +667,7 @@ fn the_xor_hash_slice_reports_its_error_against_its_model() {
 /// an integer r).
 #[test]
 fn pruning_keeps_the_png_and_reports_the_cost_before_and_after() {
-    let backends: &[&str] = if gpu_required() {
-        &["soft", "gpu"]
-    } else {
-        &["soft"]
-    };
+    let backends = backends();
     for backend in backends {
         for octaves in [
             &["--r", "3"][..],

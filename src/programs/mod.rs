@@ -1,4 +1,4 @@
-//! Pass programs of the paper, built as [`Program`](crate::pass::Program) data.
+//! Pass programs of the paper, built as [`Program`] data.
 
 pub mod combiner;
 pub mod general;
