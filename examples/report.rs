@@ -74,14 +74,14 @@ fn measure(
     Ok((secs, err))
 }
 
-/// How many timed runs a row takes: 8 up to 256 square, where a run takes
-/// milliseconds and the first few after a machine is made run slower on lavapipe
-/// (its threads and caches warming), 2 above.
+/// How many timed runs a row takes: the first few after a machine is made run slower
+/// on lavapipe (its threads and caches warming), so 8 up to 256 square, where a run
+/// takes milliseconds, and 5 above.
 fn repeats(size: u32) -> usize {
     if size <= 256 {
         8
     } else {
-        2
+        5
     }
 }
 
