@@ -69,8 +69,8 @@ fn measure(
         m.run(&sp.program, &sp.input_refs()).map_err(e)?;
         m.read(Target::Texture(sp.noise)).map(|_| ()).map_err(e)
     })?;
-    // The error of one more run, read as the slice reads it (grey or packed).
-    let (_, err) = sp.run_on(m).map_err(e)?;
+    // The error of the last run, read as the slice reads it (grey or packed).
+    let (_, err) = sp.read_from(m).map_err(e)?;
     Ok((secs, err))
 }
 

@@ -36,10 +36,7 @@ impl LsbError {
     /// read by [`packed_code`](crate::pass::combiner::packed_code)) with `expected`,
     /// in LSB of 8 bits.
     pub fn measure_packed(image: &crate::pass::Image, expected: &[f64]) -> Result<Self> {
-        let codes = image
-            .rgba()
-            .chunks_exact(4)
-            .map(|p| crate::pass::combiner::packed_code([p[0], p[1], p[2], p[3]]));
+        let codes = crate::pass::combiner::packed_codes(image.rgba());
         Self::measure_lsb(codes, image.rgba().len() / 4, expected)
     }
 

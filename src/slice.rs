@@ -270,14 +270,16 @@ impl SliceProgram {
     /// byte), and their error against the model.
     pub fn run_on(&self, machine: &mut dyn Machine) -> Result<(Slice, LsbError)> {
         machine.run(&self.program, &self.input_refs())?;
+        self.read_from(machine)
+    }
+
+    /// The noise of the program's last run on `machine`, as [`SliceProgram::run_on`]
+    /// reads it, without running it again.
+    pub fn read_from(&self, machine: &mut dyn Machine) -> Result<(Slice, LsbError)> {
         if self.packed {
             let image = machine.read(Target::Texture(self.noise))?;
             let error = LsbError::measure_packed(&image, &self.expected)?;
-            let codes: Vec<f64> = image
-                .rgba()
-                .chunks_exact(4)
-                .map(|p| crate::pass::combiner::packed_code([p[0], p[1], p[2], p[3]]))
-                .collect();
+            let codes: Vec<f64> = crate::pass::combiner::packed_codes(image.rgba()).collect();
             let slice = Slice {
                 width: self.program.width(),
                 height: self.program.height(),

@@ -22,7 +22,18 @@ const TILE: usize = 512;
 struct Compiled {
     program: Program,
     plan: Plan,
-    data: Option<(Vec<Option<u8>>, Data)>,
+    /// The uniform values the data was prepared for, the data, its tables' forms
+    /// and the instructions they leave live.
+    data: Option<(Vec<Option<u8>>, Prepared)>,
+}
+
+/// One run's tables and what they make of the plan, made when the uniform values
+/// change.
+#[derive(Debug)]
+struct Prepared {
+    data: Data,
+    forms: Vec<Form>,
+    live: Vec<bool>,
 }
 
 /// Runs pass programs fused on the CPU; see the [module](self) documentation.
@@ -89,12 +100,13 @@ struct Tile<'a> {
     regs: Vec<u8>,
     var_slot: Vec<usize>,
     /// Per lookup table, its form this run; per instruction, whether it is needed.
-    forms: Vec<Form>,
-    live: Vec<bool>,
+    forms: &'a [Form],
+    live: &'a [bool],
 }
 
 impl<'a> Tile<'a> {
-    fn new(plan: &'a Plan, data: &'a Data) -> Self {
+    fn new(plan: &'a Plan, prepared: &'a Prepared) -> Self {
+        let data = &prepared.data;
         let mut var_slot = vec![
             usize::MAX;
             plan.vars()
@@ -112,15 +124,14 @@ impl<'a> Tile<'a> {
         for (k, &u) in data.uniforms.iter().enumerate() {
             regs[(base + k) * TILE..(base + k + 1) * TILE].fill(u);
         }
-        let forms = data.forms(plan.rules());
         Tile {
             plan,
             data,
             rules: *plan.rules(),
             regs,
             var_slot,
-            live: plan.live(&forms),
-            forms,
+            forms: &prepared.forms,
+            live: &prepared.live,
         }
     }
 
@@ -290,7 +301,9 @@ impl Machine for FusedMachine {
         let values = shape.values();
         if compiled.data.as_ref().map(|(v, _)| v) != Some(&values) {
             let data = compiled.plan.prepare(&shape);
-            compiled.data = Some((values, data));
+            let forms = data.forms(compiled.plan.rules());
+            let live = compiled.plan.live(&forms);
+            compiled.data = Some((values, Prepared { data, forms, live }));
         }
         let compiled = self.compiled.as_ref().ok_or(Error::NotRun)?;
         let (plan, data) = (
@@ -320,7 +333,7 @@ impl Machine for FusedMachine {
         // Whole tiles per thread.
         let tiles = texels.div_ceil(TILE);
         let per_thread = tiles.div_ceil(self.threads) * TILE;
-        let slots = plan.vars().len() + data.uniforms.len() + plan.insts().len();
+        let slots = plan.vars().len() + data.data.uniforms.len() + plan.insts().len();
         let registers = (slots * TILE * texels.div_ceil(per_thread.max(1))) as u64;
         let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = self
             .outputs

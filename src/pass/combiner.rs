@@ -406,6 +406,12 @@ pub fn packed_code(texel: [u8; 4]) -> f64 {
     f64::from(pack(texel)) / 256.0
 }
 
+/// [`packed_code`] of every texel of RGBA bytes.
+pub fn packed_codes(rgba: &[u8]) -> impl Iterator<Item = f64> + '_ {
+    rgba.chunks_exact(4)
+        .map(|p| packed_code([p[0], p[1], p[2], p[3]]))
+}
+
 /// A register file: `n` per component of every register of [`Reg::ALL`].
 type Regs = [[i32; 4]; 7];
 
