@@ -526,7 +526,7 @@ fn pruning(c: &mut Criterion) {
         for (r_name, r) in [("integer-r", 48u8), ("fractional-r", 56)] {
             let inputs = sgi::slice_inputs(SIDE, SIDE, r).unwrap();
             let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
-            let pruned = prune(&p, rules, &Shape::of(&rgba), &[]);
+            let pruned = prune(&p, rules, &Shape::of(&rgba), &[]).unwrap();
             eprintln!(
                 "sgi {r_name}: {} passes, {} copies; pruned {} and {}",
                 pruned.before.passes,

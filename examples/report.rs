@@ -321,7 +321,8 @@ fn run(a: &Args) -> Result<(), String> {
                     &rules,
                     &Shape::of(&rgba),
                     &[(sp.noise, sp.noise_channels())],
-                );
+                )
+                .map_err(|e| e.to_string())?;
                 let psp = slice::SliceProgram {
                     program: pruned.program,
                     ..sp.clone()

@@ -115,7 +115,7 @@ struct Args {
     #[arg(long, default_value_t = 2, value_parser = parse_stages)]
     stages: usize,
     /// Width and height in pixels.
-    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=i64::from(slice::MAX_REFERENCE_SIDE)))]
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=i64::from(mpnoise::limits::MAX_SIDE)))]
     size: u32,
     /// The solid coordinate r of the (first) slice.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]

@@ -74,7 +74,8 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
             let hi = (k >> a) & 1u;
             let i = min((c[a] >> bf) + hi, 255u);
             let r = ran(a, i);
-            index = select(index + r, index ^ r, params.info.z == 1u);
+            // The sum saturates as the additive blend does (tables above 85).
+            index = select(min(index + r, 255u), index ^ r, params.info.z == 1u);
             let u = weight(c[a]);
             w *= select(1.0 - u, u, hi == 1u);
         }

@@ -91,3 +91,58 @@ impl LsbError {
             .join(" ")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::LsbError;
+
+    /// `bytes` with errors `d` against them: expected `(b - d) / 255`.
+    fn expected(bytes: &[u8], d: &[f64]) -> Vec<f64> {
+        bytes
+            .iter()
+            .zip(d)
+            .map(|(&b, &d)| (f64::from(b) - d) / 255.0)
+            .collect()
+    }
+
+    #[test]
+    fn known_errors_give_known_statistics() {
+        let bytes = [10u8, 20, 30, 40, 50];
+        let d = [1.0, -1.0, 2.0, 0.0, -0.4];
+        let e = LsbError::measure(&bytes, &expected(&bytes, &d)).unwrap();
+        assert_eq!(e.count, 5);
+        let rms = ((1.0 + 1.0 + 4.0 + 0.0 + 0.16) / 5.0f64).sqrt();
+        assert!((e.rms - rms).abs() < 1e-12, "{}", e.rms);
+        assert!((e.max - 2.0).abs() < 1e-12);
+        assert!((e.mean - 1.6 / 5.0).abs() < 1e-12);
+        let histogram: Vec<(i32, usize)> = e.histogram.iter().map(|(&k, &v)| (k, v)).collect();
+        assert_eq!(histogram, [(-1, 1), (0, 2), (1, 1), (2, 1)]);
+        assert_eq!(e.histogram_line(), "-1:1 0:2 1:1 2:1");
+    }
+
+    #[test]
+    fn merged_halves_are_the_whole() {
+        let bytes: Vec<u8> = (0..40).map(|i| (i * 6) as u8).collect();
+        let d: Vec<f64> = (0..40).map(|i| f64::from(i % 7) * 0.3 - 0.9).collect();
+        let want = expected(&bytes, &d);
+        let whole = LsbError::measure(&bytes, &want).unwrap();
+        let mut merged = LsbError::measure(&bytes[..13], &want[..13]).unwrap();
+        merged.merge(&LsbError::measure(&bytes[13..], &want[13..]).unwrap());
+        assert_eq!(merged.count, whole.count);
+        assert_eq!(merged.histogram, whole.histogram);
+        assert!((merged.rms - whole.rms).abs() < 1e-12);
+        assert!((merged.mean - whole.mean).abs() < 1e-12);
+        assert_eq!(merged.max, whole.max);
+    }
+
+    #[test]
+    fn values_and_packed_codes_are_measured_in_lsb() {
+        // 0.5 / 255 above 10 / 255, as a value and as the packed code 10.5.
+        let v = LsbError::measure_values(&[10.5 / 255.0], &[10.0 / 255.0]).unwrap();
+        assert!((v.max - 0.5).abs() < 1e-5, "{v:?}");
+        let image = crate::pass::Image::new(1, 1, vec![0, 10, 128, 255]).unwrap();
+        let p = LsbError::measure_packed(&image, &[10.0 / 255.0]).unwrap();
+        assert!((p.max - 0.5).abs() < 1e-12, "{p:?}");
+        assert!(LsbError::measure(&[1, 2], &[0.0]).is_err());
+    }
+}

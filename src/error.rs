@@ -126,6 +126,18 @@ pub enum Error {
         /// The rejected number.
         value: f64,
     },
+    /// A point outside the domain on which a reference's arithmetic is defined.
+    #[error("{what} is defined for coordinates in [{min}, {max}], got {value}; bring the point into that range (the lattice repeats every 4096 cells)")]
+    OutOfDomain {
+        /// The function.
+        what: &'static str,
+        /// The rejected coordinate.
+        value: f64,
+        /// The smallest coordinate.
+        min: f64,
+        /// The largest coordinate.
+        max: f64,
+    },
     /// A solid coordinate outside what the 8-bit fixed-point format can hold.
     #[error("solid coordinate {value} is outside [0, {max}] for {frac_bits} fraction bits; use encode_wrapping to wrap it, or fewer fraction bits")]
     CoordinateOutOfRange {
@@ -161,6 +173,16 @@ pub enum Error {
         what: &'static str,
         /// The rejected number.
         value: f32,
+    },
+    /// A program with more textures, tables, setups or ops than the crate takes.
+    #[error("the program has {count} {what}; at most {max} are allowed: split the program, or share its textures and tables")]
+    TooMany {
+        /// What there are too many of.
+        what: &'static str,
+        /// How many the program has.
+        count: usize,
+        /// The most allowed.
+        max: usize,
     },
     /// A program over a framebuffer with no texels.
     #[error("a program of size {width}x{height} has no texels; give both sides at least 1")]
@@ -233,6 +255,20 @@ pub enum Error {
         "waiting for the GPU failed: {0}; the device may have been lost, create a new Context"
     )]
     Wait(String),
+    /// The GPU did not finish in the context's timeout.
+    #[error("the GPU did not finish within {seconds} s; the device may be hung: create a new Context, or give a longer timeout (Context::with_timeout)")]
+    Timeout {
+        /// The timeout.
+        seconds: f64,
+    },
+    /// The device is lost (destroyed, reset or removed).
+    #[error("the GPU device of {adapter} is lost ({why}); create a new Context (and its machines) on a working device")]
+    DeviceLost {
+        /// The adapter.
+        adapter: String,
+        /// What showed it.
+        why: String,
+    },
     /// Reading a texture back to the host failed.
     #[error(
         "reading back a texture failed: {0}; the device may have been lost, create a new Context"
@@ -431,8 +467,12 @@ pub(crate) fn check_data_len(
     height: u32,
     per_texel: usize,
 ) -> Result<()> {
-    let expected = width as usize * height as usize * per_texel;
-    if got != expected {
+    // Checked: a size whose product overflows can match no buffer.
+    let expected = (width as usize)
+        .checked_mul(height as usize)
+        .and_then(|n| n.checked_mul(per_texel));
+    let expected = expected.unwrap_or(usize::MAX);
+    if got != expected || expected == usize::MAX {
         return Err(Error::DataLength {
             what,
             got,

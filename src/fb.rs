@@ -284,10 +284,33 @@ impl Rules {
         }
     }
 
-    /// `a * b / 255` in the blend unit.
+    /// The multiply of the modulate blends: the rules' own on byte sources; on f32
+    /// sources the blend unit multiplies floats and the store rounds, which for a
+    /// source that is exactly a byte is the nearest product (no product of bytes over
+    /// 255 is a tie), whatever [`Rules::modulate`] says.
+    #[inline]
+    pub fn multiply(&self) -> Modulate {
+        match self.blend_source {
+            BlendSource::Byte => self.modulate,
+            BlendSource::Float => Modulate::Nearest,
+        }
+    }
+
+    /// Whether blending a source that is exactly a byte `s` with `blend` gives the
+    /// byte blend [`Rules::blend`] of `s`: always on byte sources; on f32 sources for
+    /// every blend but the modulates under the fp16 store, whose truncation can move a
+    /// product across a rounding boundary (those draws are computed per texel).
+    #[inline]
+    pub fn blends_bytes(&self, blend: Blend) -> bool {
+        self.blend_source == BlendSource::Byte
+            || self.store != Store::Fp16TowardZero
+            || !matches!(blend, Blend::Modulate | Blend::ModulateInverse)
+    }
+
+    /// `a * b / 255` in the blend unit ([`Rules::multiply`]).
     #[inline]
     pub fn mul255(&self, a: u8, b: u8) -> u8 {
-        match self.modulate {
+        match self.multiply() {
             Modulate::Llvmpipe => mul255_llvmpipe(a, b),
             Modulate::Nearest => mul255_nearest(a, b),
             Modulate::Floor => mul255_floor(a, b),
@@ -399,6 +422,7 @@ impl Rules {
     pub fn blend_exact(&self, blend: Blend, s: u8, d: u8) -> u8 {
         match (self.blend_source, blend) {
             (BlendSource::Byte, _) | (_, Blend::Replace) => self.blend(blend, s, d),
+            _ if self.blends_bytes(blend) => self.blend(blend, s, d),
             (BlendSource::Float, _) => self.blend_float(blend, Rules::EXACT.read(s), d),
         }
     }
@@ -411,7 +435,7 @@ impl Rules {
         !matches!(shade, Shade::Combine { .. })
             && (self.blend_source == BlendSource::Byte
                 || blend == Blend::Replace
-                || !matches!(shade, Shade::Transfer(_)))
+                || !matches!(shade, Shade::Transfer(_)) && self.blends_bytes(blend))
     }
 
     /// The shade as four 256-entry tables, one per channel, where it is a function of
@@ -442,7 +466,7 @@ impl Rules {
     /// Runs `l` with the byte blend [`Rules::blend`] of `blend`, as a concrete function.
     #[inline]
     pub fn dispatch_blend(&self, blend: Blend, l: impl ByteLoop) {
-        match (blend, self.modulate) {
+        match (blend, self.multiply()) {
             (Blend::Replace, _) => l.run(|s, _| s),
             (Blend::Add, _) => l.run(u8::saturating_add),
             (Blend::Subtract, _) => l.run(u8::saturating_sub),

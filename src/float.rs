@@ -153,7 +153,8 @@ impl Float32 {
                 let c = u32::from(codes[a]);
                 let i = ((c >> bf) + hi).min(255) as usize;
                 let r = usize::from(ran[a][i]);
-                index = if xor { index ^ r } else { index + r };
+                // The sum saturates as the additive blend does (tables above 85).
+                index = if xor { index ^ r } else { (index + r).min(255) };
                 let u = self.weights[codes[a] as usize];
                 w *= if hi == 1 { u } else { 1.0 - u };
             }
@@ -167,14 +168,12 @@ impl Float32 {
     pub fn run(&self, inputs: &[&Image], threads: usize) -> Result<Vec<f32>> {
         let codes = codes_of(inputs)?;
         let mut out = vec![0f32; codes.len()];
-        let chunk = codes.len().div_ceil(threads.max(1)).max(1);
-        std::thread::scope(|s| {
-            for (o, c) in out.chunks_mut(chunk).zip(codes.chunks(chunk)) {
-                s.spawn(move || {
-                    for (o, &c) in o.iter_mut().zip(c) {
-                        *o = self.eval_codes(c);
-                    }
-                });
+        let threads = threads.clamp(1, crate::machine::MAX_THREADS);
+        let chunk = codes.len().div_ceil(threads).max(1);
+        let work: Vec<_> = out.chunks_mut(chunk).zip(codes.chunks(chunk)).collect();
+        crate::machine::parallel(work, threads, |(o, c)| {
+            for (o, &c) in o.iter_mut().zip(c) {
+                *o = self.eval_codes(c);
             }
         });
         Ok(out)

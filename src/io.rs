@@ -1,20 +1,35 @@
 //! Output files: 8-bit PNG and f32 EXR, each written atomically (to a temporary name
 //! beside the target, then renamed), so a failure never leaves a half-written file.
 //!
+//! Every error surfaces. The encoders write into memory first, so nothing they finish
+//! in a destructor can fail unseen; the bytes are then written, flushed and synced to
+//! the temporary file before the rename, so a full disk is an
+//! [`Error::Write`] and never a truncated file in place.
+//!
 //! Behind the default `io` feature: a crate that only wants noise on the GPU can turn
 //! it off and build neither `image` nor `exr`.
 
 use crate::error::check_data_len;
 use crate::{Error, Result};
+use std::io::Write;
 use std::path::Path;
 
-/// Writes `path` by writing a temporary file beside it and renaming it into place,
-/// so a failure never leaves a half-written file at `path`.
-pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<()> {
-    let err = |message: String| Error::Write {
+fn write_error(path: &Path, message: impl ToString) -> Error {
+    Error::Write {
         path: path.display().to_string(),
-        message,
-    };
+        message: message.to_string(),
+    }
+}
+
+/// Writes `path` by writing a temporary file beside it, syncing it to the disk and
+/// renaming it into place, so a failure never leaves a half-written file at `path`.
+/// `write` writes the content; its error, and any error of the flush, the sync or the
+/// rename, is returned and the temporary file removed.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let err = |message: String| write_error(path, message);
     let name = path
         .file_name()
         .ok_or_else(|| err("the path has no file name".into()))?;
@@ -22,11 +37,15 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>
     tmp_name.push(name);
     tmp_name.push(format!(".{}.tmp", std::process::id()));
     let tmp = path.with_file_name(tmp_name);
-    if let Err(e) = write(&tmp) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(err(e));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
+    let written = (|| -> std::io::Result<()> {
+        let file = std::fs::File::create(&tmp)?;
+        let mut out = std::io::BufWriter::new(file);
+        write(&mut out)?;
+        let file = out.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()
+    })();
+    let renamed = written.and_then(|()| std::fs::rename(&tmp, path));
+    renamed.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         err(e.to_string())
     })
@@ -34,44 +53,64 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>
 
 /// Writes 8-bit grey levels as a PNG, atomically.
 pub fn write_png(path: &Path, width: u32, height: u32, grey: &[u8]) -> Result<()> {
-    write_png_as(path, width, height, grey, image::ExtendedColorType::L8)
+    let bytes = encode_png(width, height, grey, image::ExtendedColorType::L8)?;
+    write_atomic(path, |w| w.write_all(&bytes))
 }
 
 /// Writes 8-bit RGB texels as a PNG, atomically.
 pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
-    write_png_as(path, width, height, rgb, image::ExtendedColorType::Rgb8)
+    let bytes = encode_png(width, height, rgb, image::ExtendedColorType::Rgb8)?;
+    write_atomic(path, |w| w.write_all(&bytes))
 }
 
-fn write_png_as(
-    path: &Path,
+/// Writes 8-bit grey levels as a PNG into `out` and flushes it: every error of the
+/// writer, the final flush included, is returned ([`Error::Write`], naming `what`).
+pub fn write_png_to(
+    out: &mut dyn Write,
+    what: &str,
+    width: u32,
+    height: u32,
+    grey: &[u8],
+) -> Result<()> {
+    let bytes = encode_png(width, height, grey, image::ExtendedColorType::L8)?;
+    out.write_all(&bytes)
+        .and_then(|()| out.flush())
+        .map_err(|e| write_error(Path::new(what), e))
+}
+
+/// The PNG file of `data`, in memory.
+fn encode_png(
     width: u32,
     height: u32,
     data: &[u8],
     color: image::ExtendedColorType,
-) -> Result<()> {
+) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
     let channels = usize::from(color.channel_count());
     check_data_len("PNG data", data.len(), width, height, channels)?;
-    write_atomic(path, |tmp| {
-        image::save_buffer_with_format(tmp, data, width, height, color, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-    })
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(data, width, height, color)
+        .map_err(|e| write_error(Path::new("PNG data"), e))?;
+    Ok(bytes)
 }
 
 /// Writes f32 values as a one-channel (`Y`) EXR, atomically.
 pub fn write_exr(path: &Path, width: u32, height: u32, values: &[f32]) -> Result<()> {
     use exr::prelude::*;
     check_data_len("EXR data", values.len(), width, height, 1)?;
-    write_atomic(path, |tmp| {
-        let channel = AnyChannel::new("Y", FlatSamples::F32(values.to_vec()));
-        let layer = Layer::new(
-            (width as usize, height as usize),
-            LayerAttributes::named("slice"),
-            Encoding::FAST_LOSSLESS,
-            AnyChannels::sort(SmallVec::from_vec(vec![channel])),
-        );
-        Image::from_layer(layer)
-            .write()
-            .to_file(tmp)
-            .map_err(|e| e.to_string())
-    })
+    let channel = AnyChannel::new("Y", FlatSamples::F32(values.to_vec()));
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::named("slice"),
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(SmallVec::from_vec(vec![channel])),
+    );
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut bytes)
+        .map_err(|e| write_error(path, e))?;
+    let bytes = bytes.into_inner();
+    write_atomic(path, |w| w.write_all(&bytes))
 }

@@ -32,8 +32,10 @@ impl Drand48 {
     }
 }
 
-/// The largest code of the component tables `sran`, `tran`, `rran`: 85 / 255 = 1/3,
-/// so the sum of three entries is at most 255 and never clamps.
+/// The largest code of the component tables `sran`, `tran`, `rran` that
+/// [`LatticeTables::new`] draws: 85 / 255 = 1/3, so the sum of three entries is at
+/// most 255 and never clamps. Tables a caller fills with larger entries are legal:
+/// their sum saturates at 255, as the programs' additive blends do.
 pub const COMPONENT_MAX: u8 = 85;
 
 /// How fractions become weights.
@@ -66,11 +68,11 @@ impl WeightScale {
 /// model and a machine.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct LatticeTables {
-    /// `sran`, codes in 0..=85.
+    /// `sran`, codes in 0..=85 as drawn (any byte is legal: see [`COMPONENT_MAX`]).
     pub sran: [u8; 256],
-    /// `tran`, codes in 0..=85.
+    /// `tran`, codes in 0..=85 as drawn.
     pub tran: [u8; 256],
-    /// `rran`, codes in 0..=85.
+    /// `rran`, codes in 0..=85 as drawn.
     pub rran: [u8; 256],
     /// `nran`, codes in 0..=255.
     pub nran: [u8; 256],
@@ -111,12 +113,13 @@ impl LatticeTables {
     }
 
     /// The random code of the lattice point `(i, j, k)` (table indices):
-    /// `nran[sran[i] + tran[j] + rran[k]]`.
+    /// `nran[min(sran[i] + tran[j] + rran[k], 255)]`, the sum saturating as the
+    /// framebuffer's additive blend does (it never does for tables in 0..=85).
     pub fn lattice_code(&self, i: u8, j: u8, k: u8) -> u8 {
         let sum = u16::from(self.sran[usize::from(i)])
             + u16::from(self.tran[usize::from(j)])
             + u16::from(self.rran[usize::from(k)]);
-        self.nran[usize::from(sum)]
+        self.nran[usize::from(sum.min(255))]
     }
 }
 

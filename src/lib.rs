@@ -10,6 +10,7 @@ pub mod gpu;
 #[cfg(feature = "io")]
 pub mod io;
 pub mod lattice;
+pub mod limits;
 pub mod machine;
 pub mod noise;
 pub mod pass;

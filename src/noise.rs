@@ -244,7 +244,7 @@ impl Noise {
                 rules,
                 &Shape::of(&rgba),
                 &[(sp.noise, sp.noise_channels())],
-            );
+            )?;
             after = pruned.after;
             sp.program = pruned.program;
         }
@@ -458,7 +458,7 @@ impl Noise {
                     rules,
                     &Shape::of(&rgba),
                     &[(sp.noise, sp.noise_channels())],
-                );
+                )?;
                 after = pruned.after;
                 sp.program = pruned.program;
             }

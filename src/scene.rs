@@ -225,17 +225,21 @@ impl Atlas {
                 min: Self::MIN_CELL,
             });
         }
-        let n = mesh.triangles.len() as u32;
-        let columns = (f64::from(n).sqrt().ceil() as u32).max(1);
+        let max = crate::limits::MAX_SIDE;
+        let too_large = |width: u64, height: u64| Error::InvalidSize {
+            width: u32::try_from(width).unwrap_or(u32::MAX),
+            height: u32::try_from(height).unwrap_or(u32::MAX),
+            max,
+        };
+        // In u64, so no cell size or triangle count overflows before the check.
+        let n = mesh.triangles.len() as u64;
+        let columns = ((n as f64).sqrt().ceil() as u64).max(1);
         let rows = n.div_ceil(columns);
-        let (width, height) = (columns * cell, rows * cell);
-        if width > crate::slice::MAX_REFERENCE_SIDE || height > crate::slice::MAX_REFERENCE_SIDE {
-            return Err(Error::InvalidSize {
-                width,
-                height,
-                max: crate::slice::MAX_REFERENCE_SIDE,
-            });
+        let (w, h) = (columns * u64::from(cell), rows * u64::from(cell));
+        if w > u64::from(max) || h > u64::from(max) {
+            return Err(too_large(w, h));
         }
+        let (n, columns, width, height) = (n as u32, columns as u32, w as u32, h as u32);
         let c = cell as f32;
         // The legs leave room for the margin on every side: 1 texel and the margin at
         // the legs, the margin times sqrt 2 beyond the hypotenuse, and a quarter texel
@@ -264,6 +268,13 @@ impl Atlas {
             cell,
             charts,
         })
+    }
+
+    /// [`Error::InvalidSize`] unless both sides are in `1..=MAX_SIDE`
+    /// ([`crate::limits`]): an atlas whose public fields were set by hand is checked
+    /// before use.
+    pub fn validate(&self) -> Result<()> {
+        crate::limits::check_side(self.width, self.height)
     }
 
     /// Texels in the atlas.
@@ -387,6 +398,14 @@ fn triangle_codes(mesh: &Mesh, codes: &[[u8; 3]], t: usize) -> [[u8; 3]; 3] {
 /// even) and clamped to a byte.
 pub fn rasterize(mesh: &Mesh, atlas: &Atlas, codes: &[[u8; 3]]) -> Result<Coordinates> {
     check_codes(mesh, codes)?;
+    atlas.validate()?;
+    if atlas.charts.len() != mesh.triangles.len() {
+        return Err(Error::LengthMismatch {
+            what: "atlas charts against mesh triangles",
+            a: atlas.charts.len(),
+            b: mesh.triangles.len(),
+        });
+    }
     let n = atlas.texels();
     let mut out = Coordinates {
         width: atlas.width,
@@ -572,14 +591,8 @@ fn check_render(mesh: &Mesh, atlas: &Atlas, texture: &[u8], size: u32) -> Result
             b: 4 * atlas.texels(),
         });
     }
-    if size == 0 || size > crate::slice::MAX_REFERENCE_SIDE {
-        return Err(Error::InvalidSize {
-            width: size,
-            height: size,
-            max: crate::slice::MAX_REFERENCE_SIDE,
-        });
-    }
-    Ok(())
+    atlas.validate()?;
+    crate::limits::check_side(size, size)
 }
 
 #[repr(C)]

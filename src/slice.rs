@@ -23,9 +23,6 @@ use crate::reference::{CombinerModel, Interpolation, PaperModel, Rayshade, Value
 use crate::{Error, Result};
 use glam::DVec3;
 
-/// The largest side of a slice.
-pub const MAX_REFERENCE_SIDE: u32 = 16384;
-
 /// What computes a slice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
@@ -108,16 +105,10 @@ pub struct SliceSpec {
 }
 
 impl SliceSpec {
-    /// Checks the size (1..=[`MAX_REFERENCE_SIDE`]) and that `r` is finite.
+    /// Checks the size (1..=[`MAX_SIDE`](crate::limits::MAX_SIDE)) and that `r` is
+    /// finite.
     pub fn validate(&self) -> Result<()> {
-        let max = MAX_REFERENCE_SIDE;
-        if self.width == 0 || self.height == 0 || self.width > max || self.height > max {
-            return Err(Error::InvalidSize {
-                width: self.width,
-                height: self.height,
-                max,
-            });
-        }
+        crate::limits::check_side(self.width, self.height)?;
         if !self.r.is_finite() {
             return Err(Error::NonFinite {
                 what: "slice coordinate r",
@@ -309,14 +300,12 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
     }
     let r = spec.format.encode_wrapping(spec.r)?;
     let w = spec.width as usize;
-    let n = (spec.width * spec.height) as usize;
-    let codes: Vec<[u8; 3]> = (0..n).map(|i| [(i % w) as u8, (i / w) as u8, r]).collect();
-    program_over(
+    let codes = move |i: usize| [(i % w) as u8, (i / w) as u8, r];
+    program_with(
         spec.method,
         spec.format,
         programs,
-        spec.width,
-        spec.height,
+        (spec.width, spec.height),
         &codes,
     )
     .map(Some)
@@ -333,11 +322,7 @@ pub fn program_over(
     height: u32,
     codes: &[[u8; 3]],
 ) -> Result<SliceProgram> {
-    if !method.is_program() {
-        return Err(Error::NotAProgram {
-            method: method.name(),
-        });
-    }
+    crate::limits::check_side(width, height)?;
     let n = width as usize * height as usize;
     if codes.len() != n {
         return Err(Error::LengthMismatch {
@@ -346,6 +331,26 @@ pub fn program_over(
             b: n,
         });
     }
+    program_with(method, format, programs, (width, height), &|i| codes[i])
+}
+
+/// [`program_over`] with the codes as a function of the texel, so a slice's are never
+/// stored. Refuses a program whose run would take more than
+/// [`MAX_BYTES`](crate::limits::MAX_BYTES) before allocating its inputs.
+fn program_with(
+    method: Method,
+    format: FixedPoint,
+    programs: &ProgramOptions,
+    (width, height): (u32, u32),
+    codes: &dyn Fn(usize) -> [u8; 3],
+) -> Result<SliceProgram> {
+    if !method.is_program() {
+        return Err(Error::NotAProgram {
+            method: method.name(),
+        });
+    }
+    crate::limits::check_side(width, height)?;
+    let n = width as usize * height as usize;
     let options = SgiOptions {
         format,
         ..programs.sgi.clone()
@@ -356,22 +361,20 @@ pub fn program_over(
             method: method.name(),
         });
     }
-    let codes = |i: usize| codes[i];
     let packed = match method {
         Method::Combiner => programs.combiner.accumulate,
         _ => options.accumulate,
     } == Accumulate::Packed24;
     // The packed programs' own model keeps the weights their 8-bit textures store.
-    let paper = |hash| {
+    type Expected<'a> = Box<dyn Fn(usize) -> f64 + 'a>;
+    let paper = |hash| -> Expected<'_> {
         let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
             .with_interp(options.interp)
             .with_hash(hash)
             .with_byte_weights(packed);
-        (0..n)
-            .map(|i| model.eval_codes(codes(i)))
-            .collect::<Vec<f64>>()
+        Box::new(move |i| model.eval_codes(codes(i)))
     };
-    let (program, noise, expected): (_, _, Vec<f64>) = match method {
+    let (program, noise, expected): (_, _, Expected<'_>) = match method {
         Method::Combiner => {
             let o = CombinerOptions {
                 format,
@@ -384,7 +387,7 @@ pub fn program_over(
                 BitOrder::Interleaved
             };
             let model = CombinerModel::new(format, o.tables.clone(), o.interp).with_order(order);
-            let expected = (0..n).map(|i| model.eval_codes(codes(i))).collect();
+            let expected: Expected<'_> = Box::new(move |i| model.eval_codes(codes(i)));
             (p.program, p.textures.noise, expected)
         }
         Method::General => {
@@ -415,9 +418,9 @@ pub fn program_over(
                 .with_hash(options.hash);
             let limit = o.band_limit.unwrap_or(Octaves::MAX);
             let mean = model.octave_mean(&o.octaves);
-            let expected = (0..n)
-                .map(|i| model.eval_octaves_limited(codes(i), &o.octaves, limit, mean))
-                .collect();
+            let octaves = o.octaves;
+            let expected: Expected<'_> =
+                Box::new(move |i| model.eval_octaves_limited(codes(i), &octaves, limit, mean));
             (p.program, p.textures.sum, expected)
         }
         _ => {
@@ -425,6 +428,14 @@ pub fn program_over(
             (p.program, p.textures.noise, paper(options.hash))
         }
     };
+    // The run's host memory, before any of it is made: the soft machine's textures and
+    // tables, the inputs and the expected values.
+    let inputs_count: u64 = if method == Method::General { 1 } else { 3 };
+    let machine = crate::machine::soft::run_bytes(&program);
+    let rest = crate::limits::rgba_bytes(width, height, inputs_count)
+        .and_then(|b| b.checked_add(8 * n as u64));
+    crate::limits::check_bytes(machine.zip(rest).and_then(|(a, b)| a.checked_add(b)))?;
+    let expected = (0..n).map(expected).collect();
     let inputs = if method == Method::General {
         let rgba = (0..n)
             .flat_map(|i| {

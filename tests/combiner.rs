@@ -12,24 +12,7 @@ use mpnoise::pass::{Blend, ColorMask, Image, Op, Program};
 use mpnoise::programs::combiner::shift_left;
 use mpnoise::Error;
 
-const MAPPINGS: [Mapping; 8] = [
-    Mapping::UnsignedIdentity,
-    Mapping::UnsignedInvert,
-    Mapping::ExpandNormal,
-    Mapping::ExpandNegate,
-    Mapping::HalfBiasNormal,
-    Mapping::HalfBiasNegate,
-    Mapping::SignedIdentity,
-    Mapping::SignedNegate,
-];
-const LEGAL: [(bool, Scale); 6] = [
-    (false, Scale::One),
-    (false, Scale::Two),
-    (false, Scale::Four),
-    (false, Scale::Half),
-    (true, Scale::One),
-    (true, Scale::Two),
-];
+use common::{LEGAL, MAPPINGS};
 
 struct Rng(Drand48);
 
@@ -330,6 +313,172 @@ fn gpu_equals_soft_on_random_setups() {
                 &mut soft,
                 &format!("{}: seed {seed}", common::name(&ctx)),
             );
+        }
+    }
+}
+
+/// A second implementation of the NV_register_combiners arithmetic, written from the
+/// extension text in f64, with the crate's stated rounding applied once at each place
+/// the hardware quantizes: a register holds `n / 255` for an integer `n` in
+/// [-256, 255]; an input mapping is applied to the value and the result quantized
+/// toward -inf onto that grid (so the half-bias mappings' -1/2 lands on -128/255); a
+/// product is the nearest grid value; an output is `(x - bias) * scale`, quantized
+/// toward -inf and clamped to [-1, 1]; the mux tests `spare0.a >= 0.5`; the final
+/// combiner clamps its inputs to [0, 1].
+mod independent {
+    use super::{Input, Mapping, Part, Portion, Reg, Scale, Third};
+
+    /// The grid value at or below `x` (in units of 1/255), in [-256, 255].
+    fn floor_grid(x: f64) -> f64 {
+        ((x * 255.0 + 1e-9).floor()).clamp(-256.0, 255.0) / 255.0
+    }
+
+    fn nearest_grid(x: f64) -> f64 {
+        (x * 255.0).round() / 255.0
+    }
+
+    pub fn map(x: f64, m: Mapping) -> f64 {
+        let u = x.max(0.0);
+        floor_grid(match m {
+            Mapping::UnsignedIdentity => u,
+            Mapping::UnsignedInvert => 1.0 - x.clamp(0.0, 1.0),
+            Mapping::ExpandNormal => 2.0 * u - 1.0,
+            Mapping::ExpandNegate => -2.0 * u + 1.0,
+            Mapping::HalfBiasNormal => u - 0.5,
+            Mapping::HalfBiasNegate => -u + 0.5,
+            Mapping::SignedIdentity => x,
+            Mapping::SignedNegate => -x,
+        })
+    }
+
+    pub fn output(x: f64, bias_half: bool, scale: Scale) -> f64 {
+        let s = match scale {
+            Scale::One => 1.0,
+            Scale::Two => 2.0,
+            Scale::Four => 4.0,
+            Scale::Half => 0.5,
+        };
+        let b = if bias_half { 0.5 } else { 0.0 };
+        floor_grid((x - b) * s).clamp(-1.0, 1.0)
+    }
+
+    /// One general stage's portion over registers `regs` (R, G, B, A values), on
+    /// component `c`: the value written to its third output (sum or mux).
+    pub fn third(p: &Portion, regs: &dyn Fn(Reg) -> [f64; 4], c: usize) -> f64 {
+        let read = |i: Input| {
+            let r = regs(i.reg);
+            map(
+                match i.part {
+                    Part::Rgb => r[c],
+                    Part::Alpha => r[3],
+                    Part::Blue => r[2],
+                },
+                i.mapping,
+            )
+        };
+        let ab = nearest_grid(read(p.a) * read(p.b));
+        let cd = nearest_grid(read(p.c) * read(p.d));
+        let v = match p.kind {
+            Third::Sum => ab + cd,
+            Third::Mux if regs(Reg::Spare0)[3] >= 0.5 => cd,
+            Third::Mux => ab,
+        };
+        output(v, p.bias_half, p.scale)
+    }
+}
+
+/// `Combiner::eval` against the independent f64 implementation: every input mapping,
+/// every part an input reads, every legal scale and bias, sum and mux, on all 65 536
+/// byte pairs of a channel, in the RGB and in the alpha portion.
+#[test]
+fn eval_agrees_with_an_independent_implementation_of_the_extension() {
+    let mut checked = 0u64;
+    for mapping in MAPPINGS {
+        for (bias_half, scale) in LEGAL {
+            for kind in [Third::Sum, Third::Mux] {
+                for alpha in [false, true] {
+                    // A reads texture 0 through the mapping under test (its RGB, or in
+                    // the alpha portion its blue), B texture 1; C and D the other way
+                    // round, with the mapping under test on D.
+                    let part = if alpha { Part::Blue } else { Part::Rgb };
+                    let other = if alpha { Part::Alpha } else { Part::Rgb };
+                    let portion = Portion {
+                        a: Input {
+                            reg: Reg::Texture0,
+                            part,
+                            mapping,
+                        },
+                        b: Input {
+                            reg: Reg::Texture1,
+                            part: other,
+                            mapping: Mapping::UnsignedIdentity,
+                        },
+                        c: Input {
+                            reg: Reg::Texture1,
+                            part: other,
+                            mapping: Mapping::UnsignedInvert,
+                        },
+                        d: Input {
+                            reg: Reg::Texture0,
+                            part: Part::Alpha,
+                            mapping,
+                        },
+                        third: Some(Reg::Spare0),
+                        kind,
+                        bias_half,
+                        scale,
+                        ..Portion::default()
+                    };
+                    let stage = if alpha {
+                        Stage {
+                            alpha: portion,
+                            ..Stage::default()
+                        }
+                    } else {
+                        Stage {
+                            rgb: portion,
+                            ..Stage::default()
+                        }
+                    };
+                    let c = Combiner {
+                        stages: vec![stage],
+                        final_combiner: FinalCombiner::passing(Reg::Spare0),
+                        ..Combiner::default()
+                    };
+                    c.validate(Combiner::MAX_STAGES).unwrap();
+                    for x in 0..=255u8 {
+                        for y in 0..=255u8 {
+                            // The mux reads spare0's alpha, texture 0's: every byte.
+                            let t0 = [x, 7, x, y];
+                            let t1 = [y, 9, 255 - x, x];
+                            let got = c.eval(t0, t1);
+                            let v = |t: [u8; 4]| t.map(|b| f64::from(b) / 255.0);
+                            let regs = |r: Reg| match r {
+                                Reg::Texture0 => v(t0),
+                                Reg::Texture1 => v(t1),
+                                Reg::Spare0 => [0.0, 0.0, 0.0, f64::from(t0[3]) / 255.0],
+                                _ => [0.0; 4],
+                            };
+                            let ch = if alpha { 3 } else { 0 };
+                            let want = independent::third(&portion, &regs, ch).clamp(0.0, 1.0);
+                            let want = (want * 255.0).round() as u8;
+                            assert_eq!(
+                                got[ch], want,
+                                "{mapping:?} bias {bias_half} {scale:?} {kind:?} alpha {alpha}: {t0:?} {t1:?}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 8 * 6 * 2 * 2 * 65536);
+    // The mappings alone, on every register value n in [-256, 255].
+    for m in MAPPINGS {
+        for n in -256..=255 {
+            let want = (independent::map(f64::from(n) / 255.0, m) * 255.0).round() as i32;
+            assert_eq!(map_input(n, m).clamp(-256, 255), want, "{m:?} {n}");
         }
     }
 }

@@ -30,8 +30,15 @@ fn passes_and_saves_are_near_the_papers() {
         eprintln!("{:40} {:4} passes {:4} saves", ph.name, ph.passes, ph.saves);
     }
     eprintln!("total {passes} passes, {saves} saves");
+    // The program's own counts, exactly: the phases below add up to them.
+    assert_eq!((passes, saves), (368, 330));
+    let (phase_passes, phase_saves) = c
+        .phases
+        .iter()
+        .fold((0, 0), |(p, s), ph| (p + ph.passes, s + ph.saves));
+    assert_eq!((phase_passes, phase_saves), (passes, saves));
     // Section 5: 375 passes, 354 of them saved; 21 per corner to randomize and 15 for
-    // the second randomization.
+    // the second randomization. The program is within 5% and 10% of the paper's.
     assert!((passes as f64 - 375.0).abs() <= 0.05 * 375.0, "{passes}");
     assert!((saves as f64 - 354.0).abs() <= 0.10 * 354.0, "{saves}");
     let randomize = c

@@ -149,7 +149,13 @@ fn fused_machines_keep_only_the_outputs() {
     let inputs = sgi::slice_inputs(16, 16, 3).unwrap();
     let mut fused = FusedMachine::new();
     fused.run(&p.program, &refs(&inputs)).unwrap();
-    assert!(fused.read(Target::Texture(p.textures.noise)).is_ok());
+    // The output holds the multipass bytes.
+    let mut soft = SoftMachine::new();
+    soft.run(&p.program, &refs(&inputs)).unwrap();
+    assert_eq!(
+        fused.read(Target::Texture(p.textures.noise)).unwrap(),
+        soft.read(Target::Texture(p.textures.noise)).unwrap()
+    );
     let err = fused.read(Target::Texture(p.textures.int[0])).unwrap_err();
     assert!(matches!(err, mpnoise::Error::NotAnOutput { .. }), "{err}");
     assert!(err.to_string().contains("Program::output"), "{err}");
@@ -180,7 +186,7 @@ fn the_sgi_slice_fuses_to_49_instructions() {
     let p = sgi::program(256, 16, &SgiOptions::default()).unwrap();
     let inputs = sgi::slice_inputs(256, 16, 40).unwrap();
     let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
-    let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &Shape::of(&rgba));
+    let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &Shape::of(&rgba)).unwrap();
     let lookups = plan
         .insts()
         .iter()
@@ -290,7 +296,7 @@ fn gpu_fused_shader_is_specialized_per_run() {
         let inputs = sgi::slice_inputs(64, 64, r).unwrap();
         let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
         let shape = Shape::of(&rgba);
-        let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape);
+        let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
         let lookups = plan
             .insts()
             .iter()

@@ -137,97 +137,98 @@ fn soft_rule_is_the_same_rule() {
 
 #[test]
 fn bad_input_is_a_typed_error_before_any_gpu_work() {
-    let Some(ctx) = common::gpu() else { return };
-    let max = ctx.max_side();
-    assert!(matches!(
-        ctx.create_texture("t", 0, 4),
-        Err(Error::InvalidSize { .. })
-    ));
-    assert!(matches!(
-        ctx.create_texture("t", max + 1, 1),
-        Err(Error::InvalidSize { .. })
-    ));
-    let a = ctx.create_texture("a", 4, 4).unwrap();
-    assert!(matches!(
-        ctx.upload(&a, &[0; 10]),
-        Err(Error::DataLength { .. })
-    ));
+    for ctx in common::gpus() {
+        let max = ctx.max_side();
+        assert!(matches!(
+            ctx.create_texture("t", 0, 4),
+            Err(Error::InvalidSize { .. })
+        ));
+        assert!(matches!(
+            ctx.create_texture("t", max + 1, 1),
+            Err(Error::InvalidSize { .. })
+        ));
+        let a = ctx.create_texture("a", 4, 4).unwrap();
+        assert!(matches!(
+            ctx.upload(&a, &[0; 10]),
+            Err(Error::DataLength { .. })
+        ));
 
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let small = Image::zeroed(4, 4);
-    // Mismatched sizes.
-    let p = transfer_program(5, 4, Transfer::IDENTITY);
-    assert!(matches!(
-        gpu.run(&p, &[&small]),
-        Err(Error::SizeMismatch { .. })
-    ));
-    // The wrong number of inputs.
-    let p = transfer_program(4, 4, Transfer::IDENTITY);
-    assert!(matches!(gpu.run(&p, &[]), Err(Error::InputCount { .. })));
-    // A texture read before it is saved.
-    let mut p = Program::new(4, 4);
-    let never = p.texture("never_saved");
-    p.push(Op::Draw {
-        src: never,
-        transfer: Transfer::IDENTITY,
-        map: None,
-        blend: Blend::Add,
-        mask: ColorMask::ALL,
-    });
-    match gpu.run(&p, &[]) {
-        Err(e @ Error::UnsavedTexture { .. }) => assert!(e.to_string().contains("never_saved")),
-        other => panic!("{other:?}"),
-    }
-    // A size above the device's limit.
-    let p = transfer_program(max + 1, 1, Transfer::IDENTITY);
-    let huge = Image::zeroed(max + 1, 1);
-    assert!(matches!(
-        gpu.run(&p, &[&huge]),
-        Err(Error::InvalidSize { .. })
-    ));
-    // A lookup table of the wrong length.
-    assert!(matches!(
-        PixelMap::luminance(&[0; 255]),
-        Err(Error::MapLength { got: 255 })
-    ));
-    assert!(matches!(
-        PixelMap::new(&[0; 256], &[0; 256], &[0; 257], &[0; 256]),
-        Err(Error::MapLength { got: 257 })
-    ));
-    // Reading before any run.
-    assert!(matches!(
-        GpuMachine::new(&ctx).unwrap().read(Target::Framebuffer),
-        Err(Error::NotRun)
-    ));
-    // A read of a texture the program does not declare, and a NaN transfer.
-    gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
-        .unwrap();
-    assert!(matches!(
-        gpu.read(Target::Texture(mpnoise::pass::TexId(7))),
-        Err(Error::UnknownTarget {
-            index: 7,
-            textures: 2
-        })
-    ));
-    let p = transfer_program(4, 4, Transfer::uniform(1.0, f32::INFINITY));
-    assert!(matches!(
-        gpu.run(&p, &[&small]),
-        Err(Error::NonFiniteTransfer {
-            op: 0,
-            what: "bias",
-            ..
-        })
-    ));
-    // An adapter that does not exist is named as such, with the ones that do.
-    match Context::named("no-such-adapter") {
-        Err(e @ Error::UnknownAdapter { .. }) => {
-            assert!(e.to_string().contains(ctx.adapter_name()), "{e}")
+        let mut gpu = GpuMachine::new(&ctx).unwrap();
+        let small = Image::zeroed(4, 4).unwrap();
+        // Mismatched sizes.
+        let p = transfer_program(5, 4, Transfer::IDENTITY);
+        assert!(matches!(
+            gpu.run(&p, &[&small]),
+            Err(Error::SizeMismatch { .. })
+        ));
+        // The wrong number of inputs.
+        let p = transfer_program(4, 4, Transfer::IDENTITY);
+        assert!(matches!(gpu.run(&p, &[]), Err(Error::InputCount { .. })));
+        // A texture read before it is saved.
+        let mut p = Program::new(4, 4);
+        let never = p.texture("never_saved");
+        p.push(Op::Draw {
+            src: never,
+            transfer: Transfer::IDENTITY,
+            map: None,
+            blend: Blend::Add,
+            mask: ColorMask::ALL,
+        });
+        match gpu.run(&p, &[]) {
+            Err(e @ Error::UnsavedTexture { .. }) => assert!(e.to_string().contains("never_saved")),
+            other => panic!("{other:?}"),
         }
-        other => panic!("{other:?}"),
+        // A size above the device's limit.
+        let p = transfer_program(max + 1, 1, Transfer::IDENTITY);
+        let huge = Image::zeroed(max + 1, 1).unwrap();
+        assert!(matches!(
+            gpu.run(&p, &[&huge]),
+            Err(Error::InvalidSize { .. })
+        ));
+        // A lookup table of the wrong length.
+        assert!(matches!(
+            PixelMap::luminance(&[0; 255]),
+            Err(Error::MapLength { got: 255 })
+        ));
+        assert!(matches!(
+            PixelMap::new(&[0; 256], &[0; 256], &[0; 257], &[0; 256]),
+            Err(Error::MapLength { got: 257 })
+        ));
+        // Reading before any run.
+        assert!(matches!(
+            GpuMachine::new(&ctx).unwrap().read(Target::Framebuffer),
+            Err(Error::NotRun)
+        ));
+        // A read of a texture the program does not declare, and a NaN transfer.
+        gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
+            .unwrap();
+        assert!(matches!(
+            gpu.read(Target::Texture(mpnoise::pass::TexId(7))),
+            Err(Error::UnknownTarget {
+                index: 7,
+                textures: 2
+            })
+        ));
+        let p = transfer_program(4, 4, Transfer::uniform(1.0, f32::INFINITY));
+        assert!(matches!(
+            gpu.run(&p, &[&small]),
+            Err(Error::NonFiniteTransfer {
+                op: 0,
+                what: "bias",
+                ..
+            })
+        ));
+        // An adapter that does not exist is named as such, with the ones that do.
+        match Context::named("no-such-adapter") {
+            Err(e @ Error::UnknownAdapter { .. }) => {
+                assert!(e.to_string().contains(ctx.adapter_name()), "{e}")
+            }
+            other => panic!("{other:?}"),
+        }
+        // None of it broke the machine.
+        gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
+            .unwrap();
     }
-    // None of it broke the machine.
-    gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
-        .unwrap();
 }
 
 /// Creates a texture with zero mip levels: a validation error.
@@ -250,96 +251,100 @@ fn invalid_texture(device: &wgpu::Device, label: &str) -> wgpu::Texture {
 
 #[test]
 fn validation_errors_are_returned_not_printed() {
-    let Some(ctx) = common::gpu() else { return };
-    let e = ctx.scoped("a deliberately invalid texture", || {
-        invalid_texture(ctx.device(), "mpnoise test invalid texture")
-    });
-    match e {
-        Err(Error::Gpu {
-            kind: "validation",
-            during,
-            ..
-        }) => {
-            assert_eq!(during, "a deliberately invalid texture")
+    for ctx in common::gpus() {
+        let e = ctx.scoped("a deliberately invalid texture", || {
+            invalid_texture(ctx.device(), "mpnoise test invalid texture")
+        });
+        match e {
+            Err(Error::Gpu {
+                kind: "validation",
+                during,
+                ..
+            }) => {
+                assert_eq!(during, "a deliberately invalid texture")
+            }
+            other => panic!("expected a captured validation error, got {other:?}"),
         }
-        other => panic!("expected a captured validation error, got {other:?}"),
+        // The device still works afterwards.
+        let mut gpu = GpuMachine::new(&ctx).unwrap();
+        gpu.run(
+            &transfer_program(8, 8, Transfer::IDENTITY),
+            &[&Image::zeroed(8, 8).unwrap()],
+        )
+        .unwrap();
     }
-    // The device still works afterwards.
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    gpu.run(
-        &transfer_program(8, 8, Transfer::IDENTITY),
-        &[&Image::zeroed(8, 8)],
-    )
-    .unwrap();
 }
 
 #[test]
 fn borrowed_device_works_too() {
-    let Some(own) = common::gpu() else { return };
-    // An application's device and queue, shared with the crate.
-    let ctx = Context::from_device(own.device(), own.queue(), own.adapter_name());
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let data = common::all_bytes(3, 2);
-    let p = transfer_program(3, 2, Transfer::uniform(0.5, 0.0));
-    gpu.run(&p, &[&Image::new(3, 2, data.clone()).unwrap()])
-        .unwrap();
-    let out = gpu.read(Target::Texture(p.find("saved").unwrap())).unwrap();
-    let want: Vec<u8> = data.iter().map(|&c| expected(c, 0.5, 0.0)).collect();
-    assert_eq!(out.rgba(), want);
-    // The application's own device is still usable.
-    let _ = own.device().create_buffer(&wgpu::BufferDescriptor {
-        label: Some("mpnoise test app buffer"),
-        size: 16,
-        usage: wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
+    for own in common::gpus() {
+        // An application's device and queue, shared with the crate.
+        let ctx = Context::from_device(own.device(), own.queue(), own.adapter_name());
+        let mut gpu = GpuMachine::new(&ctx).unwrap();
+        let data = common::all_bytes(3, 2);
+        let p = transfer_program(3, 2, Transfer::uniform(0.5, 0.0));
+        gpu.run(&p, &[&Image::new(3, 2, data.clone()).unwrap()])
+            .unwrap();
+        let out = gpu.read(Target::Texture(p.find("saved").unwrap())).unwrap();
+        let want: Vec<u8> = data.iter().map(|&c| expected(c, 0.5, 0.0)).collect();
+        assert_eq!(out.rgba(), want);
+        // The application's own device is still usable.
+        let _ = own.device().create_buffer(&wgpu::BufferDescriptor {
+            label: Some("mpnoise test app buffer"),
+            size: 16,
+            usage: wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+    }
 }
 
 #[test]
 fn the_result_stays_on_the_gpu_for_the_application() {
-    let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuMachine::new(&ctx).unwrap();
-    let p = transfer_program(9, 7, Transfer::uniform(0.5, 0.0));
-    let saved = Target::Texture(p.find("saved").unwrap());
-    assert!(gpu.texture(saved).is_none(), "nothing before a run");
-    gpu.run(&p, &[&Image::new(9, 7, common::all_bytes(9, 7)).unwrap()])
-        .unwrap();
-    let texture = gpu.texture(saved).unwrap();
-    assert_eq!((texture.width(), texture.height()), (9, 7));
-    assert_eq!(texture.format(), wgpu::TextureFormat::Rgba8Unorm);
-    assert!(texture
-        .usage()
-        .contains(wgpu::TextureUsages::TEXTURE_BINDING));
-    // The same bytes a readback gives.
-    assert_eq!(
-        ctx.read_texture(texture).unwrap(),
-        gpu.read(saved).unwrap().rgba()
-    );
-    assert!(gpu
-        .texture(Target::Texture(mpnoise::pass::TexId(99)))
-        .is_none());
+    for ctx in common::gpus() {
+        let mut gpu = GpuMachine::new(&ctx).unwrap();
+        let p = transfer_program(9, 7, Transfer::uniform(0.5, 0.0));
+        let saved = Target::Texture(p.find("saved").unwrap());
+        assert!(gpu.texture(saved).is_none(), "nothing before a run");
+        gpu.run(&p, &[&Image::new(9, 7, common::all_bytes(9, 7)).unwrap()])
+            .unwrap();
+        let texture = gpu.texture(saved).unwrap();
+        assert_eq!((texture.width(), texture.height()), (9, 7));
+        assert_eq!(texture.format(), wgpu::TextureFormat::Rgba8Unorm);
+        assert!(texture
+            .usage()
+            .contains(wgpu::TextureUsages::TEXTURE_BINDING));
+        // The same bytes a readback gives.
+        assert_eq!(
+            ctx.read_texture(texture).unwrap(),
+            gpu.read(saved).unwrap().rgba()
+        );
+        assert!(gpu
+            .texture(Target::Texture(mpnoise::pass::TexId(99)))
+            .is_none());
+    }
 }
 
 #[test]
 fn errors_outside_any_scope_are_returned_later_not_printed() {
-    let Some(ctx) = common::gpu() else { return };
-    // Error scopes are per thread: an invalid call on another thread escapes them.
-    let device = ctx.device().clone();
-    std::thread::spawn(move || {
-        let _ = invalid_texture(&device, "mpnoise test invalid texture on another thread");
-    })
-    .join()
-    .unwrap();
-    match ctx.scoped("the next call", || ()) {
-        Err(Error::Gpu {
-            kind: "uncaptured",
-            message,
-            ..
-        }) => assert!(!message.is_empty()),
-        other => panic!("expected the escaped error, got {other:?}"),
+    for ctx in common::gpus() {
+        // Error scopes are per thread: an invalid call on another thread escapes them.
+        let device = ctx.device().clone();
+        std::thread::spawn(move || {
+            let _ = invalid_texture(&device, "mpnoise test invalid texture on another thread");
+        })
+        .join()
+        .unwrap();
+        match ctx.scoped("the next call", || ()) {
+            Err(Error::Gpu {
+                kind: "uncaptured",
+                message,
+                ..
+            }) => assert!(!message.is_empty()),
+            other => panic!("expected the escaped error, got {other:?}"),
+        }
+        // Reported once.
+        ctx.scoped("the call after", || ()).unwrap();
     }
-    // Reported once.
-    ctx.scoped("the call after", || ()).unwrap();
 }
 
 #[test]

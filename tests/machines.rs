@@ -241,7 +241,7 @@ fn soft_machine_bad_input_is_a_typed_error() {
     // Reading before a run.
     assert!(matches!(soft.read(Target::Framebuffer), Err(Error::NotRun)));
     // A side above the limit, and a program whose textures would not fit in memory.
-    let big = mpnoise::machine::soft::MAX_SIDE + 1;
+    let big = mpnoise::limits::MAX_SIDE + 1;
     let mut p = Program::new(big, 1);
     p.push(Op::Clear { color: [0; 4] });
     assert!(matches!(soft.run(&p, &[]), Err(Error::InvalidSize { .. })));
@@ -261,7 +261,7 @@ fn soft_machine_bad_input_is_a_typed_error() {
         blend: Blend::Replace,
         mask: ColorMask::ALL,
     });
-    match soft.run(&p, &[&Image::zeroed(4, 4)]) {
+    match soft.run(&p, &[&Image::zeroed(4, 4).unwrap()]) {
         Err(e @ Error::NonFiniteTransfer { op: 0, .. }) => {
             assert!(e.to_string().contains("op 0"), "{e}")
         }

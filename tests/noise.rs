@@ -56,22 +56,7 @@ fn on_every_adapter_and_into_the_applications_texture() {
         }
         // The application's device and queue, lent to the crate.
         let app = Context::from_device(ctx.device(), ctx.queue(), ctx.adapter_name());
-        let texture = |format, usage| {
-            ctx.device().create_texture(&wgpu::TextureDescriptor {
-                label: Some("application texture"),
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
+        let texture = |format, usage| common::app_texture(ctx.device(), (w, h), format, usage);
         let usage = wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::COPY_SRC;
         let mine = texture(wgpu::TextureFormat::Rgba8Unorm, usage);
         let noise = Noise::sgi().fused(true);
@@ -79,8 +64,17 @@ fn on_every_adapter_and_into_the_applications_texture() {
         assert!(plan.after.passes <= plan.before.passes);
         let bytes = ctx.read_texture(&mine).unwrap();
         let red: Vec<u8> = bytes.chunks_exact(4).map(|t| t[0]).collect();
-        let want = noise.render_gpu(&ctx, w, h, 0.5).unwrap();
-        assert_eq!(red, want.slice.grey, "{}", common::name(&ctx));
+        // The soft twin's bytes: another machine, not the fused one read back.
+        let mut twin = common::twin(&ctx);
+        let rules = *twin.rules();
+        let mut on_twin = |r| {
+            noise
+                .render_on(&mut twin, Some(&rules), w, h, r)
+                .unwrap()
+                .slice
+                .grey
+        };
+        assert_eq!(red, on_twin(0.5), "{}", common::name(&ctx));
         // A machine kept between frames gives each frame's bytes.
         let mut kept = noise.gpu_machine(&app).unwrap();
         for r in [0.25, 0.5] {
@@ -91,7 +85,7 @@ fn on_every_adapter_and_into_the_applications_texture() {
                 .chunks_exact(4)
                 .map(|t| t[0])
                 .collect();
-            assert_eq!(red, noise.render_gpu(&ctx, w, h, r).unwrap().slice.grey);
+            assert_eq!(red, on_twin(r));
         }
         for bad in [
             texture(wgpu::TextureFormat::Rgba16Float, usage),

@@ -179,7 +179,8 @@ fn packed_sgi_is_near_its_model_at_every_split() {
             "b_f {bf}: 8-bit {:.4} RMS / {:.3} max LSB against the paper's model; packed {:.4} / {:.4} against its own, {:.4} / {:.3} against the paper's",
             e8.rms, e8.max, e24.rms, e24.max, e24_paper.rms, e24_paper.max
         );
-        assert!(e24.rms < 0.02 && e24.max < 0.05, "b_f {bf}: {e24:?}");
+        // The README's figure: at most 0.0032 LSB RMS and 0.014 max at every split.
+        assert!(e24.rms < 0.0033 && e24.max < 0.015, "b_f {bf}: {e24:?}");
         // Weights of whole bytes: 255 / (2^b_f - 1) an integer.
         if 255 % ((1u32 << bf) - 1) == 0 && bf > 1 {
             assert!(e24_paper.rms * 30.0 < e8.rms, "b_f {bf}");

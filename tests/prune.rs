@@ -32,7 +32,7 @@ fn outputs(m: &mut dyn Machine, p: &Program, inputs: &[Image]) -> Vec<Vec<u8>> {
 }
 
 fn planned(case: &Case, rules: &Rules) -> Pruned {
-    prune(&case.program, rules, &shape(&case.inputs), &[])
+    prune(&case.program, rules, &shape(&case.inputs), &[]).unwrap()
 }
 
 /// r codes: integer at every split (0), integer up to b_f = 7 (128), fractional at
@@ -42,7 +42,7 @@ const RS: [u8; 3] = [0, 128, 201];
 /// Every program of the crate at every split, for r integer and not: the pruned
 /// program's output bytes are the unpruned one's on the soft machine and on the fused
 /// one (which `tests/fused.rs` shows equal to the soft machine), under both rule
-/// sets. The register-combiner programs, slow on the soft machine, are run fused.
+/// sets, the register-combiner programs too.
 #[test]
 fn pruned_programs_give_the_same_bytes_on_the_soft_and_fused_machines() {
     for rules in [Rules::LAVAPIPE, Rules::SOFTPIPE] {
@@ -56,15 +56,9 @@ fn pruned_programs_give_the_same_bytes_on_the_soft_and_fused_machines() {
                     .validate()
                     .unwrap_or_else(|e| panic!("{}: {e}\n{}", case.name, pruned.program.listing()));
                 assert!(pruned.after.passes <= pruned.before.passes, "{}", case.name);
-                let combiner = case.name.starts_with("combiner");
-                let want = if combiner {
-                    outputs(&mut fused, &case.program, &case.inputs)
-                } else {
-                    let want = outputs(&mut soft, &case.program, &case.inputs);
-                    let got = outputs(&mut soft, &pruned.program, &case.inputs);
-                    assert!(want == got, "{} ({rules}): pruned bytes differ", case.name);
-                    want
-                };
+                let want = outputs(&mut soft, &case.program, &case.inputs);
+                let got = outputs(&mut soft, &pruned.program, &case.inputs);
+                assert!(want == got, "{} ({rules}): pruned bytes differ", case.name);
                 let fused_got = outputs(&mut fused, &pruned.program, &case.inputs);
                 assert!(want == fused_got, "{} fused ({rules})", case.name);
             }
@@ -79,11 +73,11 @@ fn pruned_programs_give_the_same_bytes_on_every_adapter() {
         let rules = *twin.rules();
         let mut gpu = GpuMachine::new(&ctx).unwrap();
         for r in [0u8, 201] {
-            // The combiner programs' pruning is checked on the soft machine: their
-            // shaders are slow to compile on softpipe.
+            // The combiner programs at one split of each stage count: their shaders
+            // are slow to compile on softpipe (the machine keeps them between cases).
             for case in cases(64, 2, r)
                 .into_iter()
-                .filter(|c| !c.name.starts_with("combiner"))
+                .filter(|c| !c.name.starts_with("combiner") || c.name.contains("b_f=4 Linear"))
             {
                 let pruned = planned(&case, &rules);
                 let want = outputs(&mut twin, &case.program, &case.inputs);
@@ -135,7 +129,7 @@ fn a_slice_at_integer_r_needs_four_corners_and_no_r_axis() {
             };
             let inputs = sgi::slice_inputs(256, 4, r).unwrap();
             let noise = p.find("tex_noise").unwrap();
-            let pruned = prune(&p, &rules, &shape(&inputs), &[(noise, ColorMask::R)]);
+            let pruned = prune(&p, &rules, &shape(&inputs), &[(noise, ColorMask::R)]).unwrap();
             assert_eq!(corners(&p), 8);
             assert_eq!(
                 corners(&pruned.program),
@@ -176,8 +170,9 @@ fn reading_one_channel_prunes_what_only_the_others_need() {
     let p = sgi::program(256, 4, &o).unwrap().program;
     let inputs = sgi::slice_inputs(256, 4, 0).unwrap();
     let noise = p.find("tex_noise").unwrap();
-    let plan =
-        |reads: &[(mpnoise::pass::TexId, ColorMask)]| prune(&p, &rules, &shape(&inputs), reads);
+    let plan = |reads: &[(mpnoise::pass::TexId, ColorMask)]| {
+        prune(&p, &rules, &shape(&inputs), reads).unwrap()
+    };
     let (all, red, nothing) = (
         plan(&[]),
         plan(&[(noise, ColorMask::R)]),

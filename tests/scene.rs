@@ -216,13 +216,23 @@ fn the_render_shows_the_mesh_and_the_gpu_agrees() {
     assert!((share - want).abs() < 0.03, "{share} against {want}");
     for ctx in common::gpus() {
         let gpu = scene::render_gpu(&ctx, &mesh, &atlas, &texture, size, &camera).unwrap();
-        let same = cpu.iter().zip(&gpu).filter(|(a, b)| a == b).count() as f64;
+        // The texels the mesh covers in either render (the background would match
+        // anyway): the same texel of the atlas but where an edge falls differently.
+        let black = |t: &[u8]| t[..3] == [0, 0, 0];
+        let (covered, same) = cpu
+            .chunks_exact(4)
+            .zip(gpu.chunks_exact(4))
+            .filter(|(a, b)| !black(a) || !black(b))
+            .fold((0usize, 0usize), |(n, s), (a, b)| {
+                (n + 1, s + usize::from(a == b))
+            });
         assert!(
-            same / cpu.len() as f64 > 0.95,
-            "{}: {}",
-            common::name(&ctx),
-            same / cpu.len() as f64
+            covered as f64 > 0.5 * lit,
+            "{}: {covered}",
+            common::name(&ctx)
         );
+        let share = same as f64 / covered as f64;
+        assert!(share > 0.95, "{}: {share}", common::name(&ctx));
     }
     assert!(matches!(
         scene::render(&mesh, &atlas, &texture[4..], size, &camera),

@@ -548,15 +548,20 @@ fn sgi_per_texel_exact(model: &PaperModel, codes: [u8; 3]) -> u8 {
 
 #[test]
 fn the_error_is_the_algorithms_not_the_drivers() {
-    // Every noise byte of the soft machine (= lavapipe) equals the same arithmetic
-    // with exactly rounded products: llvmpipe's approximate `/ 255` never bites here,
-    // so the error against the model is the algorithm's own 8-bit limit.
+    // Every noise byte of the soft machine under the drivers' rules (lavapipe's and
+    // softpipe's) equals the same arithmetic with exactly rounded products: llvmpipe's
+    // approximate `/ 255` never bites here, so the error against the model is the
+    // algorithm's own 8-bit limit.
+    use mpnoise::fb::Rules;
     let o = options(4, WeightScale::Fracshift, ShiftRounding::Margin);
     let model = PaperModel::new(o.format, o.tables.clone(), o.weights);
     let (w, h) = (256, 256);
     let p = sgi::program(w, h, &o).unwrap();
-    let mut soft = SoftMachine::new();
-    for r in (0..=255u8).step_by(5) {
+    for (rules, r) in [Rules::LAVAPIPE, Rules::SOFTPIPE]
+        .into_iter()
+        .flat_map(|rules| (0..=255u8).step_by(5).map(move |r| (rules, r)))
+    {
+        let mut soft = SoftMachine::with_rules(rules);
         run(&mut soft, &p, &sgi::slice_inputs(w, h, r).unwrap());
         let noise = soft
             .read(Target::Texture(p.textures.noise))
@@ -568,7 +573,7 @@ fn the_error_is_the_algorithms_not_the_drivers() {
             assert_eq!(
                 b,
                 sgi_per_texel_exact(&model, codes),
-                "r {r} codes {codes:?}"
+                "{rules} r {r} codes {codes:?}"
             );
         }
     }
@@ -581,11 +586,12 @@ fn the_rule_sets_agree_on_the_noise_where_no_tie_reaches_it() {
     // at b_f = 0 the paper's shift bias lands every code on a tie, and a store that
     // rounds half up gets every integer part right where half-to-even does not.
     use mpnoise::fb::Rules;
-    let (w, h) = (256, 64);
+    let (w, h) = (256, 256);
     for (bf, rounding) in [(4, ShiftRounding::Margin), (4, ShiftRounding::Paper)] {
         let o = options(bf, WeightScale::Fracshift, rounding);
         let p = sgi::program(w, h, &o).unwrap();
-        for r in [0u8, 16, 77, 255] {
+        // Every r code: every slice of the 8-bit lattice.
+        for r in 0..=255u8 {
             let inputs = sgi::slice_inputs(w, h, r).unwrap();
             let mut outs = Vec::new();
             for (_, rules) in Rules::known() {

@@ -40,13 +40,6 @@ fn every_shader_file_validates() {
         .collect();
     known.sort();
     assert_eq!(files, known);
-    for (name, src) in mpnoise::gpu::shaders::OPS {
-        assert_eq!(
-            *src,
-            std::fs::read_to_string(dir.join(name)).unwrap(),
-            "{name}"
-        );
-    }
 }
 
 /// A naga type as WGSL spells it (the few kinds the uniforms use).

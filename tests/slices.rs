@@ -7,6 +7,8 @@ use mpnoise::FixedPoint;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 /// The example binary, built by `cargo test` next to the test binaries.
 fn tool() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
@@ -22,14 +24,10 @@ fn tool() -> PathBuf {
     bin
 }
 
-fn gpu_required() -> bool {
-    std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1")
-}
-
-/// The backends a slices test runs on: the soft machine, and the GPU where one is
-/// required (`MPNOISE_REQUIRE_GPU=1`).
+/// The backends a slices test runs on: the soft machine, and the GPU wherever there is
+/// an adapter (required with `MPNOISE_REQUIRE_GPU=1`).
 fn backends() -> &'static [&'static str] {
-    if gpu_required() {
+    if common::have_gpu() {
         &["soft", "gpu"]
     } else {
         &["soft"]
@@ -168,12 +166,12 @@ fn field(line: &str, name: &str) -> f64 {
 fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
     let mut pngs = Vec::new();
     for backend in ["soft", "gpu"] {
-        if backend == "gpu" && !gpu_required() {
+        if backend == "gpu" && !common::have_gpu() {
             continue;
         }
         let dir = fresh_dir(&format!("sgi-{backend}"));
         // The soft machine with the rules probed on the default adapter: its twin.
-        let rules = if backend == "soft" && pngs.is_empty() && gpu_required() {
+        let rules = if backend == "soft" && pngs.is_empty() && common::have_gpu() {
             "probed"
         } else {
             "exact"
@@ -407,9 +405,9 @@ fn a_failed_write_leaves_no_file() {
     let dir = fresh_dir("atomic");
     std::fs::create_dir_all(&dir).unwrap();
     let target = dir.join("x.png");
-    let e = mpnoise::io::write_atomic(&target, |tmp| {
-        std::fs::write(tmp, b"half").unwrap();
-        Err("disk full".into())
+    let e = mpnoise::io::write_atomic(&target, |w| {
+        w.write_all(b"half")?;
+        Err(std::io::Error::other("disk full"))
     });
     assert!(matches!(e, Err(mpnoise::Error::Write { .. })));
     assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
@@ -454,7 +452,7 @@ fn slice_spec_validation() {
         format: FixedPoint::default(),
     };
     assert!(slice::render(&s).is_err());
-    s.width = slice::MAX_REFERENCE_SIDE + 1;
+    s.width = mpnoise::limits::MAX_SIDE + 1;
     assert!(slice::render(&s).is_err());
     s.width = 2;
     s.r = f64::INFINITY;
@@ -579,8 +577,8 @@ fn fused32_slices_are_within_1e_5_of_the_model() {
 
 #[test]
 fn the_format_flag_runs_the_precision_sweep() {
-    if !gpu_required() {
-        eprintln!("skipping: the precision sweep runs on a GPU (MPNOISE_REQUIRE_GPU unset)");
+    if !common::have_gpu() {
+        eprintln!("the_format_flag_runs_the_precision_sweep: no GPU adapter, not run");
         return;
     }
     let dir = fresh_dir("format");

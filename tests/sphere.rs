@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+
 fn tool() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let dir = exe.parent().unwrap().parent().unwrap();
@@ -19,8 +21,11 @@ fn field(line: &str, name: &str) -> f64 {
 
 #[test]
 fn writes_figure_13_with_the_atlas_pruned_to_its_charts() {
-    let gpu = std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1");
-    let backends: &[&str] = if gpu { &["soft", "gpu"] } else { &["soft"] };
+    let backends: &[&str] = if common::have_gpu() {
+        &["soft", "gpu"]
+    } else {
+        &["soft"]
+    };
     for backend in backends {
         let obj = std::env::temp_dir().join(format!("mpnoise-sphere-{}.obj", std::process::id()));
         // An octahedron.

@@ -100,7 +100,7 @@ fn xor_blends_only_plain_draws() {
     });
     let err = p.validate().unwrap_err();
     assert!(matches!(err, mpnoise::Error::XorDraw { op: 0 }), "{err}");
-    let img = Image::zeroed(4, 4);
+    let img = Image::zeroed(4, 4).unwrap();
     assert!(SoftMachine::new().run(&p, &[&img]).is_err());
 }
 

@@ -27,12 +27,81 @@ pub struct Context {
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
     uncaptured: Option<Arc<Mutex<Vec<String>>>>,
-    /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured.
-    probe: Arc<Mutex<Option<Probe>>>,
+    /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured,
+    /// and how many times it ran.
+    probe: Arc<Mutex<(Option<Probe>, u32)>>,
     /// The last readback's staging buffer, kept for the next one of the same size
     /// (a frame loop reads the same texture every frame).
     readback: Arc<Mutex<Option<wgpu::Buffer>>>,
+    /// How long [`Context::wait`] waits for the GPU before [`Error::Timeout`].
+    timeout: std::time::Duration,
+    /// Set once the device is known to be lost: every later call fails at once.
+    lost: Arc<Mutex<Option<String>>>,
+    /// On OpenGL, where wgpu holds one context lock per device and panics when a call
+    /// waits for it more than a few seconds (a long shader compile or submit on
+    /// another thread), the crate's calls on the device take turns here instead,
+    /// where a thread waits as long as it takes.
+    serial: Option<Arc<Serial>>,
 }
+
+/// A lock that the thread holding it may take again (the crate's scoped calls nest).
+#[derive(Debug, Default)]
+struct Serial {
+    /// The holder and how many times it holds the lock.
+    state: Mutex<(Option<std::thread::ThreadId>, usize)>,
+    free: std::sync::Condvar,
+}
+
+/// Holds a [`Serial`] until dropped.
+struct Turn<'a>(&'a Serial);
+
+impl Serial {
+    fn enter(&self) -> Turn<'_> {
+        let me = std::thread::current().id();
+        let mut state = self
+            .state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        loop {
+            match state.0 {
+                None => *state = (Some(me), 1),
+                Some(holder) if holder == me => state.1 += 1,
+                Some(_) => {
+                    state = self
+                        .free
+                        .wait(state)
+                        .unwrap_or_else(std::sync::PoisonError::into_inner);
+                    continue;
+                }
+            }
+            return Turn(self);
+        }
+    }
+}
+
+impl Drop for Turn<'_> {
+    fn drop(&mut self) {
+        let mut state = self
+            .0
+            .state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        state.1 -= 1;
+        if state.1 == 0 {
+            state.0 = None;
+            self.0.free.notify_one();
+        }
+    }
+}
+
+/// The turn-taking of a device of `backend` (only OpenGL needs one).
+fn serial_for(backend: wgpu::Backend) -> Option<Arc<Serial>> {
+    (backend == wgpu::Backend::Gl).then(Arc::default)
+}
+
+/// How long [`Context::wait`] waits by default: far longer than any run of the
+/// crate's programs takes on a software rasterizer at the size limit.
+pub const DEFAULT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(600);
 
 /// How an adapter ranks as a choice: real GPUs first, then software rasterizers.
 fn rank(device_type: wgpu::DeviceType) -> u8 {
@@ -184,10 +253,11 @@ impl Context {
                 v.push(e.to_string());
             }
         }));
-        let lost = sink.clone();
+        let lost: Arc<Mutex<Option<String>>> = Arc::default();
+        let flag = lost.clone();
         device.set_device_lost_callback(move |reason, message| {
-            if let Ok(mut v) = lost.lock() {
-                v.push(format!("device lost ({reason:?}): {message}"));
+            if let Ok(mut v) = flag.lock() {
+                *v = Some(format!("{reason:?}: {message}"));
             }
         });
         Ok(Self {
@@ -198,11 +268,19 @@ impl Context {
             uncaptured: Some(sink),
             probe: Arc::default(),
             readback: Arc::default(),
+            timeout: DEFAULT_TIMEOUT,
+            lost,
+            serial: serial_for(info.backend),
         })
     }
 
     /// Shares an application's device and queue. `adapter_name` is only used in
     /// reports; pass the adapter's `get_info().name` if you have it.
+    ///
+    /// The crate installs no handler on a shared device: every call it makes runs in
+    /// its own error scopes, so no error of the crate's reaches the application's
+    /// handler (or wgpu's default one, which panics), and a lost device is found by
+    /// the crate itself ([`Error::DeviceLost`]).
     pub fn from_device(device: &wgpu::Device, queue: &wgpu::Queue, adapter_name: &str) -> Self {
         Self {
             device: device.clone(),
@@ -212,7 +290,60 @@ impl Context {
             uncaptured: None,
             probe: Arc::default(),
             readback: Arc::default(),
+            timeout: DEFAULT_TIMEOUT,
+            lost: Arc::default(),
+            serial: serial_for(device.adapter_info().backend),
         }
+    }
+
+    /// The crate's turn on the device (see `serial`), held until dropped.
+    fn turn(&self) -> Option<Turn<'_>> {
+        self.serial.as_deref().map(Serial::enter)
+    }
+
+    /// The same context waiting at most `timeout` for the GPU ([`Context::wait`]);
+    /// [`DEFAULT_TIMEOUT`] otherwise.
+    pub fn with_timeout(mut self, timeout: std::time::Duration) -> Self {
+        self.timeout = timeout;
+        self
+    }
+
+    /// [`Error::DeviceLost`] if the device is lost (destroyed, reset, or removed),
+    /// found without waiting on the GPU: a 4-byte buffer mapped at creation, which a
+    /// lost device cannot map (the crate's own device-lost callback runs only at the
+    /// next poll, and an application's device has the application's). Every scoped
+    /// call ([`Context::scoped`]) checks it first, so a machine on a lost device fails
+    /// at once.
+    pub fn check_device(&self) -> Result<()> {
+        let lost = |why: String| {
+            if let Ok(mut l) = self.lost.lock() {
+                l.get_or_insert_with(|| why.clone());
+            }
+            Error::DeviceLost {
+                adapter: self.adapter_name.clone(),
+                why,
+            }
+        };
+        if let Some(why) = self.lost.lock().ok().and_then(|l| l.clone()) {
+            return Err(lost(why));
+        }
+        let _turn = self.turn();
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let canary = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("mpnoise device check"),
+            size: 4,
+            usage: wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: true,
+        });
+        let mapped = canary
+            .slice(..)
+            .get_mapped_range()
+            .map(drop)
+            .map_err(|e| e.to_string());
+        drop(canary);
+        let _ = (block_on(validation.pop()), block_on(oom.pop()));
+        mapped.map_err(|e| lost(format!("a buffer cannot be mapped ({e})")))
     }
 
     /// The device.
@@ -319,31 +450,52 @@ impl Context {
         })
     }
 
-    /// Waits until all submitted work has finished.
+    /// Waits until all submitted work has finished, at most the context's timeout
+    /// ([`Context::with_timeout`]): [`Error::Timeout`] after it.
     pub fn wait(&self) -> Result<()> {
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map(|_| ())
-            .map_err(|e| Error::Wait(e.to_string()))
+        self.check_device()?;
+        let _turn = self.turn();
+        let wait = wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(self.timeout),
+        };
+        match self.device.poll(wait) {
+            Ok(_) => Ok(()),
+            Err(wgpu::PollError::Timeout) => Err(Error::Timeout {
+                seconds: self.timeout.as_secs_f64(),
+            }),
+            Err(e) => Err(Error::Wait(e.to_string())),
+        }
     }
 
     /// The rules of this adapter, measured by [`Rules::probe`](crate::fb::Rules::probe)
     /// on the first call and kept.
     pub fn probe(&self) -> Result<Probe> {
+        self.check_device()?;
+        // Held while probing: threads that ask at once wait for the one probe.
         let mut cached = self
             .probe
             .lock()
             .map_err(|_| Error::Wait("a probe panicked".into()))?;
-        if let Some(p) = cached.as_ref() {
+        if let Some(p) = cached.0.as_ref() {
             return Ok(p.clone());
         }
+        cached.1 += 1;
         let p = crate::fb::Rules::probe(self)?;
-        *cached = Some(p.clone());
+        cached.0 = Some(p.clone());
         Ok(p)
     }
 
+    /// How many times this context (and its clones) ran the probe: 1 once probed,
+    /// however many threads asked.
+    pub fn probes_run(&self) -> u32 {
+        self.probe.lock().map_or(0, |p| p.1)
+    }
+
     /// Reads a texture back: its texels (4 bytes each for [`FORMAT`]), rows top to
-    /// bottom, with the 256-byte row alignment of the copy removed.
+    /// bottom, with the 256-byte row alignment of the copy removed. A texture larger
+    /// than the device's `max_buffer_size` is read in bands of rows, each through a
+    /// staging buffer the device allows.
     pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<Vec<u8>> {
         let (width, height) = (texture.width(), texture.height());
         let texel = texture
@@ -353,12 +505,44 @@ impl Context {
         let row = width * texel;
         let padded =
             row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let size = u64::from(padded) * u64::from(height);
+        let max = self.device.limits().max_buffer_size;
+        let band = u32::try_from(max / u64::from(padded))
+            .unwrap_or(u32::MAX)
+            .clamp(1, height.max(1));
+        if u64::from(padded) > max {
+            return Err(Error::Readback(format!(
+                "one row of {padded} bytes exceeds the device's max_buffer_size of {max}"
+            )));
+        }
+        let mut out = Vec::new();
+        out.try_reserve_exact(row as usize * height as usize)
+            .map_err(|_| Error::OutOfMemory {
+                bytes: u64::from(row) * u64::from(height),
+            })?;
+        let mut y = 0;
+        while y < height {
+            let rows = band.min(height - y);
+            self.read_band(texture, (y, rows), (row, padded), &mut out)?;
+            y += rows;
+        }
+        Ok(out)
+    }
+
+    /// Rows `y .. y + rows` of `texture` appended to `out`.
+    fn read_band(
+        &self,
+        texture: &wgpu::Texture,
+        (y, rows): (u32, u32),
+        (row, padded): (u32, u32),
+        out: &mut Vec<u8>,
+    ) -> Result<()> {
+        let size = u64::from(padded) * u64::from(rows);
         let kept = self
             .readback
             .lock()
             .map_or(None, |mut k| k.take())
             .filter(|b| b.size() == size);
+        let (tx, rx) = std::sync::mpsc::channel();
         let buffer = self.scoped("readback", || {
             let buffer = kept.unwrap_or_else(|| {
                 self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -374,45 +558,51 @@ impl Context {
                     label: Some("mpnoise readback encoder"),
                 });
             encoder.copy_texture_to_buffer(
-                texture.as_image_copy(),
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: 0, y, z: 0 },
+                    aspect: wgpu::TextureAspect::All,
+                },
                 wgpu::TexelCopyBufferInfo {
                     buffer: &buffer,
                     layout: wgpu::TexelCopyBufferLayout {
                         offset: 0,
                         bytes_per_row: Some(padded),
-                        rows_per_image: Some(height),
+                        rows_per_image: Some(rows),
                     },
                 },
-                extent(width, height),
+                extent(texture.width(), rows),
             );
             self.queue.submit([encoder.finish()]);
+            buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                // The receiver lives until the wait below returns.
+                let _ = tx.send(r);
+            });
             buffer
         })?;
-        let slice = buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            // The receiver lives until the poll below returns; a send error cannot occur.
-            let _ = tx.send(r);
-        });
         self.wait()?;
-        rx.recv()
+        rx.recv_timeout(self.timeout)
             .map_err(|e| Error::Readback(e.to_string()))?
             .map_err(|e| Error::Readback(e.to_string()))?;
-        let mut out = Vec::with_capacity((row * height) as usize);
-        {
-            let mapped = slice
-                .get_mapped_range()
-                .map_err(|e| Error::Readback(e.to_string()))?;
-            for y in 0..height as usize {
-                let start = y * padded as usize;
-                out.extend_from_slice(&mapped[start..start + row as usize]);
+        self.scoped("readback unmap", || -> Result<()> {
+            {
+                let mapped = buffer
+                    .slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| Error::Readback(e.to_string()))?;
+                for r in 0..rows as usize {
+                    let start = r * padded as usize;
+                    out.extend_from_slice(&mapped[start..start + row as usize]);
+                }
             }
-        }
-        buffer.unmap();
+            buffer.unmap();
+            Ok(())
+        })??;
         if let Ok(mut k) = self.readback.lock() {
             *k = Some(buffer);
         }
-        Ok(out)
+        Ok(())
     }
 
     /// Errors on the crate's own device that no error scope caught (e.g. a lost
@@ -431,7 +621,12 @@ impl Context {
 
     /// Runs `f` inside validation and out-of-memory error scopes and returns the first
     /// error they caught, instead of letting wgpu print it or panic.
+    ///
+    /// It checks the device first ([`Context::check_device`]): a lost device is
+    /// [`Error::DeviceLost`] before anything is recorded.
     pub fn scoped<T>(&self, during: &'static str, f: impl FnOnce() -> T) -> Result<T> {
+        self.check_device()?;
+        let _turn = self.turn();
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let value = f();

@@ -312,6 +312,18 @@ struct Compiled {
     uploaded: Vec<Vec<u8>>,
 }
 
+/// The most shader pipelines a [`FusedGpu`] keeps between programs (the oldest goes
+/// first).
+pub const PIPELINE_CACHE: usize = 64;
+
+/// What a [`FusedGpu`] keeps between programs: bind group layouts by (inputs,
+/// storage), and pipelines by (source, outputs, inputs, storage).
+#[derive(Debug, Default)]
+struct Cache {
+    layouts: Vec<((usize, bool), (wgpu::BindGroupLayout, wgpu::PipelineLayout))>,
+    pipelines: Vec<((String, usize, usize, bool), wgpu::RenderPipeline)>,
+}
+
 /// Runs pass programs fused into one draw on a GPU; see the [module](self)
 /// documentation.
 #[derive(Debug)]
@@ -320,6 +332,7 @@ pub struct FusedGpu {
     rules: Rules,
     storage: bool,
     compiled: Option<Compiled>,
+    cache: std::sync::Mutex<Cache>,
     ran: bool,
 }
 
@@ -349,6 +362,7 @@ impl FusedGpu {
             rules,
             storage: true,
             compiled: None,
+            cache: Default::default(),
             ran: false,
         }
     }
@@ -387,7 +401,8 @@ impl FusedGpu {
             Target::Texture(t) => Some(t),
         };
         self.compiled
-            .as_ref()?
+            .as_ref()
+            .filter(|_| self.ran)?
             .outputs
             .iter()
             .find(|(t, _)| *t == want)
@@ -397,7 +412,7 @@ impl FusedGpu {
     fn compile(&self, program: &Program, shape: &Shape) -> Result<Compiled> {
         let ctx = &self.ctx;
         let device = ctx.device();
-        let plan = Plan::new(program, &self.rules, shape);
+        let plan = Plan::new(program, &self.rules, shape)?;
         let inputs = program.inputs().len();
         let targets = output_targets(program);
         let limits = device.limits();
@@ -459,15 +474,29 @@ impl FusedGpu {
                     count: None,
                 })
                 .collect();
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("mpnoise fused bind group layout"),
-                entries: &entries,
-            });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("mpnoise fused pipeline layout"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
+            let key = (inputs, storage);
+            let mut cache = self.cache();
+            let (layout, pipeline_layout) = match cache.layouts.iter().find(|(k, _)| *k == key) {
+                Some((_, l)) => l.clone(),
+                None => {
+                    let layout =
+                        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                            label: Some("mpnoise fused bind group layout"),
+                            entries: &entries,
+                        });
+                    let pipeline_layout =
+                        device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                            label: Some("mpnoise fused pipeline layout"),
+                            bind_group_layouts: &[Some(&layout)],
+                            immediate_size: 0,
+                        });
+                    cache
+                        .layouts
+                        .push((key, (layout.clone(), pipeline_layout.clone())));
+                    (layout, pipeline_layout)
+                }
+            };
+            drop(cache);
 
             let input_textures = (0..inputs.max(1))
                 .map(|k| {
@@ -554,14 +583,41 @@ impl FusedGpu {
     }
 
     /// The pipeline of the shader specialized for `forms` ([`specialized_source`]).
+    /// Kept between programs, bounded by [`PIPELINE_CACHE`]: a machine that alternates
+    /// between programs makes each shader once.
     fn pipeline(&self, c: &Compiled, forms: &[Form]) -> Result<wgpu::RenderPipeline> {
         let source = specialized_source(&c.plan, c.program.inputs().len(), c.storage, forms);
-        validate_wgsl(&source)?;
+        let key = (source, c.outputs.len(), c.program.inputs().len(), c.storage);
+        if let Some((_, p)) = self.cache().pipelines.iter().find(|(k, _)| *k == key) {
+            return Ok(p.clone());
+        }
+        let pipeline = self.make_pipeline(c, &key.0)?;
+        let mut cache = self.cache();
+        if cache.pipelines.len() >= PIPELINE_CACHE {
+            cache.pipelines.remove(0);
+        }
+        cache.pipelines.push((key, pipeline.clone()));
+        Ok(pipeline)
+    }
+
+    fn cache(&self) -> std::sync::MutexGuard<'_, Cache> {
+        self.cache
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// How many pipelines the machine keeps now.
+    pub fn pipeline_count(&self) -> usize {
+        self.cache().pipelines.len()
+    }
+
+    fn make_pipeline(&self, c: &Compiled, source: &str) -> Result<wgpu::RenderPipeline> {
+        validate_wgsl(source)?;
         let device = self.ctx.device();
         self.ctx.scoped("fused pipeline", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("mpnoise fused shader"),
-                source: wgpu::ShaderSource::Wgsl(source.as_str().into()),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
             });
             let targets_state: Vec<Option<wgpu::ColorTargetState>> = c
                 .outputs
@@ -652,9 +708,10 @@ impl Machine for FusedGpu {
     }
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
+        // A rejected run leaves nothing to read, not the previous run's bytes.
+        self.ran = false;
         check_run(program, inputs)?;
         self.ctx.check_size(program.width(), program.height())?;
-        self.ran = false;
         let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
         let shape = Shape::of(&rgba);
         let compiled = self.compiled.as_ref().map(|c| (&c.program, &c.plan));

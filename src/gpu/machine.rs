@@ -183,6 +183,10 @@ struct Compiled {
     _params: wgpu::Buffer,
 }
 
+/// The most combiner shader modules, and the most render pipelines, a
+/// [`GpuMachine`] keeps between programs.
+pub const CACHE_LIMIT: usize = 512;
+
 /// Runs pass programs on a wgpu device.
 #[derive(Debug)]
 pub struct GpuMachine {
@@ -200,6 +204,8 @@ pub struct GpuMachine {
     /// whether it binds texture 1).
     combiner_modules: Vec<((Combiner, bool), wgpu::ShaderModule)>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+    /// The most combiner modules, and pipelines, kept between programs.
+    cache_limit: usize,
     compiled: Option<Compiled>,
     ran: bool,
 }
@@ -316,6 +322,7 @@ impl GpuMachine {
                 probing: false,
                 combiner_modules: Vec::new(),
                 pipelines: HashMap::new(),
+                cache_limit: CACHE_LIMIT,
                 compiled: None,
                 ran: false,
             }
@@ -401,9 +408,23 @@ impl GpuMachine {
         })
     }
 
-    /// How many render pipelines have been created so far.
+    /// How many render pipelines the machine holds now.
     pub fn pipeline_count(&self) -> usize {
         self.pipelines.len()
+    }
+
+    /// How many generated combiner shader modules the machine holds now.
+    pub fn combiner_module_count(&self) -> usize {
+        self.combiner_modules.len()
+    }
+
+    /// The same machine keeping at most `limit` combiner modules and `limit`
+    /// pipelines between programs ([`CACHE_LIMIT`] by default): past it, the next
+    /// program compiled starts both caches afresh. One program may need more; it gets
+    /// them.
+    pub fn with_cache_limit(mut self, limit: usize) -> Self {
+        self.cache_limit = limit;
+        self
     }
 
     /// The index of the generated module of `combiner`'s shape, made when first needed.
@@ -452,6 +473,13 @@ impl GpuMachine {
     }
 
     fn compile(&mut self, program: &Program) -> Result<Compiled> {
+        // Bounded caches: a long-lived machine that meets ever new combiner shapes
+        // starts them afresh (the program compiled last holds none of them by then).
+        let limit = self.cache_limit;
+        if self.combiner_modules.len() > limit || self.pipelines.len() > limit {
+            self.combiner_modules.clear();
+            self.pipelines.clear();
+        }
         let ctx = self.ctx.clone();
         let device = ctx.device();
         let (w, h) = (program.width(), program.height());
@@ -785,10 +813,20 @@ impl Machine for GpuMachine {
     }
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
+        // A rejected run leaves nothing to read, not the previous run's bytes.
+        self.ran = false;
         check_run(program, inputs)?;
         self.ctx.check_size(program.width(), program.height())?;
-        self.ran = false;
         let ctx = self.ctx.clone();
+        let two_textures = program
+            .ops()
+            .iter()
+            .any(|op| matches!(op, crate::pass::Op::Combine { tex1: Some(_), .. }));
+        if !self.probing && (self.options.grouping == PassGrouping::Auto || two_textures) {
+            // Probed before the run's scope: a compile reads the probe, and on OpenGL
+            // a scope holds the device's turn, which another thread's probe needs.
+            ctx.probe()?;
+        }
         ctx.scoped("program run", || -> Result<()> {
             if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
                 self.compiled = None;

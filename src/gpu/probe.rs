@@ -360,6 +360,7 @@ impl Rules {
                 ..GpuOptions::default()
             },
         )?;
+        apart.probing = true;
         let in_each = chained(&mut apart)?;
         m.part(
             "draws in passes of their own",

@@ -74,9 +74,11 @@ impl FusedMachine {
         }
     }
 
-    /// The same machine using `threads` threads (at least 1).
+    /// The same machine using `threads` threads (1 to [`MAX_THREADS`](super::MAX_THREADS);
+    /// a run uses no more than it has tiles, and runs on fewer where the OS gives
+    /// fewer).
     pub fn threads(mut self, threads: usize) -> Self {
-        self.threads = threads.max(1);
+        self.threads = threads.clamp(1, super::MAX_THREADS);
         self
     }
 
@@ -208,18 +210,20 @@ impl<'a> Tile<'a> {
                 } => {
                     let c = self.plan.combiner(combiner);
                     let ins = inputs.map(arg);
-                    let mut cache = [(u64::MAX, 0u8); 256];
+                    // `None` marks an empty slot: every u64 is some key.
+                    let mut cache: [Option<(u64, u8)>; 256] = [None; 256];
                     for (i, o) in out.iter_mut().enumerate() {
                         let v: [u8; 8] = std::array::from_fn(|k| ins[k][i]);
                         let key = u64::from_le_bytes(v);
                         let h = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize;
-                        *o = if cache[h].0 == key {
-                            cache[h].1
-                        } else {
-                            let r = c.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]])
-                                [usize::from(channel)];
-                            cache[h] = (key, r);
-                            r
+                        *o = match cache[h] {
+                            Some((k, r)) if k == key => r,
+                            _ => {
+                                let r = c.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]])
+                                    [usize::from(channel)];
+                                cache[h] = Some((key, r));
+                                r
+                            }
                         };
                     }
                 }
@@ -274,16 +278,9 @@ impl Machine for FusedMachine {
     }
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
-        check_run(program, inputs)?;
-        let max = super::soft::MAX_SIDE;
-        if program.width() > max || program.height() > max {
-            return Err(Error::InvalidSize {
-                width: program.width(),
-                height: program.height(),
-                max,
-            });
-        }
+        // A rejected run leaves nothing to read, not the previous run's bytes.
         self.ran = false;
+        check_run(program, inputs)?;
         let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
         let shape = Shape::of(&rgba);
         if stale(
@@ -293,7 +290,7 @@ impl Machine for FusedMachine {
         ) {
             self.compiled = Some(Compiled {
                 program: program.clone(),
-                plan: Plan::new(program, &self.rules, &shape),
+                plan: Plan::new(program, &self.rules, &shape)?,
                 data: None,
             });
         }
@@ -340,9 +337,10 @@ impl Machine for FusedMachine {
             .iter_mut()
             .map(|(_, o)| o.chunks_mut(per_thread * 4))
             .collect();
-        std::thread::scope(|scope| {
-            for first in (0..texels).step_by(per_thread.max(1)) {
-                let mut outs: Vec<&mut [u8]> = parts
+        let work: Vec<_> = (0..texels)
+            .step_by(per_thread.max(1))
+            .map(|first| {
+                let outs: Vec<&mut [u8]> = parts
                     .iter_mut()
                     .map(|p| p.next().unwrap_or_default())
                     .collect();
@@ -350,21 +348,16 @@ impl Machine for FusedMachine {
                     .iter()
                     .map(|i| &i[4 * first..4 * (first + per_thread).min(texels)])
                     .collect();
-                let n = per_thread.min(texels - first);
-                let mut work = move || {
-                    let mut tile = Tile::new(plan, data);
-                    let mut start = 0;
-                    while start < n {
-                        let len = TILE.min(n - start);
-                        tile.run(&inputs, start, len, &mut outs);
-                        start += len;
-                    }
-                };
-                if per_thread >= texels {
-                    work();
-                } else {
-                    scope.spawn(work);
-                }
+                (outs, inputs, per_thread.min(texels - first))
+            })
+            .collect();
+        super::parallel(work, self.threads, |(mut outs, inputs, n)| {
+            let mut tile = Tile::new(plan, data);
+            let mut start = 0;
+            while start < n {
+                let len = TILE.min(n - start);
+                tile.run(&inputs, start, len, &mut outs);
+                start += len;
             }
         });
         self.ran = true;

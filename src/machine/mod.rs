@@ -53,10 +53,12 @@ pub(crate) fn not_an_output(target: Target) -> Error {
     }
 }
 
-/// The checks every machine makes before a run: a valid program, and one input image
-/// of the program's size per declared input.
+/// The checks every machine makes before a run: a valid program within the size
+/// limit ([`crate::limits`]), and one input image of the program's size per declared
+/// input.
 pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
     program.validate()?;
+    crate::limits::check_side(program.width(), program.height())?;
     let declared = program.inputs();
     if declared.len() != inputs.len() {
         return Err(Error::InputCount {
@@ -80,4 +82,42 @@ pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The most threads a CPU machine uses, whatever it is asked for.
+pub const MAX_THREADS: usize = 256;
+
+/// Runs `work` on every item on at most `threads` threads: the calling thread and up
+/// to `threads - 1` spawned ones, each taking the next item until none is left. A
+/// thread the OS refuses to start is simply not there, so any `threads` is safe: more
+/// than there are items, or than the OS gives, runs on fewer.
+pub(crate) fn parallel<T: Send>(items: Vec<T>, threads: usize, work: impl Fn(T) + Sync) {
+    let n = threads.clamp(1, items.len().max(1));
+    if n == 1 {
+        items.into_iter().for_each(work);
+        return;
+    }
+    let queue = std::sync::Mutex::new(items.into_iter());
+    let next = || {
+        queue
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .next()
+    };
+    let drain = || {
+        while let Some(item) = next() {
+            work(item);
+        }
+    };
+    std::thread::scope(|scope| {
+        for i in 1..n {
+            let spawned = std::thread::Builder::new()
+                .name(format!("mpnoise worker {i}"))
+                .spawn_scoped(scope, drain);
+            if spawned.is_err() {
+                break;
+            }
+        }
+        drain();
+    });
 }

@@ -19,12 +19,7 @@ use crate::pass::{
     lower, Blend, ColorMask, Combiner, Image, PixelMap, Program, Shade, Source, Step,
 };
 use crate::{Error, Result};
-
-/// The largest side the soft machine takes, as a GPU's usual texture limit.
-pub const MAX_SIDE: u32 = 16384;
-
-/// The most host memory the soft machine allocates for one program's textures.
-pub const MAX_BYTES: u64 = 8 << 30;
+use std::sync::Arc;
 
 /// Texels per tile: 4 KiB of each texture, so a whole program's tiles stay in cache.
 const TILE_TEXELS: usize = 1024;
@@ -42,7 +37,7 @@ enum Kernel {
     Combine(Box<Combiner>, Option<usize>),
     /// A combiner setup whose every channel reads at most two source bytes, as one
     /// table per channel ([`Combiner::dependencies`]), and texture 1.
-    CombineTable(Box<SetupTables>, Option<usize>),
+    CombineTable(Arc<SetupTables>, Option<usize>),
 }
 
 /// One output channel of a tabulated combiner setup: the source bytes it reads
@@ -69,7 +64,7 @@ struct SetupTables {
 
 impl SetupTables {
     /// The tables of `c`, or `None` where a channel reads more than two bytes.
-    fn of(c: &Combiner) -> Option<Box<SetupTables>> {
+    fn of(c: &Combiner) -> Option<Arc<SetupTables>> {
         let deps = c.dependencies();
         if deps.iter().any(|d| d.count_ones() > 2) {
             return None;
@@ -123,7 +118,7 @@ impl SetupTables {
                 twin: None,
             }
         });
-        let mut t = Box::new(SetupTables { plain, grey });
+        let mut t = SetupTables { plain, grey };
         for set in [&mut t.plain, &mut t.grey] {
             for c in 1..4 {
                 set[c].twin = (0..c).find(|&e| {
@@ -133,8 +128,37 @@ impl SetupTables {
                 });
             }
         }
-        Some(t)
+        Some(Arc::new(t))
     }
+
+    /// The most bytes one setup's tables take: eight channel tables of two bytes'
+    /// combinations.
+    const MAX_BYTES: u64 = 8 * 65536;
+
+    /// The bytes its tables take.
+    fn bytes(&self) -> usize {
+        self.plain
+            .iter()
+            .chain(&self.grey)
+            .map(|t| t.table.len())
+            .sum()
+    }
+}
+
+/// The host bytes the soft machine holds to run `program`, counted before it makes
+/// any: its framebuffer and textures, a table per draw and the combiner setups'
+/// tables (at their largest), and a tile of scratch per core. `None` beyond `u64`.
+pub fn run_bytes(program: &Program) -> Option<u64> {
+    let images = crate::limits::rgba_bytes(
+        program.width(),
+        program.height(),
+        program.textures().len() as u64 + 1,
+    )?;
+    let draws = program.ops().iter().filter(|o| o.is_pass()).count() as u64;
+    let tables = (program.combiners().len() as u64)
+        .checked_mul(SetupTables::MAX_BYTES)?
+        .checked_add(draws.checked_mul(1024 + 64)?)?;
+    images.checked_add(tables)
 }
 
 #[derive(Debug, Clone)]
@@ -164,6 +188,8 @@ pub struct SoftMachine {
     threads: usize,
     per_texel: bool,
     compiled: Option<Compiled>,
+    /// Tabulated combiner setups kept between programs.
+    setups: Vec<(Combiner, Option<Arc<SetupTables>>)>,
     framebuffer: Vec<u8>,
     textures: Vec<Vec<u8>>,
     size: (u32, u32),
@@ -190,6 +216,7 @@ impl SoftMachine {
             threads,
             per_texel: false,
             compiled: None,
+            setups: Vec::new(),
             framebuffer: Vec::new(),
             textures: Vec::new(),
             size: (0, 0),
@@ -216,9 +243,11 @@ impl SoftMachine {
             })
     }
 
-    /// The same machine using `threads` threads (at least 1).
+    /// The same machine using `threads` threads (1 to [`MAX_THREADS`](super::MAX_THREADS);
+    /// a run uses no more than it has tiles, and runs on fewer where the OS gives
+    /// fewer).
     pub fn threads(mut self, threads: usize) -> Self {
-        self.threads = threads.max(1);
+        self.threads = threads.clamp(1, super::MAX_THREADS);
         self
     }
 
@@ -236,12 +265,21 @@ impl SoftMachine {
         &self.rules
     }
 
-    fn compile(&self, program: &Program) -> Compiled {
+    fn compile(&mut self, program: &Program) -> Compiled {
         let lowered = lower(program);
         let maps = program.maps();
-        // Each setup tabulated once, however many draws use it.
-        let mut tabulated: Vec<Option<Option<Box<SetupTables>>>> =
-            vec![None; program.combiners().len()];
+        // Each setup tabulated once, however many draws use it, and kept between
+        // programs (bounded: see `SETUP_CACHE_BYTES`).
+        let mut tabulated: Vec<Option<Option<Arc<SetupTables>>>> = program
+            .combiners()
+            .iter()
+            .map(|c| {
+                self.setups
+                    .iter()
+                    .find(|(k, _)| k == c && !self.per_texel)
+                    .map(|(_, t)| t.clone())
+            })
+            .collect();
         let steps = lowered
             .steps
             .iter()
@@ -288,6 +326,22 @@ impl SoftMachine {
                 },
             })
             .collect();
+        if !self.per_texel {
+            for (c, t) in program.combiners().iter().zip(tabulated) {
+                if let Some(t) = t.filter(|_| !self.setups.iter().any(|(k, _)| k == c)) {
+                    self.setups.push((c.clone(), t));
+                }
+            }
+            // Oldest first out, down to the bound.
+            let bytes = |s: &[(Combiner, Option<Arc<SetupTables>>)]| -> usize {
+                s.iter()
+                    .map(|(_, t)| t.as_ref().map_or(0, |t| t.bytes()))
+                    .sum()
+            };
+            while bytes(&self.setups) > SETUP_CACHE_BYTES && !self.setups.is_empty() {
+                self.setups.remove(0);
+            }
+        }
         Compiled {
             program: program.clone(),
             steps,
@@ -295,6 +349,9 @@ impl SoftMachine {
         }
     }
 }
+
+/// The most bytes of combiner tables a soft machine keeps between programs.
+const SETUP_CACHE_BYTES: usize = 64 << 20;
 
 /// Applies `f(shaded source, destination)` to every written channel of a tile.
 #[inline]
@@ -400,19 +457,22 @@ fn draw_combined(
 ) {
     let mask = [0, 1, 2, 3].map(|c| mask.writes(c));
     let texel = |s: &[u8], i: usize| [s[i], s[i + 1], s[i + 2], s[i + 3]];
-    let mut cache = [(u64::MAX, [0u8; 4]); 256];
+    // `None` marks an empty slot: every u64 is some texel pair's key (two all-0xFF
+    // texels make u64::MAX), so no key value can stand for "empty".
+    let mut cache: [Option<(u64, [u8; 4])>; 256] = [None; 256];
     for (n, d) in dst.chunks_exact_mut(4).enumerate() {
         let i = 4 * n;
         let a = texel(t0, i);
         let b = t1.map_or([0; 4], |t| texel(t, i));
         let key = u64::from(u32::from_le_bytes(a)) | u64::from(u32::from_le_bytes(b)) << 32;
         let slot = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize;
-        let out = if cache[slot].0 == key {
-            cache[slot].1
-        } else {
-            let out = combiner.eval(a, b);
-            cache[slot] = (key, out);
-            out
+        let out = match cache[slot] {
+            Some((k, out)) if k == key => out,
+            _ => {
+                let out = combiner.eval(a, b);
+                cache[slot] = Some((key, out));
+                out
+            }
         };
         for c in 0..4 {
             if mask[c] {
@@ -679,8 +739,13 @@ impl Machine for SoftMachine {
             return 0;
         }
         let images = self.framebuffer.len() + self.textures.iter().map(Vec::len).sum::<usize>();
+        let tables: usize = self
+            .setups
+            .iter()
+            .map(|(_, t)| t.as_ref().map_or(0, |t| t.bytes()))
+            .sum();
         // Plus one tile of scratch per thread.
-        (images + self.threads * TILE_TEXELS * 4) as u64
+        (images + tables + self.threads * TILE_TEXELS * 4) as u64
     }
 
     fn describe(&self) -> String {
@@ -688,24 +753,17 @@ impl Machine for SoftMachine {
     }
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
-        check_run(program, inputs)?;
-        let max = MAX_SIDE;
-        if program.width() > max || program.height() > max {
-            return Err(Error::InvalidSize {
-                width: program.width(),
-                height: program.height(),
-                max,
-            });
-        }
+        // A rejected run leaves nothing to read, not the previous run's bytes.
         self.ran = false;
-        if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
-            self.compiled = Some(self.compile(program));
-        }
+        check_run(program, inputs)?;
         let (w, h) = (program.width(), program.height());
         let bytes = w as usize * h as usize * 4;
-        let total = bytes as u64 * (program.textures().len() as u64 + 1);
-        if total > MAX_BYTES {
-            return Err(Error::OutOfMemory { bytes: total });
+        let total = run_bytes(program);
+        crate::limits::check_bytes(total)?;
+        let total = total.unwrap_or(u64::MAX);
+        if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
+            self.compiled = None;
+            self.compiled = Some(self.compile(program));
         }
         if self.size != (w, h) || self.textures.len() != program.textures().len() {
             // Allocate fallibly: a program too large for memory is an error, not an abort.
@@ -739,41 +797,38 @@ impl Machine for SoftMachine {
         // Hand each thread a contiguous run of whole tiles of every buffer.
         let tiles = bytes.div_ceil(tile);
         let per_thread = tiles.div_ceil(self.threads) * tile;
-        let fb_parts = self.framebuffer.chunks_mut(per_thread);
         let mut tex_parts: Vec<_> = self
             .textures
             .iter_mut()
             .map(|t| t.chunks_mut(per_thread))
             .collect();
-        std::thread::scope(|scope| {
-            for fb_part in fb_parts {
-                let mut parts: Vec<&mut [u8]> = tex_parts
+        let parts: Vec<(&mut [u8], Vec<&mut [u8]>)> = self
+            .framebuffer
+            .chunks_mut(per_thread)
+            .map(|fb_part| {
+                let texs = tex_parts
                     .iter_mut()
                     .map(|it| it.next().unwrap_or_default())
                     .collect();
-                let mut work = move || {
-                    let mut scratch = vec![0u8; tile];
-                    let n = fb_part.len();
-                    let mut start = 0;
-                    while start < n {
-                        let end = (start + tile).min(n);
-                        let mut views: Vec<&mut [u8]> =
-                            parts.iter_mut().map(|p| &mut p[start..end]).collect();
-                        run_tile(
-                            steps,
-                            ctx,
-                            &mut fb_part[start..end],
-                            &mut views,
-                            &mut scratch[..end - start],
-                        );
-                        start = end;
-                    }
-                };
-                if per_thread >= bytes {
-                    work();
-                } else {
-                    scope.spawn(work);
-                }
+                (fb_part, texs)
+            })
+            .collect();
+        super::parallel(parts, self.threads, |(fb_part, mut parts)| {
+            let mut scratch = vec![0u8; tile];
+            let n = fb_part.len();
+            let mut start = 0;
+            while start < n {
+                let end = (start + tile).min(n);
+                let mut views: Vec<&mut [u8]> =
+                    parts.iter_mut().map(|p| &mut p[start..end]).collect();
+                run_tile(
+                    steps,
+                    ctx,
+                    &mut fb_part[start..end],
+                    &mut views,
+                    &mut scratch[..end - start],
+                );
+                start = end;
             }
         });
         self.ran = true;

@@ -26,7 +26,7 @@ use super::combiner::Combiner;
 use super::lower::{lower, Shade, Source, Step};
 use super::op::{Blend, PixelMap, TexId};
 use super::program::Program;
-use crate::fb::{BlendSource, Rules};
+use crate::fb::Rules;
 use std::collections::HashMap;
 
 /// A node of a [`Graph`].
@@ -65,6 +65,30 @@ pub struct Shape {
 }
 
 impl Shape {
+    /// How many input images the shape measured.
+    pub fn inputs(&self) -> usize {
+        self.uniform.len() / 4
+    }
+
+    /// Checks `program` ([`Program::validate`]) and that the shape measured as many
+    /// inputs as it declares ([`crate::Error::InputCount`] otherwise).
+    pub fn check(&self, program: &Program) -> crate::Result<()> {
+        program.validate()?;
+        let declared = program.inputs();
+        if declared.len() != self.inputs() {
+            return Err(crate::Error::InputCount {
+                expected: declared.len(),
+                got: self.inputs(),
+                names: declared
+                    .iter()
+                    .map(|&t| program.name(t))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        Ok(())
+    }
+
     /// Measures the inputs of one run: uniform channels and G or B equal to R. One
     /// pass over each input's texel words with no early exit, so it vectorizes: the
     /// bits where any texel differs from the first, and where G or B differs from R.
@@ -220,7 +244,7 @@ impl Graph {
                     let before = fb;
                     for c in (0..4).filter(|&c| d.mask.writes(c)) {
                         let dst = before[c];
-                        let (value, exact) = match d.shade {
+                        let value = match d.shade {
                             Shade::Combine { combiner, tex1 } => {
                                 let i = usize::from(combiner.0);
                                 let t1 = tex1.map_or([zero; 4], |t| textures[usize::from(t.0)]);
@@ -232,9 +256,9 @@ impl Graph {
                                         (true, false) => t1[k - 4],
                                     }
                                 });
-                                (g.intern(Node::Combine(i as u16, c as u8, ins)), true)
+                                g.intern(Node::Combine(i as u16, c as u8, ins))
                             }
-                            Shade::Copy => (src[c], false),
+                            Shade::Copy => src[c],
                             _ if rules.tabulates(&d.shade, d.blend) => {
                                 let tables = match shade_tables.iter().find(|(s, _)| *s == d.shade)
                                 {
@@ -249,7 +273,7 @@ impl Graph {
                                         t
                                     }
                                 };
-                                (g.table(tables[c].clone(), src[c]), false)
+                                g.table(tables[c].clone(), src[c])
                             }
                             _ => {
                                 // An f32 source blended before it is stored: a function
@@ -269,12 +293,23 @@ impl Graph {
                         };
                         fb[c] = match d.blend {
                             Blend::Replace => value,
-                            op if !exact || rules.blend_source == BlendSource::Byte => {
-                                g.intern(Node::Blend(op, value, dst))
-                            }
+                            op if rules.blends_bytes(op) => g.intern(Node::Blend(op, value, dst)),
                             _ => {
+                                // An f32 blend that is no byte blend: the per-texel
+                                // meaning of the draw, of the source as read (a copy) or
+                                // of the exact byte a lookup or the combiners output.
+                                let copy = matches!(d.shade, Shade::Copy);
                                 let table: Box<[u8]> = (0..65536usize)
-                                    .map(|i| rules.blend_exact(d.blend, (i >> 8) as u8, i as u8))
+                                    .map(|i| {
+                                        let (s, dd) = ((i >> 8) as u8, i as u8);
+                                        if copy {
+                                            rules.draw_texel(
+                                                &d.shade, maps, d.blend, [s; 4], [dd; 4],
+                                            )[c]
+                                        } else {
+                                            rules.blend_exact(d.blend, s, dd)
+                                        }
+                                    })
                                     .collect();
                                 g.tables2.push(table);
                                 let id = (g.tables2.len() - 1) as u32;
@@ -471,8 +506,15 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// Fuses `program` under `rules` for inputs of `shape`.
-    pub fn new(program: &Program, rules: &Rules, shape: &Shape) -> Plan {
+    /// Fuses `program` under `rules` for inputs of `shape`: the program's errors
+    /// ([`Program::validate`]) and a shape of another number of inputs are refused.
+    pub fn new(program: &Program, rules: &Rules, shape: &Shape) -> crate::Result<Plan> {
+        shape.check(program)?;
+        Ok(Self::new_checked(program, rules, shape))
+    }
+
+    /// [`Plan::new`] of a program and shape already checked.
+    pub(crate) fn new_checked(program: &Program, rules: &Rules, shape: &Shape) -> Plan {
         let shape = shape.structure();
         let graph = Graph::build(program, rules, &shape);
         let n = graph.nodes.len();

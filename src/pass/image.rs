@@ -35,13 +35,21 @@ impl Image {
         })
     }
 
-    /// A black image (`A = 0` too).
-    pub fn zeroed(width: u32, height: u32) -> Self {
-        Self {
+    /// A black image (`A = 0` too); [`Error::OutOfMemory`] if its bytes would exceed
+    /// [`MAX_BYTES`](crate::limits::MAX_BYTES) or cannot be had.
+    pub fn zeroed(width: u32, height: u32) -> Result<Self> {
+        let bytes = crate::limits::rgba_bytes(width, height, 1);
+        crate::limits::check_bytes(bytes)?;
+        let bytes = bytes.unwrap_or(u64::MAX);
+        let mut rgba = Vec::new();
+        rgba.try_reserve_exact(bytes as usize)
+            .map_err(|_| Error::OutOfMemory { bytes })?;
+        rgba.resize(bytes as usize, 0);
+        Ok(Self {
             width,
             height,
-            rgba: vec![0; width as usize * height as usize * 4],
-        }
+            rgba,
+        })
     }
 
     /// Width in texels.

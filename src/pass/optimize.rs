@@ -142,7 +142,28 @@ enum Val {
 /// `rules` (the planner does not change a single op that is kept, other than a pass
 /// made a clear to the colour it left). The shape is the one the run will have: a
 /// program pruned for `r` at an integer is wrong for other `r`.
-pub fn prune(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> Pruned {
+///
+/// An invalid program ([`Program::validate`]), a shape of another number of inputs, or
+/// a read of a texture the program does not declare is an error.
+pub fn prune(
+    program: &Program,
+    rules: &Rules,
+    shape: &Shape,
+    reads: &Reads,
+) -> crate::Result<Pruned> {
+    shape.check(program)?;
+    let textures = program.textures().len();
+    if let Some(&(t, _)) = reads.iter().find(|(t, _)| usize::from(t.0) >= textures) {
+        return Err(crate::Error::UnknownId {
+            what: "texture",
+            index: usize::from(t.0),
+            op: program.ops().len(),
+        });
+    }
+    Ok(prune_checked(program, rules, shape, reads))
+}
+
+fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> Pruned {
     let ops = program.ops();
     let maps = program.maps();
     let ntex = program.textures().len();

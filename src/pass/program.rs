@@ -169,14 +169,30 @@ impl Program {
         self.ops.len() - self.passes()
     }
 
-    /// Checks the program before any work: a non-empty size, declared ids, finite
-    /// transfers, and no draw from a texture that is neither an input nor saved earlier.
+    /// Checks the program before any work: a non-empty size, at most
+    /// [`MAX_IDS`](crate::limits::MAX_IDS) textures, PixelMaps and combiner setups (more
+    /// would alias 16-bit ids) and [`MAX_OPS`](crate::limits::MAX_OPS) ops, declared
+    /// ids, finite transfers, and no draw from a texture that is neither an input nor
+    /// saved earlier.
     pub fn validate(&self) -> Result<()> {
         if self.width == 0 || self.height == 0 {
             return Err(Error::EmptySize {
                 width: self.width,
                 height: self.height,
             });
+        }
+        let counts = [
+            ("textures", self.textures.len(), crate::limits::MAX_IDS),
+            ("PixelMaps", self.maps.len(), crate::limits::MAX_IDS),
+            (
+                "register-combiner setups",
+                self.combiners.len(),
+                crate::limits::MAX_IDS,
+            ),
+            ("ops", self.ops.len(), crate::limits::MAX_OPS),
+        ];
+        if let Some(&(what, count, max)) = counts.iter().find(|(_, n, max)| n > max) {
+            return Err(Error::TooMany { what, count, max });
         }
         let mut written: Vec<bool> = self.textures.iter().map(|t| t.input).collect();
         let tex = |id: TexId, op: usize| -> Result<usize> {

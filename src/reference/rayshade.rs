@@ -20,6 +20,17 @@
 //!   little-endian bytes, the machine the reference vectors were made on.
 //! - **`RTable` lies in [-1, 1)**, and `Noise3` at a lattice point is `0.5 * R[m]`, so
 //!   the output is signed, roughly [-1.1, 1.1], not [0, 1].
+//!
+//! # Domain
+//!
+//! The original casts `x + 1e6` to a C `int`, which is defined only while
+//! `-2^31 < x + 1e6 < 2^31`, and `ix + 1` only while `ix < 2^31 - 1`:
+//! [`Rayshade::DOMAIN`] is the range of each coordinate where both hold. Outside it (and for NaN or an infinity)
+//! the functions still return, and return what the original compiled for x86-64
+//! gives: its `cvttsd2si` makes the cell's low corner `INT_MIN` and the high corner
+//! `INT_MIN + 1`, so the local coordinates are huge and the value is meaningless (an
+//! infinity or NaN past about 1e100). [`Rayshade::try_noise3`] refuses such points with
+//! [`Error::OutOfDomain`](crate::Error::OutOfDomain) instead.
 
 use glam::DVec3;
 
@@ -121,12 +132,24 @@ struct Cell {
     t: [f64; 3],
 }
 
+/// A C `(int)` cast as x86-64's `cvttsd2si` computes it: truncation toward zero where
+/// the result fits, `INT_MIN` (the "integer indefinite") for NaN and out of range.
+#[inline]
+fn c_int(v: f64) -> i32 {
+    // Both bounds are exact doubles; the cast is defined strictly between them.
+    if v > -2_147_483_649.0 && v < 2_147_483_648.0 {
+        v as i32
+    } else {
+        i32::MIN
+    }
+}
+
 impl Cell {
     fn new(p: DVec3) -> Self {
         let x = [p.x + OFFSET, p.y + OFFSET, p.z + OFFSET];
-        // A C cast truncates toward zero; `as` does the same for in-range values.
-        let i = x.map(|v| v as i32);
-        let j = i.map(|v| v + 1);
+        let i = x.map(c_int);
+        // `ix + 1` in C, which wraps on x86-64 where `ix` is INT_MAX (outside DOMAIN).
+        let j = i.map(|v| v.wrapping_add(1));
         let di = [0, 1, 2].map(|a| x[a] - f64::from(i[a]));
         let dj = [0, 1, 2].map(|a| x[a] - f64::from(j[a]));
         let s = di.map(scurve);
@@ -205,7 +228,32 @@ impl Rayshade {
         w * (r[0] * 0.5 + r[1] * d[0] + r[2] * d[1] + r[3] * d[2])
     }
 
-    /// `Noise3(p)`: signed solid noise, about [-1.1, 1.1].
+    /// The coordinates on which the original's arithmetic is defined (see the
+    /// [module](self) documentation): each of `x`, `y`, `z` in this range.
+    pub const DOMAIN: std::ops::RangeInclusive<f64> = -2_148_483_647.0..=2_146_483_646.0;
+
+    /// [`Error::OutOfDomain`](crate::Error::OutOfDomain) unless every coordinate of `p`
+    /// lies in [`Rayshade::DOMAIN`].
+    pub fn check(p: DVec3) -> crate::Result<()> {
+        match p.to_array().into_iter().find(|v| !Self::DOMAIN.contains(v)) {
+            None => Ok(()),
+            Some(value) => Err(crate::Error::OutOfDomain {
+                what: "Rayshade's noise",
+                value,
+                min: *Self::DOMAIN.start(),
+                max: *Self::DOMAIN.end(),
+            }),
+        }
+    }
+
+    /// [`Rayshade::noise3`], refusing points outside [`Rayshade::DOMAIN`].
+    pub fn try_noise3(&self, p: DVec3) -> crate::Result<f64> {
+        Self::check(p)?;
+        Ok(self.noise3(p))
+    }
+
+    /// `Noise3(p)`: signed solid noise, about [-1.1, 1.1] (outside
+    /// [`Rayshade::DOMAIN`], what the original gives there: see the [module](self)).
     pub fn noise3(&self, p: DVec3) -> f64 {
         let cell = Cell::new(p);
         let mut sum = 0.0;

@@ -8,6 +8,15 @@
 //!
 //! Unlike Rayshade's `Noise3` this uses a true floor (no +1e6 offset), so the field is
 //! the same on both sides of zero and repeats every 4096 cells.
+//!
+//! # Domain
+//!
+//! Every finite point. Only `floor(s) mod 4096` and the fraction matter, and both are
+//! exact in f64 at any magnitude (beyond 2^52 every double is an integer, so the
+//! fraction is 0), so `1e300` or `-2^31` get the value their lattice cell has. NaN and
+//! the infinities have no cell: [`ValueNoise::noise3`] returns NaN for them, as f64's own
+//! functions do, and [`ValueNoise::try_noise3`] refuses them with
+//! [`Error::NonFinite`](crate::Error::NonFinite).
 
 use super::rayshade::{hash3d, hash_table, scurve, Drand48};
 use glam::DVec3;
@@ -77,10 +86,26 @@ impl ValueNoise {
         self.values[usize::from(m & 0xff)]
     }
 
-    /// The noise at `p`, in [0, 1).
+    /// [`ValueNoise::noise3`], refusing NaN and infinite coordinates.
+    pub fn try_noise3(&self, p: DVec3) -> crate::Result<f64> {
+        match p.to_array().into_iter().find(|v| !v.is_finite()) {
+            None => Ok(self.noise3(p)),
+            Some(value) => Err(crate::Error::NonFinite {
+                what: "value-noise coordinate",
+                value,
+            }),
+        }
+    }
+
+    /// The noise at `p`, in [0, 1) (NaN where a coordinate is not finite).
     pub fn noise3(&self, p: DVec3) -> f64 {
+        if !p.is_finite() {
+            return f64::NAN;
+        }
         let f = p.floor();
-        let base = [f.x as i64, f.y as i64, f.z as i64];
+        // The cell modulo the period, exact at every magnitude (fmod is exact).
+        let period = super::rayshade::HASH_SIZE as f64;
+        let base = [f.x, f.y, f.z].map(|v| v.rem_euclid(period) as i64);
         let frac = p - f;
         let w1 = [frac.x, frac.y, frac.z].map(|u| self.interpolation.apply(u));
         let mut sum = 0.0;

@@ -42,35 +42,50 @@ fn require_gpu() -> bool {
 /// `MPNOISE_REQUIRE_ADAPTERS` (comma separated parts of adapter names) must be found.
 pub fn gpus() -> Vec<mpnoise::gpu::Context> {
     static ALL: std::sync::OnceLock<Vec<mpnoise::gpu::Context>> = std::sync::OnceLock::new();
-    ALL.get_or_init(|| {
-        let all = match mpnoise::gpu::Context::all_headless() {
-            Ok(v) => v,
-            Err(e) if require_gpu() => panic!("MPNOISE_REQUIRE_GPU=1 but {e}"),
-            Err(e) => {
-                eprintln!("skipping GPU tests: {e}");
-                Vec::new()
+    let all = ALL
+        .get_or_init(|| {
+            let all = match mpnoise::gpu::Context::all_headless() {
+                Ok(v) => v,
+                Err(e) if require_gpu() => panic!("MPNOISE_REQUIRE_GPU=1 but {e}"),
+                Err(e) => {
+                    eprintln!("skipping GPU tests: {e}");
+                    Vec::new()
+                }
+            };
+            if all.is_empty() && require_gpu() {
+                panic!("MPNOISE_REQUIRE_GPU=1 but no GPU adapter was found");
             }
-        };
-        if all.is_empty() && require_gpu() {
-            panic!("MPNOISE_REQUIRE_GPU=1 but no GPU adapter was found");
-        }
-        let names: Vec<String> = all
-            .iter()
-            .map(|c| format!("{}: {}", c.backend(), c.adapter_name()))
-            .collect();
-        for wanted in std::env::var("MPNOISE_REQUIRE_ADAPTERS")
-            .unwrap_or_default()
-            .split(',')
-            .filter(|w| !w.is_empty())
-        {
-            assert!(
-                names.iter().any(|n| n.contains(wanted)),
-                "MPNOISE_REQUIRE_ADAPTERS names {wanted:?} but the adapters are {names:?}"
-            );
-        }
-        all
-    })
-    .clone()
+            if all.is_empty() {
+                eprintln!("no GPU adapter: the GPU cases of this test binary are skipped");
+            }
+            let names: Vec<String> = all
+                .iter()
+                .map(|c| format!("{}: {}", c.backend(), c.adapter_name()))
+                .collect();
+            for wanted in std::env::var("MPNOISE_REQUIRE_ADAPTERS")
+                .unwrap_or_default()
+                .split(',')
+                .filter(|w| !w.is_empty())
+            {
+                assert!(
+                    names.iter().any(|n| n.contains(wanted)),
+                    "MPNOISE_REQUIRE_ADAPTERS names {wanted:?} but the adapters are {names:?}"
+                );
+            }
+            all
+        })
+        .clone();
+    if all.is_empty() {
+        // The harness names each test's thread after the test.
+        let test = std::thread::current().name().unwrap_or("?").to_owned();
+        eprintln!("no GPU adapter: {test} runs no GPU case");
+    }
+    all
+}
+
+/// Whether there is a GPU adapter to test on ([`gpus`]).
+pub fn have_gpu() -> bool {
+    !gpus().is_empty()
 }
 
 /// The first adapter, as `Context::new_headless` picks it, or `None` (see [`gpus`]).
@@ -252,4 +267,98 @@ pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
         }
     }
     out
+}
+
+/// For every adapter of [`gpus`], a device of the application's own, made with wgpu
+/// alone, as an application makes one: no error handler installed (wgpu's default
+/// handler panics), the adapter's resolution limits changed by `limits`. With the
+/// crate's context on the same adapter (for its twin and name).
+pub fn raw_devices(
+    limits: impl Fn(&mut wgpu::Limits),
+) -> Vec<(mpnoise::gpu::Context, wgpu::Device, wgpu::Queue)> {
+    let mut desc = wgpu::InstanceDescriptor {
+        backends: mpnoise::gpu::context::BACKENDS,
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    }
+    .with_env();
+    desc.flags
+        .remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
+    let instance = wgpu::Instance::new(desc);
+    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    gpus()
+        .into_iter()
+        .map(|ctx| {
+            let adapter = adapters
+                .iter()
+                .find(|a| {
+                    let info = a.get_info();
+                    info.name == ctx.adapter_name() && info.backend.to_string() == ctx.backend()
+                })
+                .unwrap_or_else(|| panic!("no raw adapter for {}", name(&ctx)));
+            let supported = adapter.limits();
+            let mut wanted = wgpu::Limits::downlevel_webgl2_defaults()
+                .using_resolution(supported.clone())
+                .using_alignment(supported);
+            limits(&mut wanted);
+            let (device, queue) =
+                pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+                    label: Some("application device"),
+                    required_limits: wanted,
+                    ..Default::default()
+                }))
+                .unwrap_or_else(|e| panic!("{}: {e}", name(&ctx)));
+            (ctx, device, queue)
+        })
+        .collect()
+}
+
+/// Every register-combiner input mapping.
+pub const MAPPINGS: [mpnoise::pass::combiner::Mapping; 8] = {
+    use mpnoise::pass::combiner::Mapping::*;
+    [
+        UnsignedIdentity,
+        UnsignedInvert,
+        ExpandNormal,
+        ExpandNegate,
+        HalfBiasNormal,
+        HalfBiasNegate,
+        SignedIdentity,
+        SignedNegate,
+    ]
+};
+
+/// The six legal (bias -1/2, scale) pairs of a combiner portion.
+pub const LEGAL: [(bool, mpnoise::pass::combiner::Scale); 6] = {
+    use mpnoise::pass::combiner::Scale::*;
+    [
+        (false, One),
+        (false, Two),
+        (false, Four),
+        (false, Half),
+        (true, One),
+        (true, Two),
+    ]
+};
+
+/// A texture of the application's on `device`: `width` x `height`, 2D, one level.
+pub fn app_texture(
+    device: &wgpu::Device,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("application texture"),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
 }

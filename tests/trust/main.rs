@@ -1,0 +1,14 @@
+//! The guarantees under any input: generated programs and inputs on every machine
+//! (`fuzz`), the defects a read of the code found, each with its regression test
+//! (`defects`), long runs (`soak`), a lost device (`device`) and threads (`threads`).
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod defects;
+mod device;
+mod fuzz;
+mod gen;
+mod hard;
+mod soak;
+mod threads;
