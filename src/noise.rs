@@ -232,9 +232,22 @@ impl Noise {
     /// Builds the slice's program and, where pruning is on, prunes it for a machine
     /// that follows `rules` (`None`: not pruned), reading the noise's red channel.
     pub fn plan(&self, width: u32, height: u32, r: f64, rules: Option<&Rules>) -> Result<Planned> {
+        self.plan_for((width, height, r), rules, &|_| Some(0))
+    }
+
+    /// [`Noise::plan`] for a machine taking `machine_bytes` of host memory
+    /// ([`Machine::host_bytes`]), refused before the inputs are made where the run
+    /// would exceed [`MAX_BYTES`](crate::limits::MAX_BYTES).
+    fn plan_for(
+        &self,
+        (width, height, r): (u32, u32, f64),
+        rules: Option<&Rules>,
+        machine_bytes: &slice::MachineBytes<'_>,
+    ) -> Result<Planned> {
         let spec = self.spec(width, height, r);
         let programs = self.programs_for(1.0);
-        let mut sp = slice::slice_program(&spec, &programs)?.ok_or(Error::NotRun)?;
+        let mut sp =
+            slice::slice_program_for(&spec, &programs, machine_bytes)?.ok_or(Error::NotRun)?;
         let before = Cost::of(&sp.program);
         let mut after = before;
         if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
@@ -266,7 +279,7 @@ impl Noise {
         height: u32,
         r: f64,
     ) -> Result<Rendered> {
-        let plan = self.plan(width, height, r, rules)?;
+        let plan = self.plan_for((width, height, r), rules, &|p| machine.host_bytes(p))?;
         let (slice, error) = plan.slice.run_on(machine)?;
         Ok(Rendered {
             slice,

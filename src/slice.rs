@@ -212,7 +212,7 @@ pub fn render_with(
     if let Some(eval) = reference(spec)? {
         return Ok((sample(spec, eval), None));
     }
-    let Some(sp) = slice_program(spec, programs)? else {
+    let Some(sp) = slice_program_for(spec, programs, &|p| machine.host_bytes(p))? else {
         return Err(Error::NotRun);
     };
     let (slice, error) = sp.run_on(machine)?;
@@ -292,8 +292,23 @@ impl SliceProgram {
     }
 }
 
-/// The pass program of a slice (`None` for a reference method).
+/// The pass program of a slice (`None` for a reference method). Its inputs and
+/// expected values count against [`MAX_BYTES`](crate::limits::MAX_BYTES) before they
+/// are made.
 pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Option<SliceProgram>> {
+    slice_program_for(spec, programs, &|_| Some(0))
+}
+
+/// The host bytes a machine takes to run a program ([`Machine::host_bytes`]).
+pub type MachineBytes<'a> = dyn Fn(&crate::pass::Program) -> Option<u64> + 'a;
+
+/// [`slice_program`] for a run whose machine takes `machine_bytes(program)` of host
+/// memory ([`Machine::host_bytes`]), counted with the inputs before any is made.
+pub fn slice_program_for(
+    spec: &SliceSpec,
+    programs: &ProgramOptions,
+    machine_bytes: &MachineBytes<'_>,
+) -> Result<Option<SliceProgram>> {
     spec.validate()?;
     if !spec.method.is_program() {
         return Ok(None);
@@ -306,7 +321,7 @@ pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Opti
         spec.format,
         programs,
         (spec.width, spec.height),
-        &codes,
+        (&codes, machine_bytes),
     )
     .map(Some)
 }
@@ -331,18 +346,25 @@ pub fn program_over(
             b: n,
         });
     }
-    program_with(method, format, programs, (width, height), &|i| codes[i])
+    program_with(
+        method,
+        format,
+        programs,
+        (width, height),
+        (&|i| codes[i], &|_| Some(0)),
+    )
 }
 
 /// [`program_over`] with the codes as a function of the texel, so a slice's are never
 /// stored. Refuses a program whose run would take more than
-/// [`MAX_BYTES`](crate::limits::MAX_BYTES) before allocating its inputs.
+/// [`MAX_BYTES`](crate::limits::MAX_BYTES) (the machine's `machine_bytes`, the inputs
+/// and the expected values) before allocating its inputs.
 fn program_with(
     method: Method,
     format: FixedPoint,
     programs: &ProgramOptions,
     (width, height): (u32, u32),
-    codes: &dyn Fn(usize) -> [u8; 3],
+    (codes, machine_bytes): (&dyn Fn(usize) -> [u8; 3], &MachineBytes<'_>),
 ) -> Result<SliceProgram> {
     if !method.is_program() {
         return Err(Error::NotAProgram {
@@ -428,10 +450,10 @@ fn program_with(
             (p.program, p.textures.noise, paper(options.hash))
         }
     };
-    // The run's host memory, before any of it is made: the soft machine's textures and
-    // tables, the inputs and the expected values.
+    // The run's host memory, before any of it is made: the machine's, the inputs and
+    // the expected values.
     let inputs_count: u64 = if method == Method::General { 1 } else { 3 };
-    let machine = crate::machine::soft::run_bytes(&program);
+    let machine = machine_bytes(&program);
     let rest = crate::limits::rgba_bytes(width, height, inputs_count)
         .and_then(|b| b.checked_add(8 * n as u64));
     crate::limits::check_bytes(machine.zip(rest).and_then(|(a, b)| a.checked_add(b)))?;

@@ -277,6 +277,13 @@ impl Machine for FusedMachine {
         )
     }
 
+    fn host_bytes(&self, program: &Program) -> Option<u64> {
+        // The outputs (the framebuffer where none is declared); the registers are a
+        // tile's.
+        let outputs = program.outputs().len().max(1) as u64;
+        crate::limits::rgba_bytes(program.width(), program.height(), outputs)
+    }
+
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
         // A rejected run leaves nothing to read, not the previous run's bytes.
         self.ran = false;

@@ -41,6 +41,15 @@ pub trait Machine {
     /// program it ran (device memory on a GPU, host memory on the CPU): what running
     /// the program costs in memory, 0 before a run.
     fn memory_bytes(&self) -> u64;
+
+    /// The host memory a run of `program` would take on this machine, known before it
+    /// runs (`None` beyond `u64`), so a caller can refuse a run too large for
+    /// [`MAX_BYTES`](crate::limits::MAX_BYTES) before it allocates the inputs. GPU
+    /// machines hold their textures on the device: 0 here.
+    fn host_bytes(&self, program: &Program) -> Option<u64> {
+        let _ = program;
+        Some(0)
+    }
 }
 
 /// [`Error::NotAnOutput`] for a target a fused machine did not compute.

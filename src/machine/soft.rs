@@ -752,6 +752,10 @@ impl Machine for SoftMachine {
         format!("soft ({} rules, {} threads)", self.rules, self.threads)
     }
 
+    fn host_bytes(&self, program: &Program) -> Option<u64> {
+        run_bytes(program)
+    }
+
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
         // A rejected run leaves nothing to read, not the previous run's bytes.
         self.ran = false;

@@ -334,16 +334,13 @@ fn peak_rss() -> u64 {
         .map_or(0, |kb| kb * 1024)
 }
 
-/// A render too large for the memory limit is refused before anything is allocated:
-/// the process's peak memory does not grow by a fraction of the run's size.
+/// A render too large for the memory limit on its machine is refused before anything
+/// is allocated: the process's peak memory does not grow by a fraction of the run's
+/// size. (The fused CPU machine keeps only its outputs: it would run this size.)
 #[test]
 fn sizes_are_checked_before_the_allocation() {
     let before = peak_rss();
-    for noise in [
-        mpnoise::Noise::sgi(),
-        mpnoise::Noise::sgi().fused(true),
-        mpnoise::Noise::general(),
-    ] {
+    for noise in [mpnoise::Noise::sgi(), mpnoise::Noise::general()] {
         let e = noise.render(16384, 16384, 0.5);
         assert!(matches!(e, Err(Error::OutOfMemory { .. })), "{e:?}");
     }
