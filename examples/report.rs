@@ -195,7 +195,11 @@ fn peer(size: u32, threads: usize, f: &(impl Fn(f32, f32, f32) -> f32 + Sync)) -
     f64::from(size) * f64::from(size) / secs / 1e6
 }
 
-/// The pass program of the `size` x `size` slice at r = 0, b_f = 4.
+/// The slice's `r`: a fractional one, the general case, where every corner of the
+/// eight weighs something (at an integer `r` the planner drops four).
+const R: f64 = 0.5;
+
+/// The pass program of the `size` x `size` slice at [`R`], b_f = 4.
 fn slice_of(
     method: Method,
     size: u32,
@@ -205,7 +209,7 @@ fn slice_of(
         method,
         width: size,
         height: size,
-        r: 0.0,
+        r: R,
         format: FixedPoint::default(),
     };
     slice::slice_program(&spec, options)
@@ -311,9 +315,8 @@ fn run(a: &Args) -> Result<(), String> {
                     emit(row(backend.into(), &m, secs, err, &sp.program, copies));
                 }
             }
-            // The planner: the program pruned for this slice (r = 0, an integer: the
-            // corners of the high r weigh nothing), the same bytes, on the multipass
-            // machines.
+            // The planner: the program pruned for this slice (what the output does not
+            // depend on), the same bytes, on the multipass machines.
             {
                 let rgba: Vec<&[u8]> = sp.inputs.iter().map(|i| i.rgba()).collect();
                 let pruned = prune(
@@ -450,19 +453,90 @@ fn run(a: &Args) -> Result<(), String> {
             }
         }
     }
+    let ratios = ratios(&rows);
+    for r in &ratios {
+        println!(
+            "{}",
+            json!({"ratio": r.what, "size": r.size, "of": r.of, "to": r.to, "value": r.value})
+        );
+    }
     std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
-    write_markdown(a, &rows, &adapter, &rules.to_string())?;
+    write_markdown(a, &rows, &ratios, &adapter, &rules.to_string())?;
     plot(&a.out.join("speed-vs-error.png"), &rows)?;
     Ok(())
 }
 
-fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<(), String> {
+/// One speed ratio of two rows of the run.
+struct Ratio {
+    what: &'static str,
+    size: u32,
+    of: String,
+    to: String,
+    value: f64,
+}
+
+/// The ratios the README quotes, worked out from this run's rows: the SGI program as
+/// written, fused8 on one CPU thread against fastnoise-lite on one thread, and fused8
+/// on the GPU against the multipass GPU run and against fastnoise-lite.
+fn ratios(rows: &[Row]) -> Vec<Ratio> {
+    let find = |program: &str, backend: &str, size: u32| {
+        rows.iter()
+            .find(|r| r.program == program && r.backend == backend && r.size == size)
+            .map(|r| r.msamples)
+    };
+    let sgi = "sgi as written";
+    let peer = "fastnoise-lite Value 3D";
+    // (what, (program, backend) over (program, backend)).
+    type Pair<'a> = (&'a str, (&'a str, &'a str), (&'a str, &'a str));
+    let pairs: [Pair<'_>; 3] = [
+        (
+            "fused8 cpu, 1 thread / fastnoise-lite, 1 thread",
+            (sgi, "fused8 cpu (1 thread)"),
+            (peer, "cpu (1 thread)"),
+        ),
+        (
+            "fused8 gpu / multipass gpu",
+            (sgi, "fused8 gpu"),
+            (sgi, "gpu multipass"),
+        ),
+        (
+            "fused8 gpu / fastnoise-lite, 1 thread",
+            (sgi, "fused8 gpu"),
+            (peer, "cpu (1 thread)"),
+        ),
+    ];
+    let mut sizes: Vec<u32> = rows.iter().map(|r| r.size).collect();
+    sizes.dedup();
+    let mut out = Vec::new();
+    for size in sizes {
+        for (what, of, to) in pairs {
+            if let (Some(x), Some(y)) = (find(of.0, of.1, size), find(to.0, to.1, size)) {
+                out.push(Ratio {
+                    what,
+                    size,
+                    of: format!("{} on {}", of.0, of.1),
+                    to: format!("{} on {}", to.0, to.1),
+                    value: x / y,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn write_markdown(
+    a: &Args,
+    rows: &[Row],
+    ratios: &[Ratio],
+    adapter: &str,
+    rules: &str,
+) -> Result<(), String> {
     use std::fmt::Write;
     let mut md = String::new();
     let _ = writeln!(md, "# Speed against error\n");
     let _ = writeln!(
         md,
-        "Written by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {} CPU threads, in one run. Speeds are the best of a few runs of the render and the readback after a warm-up run; errors are in LSB of the 8-bit noise against the f64 model of the same program (the paper's model; the combiner program's own exact model; for the packed24 rows, section 6.1's packed 16.8 weights and sum, the paper's model with the weights as the bytes the program stores, and the combiner model). The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n",
+        "Written by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {} CPU threads, in one run. Every slice is at `r = {R}`, a fractional one (the general case: all eight corners weigh something). Speeds are the best of a few runs of the render and the readback after a warm-up run; errors are in LSB of the 8-bit noise against the f64 model of the same program (the paper's model; the combiner program's own model, whose first randomization is the combiners' integer arithmetic; for the packed24 rows, section 6.1's packed 16.8 weights and sum, the paper's model with the weights as the bytes the program stores, and the combiner model). The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n",
         if a.quick { " -- --quick" } else { "" },
         std::thread::available_parallelism().map_or(1, |n| n.get()),
     );
@@ -493,6 +567,12 @@ fn write_markdown(a: &Args, rows: &[Row], adapter: &str, rules: &str) -> Result<
             opt(r.rms, 2),
             opt(r.max, 1),
         );
+    }
+    let _ = writeln!(md, "\n## Ratios of this run\n");
+    let _ = writeln!(md, "| ratio | size | value |");
+    let _ = writeln!(md, "|---|---:|---:|");
+    for r in ratios {
+        let _ = writeln!(md, "| {} | {} | {:.2}x |", r.what, r.size, r.value);
     }
     let path = a.out.join("speed-vs-error.md");
     let tmp = a.out.join(".speed-vs-error.md.tmp");

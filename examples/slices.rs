@@ -18,7 +18,7 @@ use clap::{Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
-use mpnoise::float::{Float32, Float32Gpu};
+use mpnoise::float::Float32Gpu;
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions, Precision};
 use mpnoise::lattice::{Hash, Octaves, Sum};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
@@ -421,22 +421,28 @@ fn noise(a: &Args, sgi: &SgiOptions, format: FixedPoint) -> Result<Noise, String
 /// Million samples per second of the render and readback alone: the best of three
 /// runs after a warm-up run (which makes the pipelines and tables), of the program
 /// as it runs (pruned where it is).
-fn throughput(
-    m: &mut dyn Machine,
-    sp: &slice::SliceProgram,
-    spec: &SliceSpec,
-) -> Result<f64, String> {
-    let e = |e: mpnoise::Error| e.to_string();
+/// Runs after a warm-up that the speed figure takes the fastest of.
+const TIMED_RUNS: u32 = 3;
+
+/// The fastest of [`TIMED_RUNS`] runs of `once` after one warm-up, in seconds.
+fn fastest(mut once: impl FnMut() -> mpnoise::Result<()>) -> Result<f64, String> {
     let mut best = f64::INFINITY;
-    for k in 0..4 {
+    for k in 0..=TIMED_RUNS {
         let start = Instant::now();
-        m.run(&sp.program, &sp.input_refs()).map_err(e)?;
-        m.read(Target::Texture(sp.noise)).map_err(e)?;
+        once().map_err(|e| e.to_string())?;
         if k > 0 {
             best = best.min(start.elapsed().as_secs_f64());
         }
     }
-    Ok(f64::from(spec.width) * f64::from(spec.height) / best / 1e6)
+    Ok(best)
+}
+
+/// The fastest run of a slice's program on `m` with its readback, in seconds.
+fn throughput(m: &mut dyn Machine, sp: &slice::SliceProgram) -> Result<f64, String> {
+    fastest(|| {
+        m.run(&sp.program, &sp.input_refs())?;
+        m.read(Target::Texture(sp.noise)).map(drop)
+    })
 }
 
 /// Fused32 on the GPU (as `machine` picks one), or `None` for the CPU; with the
@@ -467,32 +473,22 @@ fn float_on(gpu: &mut Option<Float32Gpu>) -> slice::FloatBackend<'_> {
 }
 
 /// As [`throughput`], for Fused32: the f32 evaluation and its readback alone.
+/// The fastest Fused32 run of the slice's algorithm (the one [`slice::render_float`]
+/// runs), in seconds.
 fn throughput_float(
     gpu: &mut Option<Float32Gpu>,
     spec: &SliceSpec,
     programs: &slice::ProgramOptions,
 ) -> Result<f64, String> {
-    let e = |e: mpnoise::Error| e.to_string();
-    let sp = slice::slice_program(spec, programs)
-        .map_err(e)?
-        .ok_or("not a pass program")?;
-    let algorithm = Float32::of_sgi(&SgiOptions {
-        format: spec.format,
-        ..programs.sgi.clone()
-    });
+    let (sp, algorithm) = slice::float_program(spec, programs).map_err(|e| e.to_string())?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut best = f64::INFINITY;
-    for k in 0..4 {
-        let start = Instant::now();
+    fastest(|| {
         match gpu {
-            Some(g) => g.run(&algorithm, &sp.input_refs()).map_err(e)?,
-            None => algorithm.run(&sp.input_refs(), threads).map_err(e)?,
+            Some(g) => g.run(&algorithm, &sp.input_refs())?,
+            None => algorithm.run(&sp.input_refs(), threads)?,
         };
-        if k > 0 {
-            best = best.min(start.elapsed().as_secs_f64());
-        }
-    }
-    Ok(f64::from(spec.width) * f64::from(spec.height) / best / 1e6)
+        Ok(())
+    })
 }
 
 fn run(a: Args, format: FixedPoint) -> Result<String, String> {
@@ -613,7 +609,9 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         None if a.volume > 1 => eprintln!("{}/{} slices", a.volume, a.volume),
         None => {}
     }
-    let msamples = if method.is_program() {
+    // The speed: the fastest of TIMED_RUNS runs of the slice at r (not the volume),
+    // readback included, as samples (texels) per second.
+    let seconds = if method.is_program() {
         let spec = SliceSpec {
             method,
             width: a.size,
@@ -627,7 +625,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             let sp = slice::slice_program(&spec, &programs)
                 .map_err(e)?
                 .ok_or("not a program")?;
-            throughput(gpu, &sp, &spec)?
+            throughput(gpu, &sp)?
         } else if float {
             throughput_float(&mut float_gpu, &spec, &programs)?
         } else {
@@ -635,11 +633,13 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
             let plan = builder
                 .plan(a.size, a.size, a.r, rules.as_ref())
                 .map_err(e)?;
-            throughput(m.as_mut(), &plan.slice, &spec)?
+            throughput(m.as_mut(), &plan.slice)?
         })
     } else {
         None
     };
+    let samples = u64::from(a.size) * u64::from(a.size);
+    let msamples = seconds.map(|s| samples as f64 / s / 1e6);
     // The error against the f64 model: measured for pass programs, 0 for the model
     // itself, not defined for the other references.
     let (rms, max) = match method {
@@ -663,6 +663,9 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "format": a.format.name(),
         "hash": sgi.hash.name(),
         "msamples_per_s": msamples,
+        "timed_runs": seconds.map(|_| TIMED_RUNS),
+        "samples_per_run": seconds.map(|_| samples),
+        "seconds_per_run": seconds,
         // Fused32 runs no pass program.
         "passes": if float { json!(null) } else { json!(passes) },
         "copies": if float { json!(null) } else { json!(copies) },

@@ -515,15 +515,13 @@ pub enum FloatBackend<'a> {
     Gpu(&'a mut crate::float::Float32Gpu),
 }
 
-/// A slice of a pass program by Fused32 ([`crate::float`]): the algorithm in f32
-/// with no 8-bit quantization, and its error against the f64 model (same tables,
-/// weights and interpolation; the combiner program's own model). [`Error::NoFloat32`]
-/// for the references and octave sums.
-pub fn render_float(
+/// What [`render_float`] runs for `spec`: the slice's program (for its inputs and
+/// model values, accumulating in 8-bit blends, since the algorithm is the same however
+/// a program accumulates) and the program's algorithm in f32.
+pub fn float_program(
     spec: &SliceSpec,
     programs: &ProgramOptions,
-    backend: FloatBackend<'_>,
-) -> Result<(Slice, LsbError)> {
+) -> Result<(SliceProgram, crate::float::Float32)> {
     if !spec.method.is_program() {
         return Err(Error::NoFloat32 {
             method: spec.method.name(),
@@ -555,6 +553,19 @@ pub fn render_float(
             ..programs.sgi.clone()
         }),
     };
+    Ok((sp, algorithm))
+}
+
+/// A slice of a pass program by Fused32 ([`crate::float`]): the algorithm in f32
+/// with no 8-bit quantization, and its error against the f64 model (same tables,
+/// weights and interpolation; the combiner program's own model). [`Error::NoFloat32`]
+/// for the references and octave sums.
+pub fn render_float(
+    spec: &SliceSpec,
+    programs: &ProgramOptions,
+    backend: FloatBackend<'_>,
+) -> Result<(Slice, LsbError)> {
+    let (sp, algorithm) = float_program(spec, programs)?;
     let values = match backend {
         FloatBackend::Cpu(threads) => algorithm.run(&sp.input_refs(), threads)?,
         FloatBackend::Gpu(gpu) => gpu.run(&algorithm, &sp.input_refs())?,

@@ -57,10 +57,82 @@ fn passes_and_saves_are_near_the_papers() {
     assert_eq!(total, passes);
 }
 
+/// A combiner program's noise against its model.
+struct Judged {
+    /// Error against the model (integer first randomization), in LSB.
+    rms: f64,
+    max: f64,
+    /// RMS of the best constant image (the model's mean) against the model.
+    constant_rms: f64,
+    /// Error against the model with the first randomization in exact arithmetic.
+    exact_rms: f64,
+    exact_max: f64,
+}
+
+fn judge(noise: &Image, inputs: &[Image; 3], model: &CombinerModel) -> Judged {
+    use mpnoise::reference::combiner::Randomization;
+    let exact = model.clone().with_randomization(Randomization::Exact);
+    let n = noise.rgba().len() / 4;
+    let want: Vec<f64> = (0..n).map(|i| model.eval_codes(codes(inputs, i))).collect();
+    let want_exact: Vec<f64> = (0..n).map(|i| exact.eval_codes(codes(inputs, i))).collect();
+    let grey = noise.channel(0).unwrap();
+    let e = mpnoise::accuracy::LsbError::measure(&grey, &want).unwrap();
+    let x = mpnoise::accuracy::LsbError::measure(&grey, &want_exact).unwrap();
+    let mean = want.iter().sum::<f64>() / n as f64;
+    let var = want.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    Judged {
+        rms: e.rms,
+        max: e.max,
+        constant_rms: 255.0 * var.sqrt(),
+        exact_rms: x.rms,
+        exact_max: x.max,
+    }
+}
+
+/// The program's `tex_corran` (of the last corner, 7) equals the model's byte at every
+/// texel: the first randomization is the combiners' integer arithmetic.
+fn assert_corran_is_the_models(
+    m: &mut SoftMachine,
+    c: &combiner::CombinerProgram,
+    inputs: &[Image; 3],
+    model: &CombinerModel,
+    format: FixedPoint,
+    what: &str,
+) {
+    let corran = m.read(Target::Texture(c.textures.corran)).unwrap();
+    let cells = 1u16 << format.int_bits();
+    for i in 0..corran.rgba().len() / 4 {
+        let ints = codes(inputs, i).map(|c| ((u16::from(format.int_part(c)) + 1) % cells) as u8);
+        assert_eq!(
+            corran.rgba()[4 * i],
+            model.corran_code(ints),
+            "{what}, texel {i}"
+        );
+    }
+}
+
+/// The bounds every combiner program meets: within about 1 LSB RMS of its model (the
+/// 8-bit second randomization and weighted sum against exact ones), and well under
+/// half the error of the best constant image.
+fn assert_near_model(j: &Judged, what: &str) {
+    eprintln!(
+        "{what}: rms {:.3} LSB, max {:.2} LSB; best constant {:.2} LSB RMS; \
+         exact-arithmetic model rms {:.2} LSB, max {:.1} LSB",
+        j.rms, j.max, j.constant_rms, j.exact_rms, j.exact_max
+    );
+    assert!(j.rms < 1.5 && j.max < 6.0, "{what}: {} {}", j.rms, j.max);
+    assert!(
+        j.rms < 0.5 * j.constant_rms,
+        "{what}: {} {}",
+        j.rms,
+        j.constant_rms
+    );
+}
+
 #[test]
-fn soft_noise_is_near_the_exact_model() {
+fn soft_noise_is_near_the_model() {
     for interp in [Interp::Linear, Interp::Cubic] {
-        for bf in [3u32, 4, 5] {
+        for bf in [2u32, 3, 4, 5] {
             let format = FixedPoint::new(bf).unwrap();
             let o = CombinerOptions {
                 format,
@@ -73,38 +145,9 @@ fn soft_noise_is_near_the_exact_model() {
             let mut m = run_soft(&c.program, &inputs);
             let noise = m.read(Target::Texture(c.textures.noise)).unwrap();
             let model = CombinerModel::new(format, CombinerTables::default(), interp);
-            let mut worst = 0f64;
-            let mut sq = 0f64;
-            let n = (w * h) as usize;
-            for i in 0..n {
-                let want = model.eval_codes(codes(&inputs, i)) * 255.0;
-                let e = f64::from(noise.rgba()[4 * i]) - want;
-                worst = worst.max(e.abs());
-                sq += e * e;
-            }
-            let rms = (sq / n as f64).sqrt();
-            eprintln!("noise, b_f {bf} {interp:?}: rms {rms:.3} LSB, max {worst:.2} LSB");
-            // The second randomization tests the bits of the 8-bit tex_corran, which
-            // differ from the exact one's in the low bits: a bit tested last carries
-            // weight 1/8, so one LSB there moves the corner random by up to 32 LSB.
-            assert!(
-                rms < 13.0 && worst < 40.0,
-                "b_f {bf} {interp:?}: {rms} {worst}"
-            );
-            if interp == Interp::Cubic || bf != 4 {
-                continue;
-            }
-            // tex_corran (of corner 7) against the exact blend: a few LSB of rounding.
-            let corran = m.read(Target::Texture(c.textures.corran)).unwrap();
-            let mut worst_corran = 0f64;
-            for i in 0..n {
-                let ints = codes(&inputs, i).map(|c| format.int_part(c));
-                let ints = ints.map(|i| (i + 1) % 16);
-                let e = f64::from(corran.rgba()[4 * i]) - model.corran(ints) * 255.0;
-                worst_corran = worst_corran.max(e.abs());
-            }
-            eprintln!("tex_corran of corner 7: max {worst_corran:.2} LSB");
-            assert!(worst_corran < 4.0, "{worst_corran}");
+            let what = format!("two stages, b_f {bf} {interp:?}");
+            assert_corran_is_the_models(&mut m, &c, &inputs, &model, format, &what);
+            assert_near_model(&judge(&noise, &inputs, &model), &what);
         }
     }
 }
@@ -424,28 +467,10 @@ fn eight_stages_pack_the_same_arithmetic_into_fewer_passes() {
         }
         let model = CombinerModel::new(format, CombinerTables::default(), Interp::Linear)
             .with_order(BitOrder::AxisMajor);
-        let corran = m8.read(Target::Texture(c8.textures.corran)).unwrap();
-        let n = (w * h) as usize;
-        let mut worst = 0f64;
-        for i in 0..n {
-            let ints = codes(&inputs, i).map(|c| format.int_part(c));
-            let cells = 1u8 << format.int_bits();
-            let ints = ints.map(|i| (i + 1) % cells);
-            let e = f64::from(corran.rgba()[4 * i]) - model.corran(ints) * 255.0;
-            worst = worst.max(e.abs());
-        }
-        assert!(worst < 4.0, "b_f {bf}: {worst}");
+        let what = format!("eight stages, b_f {bf}");
+        assert_corran_is_the_models(&mut m8, &c8, &inputs, &model, format, &what);
         let noise = m8.read(Target::Texture(c8.textures.noise)).unwrap();
-        let mut sq = 0f64;
-        for i in 0..n {
-            let e = f64::from(noise.rgba()[4 * i]) - model.eval_codes(codes(&inputs, i)) * 255.0;
-            sq += e * e;
-        }
-        let rms = (sq / n as f64).sqrt();
-        eprintln!(
-            "b_f {bf}: eight stages, tex_corran within {worst:.2} LSB, noise rms {rms:.2} LSB"
-        );
-        assert!(rms < 13.0, "{rms}");
+        assert_near_model(&judge(&noise, &inputs, &model), &what);
     }
 }
 

@@ -152,3 +152,52 @@ fn combiner_float32_is_within_1e_5_of_its_model_at_every_split() {
     }
     eprintln!("largest combiner error: {overall:e}");
 }
+
+/// The combiner algorithm's corners against the combiner program's own bytes, not its
+/// model: at a lattice point the program's noise is its corner 0's `tex_corranran`
+/// byte, and `Float32::of_combiner` gives that corner's value. They differ only by the
+/// rounding of the program's second randomization (8 steps of two rounded products):
+/// under 2 LSB at every one of 4096 lattice points (every cell for `b_i <= 4`), at
+/// every split, two stages and eight, on the soft machine (about 0.5 LSB RMS where
+/// there are many cells; a one-LSB bias over the 8 corners of `b_f = 7`).
+#[test]
+fn combiner_float32_corners_are_the_programs_bytes_at_lattice_points() {
+    use mpnoise::machine::{Machine, SoftMachine, Target};
+    use mpnoise::pass::Image;
+    use mpnoise::programs::combiner::{self, CombinerOptions};
+    let (w, h) = (256u32, 16u32);
+    for bf in 1..=7 {
+        let format = FixedPoint::new(bf).unwrap();
+        let cells = 1usize << format.int_bits();
+        let axis = |a: u32| -> Vec<u8> {
+            (0..(w * h) as usize)
+                .map(|n| ((n / cells.pow(a) % cells) << bf) as u8)
+                .collect()
+        };
+        let inputs = [0, 1, 2].map(|a| Image::luminance(w, h, &axis(a)).unwrap());
+        let refs = [&inputs[0], &inputs[1], &inputs[2]];
+        for stages in [2, 8] {
+            let o = CombinerOptions {
+                format,
+                stages,
+                ..CombinerOptions::default()
+            };
+            let c = combiner::program(w, h, &o).unwrap();
+            let mut m = SoftMachine::new();
+            m.run(&c.program, &refs).unwrap();
+            let bytes = m
+                .read(Target::Texture(c.textures.noise))
+                .unwrap()
+                .channel(0)
+                .unwrap();
+            let values = Float32::of_combiner(&o).run(&refs, 1).unwrap();
+            let expected: Vec<f64> = values.iter().map(|&v| f64::from(v)).collect();
+            let e = mpnoise::accuracy::LsbError::measure(&bytes, &expected).unwrap();
+            eprintln!(
+                "b_f {bf}, {stages} stages: lattice points rms {:.3} LSB, max {:.2} LSB",
+                e.rms, e.max
+            );
+            assert!(e.max < 2.0, "b_f {bf} {stages}: {e:?}");
+        }
+    }
+}

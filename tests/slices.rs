@@ -162,6 +162,31 @@ fn field(line: &str, name: &str) -> f64 {
         .unwrap_or_else(|_| panic!("{name}: {}", &rest[..end]))
 }
 
+/// `run`, with the wall time of the whole process.
+fn run_timed(args: &[&str]) -> (i32, String, String, f64) {
+    let start = std::time::Instant::now();
+    let (code, stdout, stderr) = run(args);
+    (code, stdout, stderr, start.elapsed().as_secs_f64())
+}
+
+/// The speed field means what its name says: `samples_per_run` samples (the slice's
+/// texels, `size` squared) over `seconds_per_run`, the fastest of `timed_runs` runs,
+/// which all fit in the process's wall time.
+fn assert_speed_field(stdout: &str, size: u32, wall: f64) {
+    let samples = field(stdout, "samples_per_run");
+    let seconds = field(stdout, "seconds_per_run");
+    let runs = field(stdout, "timed_runs");
+    assert_eq!(samples, f64::from(size * size), "{stdout}");
+    assert!(runs >= 1.0, "{stdout}");
+    assert!(
+        seconds > 0.0 && runs * seconds < wall,
+        "{stdout}: wall {wall} s"
+    );
+    let want = samples / seconds / 1e6;
+    let got = field(stdout, "msamples_per_s");
+    assert!((got - want).abs() <= 1e-9 * want, "{got} {want}: {stdout}");
+}
+
 #[test]
 fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
     let mut pngs = Vec::new();
@@ -515,14 +540,14 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
                 // The multipass GPU run without copies: the same bytes.
                 args.extend(["--copies", "off"]);
             }
-            let (code, stdout, stderr) = run(&args);
+            let (code, stdout, stderr, wall) = run_timed(&args);
             assert_eq!(code, 0, "{stderr}");
             if fused {
                 assert_eq!(field(&stdout, "fused"), 8.0, "{stdout}");
             } else {
                 assert!(stdout.contains("\"fused\":null"), "{stdout}");
             }
-            assert!(field(&stdout, "msamples_per_s") > 0.0, "{stdout}");
+            assert_speed_field(&stdout, 64, wall);
             let rtt = !fused && *backend == "gpu";
             assert!(
                 stdout.contains(&format!("\"render_to_texture\":{rtt}")),
@@ -546,9 +571,9 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
 fn fused32_slices_are_within_1e_5_of_the_model() {
     let backends = backends();
     for backend in backends {
-        for method in ["sgi", "general"] {
+        for method in ["sgi", "general", "combiner"] {
             let dir = fresh_dir(&format!("fused32-{backend}-{method}"));
-            let (code, stdout, stderr) = run(&[
+            let (code, stdout, stderr, wall) = run_timed(&[
                 "--backend",
                 backend,
                 "--fused",
@@ -567,7 +592,7 @@ fn fused32_slices_are_within_1e_5_of_the_model() {
             assert!(stdout.contains("\"passes\":null"), "{stdout}");
             // 1e-5 of full scale is 0.00255 LSB.
             assert!(field(&stdout, "max_lsb") <= 255.0 * 1e-5, "{stdout}");
-            assert!(field(&stdout, "msamples_per_s") > 0.0, "{stdout}");
+            assert_speed_field(&stdout, 64, wall);
             let (_, _, values) = read_exr(&dir.join(format!("{method}.exr")));
             assert!(values.iter().all(|v| (0.0..=1.0).contains(v)));
             std::fs::remove_dir_all(dir).unwrap();
@@ -716,6 +741,67 @@ fn pruning_keeps_the_png_and_reports_the_cost_before_and_after() {
                 assert_eq!(field(off, "passes"), 131.0);
                 assert!(field(on, "passes") < 70.0, "{on}");
             }
+        }
+    }
+}
+
+/// The guard on every model bound: each program's noise is nearer its model than half
+/// the best constant image (the model's mean) on the same slice, so no bound can pass
+/// for a blank or flat result. The SGI, general and combiner programs (two stages and
+/// eight), fBm and turbulence over four octaves, packed accumulation and the
+/// exclusive-or hash, at three splits and a fractional `r`, on the soft machine.
+#[test]
+fn every_program_beats_half_the_best_constant_image() {
+    use mpnoise::lattice::{Hash, Octaves, Sum};
+    use mpnoise::machine::SoftMachine;
+    use mpnoise::programs::Accumulate;
+    let mut cases: Vec<(&str, Method, slice::ProgramOptions)> = Vec::new();
+    let plain = slice::ProgramOptions::default();
+    for m in [Method::Sgi, Method::General, Method::Combiner] {
+        cases.push((m.name(), m, plain.clone()));
+    }
+    let mut o = plain.clone();
+    o.combiner.stages = 8;
+    cases.push(("combiner, eight stages", Method::Combiner, o));
+    for (what, sum) in [
+        ("fBm, four octaves", Sum::Fbm),
+        ("turbulence, four octaves", Sum::Turbulence),
+    ] {
+        let mut o = plain.clone();
+        o.octaves = Octaves {
+            count: 4,
+            beta: 1.0,
+            sum,
+        };
+        cases.push((what, Method::Sgi, o));
+    }
+    let mut o = plain.clone();
+    o.sgi.accumulate = Accumulate::Packed24;
+    cases.push(("packed", Method::Sgi, o));
+    let mut o = plain.clone();
+    o.sgi.hash = Hash::Xor;
+    cases.push(("xor hash", Method::Sgi, o));
+    for (what, method, programs) in &cases {
+        for bf in [3u32, 4, 5] {
+            let spec = SliceSpec {
+                method: *method,
+                width: 128,
+                height: 64,
+                r: 2.5,
+                format: FixedPoint::new(bf).unwrap(),
+            };
+            let sp = slice::slice_program(&spec, programs).unwrap().unwrap();
+            let (_, error) = sp.run_on(&mut SoftMachine::new()).unwrap();
+            let n = sp.expected.len() as f64;
+            let mean = sp.expected.iter().sum::<f64>() / n;
+            let var = sp.expected.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+            let constant = 255.0 * var.sqrt();
+            eprintln!(
+                "{what}, b_f {bf}: rms {:.3} LSB, best constant {constant:.2} LSB",
+                error.rms
+            );
+            assert!(constant > 1.0, "{what}, b_f {bf}: a flat model");
+            assert!(error.rms < 0.5 * constant, "{what}, b_f {bf}: {error:?}");
         }
     }
 }

@@ -4,14 +4,29 @@
 //! For a point with codes `c = i << b_f | f` per axis and a corner `k`:
 //! - the corner's integer parts are `i` or `(i + 1) mod 2^b_i` (the program's wrap);
 //! - `corran` starts at 0 and for `kk` in `0..b_i`, for each axis, becomes
-//!   `alpha * col + (1 - alpha) * corran`, `col` being `ranone / 255` if bit
-//!   `b_i - 1 - kk` of the axis's integer part is set, else `ranzero / 255`, and
+//!   `alpha * col + (1 - alpha) * corran`, `col` being `ranone` if bit
+//!   `b_i - 1 - kk` of the axis's integer part is set, else `ranzero`, and
 //!   `alpha = ALPHA / 255` (the byte the program blends with);
-//! - the second randomization does the same over the 8 bits of `round(255 corran)`,
-//!   highest first, into `corranran`;
+//! - the second randomization does the same over the 8 bits of the byte `corran`,
+//!   highest first, into `corranran`, in exact arithmetic;
 //! - the weights are `f / (2^b_f - 1)` (the paper's `fracshift`, which the program's
 //!   bit replication forms exactly at `b_f = 4`), optionally through `SCURVE`, and the
 //!   noise is the weighted sum of the eight `corranran`.
+//!
+//! # Which arithmetic the first randomization takes
+//! The byte `corran` is not a value the program approximates: its bits *are* the
+//! input of the second randomization, which weighs its last-tested bit by 1/8 (so one
+//! LSB of `corran` can move a corner random by 32 LSB). The model therefore computes
+//! the first randomization as the register combiners do ([`Randomization::Combiner`],
+//! the default): each step is
+//! `corran' = round(col * ALPHA / 255) + round(corran * (255 - ALPHA) / 255)`, in
+//! integers (the mux's product, the final combiner's or the sum stage's product, and
+//! their sum, clamped, which never binds), the same at two stages a pass and at eight.
+//! The second randomization then tests the program's own bits, and what the model
+//! leaves exact is where the 8-bit program approximates: the second randomization's
+//! values and the weighted sum. [`Randomization::Exact`] blends in f64 and rounds
+//! `255 corran` to the byte it tests: the paper's algorithm in exact arithmetic,
+//! whose distance from the program measures how far 8-bit randomization drifts.
 
 use crate::fixed::FixedPoint;
 use crate::lattice::{CombinerTables, Interp};
@@ -26,6 +41,17 @@ pub enum BitOrder {
     AxisMajor,
 }
 
+/// The arithmetic of the first randomization (see the [module](self) text).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Randomization {
+    /// In integers, each product rounded to the nearest byte as the register
+    /// combiners compute it: the program's `tex_corran`, byte for byte.
+    #[default]
+    Combiner,
+    /// In f64, rounded once to the byte the second randomization tests.
+    Exact,
+}
+
 /// The combiner program's algorithm in f64.
 #[derive(Debug, Clone)]
 pub struct CombinerModel {
@@ -33,6 +59,7 @@ pub struct CombinerModel {
     tables: CombinerTables,
     interp: Interp,
     order: BitOrder,
+    randomization: Randomization,
 }
 
 impl CombinerModel {
@@ -43,7 +70,14 @@ impl CombinerModel {
             tables,
             interp,
             order: BitOrder::Interleaved,
+            randomization: Randomization::Combiner,
         }
+    }
+
+    /// The same model computing the first randomization in `arithmetic`.
+    pub fn with_randomization(mut self, arithmetic: Randomization) -> Self {
+        self.randomization = arithmetic;
+        self
     }
 
     /// The same model blending the first randomization's bits in `order`.
@@ -57,27 +91,58 @@ impl CombinerModel {
         a * f64::from(col) / 255.0 + (1.0 - a) * acc
     }
 
-    /// `tex_corran` for the integer parts `ints` (s, t, r) of one corner, in [0, 1].
-    pub fn corran(&self, ints: [u8; 3]) -> f64 {
+    /// One step in the combiners' integers: `round(x y / 255)` for each product (255
+    /// is odd, so no product is a tie), summed and clamped to a byte.
+    fn blend_code(acc: u8, col: u8) -> u8 {
+        let a = u32::from(CombinerTables::ALPHA);
+        let product = |x: u32, y: u32| (2 * x * y + 255) / 510;
+        let sum = product(u32::from(col), a) + product(u32::from(acc), 255 - a);
+        sum.min(255) as u8
+    }
+
+    /// The colours the first randomization blends for the integer parts `ints` (s, t,
+    /// r) of one corner, in the program's order.
+    fn first_colours(&self, ints: [u8; 3]) -> impl Iterator<Item = u8> + '_ {
         let bi = self.format.int_bits();
-        let mut acc = 0.0;
         let mut steps: Vec<(usize, u32)> = (0..bi)
             .flat_map(|kk| (0..3).map(move |a| (a, kk)))
             .collect();
         if self.order == BitOrder::AxisMajor {
             steps.sort_by_key(|&(a, kk)| (a, kk));
         }
-        for (a, kk) in steps {
+        steps.into_iter().map(move |(a, kk)| {
             let (zero, one) = self.tables.first[a][kk as usize];
-            let bit = ints[a] >> (bi - 1 - kk) & 1 == 1;
-            acc = Self::blend(acc, if bit { one } else { zero });
-        }
-        acc
+            if ints[a] >> (bi - 1 - kk) & 1 == 1 {
+                one
+            } else {
+                zero
+            }
+        })
     }
 
-    /// `tex_corranran` for the integer parts of one corner, in [0, 1].
+    /// The byte `tex_corran` for the integer parts `ints` (s, t, r) of one corner:
+    /// the byte the second randomization tests.
+    pub fn corran_code(&self, ints: [u8; 3]) -> u8 {
+        match self.randomization {
+            Randomization::Combiner => self.first_colours(ints).fold(0, Self::blend_code),
+            Randomization::Exact => (self.corran(ints) * 255.0).round() as u8,
+        }
+    }
+
+    /// `tex_corran` for the integer parts `ints` (s, t, r) of one corner, in [0, 1]:
+    /// the byte over 255 in [`Randomization::Combiner`] arithmetic, the exact blend in
+    /// [`Randomization::Exact`].
+    pub fn corran(&self, ints: [u8; 3]) -> f64 {
+        match self.randomization {
+            Randomization::Combiner => f64::from(self.corran_code(ints)) / 255.0,
+            Randomization::Exact => self.first_colours(ints).fold(0.0, Self::blend),
+        }
+    }
+
+    /// `tex_corranran` for the integer parts of one corner, in [0, 1]: the second
+    /// randomization, exact, of the bits of [`CombinerModel::corran_code`].
     pub fn corranran(&self, ints: [u8; 3]) -> f64 {
-        let q = (self.corran(ints) * 255.0).round() as u8;
+        let q = self.corran_code(ints);
         let mut acc = 0.0;
         for bit in 0..8 {
             let (zero, one) = self.tables.second[bit];
