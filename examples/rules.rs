@@ -2,17 +2,17 @@
 //! every known rule set on the soft machine and says what the rule sets change.
 //!
 //! ```text
-//! GALLIUM_DRIVER=softpipe cargo run --release --example rules
+//! GALLIUM_DRIVER=softpipe cargo run --release --example rules -- [--slices K] [--out docs]
 //! ```
 //!
 //! `MPNOISE_ADAPTER=<part of a name>` limits the probes to the adapters that match;
-//! `--slices K` runs K of the 256 slices `r` (default all 256; the numbers in the
-//! README are of all 256). Prints one JSON line per adapter and per rule set, with
-//! each rule set's error against `PaperModel` slice by slice (the worst slice's RMS,
-//! the slices and texels beyond 4 LSB, the histogram); then the integer parts the
-//! paper's shift bias gets wrong at each split, and the bytes whose two `read` rules
-//! differ.
+//! `--slices K` runs K of the 256 slices `r` (default all 256). Prints one JSON line per
+//! adapter and per rule set, with each rule set's error against `PaperModel` slice by
+//! slice (the worst slice's RMS, the slices and texels beyond 4 LSB, the histogram);
+//! then the integer parts the paper's shift bias gets wrong at each split, and the
+//! bytes whose two `read` rules differ. Writes the same as `rules.md` into `--out`.
 
+use clap::Parser;
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::{Read, Rules};
 use mpnoise::gpu::Context;
@@ -21,18 +21,40 @@ use mpnoise::programs::sgi::{self, SgiOptions, ShiftRounding};
 use mpnoise::reference::PaperModel;
 use mpnoise::FixedPoint;
 use serde_json::json;
+use std::fmt::Write as _;
+use std::path::PathBuf;
 
 const SIDE: u32 = 256;
 
+/// Each adapter's 8-bit rules, and what the rule sets change in the SGI program.
+#[derive(Debug, Parser)]
+#[command(name = "rules")]
+struct Args {
+    /// How many of the 256 slices `r` to run (1 to 256).
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u16).range(1..=256))]
+    slices: u16,
+    /// The folder for rules.md.
+    #[arg(long, default_value = "docs")]
+    out: PathBuf,
+}
+
 fn main() -> Result<(), mpnoise::Error> {
-    let slices: usize = match std::env::args().skip(1).collect::<Vec<_>>().as_slice() {
-        [] => 256,
-        [flag, k] if flag == "--slices" => k.parse().unwrap_or(0).clamp(1, 256),
-        _ => {
-            eprintln!("usage: rules [--slices K]");
-            std::process::exit(2);
+    let a = Args::parse();
+    let slices = usize::from(a.slices);
+    let mut md = String::new();
+    let _ = writeln!(md, "# The 8-bit rules, and what they change\n");
+    let _ = writeln!(
+        md,
+        "Written by `cargo run --release --example rules{}`, with `GALLIUM_DRIVER=softpipe` for the OpenGL adapter. The probes are this machine's; everything below them is the soft machine's, the same on any machine. What each rule part means: [accuracy.md](accuracy.md).\n",
+        if slices == 256 {
+            String::new()
+        } else {
+            format!(" -- --slices {slices}")
         }
-    };
+    );
+    let _ = writeln!(md, "## The adapters, probed\n");
+    let _ = writeln!(md, "| adapter | backend | probed rules | probe |");
+    let _ = writeln!(md, "| --- | --- | --- | --- |");
     match Context::all_headless() {
         Ok(contexts) if !contexts.is_empty() => {
             for ctx in &contexts {
@@ -52,6 +74,18 @@ fn main() -> Result<(), mpnoise::Error> {
                     "probe_ms": probe.millis,
                 });
                 println!("{line}");
+                let rules = match (probe.known(), &probe.rules) {
+                    (Some(name), Some(r)) => format!("`{name}`: {}", r.describe()),
+                    (None, Some(r)) => format!("no known set: {}", r.describe()),
+                    (_, None) => format!("incomplete: {}", probe.differences.join("; ")),
+                };
+                let _ = writeln!(
+                    md,
+                    "| `{}` | {} | {rules} | {:.2} s |",
+                    probe.adapter,
+                    probe.backend,
+                    probe.millis / 1e3
+                );
             }
         }
         Ok(_) => eprintln!("no adapter to probe"),
@@ -60,6 +94,16 @@ fn main() -> Result<(), mpnoise::Error> {
 
     // The SGI program as written at b_f = 4 under every rule set, with the crate's
     // shift bias and the paper's; and the paper's at b_f = 0, where ties reach the noise.
+    let _ = writeln!(
+        md,
+        "\n## The SGI program under each rule set\n\n{slices} slices `r` of {SIDE}x{SIDE}, against `PaperModel` (same tables, fracshift weights); bytes differing from the `lavapipe` set's.\n"
+    );
+    let _ = writeln!(md, "| `b_f` | shift bias | rules | bytes differing | RMS LSB | worst slice RMS | max LSB | mean LSB | slices beyond 4 LSB | texels beyond 4 LSB |");
+    let _ = writeln!(
+        md,
+        "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+    );
+    let mut histograms = String::new();
     let step = 256 / slices;
     let cases = [
         (4, ShiftRounding::Margin),
@@ -127,15 +171,48 @@ fn main() -> Result<(), mpnoise::Error> {
                 "histogram": e.histogram_line(),
             });
             println!("{line}");
+            let _ = writeln!(
+                md,
+                "| {frac_bits} | {rounding:?} | `{name}` | {differ} of {} | {:.4} | {worst_slice:.4} | {:.2} | {:+.4} | {slices_beyond_4} | {texels_beyond_4} |",
+                bytes.len(),
+                e.rms,
+                e.max,
+                e.mean
+            );
+            if frac_bits != 0 && *name == "lavapipe" {
+                let _ = writeln!(
+                    histograms,
+                    "- `b_f = {frac_bits}`, {rounding:?} bias: {}",
+                    e.histogram_line()
+                );
+            }
         }
     }
+    let _ = writeln!(
+        md,
+        "\nHistograms of the rounded error (LSB:count), the same under every set:\n\n{histograms}"
+    );
 
     // The paper's shift bias -0.5/255 on every input code at every split, under each
     // rule set: the integer parts it gets wrong (each on a tie).
+    let _ = writeln!(
+        md,
+        "## Integer parts under the paper's shift bias\n\nThe paper's `-0.5/255` on all 256 codes: the integer parts it gets wrong at each split.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| rules | {} |",
+        (0..=8)
+            .map(|b| format!("`b_f = {b}`"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(md, "| --- |{}", " ---: |".repeat(9));
     let codes: Vec<u8> = (0..=255).collect();
     let img = mpnoise::pass::Image::luminance(256, 1, &codes)?;
     for (name, rules) in Rules::known() {
         let mut soft = SoftMachine::with_rules(rules);
+        let mut cells = Vec::new();
         for f in FixedPoint::all() {
             let o = SgiOptions {
                 format: f,
@@ -156,7 +233,13 @@ fn main() -> Result<(), mpnoise::Error> {
                 "codes": if wrong.len() <= 8 { json!(wrong) } else { json!(null) },
             });
             println!("{line}");
+            cells.push(if (1..=4).contains(&wrong.len()) {
+                format!("{} ({wrong:?})", wrong.len())
+            } else {
+                wrong.len().to_string()
+            });
         }
+        let _ = writeln!(md, "| `{name}` | {} |", cells.join(" | "));
     }
 
     // The two read rules: bytes whose f32 differs (by an ulp).
@@ -178,5 +261,16 @@ fn main() -> Result<(), mpnoise::Error> {
         "{}",
         json!({"read_rules_differ_on_bytes": differ.len(), "by_one_ulp": ulp})
     );
-    Ok(())
+    let _ = writeln!(
+        md,
+        "\n## The two read rules\n\n`reciprocal` and `exact` give different `f32` for {} of the 256 bytes{}.",
+        differ.len(),
+        if ulp { ", each by one ulp" } else { "" }
+    );
+    std::fs::create_dir_all(&a.out).map_err(|e| mpnoise::Error::Write {
+        path: a.out.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let path = a.out.join("rules.md");
+    mpnoise::io::write_atomic(&path, |w| w.write_all(md.as_bytes()))
 }

@@ -486,7 +486,7 @@ impl Rules {
 
 /// llvmpipe's `a * b / 255`: `(ab + (ab >> 8) + 128) >> 8`.
 #[inline]
-pub fn mul255_llvmpipe(a: u8, b: u8) -> u8 {
+pub(crate) fn mul255_llvmpipe(a: u8, b: u8) -> u8 {
     // At most 65 025 + 254 + 128: u16 arithmetic, which vectorizes 16 lanes wide.
     let ab = u16::from(a) * u16::from(b);
     ((ab + (ab >> 8) + 128) >> 8) as u8
@@ -494,7 +494,7 @@ pub fn mul255_llvmpipe(a: u8, b: u8) -> u8 {
 
 /// The nearest byte to `a * b / 255` (Blinn's `t = ab + 128; (t + (t >> 8)) >> 8`).
 #[inline]
-pub fn mul255_nearest(a: u8, b: u8) -> u8 {
+pub(crate) fn mul255_nearest(a: u8, b: u8) -> u8 {
     // At most 65 153 + 254: u16 arithmetic, which vectorizes 16 lanes wide.
     let t = u16::from(a) * u16::from(b) + 128;
     ((t + (t >> 8)) >> 8) as u8
@@ -502,7 +502,7 @@ pub fn mul255_nearest(a: u8, b: u8) -> u8 {
 
 /// `floor(a * b / 255)`.
 #[inline]
-pub fn mul255_floor(a: u8, b: u8) -> u8 {
+pub(crate) fn mul255_floor(a: u8, b: u8) -> u8 {
     (u32::from(a) * u32::from(b) / 255) as u8
 }
 
@@ -523,4 +523,34 @@ pub fn f16_toward_zero(v: f32) -> f32 {
     }
     // A normal fp16 keeps 10 of the f32 mantissa's 23 bits.
     f32::from_bits(v.to_bits() & !((1 << 13) - 1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The three modulate formulas against exact arithmetic on all 65 536 pairs:
+    /// nearest and floor are exact, llvmpipe's is one below the nearest on 24 pairs.
+    #[test]
+    fn the_modulate_formulas_against_exact_arithmetic() {
+        let (mut low, mut nearest_wrong, mut floor_wrong) = (0, 0, 0);
+        for a in 0..=255u8 {
+            for b in 0..=255u8 {
+                let exact = f64::from(a) * f64::from(b) / 255.0;
+                // ab / 255 is never a tie: 2ab is even, 255 (2k + 1) odd.
+                assert_ne!(exact.fract(), 0.5);
+                nearest_wrong += usize::from(f64::from(mul255_nearest(a, b)) != exact.round());
+                floor_wrong += usize::from(f64::from(mul255_floor(a, b)) != exact.floor());
+                let l = f64::from(mul255_llvmpipe(a, b));
+                if l != exact.round() {
+                    assert_eq!(l + 1.0, exact.round(), "{a} * {b}");
+                    low += 1;
+                }
+            }
+        }
+        assert_eq!((nearest_wrong, floor_wrong), (0, 0));
+        assert_eq!(low, 24);
+        assert_eq!(mul255_llvmpipe(152, 229), 136);
+        assert_eq!(mul255_nearest(152, 229), 137);
+    }
 }

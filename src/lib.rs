@@ -1,4 +1,13 @@
 #![doc = include_str!("../README.md")]
+//! ## Modules
+//!
+//! - [`Noise`]: the builder applications use; [`slice`] and [`scene`] beneath it.
+//! - [`reference`]: Rayshade, value noise and the f64 models; [`lattice`] their tables.
+//! - [`pass`] (programs as data) and [`programs`] (the paper's); [`fb`] the 8-bit
+//!   rules of each adapter; [`fixed`] the fixed-point split.
+//! - [`machine`]: the soft and fused CPU machines; [`gpu`]: the wgpu machines and the
+//!   probe; [`float`]: Fused32.
+//! - [`accuracy`], [`limits`], [`error`], and `io` (PNG and EXR, the `io` feature).
 #![warn(missing_docs)]
 
 pub mod accuracy;

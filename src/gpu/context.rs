@@ -660,7 +660,7 @@ fn gpu_error(during: &'static str, e: wgpu::Error) -> Error {
 
 /// The IEEE half-precision bits nearest to `v` (ties to even), for `v` in
 /// [0, 65504]; the crate only converts values in [0, 1].
-pub fn f16_bits(v: f32) -> u16 {
+pub(crate) fn f16_bits(v: f32) -> u16 {
     if v == 0.0 {
         return 0;
     }
@@ -692,7 +692,7 @@ pub fn f16_value(h: u16) -> f32 {
 }
 
 /// A 2D extent of one layer.
-pub fn extent(width: u32, height: u32) -> wgpu::Extent3d {
+pub(crate) fn extent(width: u32, height: u32) -> wgpu::Extent3d {
     wgpu::Extent3d {
         width,
         height,
@@ -701,6 +701,6 @@ pub fn extent(width: u32, height: u32) -> wgpu::Extent3d {
 }
 
 /// Blocks on a wgpu future (they resolve on `poll`, or at once on native backends).
-pub fn block_on<F: Future>(f: F) -> F::Output {
+pub(crate) fn block_on<F: Future>(f: F) -> F::Output {
     pollster::block_on(f)
 }

@@ -41,7 +41,12 @@ pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
 /// from the table's row (which the upload fills with the constant). With `storage`,
 /// the lookups that share an index share one word read: up to four tables
 /// interleaved, a byte each ([`word_groups`]).
-pub fn specialized_source(plan: &Plan, inputs: usize, storage: bool, forms: &[Form]) -> String {
+pub(crate) fn specialized_source(
+    plan: &Plan,
+    inputs: usize,
+    storage: bool,
+    forms: &[Form],
+) -> String {
     let (uniform_row, table2_row) = rows(plan);
     let groups = word_groups(plan);
     let word_base = 64 * table_rows(plan);
@@ -225,7 +230,7 @@ enum Tables {
 /// The lookup tables in groups of at most four that read the same index, in the
 /// order the body first reads them: each group is 256 words, entry `x` holding the
 /// group's tables at `x`, a byte each (the first lowest), after the byte rows.
-pub fn word_groups(plan: &Plan) -> Vec<Vec<u32>> {
+pub(crate) fn word_groups(plan: &Plan) -> Vec<Vec<u32>> {
     let mut groups: Vec<(Ref, Vec<u32>)> = Vec::new();
     for inst in plan.insts() {
         if let Inst::Lookup { table, x } = *inst {
@@ -809,5 +814,55 @@ impl Machine for FusedGpu {
             .ok_or_else(|| crate::machine::not_an_output(target))?;
         let rgba = self.ctx.read_texture(texture)?;
         Image::new(texture.width(), texture.height(), rgba)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pass::fuse::{Inst, Shape};
+    use crate::programs::sgi::{self, SgiOptions};
+
+    /// The generated shader is specialized per run: at an integer `r` four corners of
+    /// eight drop out (identity and constant tables), at a fractional one the r
+    /// weights' tables become multiplies; on the storage-buffer path the lookups that
+    /// share an index share one word read: 6 reads per texel against 22 lookups.
+    #[test]
+    fn the_shader_is_specialized_per_run() {
+        let p = sgi::program(64, 64, &SgiOptions::default()).unwrap();
+        let reads = |src: &str| src.lines().filter(|l| l.starts_with("    let w")).count();
+        let lut_calls = |src: &str| src.matches("lut(").count();
+        for (r, want_identity, want_const, want_modulate) in [(0u8, 4, 4, 0), (77, 0, 0, 8)] {
+            let inputs = sgi::slice_inputs(64, 64, r).unwrap();
+            let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
+            let shape = Shape::of(&rgba);
+            let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
+            let lookups = plan
+                .insts()
+                .iter()
+                .filter(|i| matches!(i, Inst::Lookup { .. }))
+                .count();
+            assert_eq!(lookups, 22);
+            let forms = plan.prepare(&shape).forms(&Rules::LAVAPIPE);
+            let count = |f: fn(&Form) -> bool| forms.iter().filter(|x| f(x)).count();
+            assert_eq!(count(|f| *f == Form::Identity), want_identity, "r {r}");
+            assert_eq!(count(|f| matches!(f, Form::Const(_))), want_const, "r {r}");
+            assert_eq!(
+                count(|f| matches!(f, Form::Modulate(_))),
+                want_modulate,
+                "r {r}"
+            );
+            let generic = fused_source(&plan, 3, true);
+            let special = specialized_source(&plan, 3, true, &forms);
+            validate_wgsl(&special).unwrap();
+            // 6 indices shared by the corners, and each corner's weighted product.
+            assert_eq!(reads(&generic), 14, "r {r}");
+            assert_eq!(reads(&special), 6, "r {r}");
+            // The texture path: one lut() per table lookup left, plus the template's.
+            let textured = specialized_source(&plan, 3, false, &forms);
+            let tables = count(|f| *f == Form::Table);
+            assert_eq!(tables, 22 - want_identity - want_const - want_modulate);
+            assert!(lut_calls(&textured) < lut_calls(&fused_source(&plan, 3, false)) || r != 0);
+        }
     }
 }

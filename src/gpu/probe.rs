@@ -108,7 +108,7 @@ fn byte_row() -> Image {
 
 /// Every (source, destination) byte pair: texel (x, y) of a 256x256 image has source x
 /// and destination y in R; the other channels are permuted so channels cannot mix.
-pub fn byte_pairs() -> (Image, Image) {
+pub(crate) fn byte_pairs() -> (Image, Image) {
     let (mut s, mut d) = (Vec::new(), Vec::new());
     for y in 0..256u32 {
         for x in 0..256u32 {

@@ -3,6 +3,28 @@
 //! rules in [`fb`](crate::fb) and must give the same bytes. [`FusedMachine`] and
 //! [`FusedGpu`](crate::gpu::FusedGpu) run a whole program per texel (see
 //! [`fuse`](crate::pass::fuse)), with the same bytes, and keep only its outputs.
+//!
+//! A program is data that any machine runs: the SGI program on the GPU where there is
+//! one, else on the soft machine, the same bytes either way.
+//!
+//! ```
+//! use mpnoise::machine::{Machine, SoftMachine, Target};
+//! use mpnoise::programs::sgi::{self, SgiOptions};
+//! let sgi = sgi::program(64, 64, &SgiOptions::default())?; // section 4 as written: 131 passes
+//! let inputs = sgi::slice_inputs(64, 64, 8)?; // tex_s, tex_t, tex_r (b_f = 4, r = 0.5)
+//! let mut machine: Box<dyn Machine> = match mpnoise::gpu::Context::new_headless() {
+//!     Ok(ctx) => Box::new(mpnoise::gpu::GpuMachine::new(&ctx)?),
+//!     Err(_) => Box::new(SoftMachine::new()), // the CPU machine, `exact` rules
+//! };
+//! machine.run(&sgi.program, &[&inputs[0], &inputs[1], &inputs[2]])?;
+//! let noise = machine.read(Target::Texture(sgi.textures.noise))?.channel(0)?;
+//! assert_eq!(noise.len(), 64 * 64);
+//! # Ok::<(), mpnoise::Error>(())
+//! ```
+//!
+//! `SoftMachine::matching(&ctx)` is the CPU twin of an adapter (its rules probed once
+//! per context); `GpuMachine::texture` and `FusedGpu::texture` give the result as a
+//! wgpu texture to bind in the application's own passes, with no readback.
 
 pub mod fused;
 pub mod soft;

@@ -20,7 +20,7 @@
 //! [`PaperModel::eval_octaves`](crate::reference::PaperModel::eval_octaves) grows with
 //! the octave count while the octaves' own contribution shrinks as `2^(-beta i)`:
 //! past the octave whose weight is under an LSB, more octaves add rounding and no
-//! detail (measured by `tests/turbulence.rs` and the `octaves` example).
+//! detail (measured by `tests/it/turbulence.rs` and the `octaves` example).
 
 use super::sgi::{self, SgiOptions, SgiTextures};
 use crate::lattice::{Octaves, Sum};

@@ -1,7 +1,7 @@
 //! The SGI program (section 4): GPU = soft byte for byte, integer parts exact, the
 //! error against the f64 model, and the rounding hard case.
 
-mod common;
+use crate::common;
 
 use mpnoise::accuracy::LsbError;
 use mpnoise::gpu::{GpuMachine, GpuOptions, PassGrouping};

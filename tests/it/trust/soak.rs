@@ -9,23 +9,9 @@ use std::process::Command;
 /// The resident-memory growth allowed after warm-up, over the whole soak.
 const RSS_BOUND: u64 = 16 << 20;
 
-fn example(name: &str) -> std::path::PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir
-        .join("examples")
-        .join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} missing: run the tests with `cargo test`",
-        bin.display()
-    );
-    bin
-}
-
 #[test]
 fn a_soak_keeps_bytes_and_memory_flat() {
-    let out = Command::new(example("soak"))
+    let out = Command::new(crate::common::example("soak"))
         .args(["--cpu-runs", "2000", "--gpu-runs", "100"])
         .output()
         .unwrap();

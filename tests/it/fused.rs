@@ -1,7 +1,7 @@
 //! Fused evaluation: every program of the crate, at every split, linear and cubic,
 //! gives the multipass run's bytes on the CPU and on every adapter.
 
-mod common;
+use crate::common;
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::FusedGpu;
@@ -287,43 +287,8 @@ fn lookup_forms_are_read_off_the_tables() {
 /// slices on one machine rebuilds the shader and keeps the bytes the CPU's.
 #[test]
 fn gpu_fused_shader_is_specialized_per_run() {
-    use mpnoise::gpu::fused::{fused_source, specialized_source};
-    use mpnoise::pass::fuse::{Form, Inst, Plan, Shape};
+    // The shader text per run is a unit test of `gpu::fused`; here, the bytes.
     let p = sgi::program(64, 64, &SgiOptions::default()).unwrap();
-    let reads = |src: &str| src.lines().filter(|l| l.starts_with("    let w")).count();
-    let lut_calls = |src: &str| src.matches("lut(").count();
-    for (r, want_identity, want_const, want_modulate) in [(0u8, 4, 4, 0), (77, 0, 0, 8)] {
-        let inputs = sgi::slice_inputs(64, 64, r).unwrap();
-        let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
-        let shape = Shape::of(&rgba);
-        let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
-        let lookups = plan
-            .insts()
-            .iter()
-            .filter(|i| matches!(i, Inst::Lookup { .. }))
-            .count();
-        assert_eq!(lookups, 22);
-        let forms = plan.prepare(&shape).forms(&Rules::LAVAPIPE);
-        let count = |f: fn(&Form) -> bool| forms.iter().filter(|x| f(x)).count();
-        assert_eq!(count(|f| *f == Form::Identity), want_identity, "r {r}");
-        assert_eq!(count(|f| matches!(f, Form::Const(_))), want_const, "r {r}");
-        assert_eq!(
-            count(|f| matches!(f, Form::Modulate(_))),
-            want_modulate,
-            "r {r}"
-        );
-        let generic = fused_source(&plan, 3, true);
-        let special = specialized_source(&plan, 3, true, &forms);
-        mpnoise::gpu::fused::validate_wgsl(&special).unwrap();
-        // 6 indices shared by the corners, and each corner's weighted product.
-        assert_eq!(reads(&generic), 14, "r {r}");
-        assert_eq!(reads(&special), 6, "r {r}");
-        // The texture path: one lut() per table lookup left, plus the template's.
-        let textured = specialized_source(&plan, 3, false, &forms);
-        let tables = count(|f| *f == Form::Table);
-        assert_eq!(tables, 22 - want_identity - want_const - want_modulate);
-        assert!(lut_calls(&textured) < lut_calls(&fused_source(&plan, 3, false)) || r != 0);
-    }
     for ctx in common::gpus() {
         let rules = *common::twin(&ctx).rules();
         let mut cpu = FusedMachine::with_rules(rules);

@@ -2,7 +2,7 @@
 //! the SGI program weighting and summing in packed combiners (GPU = soft byte for
 //! byte in every texture, error against its own f64 model and the paper's).
 
-mod common;
+use crate::common;
 
 use mpnoise::accuracy::LsbError;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};

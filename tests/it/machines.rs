@@ -1,6 +1,6 @@
 //! The soft and GPU machines give the same bytes, op by op, on lavapipe.
 
-mod common;
+use crate::common;
 
 use mpnoise::gpu::GpuMachine;
 use mpnoise::machine::{Machine, SoftMachine, Target};
@@ -59,7 +59,7 @@ fn every_blend_on_every_byte_pair() {
 fn every_blend(ctx: &mpnoise::gpu::Context) {
     let mut gpu = GpuMachine::new(ctx).unwrap();
     let mut soft = common::twin(ctx);
-    let (s, d) = mpnoise::gpu::probe::byte_pairs();
+    let (s, d) = common::byte_pairs();
     for blend in Blend::ALL {
         let mut p = Program::new(256, 256);
         let src = p.input("src");
@@ -375,31 +375,6 @@ fn every_run_starts_from_a_black_framebuffer() {
             "{name}"
         );
     }
-}
-
-#[test]
-fn the_blend_rules_against_exact_arithmetic() {
-    use mpnoise::fb::{mul255_floor, mul255_llvmpipe, mul255_nearest};
-    let (mut low, mut nearest_wrong, mut floor_wrong) = (0, 0, 0);
-    for a in 0..=255u8 {
-        for b in 0..=255u8 {
-            let exact = f64::from(a) * f64::from(b) / 255.0;
-            // ab / 255 is never a tie: 2ab is even, 255 (2k + 1) odd.
-            assert_ne!(exact.fract(), 0.5);
-            nearest_wrong += usize::from(f64::from(mul255_nearest(a, b)) != exact.round());
-            floor_wrong += usize::from(f64::from(mul255_floor(a, b)) != exact.floor());
-            let l = f64::from(mul255_llvmpipe(a, b));
-            if l != exact.round() {
-                assert_eq!(l + 1.0, exact.round(), "{a} * {b}");
-                low += 1;
-            }
-        }
-    }
-    assert_eq!((nearest_wrong, floor_wrong), (0, 0));
-    // The README's claim: llvmpipe's formula is one below the nearest byte on 24 pairs.
-    assert_eq!(low, 24);
-    assert_eq!(mul255_llvmpipe(152, 229), 136);
-    assert_eq!(mul255_nearest(152, 229), 137);
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Section 5's register-combiner program: its passes, its bytes on both machines, its
 //! error against `CombinerModel` and its distribution.
 
-mod common;
+use crate::common;
 
 use mpnoise::lattice::{CombinerTables, Interp};
 use mpnoise::machine::{Machine, SoftMachine, Target};

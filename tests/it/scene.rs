@@ -2,7 +2,7 @@
 //! solid coordinates on the CPU and the GPU, the noise over the covered texels
 //! (pruned or not, the same bytes), and the final render.
 
-mod common;
+use crate::common;
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::GpuMachine;

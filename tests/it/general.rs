@@ -1,7 +1,7 @@
 //! Figure 3's general program on one RGB texture: its counts, its bytes against the
 //! SGI program's, and the GPU against the soft machine.
 
-mod common;
+use crate::common;
 
 use mpnoise::lattice::Interp;
 use mpnoise::machine::{Machine, SoftMachine, Target};

@@ -1,7 +1,7 @@
 //! The register-combiner op: its arithmetic, its validation, and the GPU against the
 //! soft machine on random setups.
 
-mod common;
+use crate::common;
 
 use mpnoise::lattice::Drand48;
 use mpnoise::machine::{Machine, SoftMachine, Target};

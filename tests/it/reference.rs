@@ -1,6 +1,6 @@
 //! Figure 2 value noise, the paper model and the fixed-point format.
 
-mod common;
+use crate::common;
 
 use glam::DVec3;
 use mpnoise::reference::rayshade::Drand48;

@@ -7,21 +7,11 @@ use mpnoise::FixedPoint;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-mod common;
+use crate::common;
 
-/// The example binary, built by `cargo test` next to the test binaries.
+/// The slices example.
 fn tool() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir
-        .join("examples")
-        .join(format!("slices{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} missing: run the tests with `cargo test` (which builds examples)",
-        bin.display()
-    );
-    bin
+    common::example("slices")
 }
 
 /// The backends a slices test runs on: the soft machine, and the GPU wherever there is
@@ -619,7 +609,7 @@ fn the_format_flag_runs_the_precision_sweep() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("\"format\":\"rgba16f\""), "{stdout}");
-    // The SGI program's integer parts need the 8-bit store (tests/precision.rs).
+    // The SGI program's integer parts need the 8-bit store (tests/it/precision.rs).
     assert!(field(&stdout, "rms_lsb") > 5.0, "{stdout}");
     std::fs::remove_dir_all(dir).unwrap();
 }

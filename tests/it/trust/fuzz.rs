@@ -6,7 +6,7 @@
 //!
 //! `MPNOISE_FUZZ_CASES=N` sets the number of cases of each property (the CI run uses
 //! the defaults below; a long run is `MPNOISE_FUZZ_CASES=20000 cargo test --release
-//! --test trust fuzz`).
+//! -- trust:: fuzz`).
 
 use super::gen::{self, Spec};
 use crate::common;

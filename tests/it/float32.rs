@@ -1,7 +1,7 @@
 //! Fused32: the SGI, general and combiner programs' algorithm in f32, on the CPU and on every
 //! adapter, within 1e-5 of full scale of the f64 model at every split.
 
-mod common;
+use crate::common;
 
 use mpnoise::float::{codes_of, Float32, Float32Gpu};
 use mpnoise::lattice::{Interp, LatticeTables, WeightScale};

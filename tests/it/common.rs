@@ -362,3 +362,59 @@ pub fn app_texture(
         view_formats: &[],
     })
 }
+
+/// Runs the calling test alone in a process of its own, for what measures the whole
+/// process (its peak memory): `true` in that child, where the test's body runs; in the
+/// harness's process it starts the child, asserts that the test passed there, and
+/// gives `false`. `name` is the test's path, as `cargo test -- --exact` takes it.
+pub fn alone(name: &str) -> bool {
+    const CHILD: &str = "MPNOISE_TEST_ALONE";
+    if std::env::var(CHILD).as_deref() == Ok(name) {
+        return true;
+    }
+    let exe = std::env::current_exe().expect("the test binary");
+    let out = std::process::Command::new(exe)
+        .args([name, "--exact", "--test-threads=1", "--nocapture"])
+        .env(CHILD, name)
+        .output()
+        .expect("the test binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && stdout.contains("1 passed"),
+        "{name} alone: {stdout}\n{stderr}"
+    );
+    false
+}
+
+/// An example binary, built by `cargo test` next to the test binary.
+pub fn example(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir
+        .join("examples")
+        .join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} missing: run the tests with `cargo test` (which builds examples)",
+        bin.display()
+    );
+    bin
+}
+
+/// Every (source, destination) byte pair in R: texel (x, y) of a 256x256 image has
+/// source x and destination y; G, B and A hold other permutations of the bytes, so
+/// channels cannot mix unseen.
+pub fn byte_pairs() -> (mpnoise::pass::Image, mpnoise::pass::Image) {
+    let (mut s, mut d) = (Vec::new(), Vec::new());
+    for y in 0..256u32 {
+        for x in 0..256u32 {
+            s.extend([x, (x * 5 + 3) % 256, 255 - x, (x + 101) % 256].map(|v| v as u8));
+            d.extend([y, 255 - y, (y * 11 + 7) % 256, (y + 64) % 256].map(|v| v as u8));
+        }
+    }
+    (
+        mpnoise::pass::Image::new(256, 256, s).unwrap(),
+        mpnoise::pass::Image::new(256, 256, d).unwrap(),
+    )
+}

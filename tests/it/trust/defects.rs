@@ -336,9 +336,13 @@ fn peak_rss() -> u64 {
 
 /// A render too large for the memory limit on its machine is refused before anything
 /// is allocated: the process's peak memory does not grow by a fraction of the run's
-/// size. (The fused CPU machine keeps only its outputs: it would run this size.)
+/// size. (The fused CPU machine keeps only its outputs: it would run this size.) Run
+/// in a process of its own, where no other test moves the peak.
 #[test]
 fn sizes_are_checked_before_the_allocation() {
+    if !common::alone("trust::defects::sizes_are_checked_before_the_allocation") {
+        return;
+    }
     let before = peak_rss();
     for noise in [mpnoise::Noise::sgi(), mpnoise::Noise::general()] {
         let e = noise.render(16384, 16384, 0.5);

@@ -3,13 +3,10 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-mod common;
+use crate::common;
 
 fn tool() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    dir.join("examples")
-        .join(format!("sphere{}", std::env::consts::EXE_SUFFIX))
+    common::example("sphere")
 }
 
 fn field(line: &str, name: &str) -> f64 {

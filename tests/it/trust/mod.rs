@@ -2,9 +2,6 @@
 //! (`fuzz`), the defects a read of the code found, each with its regression test
 //! (`defects`), long runs (`soak`), a lost device (`device`) and threads (`threads`).
 
-#[path = "../common/mod.rs"]
-mod common;
-
 mod defects;
 mod device;
 mod fuzz;

@@ -1,7 +1,7 @@
 //! The `Noise` builder: the same bytes as assembling the program by hand, pruned or
 //! not, on the CPU, on every adapter and into an application's own texture.
 
-mod common;
+use crate::common;
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;

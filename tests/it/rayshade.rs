@@ -1,6 +1,6 @@
 //! `reference::Rayshade` against the original's tables and test vectors.
 
-mod common;
+use crate::common;
 
 use glam::DVec3;
 use mpnoise::reference::rayshade::{crc16, Drand48};

@@ -1,7 +1,7 @@
 //! Render to texture (section 6.2): the GPU machine without the saves' copies gives
 //! the copy mode's bytes in every texture and in the framebuffer, for every program.
 
-mod common;
+use crate::common;
 
 use common::cases;
 use mpnoise::gpu::{GpuMachine, GpuOptions};

@@ -1,7 +1,7 @@
 //! The first wgpu pass end to end on a real adapter (lavapipe in CI): PixelTransfer,
 //! an explicit texture copy and the readback, against the 8-bit framebuffer rule.
 
-mod common;
+use crate::common;
 
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions, PassGrouping};
 use mpnoise::machine::{Machine, Target};

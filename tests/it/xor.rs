@@ -2,7 +2,7 @@
 //! blend on every byte pair on every machine, the hash against its model, and its
 //! uniformity where the summed hash is biased.
 
-mod common;
+use crate::common;
 
 use mpnoise::fb::Rules;
 use mpnoise::float::{Float32, Float32Gpu};

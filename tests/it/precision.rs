@@ -1,7 +1,7 @@
 //! The precision sweep: the multipass programs on Rgba16Float and Rgba32Float
 //! targets, judged by their error against the f64 model.
 
-mod common;
+use crate::common;
 
 use mpnoise::gpu::{GpuMachine, GpuOptions, Precision};
 use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};

@@ -2,7 +2,7 @@
 //! unpruned one's output bytes, at every split, on the soft machine, the fused one
 //! and every adapter; and it removes what the issue names.
 
-mod common;
+use crate::common;
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::GpuMachine;
@@ -41,7 +41,7 @@ const RS: [u8; 3] = [0, 128, 201];
 
 /// Every program of the crate at every split, for r integer and not: the pruned
 /// program's output bytes are the unpruned one's on the soft machine and on the fused
-/// one (which `tests/fused.rs` shows equal to the soft machine), under both rule
+/// one (which `tests/it/fused.rs` shows equal to the soft machine), under both rule
 /// sets, the register-combiner programs too.
 #[test]
 fn pruned_programs_give_the_same_bytes_on_the_soft_and_fused_machines() {
