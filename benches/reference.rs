@@ -2,9 +2,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::DVec3;
-use mpnoise::reference::{
-    Interpolation, LatticeTables, PaperModel, Rayshade, ValueNoise, WeightScale,
-};
+use mpnoise::lattice::Interp;
+use mpnoise::lattice::{LatticeTables, WeightScale};
+use mpnoise::reference::{PaperModel, Rayshade, ValueNoise};
 use mpnoise::FixedPoint;
 use std::hint::black_box;
 
@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("rayshade noise3", |b| {
         b.iter(|| pts.iter().map(|&p| ray.noise3(black_box(p))).sum::<f64>())
     });
-    for interp in [Interpolation::Linear, Interpolation::Cubic] {
+    for interp in [Interp::Linear, Interp::Cubic] {
         let v = ValueNoise::new(interp);
         g.bench_function(format!("value noise {interp:?}"), |b| {
             b.iter(|| pts.iter().map(|&p| v.noise3(black_box(p))).sum::<f64>())

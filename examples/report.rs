@@ -17,7 +17,8 @@
 
 use clap::Parser;
 use mpnoise::accuracy::LsbError;
-use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Precision};
+use mpnoise::fb::Precision;
+use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::fuse::Shape;
 use mpnoise::pass::optimize::prune;
@@ -392,7 +393,7 @@ fn run(a: &Args) -> Result<(), String> {
                 Method::Combiner => mpnoise::float::Float32::of_combiner(&options.combiner),
                 _ => mpnoise::float::Float32::of_sgi(&options.sgi),
             };
-            let mut gpu = mpnoise::float::Float32Gpu::new(&ctx).map_err(e)?;
+            let mut gpu = mpnoise::gpu::Float32Gpu::new(&ctx).map_err(e)?;
             for (backend, t) in [
                 ("fused32 cpu (1 thread)".to_owned(), Some(1)),
                 (format!("fused32 cpu ({threads} threads)"), Some(threads)),

@@ -180,7 +180,8 @@ fn run(a: &Args, p: Prepared) -> Result<String, String> {
     let camera = Camera::framing(&mesh);
     let (coords, backend, adapter, rules, result, renders) = match &ctx {
         Some(ctx) => {
-            let coords = scene::rasterize_gpu(ctx, &mesh, &atlas, &codes).map_err(e)?;
+            let coords =
+                mpnoise::gpu::scene::rasterize_gpu(ctx, &mesh, &atlas, &codes).map_err(e)?;
             let rules = ctx.probe().map_err(e)?.rules;
             let mut m: Box<dyn Machine> = if a.fused {
                 Box::new(FusedGpu::new(ctx).map_err(e)?)
@@ -191,10 +192,18 @@ fn run(a: &Args, p: Prepared) -> Result<String, String> {
                 .render_atlas(m.as_mut(), rules.as_ref(), &coords)
                 .map_err(e)?;
             let noise_rgba = grey_rgba(&result.noise);
-            let a13 = scene::render_gpu(ctx, &mesh, &atlas, &coords.figure(), a.size, &camera)
-                .map_err(e)?;
+            let a13 = mpnoise::gpu::scene::render_gpu(
+                ctx,
+                &mesh,
+                &atlas,
+                &coords.figure(),
+                a.size,
+                &camera,
+            )
+            .map_err(e)?;
             let b13 =
-                scene::render_gpu(ctx, &mesh, &atlas, &noise_rgba, a.size, &camera).map_err(e)?;
+                mpnoise::gpu::scene::render_gpu(ctx, &mesh, &atlas, &noise_rgba, a.size, &camera)
+                    .map_err(e)?;
             (
                 coords,
                 "gpu",

@@ -324,7 +324,7 @@ pub enum Error {
         what: String,
     },
     /// Fused32 asked of a method it does not cover.
-    #[error("Fused32 computes the SGI, general and combiner programs' algorithm; {method} has none: use --fused 8 or a multipass run")]
+    #[error("Fused32 computes the SGI, general and combiner programs' algorithm; {method} has none: run it fused in 8 bits or multipass")]
     NoFloat32 {
         /// The method's name.
         method: &'static str,

@@ -25,6 +25,31 @@
 use crate::pass::{Blend, Combiner, PixelMap, Shade};
 use crate::{Error, Result};
 
+/// The colour format a multipass GPU machine computes in
+/// ([`GpuOptions::precision`](crate::gpu::GpuOptions)); the soft machines compute
+/// `Unorm8` only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Precision {
+    /// `Rgba8Unorm`: the paper's framebuffers, byte for byte the probed rules.
+    #[default]
+    Unorm8,
+    /// `Rgba16Float`.
+    Float16,
+    /// `Rgba32Float` (blending needs wgpu's `Features::FLOAT32_BLENDABLE`).
+    Float32,
+}
+
+impl Precision {
+    /// Its name: `rgba8`, `rgba16f`, `rgba32f`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::Unorm8 => "rgba8",
+            Precision::Float16 => "rgba16f",
+            Precision::Float32 => "rgba32f",
+        }
+    }
+}
+
 /// How a shader's texel read turns byte `c` of an `Rgba8Unorm` texture into `f32`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Read {

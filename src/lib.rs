@@ -1,8 +1,8 @@
 #![doc = include_str!("../README.md")]
 //! ## Modules
 //!
-//! - [`Noise`]: the builder applications use; [`slice`] and [`scene`] beneath it.
-//! - [`reference`]: Rayshade, value noise and the f64 models; [`lattice`] their tables.
+//! - [`Noise`]: the builder applications use; [`slice`](mod@slice) and [`scene`] beneath it.
+//! - [`reference`](mod@reference): Rayshade, value noise and the f64 models; [`lattice`] their tables.
 //! - [`pass`] (programs as data) and [`programs`] (the paper's); [`fb`] the 8-bit
 //!   rules of each adapter; [`fixed`] the fixed-point split.
 //! - [`machine`]: the soft and fused CPU machines; [`gpu`]: the wgpu machines and the
@@ -15,6 +15,7 @@ pub mod error;
 pub mod fb;
 pub mod fixed;
 pub mod float;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 #[cfg(feature = "io")]
 pub mod io;

@@ -19,7 +19,7 @@ use crate::programs::sgi::{self, SgiOptions};
 use crate::programs::turbulence::{self, TurbulenceOptions};
 use crate::programs::Accumulate;
 use crate::reference::combiner::BitOrder;
-use crate::reference::{CombinerModel, Interpolation, PaperModel, Rayshade, ValueNoise};
+use crate::reference::{CombinerModel, PaperModel, Rayshade, ValueNoise};
 use crate::{Error, Result};
 use glam::DVec3;
 
@@ -213,7 +213,9 @@ pub fn render_with(
         return Ok((sample(spec, eval), None));
     }
     let Some(sp) = slice_program_for(spec, programs, &|p| machine.host_bytes(p))? else {
-        return Err(Error::NotRun);
+        return Err(Error::NotAProgram {
+            method: spec.method.name(),
+        });
     };
     let (slice, error) = sp.run_on(machine)?;
     let stats = ProgramStats {
@@ -483,15 +485,18 @@ fn program_with(
     })
 }
 
-/// A pass-program slice on a GPU machine of any [`Precision`](crate::gpu::Precision),
+/// A pass-program slice on a GPU machine of any [`Precision`](crate::fb::Precision),
 /// the noise read as values (floats for the float formats), with the error of those
 /// values against the f64 model.
+#[cfg(feature = "gpu")]
 pub fn render_values(
     spec: &SliceSpec,
     gpu: &mut crate::gpu::GpuMachine,
     programs: &ProgramOptions,
 ) -> Result<(Slice, ProgramStats)> {
-    let sp = slice_program(spec, programs)?.ok_or(Error::NotRun)?;
+    let sp = slice_program(spec, programs)?.ok_or(Error::NotAProgram {
+        method: spec.method.name(),
+    })?;
     gpu.run(&sp.program, &sp.input_refs())?;
     let values: Vec<f32> = gpu
         .read_values(Target::Texture(sp.noise))?
@@ -512,7 +517,15 @@ pub enum FloatBackend<'a> {
     /// The CPU, on this many threads.
     Cpu(usize),
     /// A GPU.
-    Gpu(&'a mut crate::float::Float32Gpu),
+    #[cfg(feature = "gpu")]
+    Gpu(&'a mut crate::gpu::Float32Gpu),
+    /// Without the `gpu` feature: no value (it holds the borrow's lifetime).
+    #[cfg(not(feature = "gpu"))]
+    #[doc(hidden)]
+    NoGpu(
+        std::convert::Infallible,
+        std::marker::PhantomData<&'a mut ()>,
+    ),
 }
 
 /// What [`render_float`] runs for `spec`: the slice's program (for its inputs and
@@ -537,7 +550,9 @@ pub fn float_program(
     let mut programs = programs.clone();
     programs.sgi.accumulate = Accumulate::Blend8;
     programs.combiner.accumulate = Accumulate::Blend8;
-    let sp = slice_program(spec, &programs)?.ok_or(Error::NotRun)?;
+    let sp = slice_program(spec, &programs)?.ok_or(Error::NotAProgram {
+        method: spec.method.name(),
+    })?;
     let algorithm = match spec.method {
         Method::Combiner => crate::float::Float32::of_combiner(&CombinerOptions {
             format: spec.format,
@@ -568,7 +583,10 @@ pub fn render_float(
     let (sp, algorithm) = float_program(spec, programs)?;
     let values = match backend {
         FloatBackend::Cpu(threads) => algorithm.run(&sp.input_refs(), threads)?,
+        #[cfg(feature = "gpu")]
         FloatBackend::Gpu(gpu) => gpu.run(&algorithm, &sp.input_refs())?,
+        #[cfg(not(feature = "gpu"))]
+        FloatBackend::NoGpu(never, _) => match never {},
     };
     let error = LsbError::measure_values(&values, &sp.expected)?;
     Ok((Slice::of_values(spec, values), error))
@@ -585,9 +603,9 @@ fn reference(spec: &SliceSpec) -> Result<Option<Eval>> {
         }
         Method::ValueLinear | Method::ValueCubic => {
             let interp = if spec.method == Method::ValueLinear {
-                Interpolation::Linear
+                crate::lattice::Interp::Linear
             } else {
-                Interpolation::Cubic
+                crate::lattice::Interp::Cubic
             };
             let n = ValueNoise::new(interp);
             Box::new(move |p| n.noise3(p))

@@ -486,6 +486,21 @@ impl Context {
         Ok(p)
     }
 
+    /// The soft machine that is this adapter's twin: the rules
+    /// [`Rules::probe`](crate::fb::Rules::probe) measures on it (probed once per
+    /// context). [`Error::UnmatchedRules`] if some part matched no candidate, with what
+    /// differed.
+    pub fn twin(&self) -> Result<crate::machine::SoftMachine> {
+        let probe = self.probe()?;
+        probe
+            .rules
+            .map(crate::machine::SoftMachine::with_rules)
+            .ok_or_else(|| Error::UnmatchedRules {
+                adapter: probe.adapter.clone(),
+                differences: probe.differences.join("; "),
+            })
+    }
+
     /// How many times this context (and its clones) ran the probe: 1 once probed,
     /// however many threads asked.
     pub fn probes_run(&self) -> u32 {

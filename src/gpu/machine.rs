@@ -23,6 +23,7 @@
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
 use super::shaders::{CombinerParams, DrawParams, LookupParams};
+use crate::fb::Precision;
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::{
     lower, Blend, ColorMask, Combiner, Image, Program, Shade, Source, Step as LoweredStep,
@@ -133,35 +134,12 @@ pub struct GpuOptions {
     pub precision: Precision,
 }
 
-/// The colour format a [`GpuMachine`] computes in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Precision {
-    /// `Rgba8Unorm`: the paper's framebuffers, byte for byte the probed rules.
-    #[default]
-    Unorm8,
-    /// `Rgba16Float`.
-    Float16,
-    /// `Rgba32Float` (blending needs `Features::FLOAT32_BLENDABLE`).
-    Float32,
-}
-
-impl Precision {
-    /// The texture format.
-    pub fn format(self) -> wgpu::TextureFormat {
-        match self {
-            Precision::Unorm8 => FORMAT,
-            Precision::Float16 => wgpu::TextureFormat::Rgba16Float,
-            Precision::Float32 => wgpu::TextureFormat::Rgba32Float,
-        }
-    }
-
-    /// The name `slices --format` takes: `rgba8`, `rgba16f`, `rgba32f`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Precision::Unorm8 => "rgba8",
-            Precision::Float16 => "rgba16f",
-            Precision::Float32 => "rgba32f",
-        }
+/// The texture format of a [`Precision`].
+pub(crate) fn precision_format(precision: Precision) -> wgpu::TextureFormat {
+    match precision {
+        Precision::Unorm8 => FORMAT,
+        Precision::Float16 => wgpu::TextureFormat::Rgba16Float,
+        Precision::Float32 => wgpu::TextureFormat::Rgba32Float,
     }
 }
 
@@ -464,7 +442,7 @@ impl GpuMachine {
             },
             "fs_main",
             wgpu::ColorTargetState {
-                format: self.options.precision.format(),
+                format: precision_format(self.options.precision),
                 blend: blend_state(key.blend),
                 write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
             },
@@ -489,7 +467,7 @@ impl GpuMachine {
             .map(|t| format!("mpnoise texture {}", t.name))
             .chain((0..2).map(|k| format!("mpnoise framebuffer {k}")))
             .collect();
-        let format = self.options.precision.format();
+        let format = precision_format(self.options.precision);
         let surfaces = labels
             .iter()
             .map(|l| ctx.create_texture_as(l, w, h, format))

@@ -32,7 +32,7 @@ pub const XOR: &str = include_str!("../../shaders/xor.wgsl");
 pub const FUSED: &str = include_str!("../../shaders/fused.wgsl");
 
 /// `shaders/float32.wgsl`: Fused32, the algorithm in f32 (see
-/// [`Float32Gpu`](crate::float::Float32Gpu)).
+/// [`Float32Gpu`](crate::gpu::Float32Gpu)).
 pub const FLOAT32: &str = include_str!("../../shaders/float32.wgsl");
 
 /// `shaders/scene.wgsl`: the atlas rasterization and the textured mesh of Figure 13

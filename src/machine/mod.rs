@@ -22,7 +22,7 @@
 //! # Ok::<(), mpnoise::Error>(())
 //! ```
 //!
-//! `SoftMachine::matching(&ctx)` is the CPU twin of an adapter (its rules probed once
+//! `ctx.twin()` (`Context::twin`) is the CPU twin of an adapter (its rules probed once
 //! per context); `GpuMachine::texture` and `FusedGpu::texture` give the result as a
 //! wgpu texture to bind in the application's own passes, with no readback.
 

@@ -229,20 +229,6 @@ impl SoftMachine {
         Self::new().threads(threads)
     }
 
-    /// The twin of an adapter: a machine with the rules [`Rules::probe`] measures on
-    /// it (probed once per context). [`Error::UnknownRules`] if some rule matched no
-    /// candidate, with what differed.
-    pub fn matching(ctx: &crate::gpu::Context) -> Result<Self> {
-        let probe = ctx.probe()?;
-        probe
-            .rules
-            .map(Self::with_rules)
-            .ok_or_else(|| Error::UnmatchedRules {
-                adapter: probe.adapter.clone(),
-                differences: probe.differences.join("; "),
-            })
-    }
-
     /// The same machine using `threads` threads (1 to [`MAX_THREADS`](super::MAX_THREADS);
     /// a run uses no more than it has tiles, and runs on fewer where the OS gives
     /// fewer).

@@ -48,8 +48,8 @@ pub struct CombinerOptions {
     pub format: FixedPoint,
     /// The random colours.
     pub tables: CombinerTables,
-    /// Cubic weights ([`super::Interp::Cubic`]) or linear ones.
-    pub interp: super::Interp,
+    /// Cubic weights ([`crate::lattice::Interp::Cubic`]) or linear ones.
+    pub interp: crate::lattice::Interp,
     /// General combiner stages per pass: 2 (the GeForce2's, the default: section 5 as
     /// written) or 8 (the GeForce3's, with NV_register_combiners2's per-stage
     /// constants: see [`program`]).
@@ -64,7 +64,7 @@ impl Default for CombinerOptions {
         Self {
             format: FixedPoint::default(),
             tables: CombinerTables::default(),
-            interp: super::Interp::Linear,
+            interp: crate::lattice::Interp::Linear,
             stages: Combiner::GEFORCE2_STAGES,
             accumulate: super::Accumulate::Blend8,
         }

@@ -20,8 +20,8 @@
 //! instead of 131 and 39.
 
 use super::sgi::{SgiOptions, ShiftRounding};
-use super::Interp;
 use crate::fixed::FixedPoint;
+use crate::lattice::Interp;
 use crate::lattice::{LatticeTables, WeightScale};
 use crate::pass::combiner::{Combiner, FinalCombiner, Input, Portion, Reg, Stage};
 use crate::pass::{Blend, ColorMask, Image, PixelMap, Program, Recorder, TexId};

@@ -5,7 +5,7 @@ pub mod general;
 pub mod sgi;
 pub mod turbulence;
 
-pub use crate::lattice::Interp;
+use crate::lattice::Interp;
 use crate::pass::combiner::{FinalCombiner, Input, Mapping, Portion, Reg, Stage};
 use crate::pass::{Blend, Combiner, Program, Recorder, TexId};
 

@@ -73,7 +73,7 @@ pub struct SgiOptions {
     /// folded) and 18 copies fewer. Off by default (as written).
     pub share_lookups: bool,
     /// Linear weights (as written) or the conclusion's cubic ones.
-    pub interp: super::Interp,
+    pub interp: crate::lattice::Interp,
     /// The paper's summed components (as written) or section 6.3's exclusive-or of
     /// full-range ones ([`Blend::Xor`]): the same pass and copy counts.
     pub hash: crate::lattice::Hash,

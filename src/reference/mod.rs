@@ -6,6 +6,6 @@ pub mod rayshade;
 pub mod value;
 
 pub use combiner::CombinerModel;
-pub use model::{Decomposition, LatticeTables, PaperModel, WeightScale};
+pub use model::{Decomposition, PaperModel};
 pub use rayshade::Rayshade;
-pub use value::{Interpolation, ValueNoise};
+pub use value::ValueNoise;

@@ -32,7 +32,7 @@
 //!   15 interpolates toward entry 16, not back to entry 0.
 
 use crate::fixed::FixedPoint;
-pub use crate::lattice::{Hash, Interp, LatticeTables, Octaves, Sum, WeightScale, COMPONENT_MAX};
+use crate::lattice::{Hash, Interp, LatticeTables, Octaves, WeightScale};
 use crate::Result;
 use glam::DVec3;
 

@@ -41,7 +41,7 @@ pub const HASH_SIZE: usize = 4096;
 /// Size of `RTable`: 256 hash values plus the 11 further entries `DNoise3` reads.
 pub const RTABLE_SIZE: usize = 267;
 
-pub use crate::lattice::Drand48;
+use crate::lattice::Drand48;
 
 /// CRC-16 with the reflected polynomial 0xA001 and initial value 0 (CRC-16/ARC).
 pub fn crc16(bytes: &[u8]) -> u16 {

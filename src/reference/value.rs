@@ -18,27 +18,18 @@
 //! functions do, and [`ValueNoise::try_noise3`] refuses them with
 //! [`Error::NonFinite`](crate::Error::NonFinite).
 
-use super::rayshade::{hash3d, hash_table, scurve, Drand48};
+use super::rayshade::{hash3d, hash_table, scurve};
+use crate::lattice::Drand48;
+use crate::lattice::Interp;
 use glam::DVec3;
 
-/// How lattice values are interpolated across a cell.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Interpolation {
-    /// `SCURVE(u) = 3u^2 - 2u^3` (Figure 2a).
-    #[default]
-    Cubic,
-    /// Trilinear (Figure 2b), as the paper's multipass algorithm does.
-    Linear,
-}
-
-impl Interpolation {
-    /// The interpolant applied to a fraction in [0, 1).
-    #[inline]
-    pub fn apply(self, u: f64) -> f64 {
-        match self {
-            Self::Cubic => scurve(u),
-            Self::Linear => u,
-        }
+/// The interpolant of [`Interp`] applied to a fraction in [0, 1), in the arithmetic of
+/// Figure 2: `SCURVE` as Rayshade computes it.
+#[inline]
+fn interpolant(interp: Interp, u: f64) -> f64 {
+    match interp {
+        Interp::Cubic => scurve(u),
+        Interp::Linear => u,
     }
 }
 
@@ -47,7 +38,7 @@ impl Interpolation {
 pub struct ValueNoise {
     hash: Vec<u16>,
     values: [f64; 256],
-    interpolation: Interpolation,
+    interpolation: Interp,
 }
 
 impl ValueNoise {
@@ -55,12 +46,12 @@ impl ValueNoise {
     pub const DEFAULT_SEED: u32 = 1;
 
     /// Value noise with lattice values from `srand48(1)`.
-    pub fn new(interpolation: Interpolation) -> Self {
+    pub fn new(interpolation: Interp) -> Self {
         Self::with_seed(interpolation, Self::DEFAULT_SEED)
     }
 
     /// Value noise with lattice values from `srand48(seed)`.
-    pub fn with_seed(interpolation: Interpolation, seed: u32) -> Self {
+    pub fn with_seed(interpolation: Interp, seed: u32) -> Self {
         let mut rng = Drand48::new(seed);
         Self {
             hash: hash_table(),
@@ -70,7 +61,7 @@ impl ValueNoise {
     }
 
     /// The interpolation in use.
-    pub fn interpolation(&self) -> Interpolation {
+    pub fn interpolation(&self) -> Interp {
         self.interpolation
     }
 
@@ -107,7 +98,7 @@ impl ValueNoise {
         let period = super::rayshade::HASH_SIZE as f64;
         let base = [f.x, f.y, f.z].map(|v| v.rem_euclid(period) as i64);
         let frac = p - f;
-        let w1 = [frac.x, frac.y, frac.z].map(|u| self.interpolation.apply(u));
+        let w1 = [frac.x, frac.y, frac.z].map(|u| interpolant(self.interpolation, u));
         let mut sum = 0.0;
         for corner in 0..8u32 {
             let mut w = 1.0;

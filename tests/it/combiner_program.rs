@@ -343,7 +343,8 @@ fn splits_without_integer_or_fraction_bits_are_refused() {
 
 #[test]
 fn cubic_costs_four_passes_per_axis_and_matches_the_cubic_model() {
-    use mpnoise::reference::{LatticeTables, PaperModel, WeightScale};
+    use mpnoise::lattice::{LatticeTables, WeightScale};
+    use mpnoise::reference::PaperModel;
     let (w, h) = (256u32, 256u32);
     let inputs = sgi::slice_inputs(w, h, 40).unwrap();
     let mut errors = Vec::new();

@@ -105,7 +105,7 @@ pub fn gpu() -> Option<mpnoise::gpu::Context> {
 /// The soft machine with the rules probed on `ctx`: its exact twin. An adapter whose
 /// rules match no candidate fails here, with what differed.
 pub fn twin(ctx: &mpnoise::gpu::Context) -> mpnoise::machine::SoftMachine {
-    mpnoise::machine::SoftMachine::matching(ctx)
+    ctx.twin()
         .unwrap_or_else(|e| panic!("{} ({}): {e}", ctx.adapter_name(), ctx.backend()))
 }
 

@@ -3,7 +3,8 @@
 
 use crate::common;
 
-use mpnoise::float::{codes_of, Float32, Float32Gpu};
+use mpnoise::float::{codes_of, Float32};
+use mpnoise::gpu::Float32Gpu;
 use mpnoise::lattice::{Interp, LatticeTables, WeightScale};
 use mpnoise::programs::{general, sgi};
 use mpnoise::reference::PaperModel;

@@ -326,7 +326,9 @@ fn the_result_stays_on_the_gpu_for_the_application() {
 
 #[test]
 fn errors_outside_any_scope_are_returned_later_not_printed() {
-    for ctx in common::gpus() {
+    // Fresh contexts: the escaped error must not reach the other tests' shared ones.
+    for shared in common::gpus() {
+        let ctx = mpnoise::gpu::Context::named(&common::name(&shared)).unwrap();
         // Error scopes are per thread: an invalid call on another thread escapes them.
         let device = ctx.device().clone();
         std::thread::spawn(move || {
@@ -372,12 +374,7 @@ fn the_probe_names_each_software_adapter() {
             assert_eq!(probe.known(), Some("softpipe"), "{}", rules.describe());
         }
         // The soft twin has the probed rules, and the probe is made once per context.
-        assert_eq!(
-            *mpnoise::machine::SoftMachine::matching(&ctx)
-                .unwrap()
-                .rules(),
-            rules
-        );
+        assert_eq!(*ctx.twin().unwrap().rules(), rules);
         assert_eq!(ctx.probe().unwrap(), probe);
     }
 }

@@ -106,7 +106,7 @@ fn transfers() -> Vec<Transfer> {
 }
 
 fn shuffled_table(seed: u32) -> Vec<u8> {
-    let mut r = mpnoise::reference::rayshade::Drand48::new(seed);
+    let mut r = mpnoise::lattice::Drand48::new(seed);
     (0..256).map(|_| (r.next_f64() * 256.0) as u8).collect()
 }
 

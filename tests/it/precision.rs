@@ -3,7 +3,8 @@
 
 use crate::common;
 
-use mpnoise::gpu::{GpuMachine, GpuOptions, Precision};
+use mpnoise::fb::Precision;
+use mpnoise::gpu::{GpuMachine, GpuOptions};
 use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};
 use mpnoise::FixedPoint;
 

@@ -3,7 +3,8 @@
 use crate::common;
 
 use glam::DVec3;
-use mpnoise::reference::rayshade::{crc16, Drand48};
+use mpnoise::lattice::Drand48;
+use mpnoise::reference::rayshade::crc16;
 use mpnoise::reference::Rayshade;
 
 #[test]

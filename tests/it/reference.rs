@@ -3,8 +3,10 @@
 use crate::common;
 
 use glam::DVec3;
-use mpnoise::reference::rayshade::Drand48;
-use mpnoise::reference::{Interpolation, LatticeTables, PaperModel, ValueNoise, WeightScale};
+use mpnoise::lattice::Drand48;
+use mpnoise::lattice::Interp;
+use mpnoise::lattice::{LatticeTables, WeightScale};
+use mpnoise::reference::{PaperModel, ValueNoise};
 use mpnoise::{Error, FixedPoint};
 
 // ---------------------------------------------------------------- value noise
@@ -22,7 +24,7 @@ fn lattice_expected(hash: &[u16], i: i64, j: i64, k: i64) -> f64 {
 #[test]
 fn value_noise_equals_lattice_values_at_lattice_points() {
     let (hash, _) = common::rayshade_tables();
-    for interp in [Interpolation::Linear, Interpolation::Cubic] {
+    for interp in [Interp::Linear, Interp::Cubic] {
         let n = ValueNoise::new(interp);
         for (i, j, k) in [
             (0, 0, 0),
@@ -44,8 +46,8 @@ fn value_noise_equals_lattice_values_at_lattice_points() {
 #[test]
 fn value_noise_interpolates_along_edges_by_w() {
     let (hash, _) = common::rayshade_tables();
-    let lin = ValueNoise::new(Interpolation::Linear);
-    let cub = ValueNoise::new(Interpolation::Cubic);
+    let lin = ValueNoise::new(Interp::Linear);
+    let cub = ValueNoise::new(Interp::Cubic);
     let (v0, v1) = (
         lattice_expected(&hash, 3, 5, 2),
         lattice_expected(&hash, 4, 5, 2),
@@ -62,7 +64,7 @@ fn value_noise_interpolates_along_edges_by_w() {
 
 #[test]
 fn value_noise_is_continuous_and_in_unit_range() {
-    let n = ValueNoise::new(Interpolation::Cubic);
+    let n = ValueNoise::new(Interp::Cubic);
     let mut rng = Drand48::new(3);
     for _ in 0..2000 {
         let p = DVec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) * 40.0 - 20.0;

@@ -116,7 +116,7 @@ fn the_gpu_rasterizes_what_the_cpu_does() {
     let atlas = Atlas::new(&mesh, 16).unwrap();
     let cpu = scene::rasterize(&mesh, &atlas, &codes).unwrap();
     for ctx in common::gpus() {
-        let gpu = scene::rasterize_gpu(&ctx, &mesh, &atlas, &codes).unwrap();
+        let gpu = mpnoise::gpu::scene::rasterize_gpu(&ctx, &mesh, &atlas, &codes).unwrap();
         assert_eq!(gpu.coverage, cpu.coverage, "{}", common::name(&ctx));
         let mut equal = 0;
         for i in (0..atlas.texels()).filter(|&i| cpu.coverage[i]) {
@@ -215,7 +215,8 @@ fn the_render_shows_the_mesh_and_the_gpu_agrees() {
     let want = std::f64::consts::FRAC_PI_4 * ratio * ratio;
     assert!((share - want).abs() < 0.03, "{share} against {want}");
     for ctx in common::gpus() {
-        let gpu = scene::render_gpu(&ctx, &mesh, &atlas, &texture, size, &camera).unwrap();
+        let gpu =
+            mpnoise::gpu::scene::render_gpu(&ctx, &mesh, &atlas, &texture, size, &camera).unwrap();
         // The texels the mesh covers in either render (the background would match
         // anyway): the same texel of the atlas but where an edge falls differently.
         let black = |t: &[u8]| t[..3] == [0, 0, 0];

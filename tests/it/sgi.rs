@@ -5,10 +5,11 @@ use crate::common;
 
 use mpnoise::accuracy::LsbError;
 use mpnoise::gpu::{GpuMachine, GpuOptions, PassGrouping};
+use mpnoise::lattice::{LatticeTables, WeightScale};
 use mpnoise::machine::{Machine, SoftMachine, Target};
 use mpnoise::pass::Image;
 use mpnoise::programs::sgi::{self, SgiOptions, SgiProgram, ShiftRounding};
-use mpnoise::reference::{LatticeTables, PaperModel, WeightScale};
+use mpnoise::reference::PaperModel;
 use mpnoise::FixedPoint;
 
 fn options(frac_bits: u32, weights: WeightScale, rounding: ShiftRounding) -> SgiOptions {

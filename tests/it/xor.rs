@@ -5,7 +5,8 @@
 use crate::common;
 
 use mpnoise::fb::Rules;
-use mpnoise::float::{Float32, Float32Gpu};
+use mpnoise::float::Float32;
+use mpnoise::gpu::Float32Gpu;
 use mpnoise::lattice::{Hash, LatticeTables};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, Program, Transfer};

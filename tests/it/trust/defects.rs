@@ -266,9 +266,10 @@ fn a_full_disk_leaves_no_file() {
 #[test]
 fn references_keep_their_domain() {
     use glam::DVec3;
-    use mpnoise::reference::{Interpolation, Rayshade, ValueNoise};
+    use mpnoise::lattice::Interp;
+    use mpnoise::reference::{Rayshade, ValueNoise};
     let ray = Rayshade::new();
-    let value = ValueNoise::new(Interpolation::Cubic);
+    let value = ValueNoise::new(Interp::Cubic);
     let far = [
         f64::NAN,
         f64::INFINITY,

@@ -145,7 +145,7 @@ fn partial_tiles_and_unaligned_rows() {
         let inputs = mpnoise::programs::sgi::slice_inputs(37, 29, 9).unwrap();
         let refs: Vec<&Image> = inputs.iter().collect();
         let cpu = f.run(&refs, 1).unwrap();
-        let gpu = mpnoise::float::Float32Gpu::new(ctx)
+        let gpu = mpnoise::gpu::Float32Gpu::new(ctx)
             .unwrap()
             .run(&f, &refs)
             .unwrap();

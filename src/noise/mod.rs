@@ -17,12 +17,12 @@
 //!
 //! On a GPU, [`Noise::render_gpu`] reads the slice back and [`Noise::render_into`]
 //! copies it into a texture the application made, on its borrowed `Device` and
-//! `Queue` ([`Context::from_device`]).
+//! `Queue` ([`Context::from_device`](crate::gpu::Context::from_device)).
 
 use crate::accuracy::LsbError;
+use crate::fb::Precision;
 use crate::fb::Rules;
 use crate::fixed::FixedPoint;
-use crate::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Precision};
 use crate::lattice::{Hash, Interp, Octaves, Sum};
 use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
 use crate::pass::fuse::Shape;
@@ -30,6 +30,11 @@ use crate::pass::optimize::{prune, Compaction, Cost};
 use crate::scene::Coordinates;
 use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec};
 use crate::{Error, Result};
+
+#[cfg(feature = "gpu")]
+mod gpu;
+#[cfg(feature = "gpu")]
+pub use gpu::GpuTarget;
 
 /// What to compute and how: see the [module](self).
 #[derive(Debug, Clone, PartialEq)]
@@ -168,7 +173,7 @@ impl Noise {
         self
     }
 
-    /// Run the whole program per texel ([`FusedMachine`], [`FusedGpu`]): the same
+    /// Run the whole program per texel ([`FusedMachine`], [`FusedGpu`](crate::gpu::FusedGpu)): the same
     /// bytes as the multipass run, much faster.
     pub fn fused(mut self, on: bool) -> Self {
         self.fused = on;
@@ -246,8 +251,11 @@ impl Noise {
     ) -> Result<Planned> {
         let spec = self.spec(width, height, r);
         let programs = self.programs_for(1.0);
-        let mut sp =
-            slice::slice_program_for(&spec, &programs, machine_bytes)?.ok_or(Error::NotRun)?;
+        let mut sp = slice::slice_program_for(&spec, &programs, machine_bytes)?.ok_or(
+            Error::NotAProgram {
+                method: spec.method.name(),
+            },
+        )?;
         let before = Cost::of(&sp.program);
         let mut after = before;
         if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
@@ -311,101 +319,6 @@ impl Noise {
                 r,
             )
         }
-    }
-
-    /// Renders a slice on `ctx`'s GPU and reads it back, pruned for the adapter's
-    /// probed rules (unpruned where the probe matched none).
-    pub fn render_gpu(&self, ctx: &Context, width: u32, height: u32, r: f64) -> Result<Rendered> {
-        let rules = ctx.probe()?.rules;
-        if self.precision != Precision::Unorm8 {
-            let spec = self.spec(width, height, r);
-            let options = GpuOptions {
-                precision: self.precision,
-                ..GpuOptions::default()
-            };
-            let (slice, stats) = slice::render_values(
-                &spec,
-                &mut GpuMachine::with_options(ctx, options)?,
-                &self.programs,
-            )?;
-            let before = Cost::of(&self.plan(width, height, r, None)?.slice.program);
-            return Ok(Rendered {
-                slice,
-                before,
-                after: before,
-                band_limit: None,
-                error: stats.error,
-            });
-        }
-        let mut machine = self.gpu_machine(ctx)?;
-        self.render_on(machine.as_mut(), rules.as_ref(), width, height, r)
-    }
-
-    /// The GPU machine these settings run on (the fused or the multipass one, at the
-    /// framebuffer format asked for), to keep between calls of
-    /// [`Noise::render_into_on`]: it makes its pipelines and tables once per program.
-    pub fn gpu_machine(&self, ctx: &Context) -> Result<Box<dyn GpuTarget>> {
-        Ok(if self.fused {
-            Box::new(FusedGpu::new(ctx)?)
-        } else {
-            Box::new(GpuMachine::with_options(
-                ctx,
-                GpuOptions {
-                    precision: self.precision,
-                    ..GpuOptions::default()
-                },
-            )?)
-        })
-    }
-
-    /// Renders the slice at `r` the size of `texture` into it, on `ctx`'s device: an
-    /// `Rgba8Unorm` texture with `COPY_DST` usage that the application made on the
-    /// device it lent ([`Context::from_device`]). Every channel holds the noise byte
-    /// but alpha, which holds what the program leaves there. Returns the cost.
-    ///
-    /// Each call makes a new machine (its pipelines and tables); an application that
-    /// renders every frame keeps one from [`Noise::gpu_machine`] and calls
-    /// [`Noise::render_into_on`].
-    pub fn render_into(&self, ctx: &Context, texture: &wgpu::Texture, r: f64) -> Result<Planned> {
-        let mut machine = self.gpu_machine(ctx)?;
-        self.render_into_on(machine.as_mut(), ctx, texture, r)
-    }
-
-    /// [`Noise::render_into`] on a machine made by [`Noise::gpu_machine`] on `ctx`.
-    pub fn render_into_on(
-        &self,
-        machine: &mut dyn GpuTarget,
-        ctx: &Context,
-        texture: &wgpu::Texture,
-        r: f64,
-    ) -> Result<Planned> {
-        check_target(texture, self.precision)?;
-        let (width, height) = (texture.width(), texture.height());
-        let rules = ctx.probe()?.rules;
-        let plan = self.plan(width, height, r, rules.as_ref())?;
-        let sp = &plan.slice;
-        machine.run(&sp.program, &sp.input_refs())?;
-        let target = Target::Texture(sp.noise);
-        let source = machine.gpu_texture(target).ok_or(Error::NotRun)?;
-        ctx.scoped("copying the noise into the application's texture", || {
-            let mut encoder =
-                ctx.device()
-                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                        label: Some("mpnoise render_into"),
-                    });
-            encoder.copy_texture_to_texture(
-                source.as_image_copy(),
-                texture.as_image_copy(),
-                wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-            );
-            ctx.queue().submit([encoder.finish()]);
-        })?;
-        ctx.wait()?;
-        Ok(plan)
     }
 }
 
@@ -559,74 +472,5 @@ impl RenderedAtlas {
             .flat_map(|(&g, &on)| [g, g, g, if on { 255 } else { 0 }])
             .collect();
         crate::pass::Image::new(coords.width, coords.height, rgba)
-    }
-}
-
-/// Checks that `texture` is one [`Noise::render_into`] and
-/// [`Noise::render_atlas_into`] can write.
-fn check_target(texture: &wgpu::Texture, precision: Precision) -> Result<()> {
-    if texture.format() != crate::gpu::FORMAT
-        || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
-        || texture.dimension() != wgpu::TextureDimension::D2
-    {
-        return Err(Error::TargetTexture {
-            format: format!("{:?}", texture.format()),
-            usage: format!("{:?}", texture.usage()),
-        });
-    }
-    if precision != Precision::Unorm8 {
-        return Err(Error::TargetTexture {
-            format: format!("{:?} framebuffers", precision.format()),
-            usage: format!("{:?}", texture.usage()),
-        });
-    }
-    Ok(())
-}
-
-impl Noise {
-    /// Runs the noise over an atlas on `ctx`'s GPU ([`Noise::render_atlas`], pruned for
-    /// the adapter's probed rules) and writes it into `texture`, an `Rgba8Unorm`
-    /// texture of the atlas's size with `COPY_DST` usage on the device `ctx` lends:
-    /// the noise byte in R, G and B, alpha 255 on the charts and 0 elsewhere.
-    pub fn render_atlas_into(
-        &self,
-        ctx: &Context,
-        coords: &Coordinates,
-        texture: &wgpu::Texture,
-    ) -> Result<RenderedAtlas> {
-        check_target(texture, self.precision)?;
-        if (texture.width(), texture.height()) != (coords.width, coords.height) {
-            return Err(Error::SizeMismatch {
-                a_width: texture.width(),
-                a_height: texture.height(),
-                b_width: coords.width,
-                b_height: coords.height,
-            });
-        }
-        let rules = ctx.probe()?.rules;
-        let mut machine = self.gpu_machine(ctx)?;
-        let out = self.render_atlas(machine.as_mut(), rules.as_ref(), coords)?;
-        ctx.upload(texture, out.image(coords)?.rgba())?;
-        ctx.wait()?;
-        Ok(out)
-    }
-}
-
-/// A GPU machine whose results stay on the GPU as textures ([`GpuMachine`],
-/// [`FusedGpu`]).
-pub trait GpuTarget: Machine {
-    /// The texture of a target of the last run, if the machine computed it.
-    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture>;
-}
-
-impl GpuTarget for GpuMachine {
-    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
-        self.texture(target)
-    }
-}
-
-impl GpuTarget for FusedGpu {
-    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
-        self.texture(target)
     }
 }

@@ -1,0 +1,182 @@
+//! The GPU half of [`Noise`] (the `gpu` feature): slices read back, rendered into the
+//! application's texture, and atlases written into its texture.
+
+use super::{Noise, Planned, Rendered, RenderedAtlas};
+use crate::fb::Precision;
+use crate::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
+use crate::machine::{Machine, Target};
+use crate::pass::optimize::Cost;
+use crate::scene::Coordinates;
+use crate::slice;
+use crate::{Error, Result};
+
+impl Noise {
+    /// Renders a slice on `ctx`'s GPU and reads it back, pruned for the adapter's
+    /// probed rules (unpruned where the probe matched none).
+    pub fn render_gpu(&self, ctx: &Context, width: u32, height: u32, r: f64) -> Result<Rendered> {
+        let rules = ctx.probe()?.rules;
+        if self.precision != Precision::Unorm8 {
+            let spec = self.spec(width, height, r);
+            let options = GpuOptions {
+                precision: self.precision,
+                ..GpuOptions::default()
+            };
+            let (slice, stats) = slice::render_values(
+                &spec,
+                &mut GpuMachine::with_options(ctx, options)?,
+                &self.programs,
+            )?;
+            let before = Cost::of(&self.plan(width, height, r, None)?.slice.program);
+            return Ok(Rendered {
+                slice,
+                before,
+                after: before,
+                band_limit: None,
+                error: stats.error,
+            });
+        }
+        let mut machine = self.gpu_machine(ctx)?;
+        self.render_on(machine.as_mut(), rules.as_ref(), width, height, r)
+    }
+
+    /// The GPU machine these settings run on (the fused or the multipass one, at the
+    /// framebuffer format asked for), to keep between calls of
+    /// [`Noise::render_into_on`]: it makes its pipelines and tables once per program.
+    pub fn gpu_machine(&self, ctx: &Context) -> Result<Box<dyn GpuTarget>> {
+        Ok(if self.fused {
+            Box::new(FusedGpu::new(ctx)?)
+        } else {
+            Box::new(GpuMachine::with_options(
+                ctx,
+                GpuOptions {
+                    precision: self.precision,
+                    ..GpuOptions::default()
+                },
+            )?)
+        })
+    }
+
+    /// Renders the slice at `r` the size of `texture` into it, on `ctx`'s device: an
+    /// `Rgba8Unorm` texture with `COPY_DST` usage that the application made on the
+    /// device it lent ([`Context::from_device`]). Every channel holds the noise byte
+    /// but alpha, which holds what the program leaves there. Returns the cost.
+    ///
+    /// Each call makes a new machine (its pipelines and tables); an application that
+    /// renders every frame keeps one from [`Noise::gpu_machine`] and calls
+    /// [`Noise::render_into_on`].
+    pub fn render_into(&self, ctx: &Context, texture: &wgpu::Texture, r: f64) -> Result<Planned> {
+        let mut machine = self.gpu_machine(ctx)?;
+        self.render_into_on(machine.as_mut(), ctx, texture, r)
+    }
+
+    /// [`Noise::render_into`] on a machine made by [`Noise::gpu_machine`] on `ctx`.
+    pub fn render_into_on(
+        &self,
+        machine: &mut dyn GpuTarget,
+        ctx: &Context,
+        texture: &wgpu::Texture,
+        r: f64,
+    ) -> Result<Planned> {
+        check_target(texture, self.precision)?;
+        let (width, height) = (texture.width(), texture.height());
+        let rules = ctx.probe()?.rules;
+        let plan = self.plan(width, height, r, rules.as_ref())?;
+        let sp = &plan.slice;
+        machine.run(&sp.program, &sp.input_refs())?;
+        let target = Target::Texture(sp.noise);
+        let source = machine
+            .gpu_texture(target)
+            .ok_or_else(|| crate::machine::not_an_output(target))?;
+        ctx.scoped("copying the noise into the application's texture", || {
+            let mut encoder =
+                ctx.device()
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("mpnoise render_into"),
+                    });
+            encoder.copy_texture_to_texture(
+                source.as_image_copy(),
+                texture.as_image_copy(),
+                wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+            );
+            ctx.queue().submit([encoder.finish()]);
+        })?;
+        ctx.wait()?;
+        Ok(plan)
+    }
+}
+
+/// Checks that `texture` is one [`Noise::render_into`] and
+/// [`Noise::render_atlas_into`] can write.
+fn check_target(texture: &wgpu::Texture, precision: Precision) -> Result<()> {
+    if texture.format() != crate::gpu::FORMAT
+        || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
+        || texture.dimension() != wgpu::TextureDimension::D2
+    {
+        return Err(Error::TargetTexture {
+            format: format!("{:?}", texture.format()),
+            usage: format!("{:?}", texture.usage()),
+        });
+    }
+    if precision != Precision::Unorm8 {
+        return Err(Error::TargetTexture {
+            format: format!(
+                "{:?} framebuffers",
+                crate::gpu::machine::precision_format(precision)
+            ),
+            usage: format!("{:?}", texture.usage()),
+        });
+    }
+    Ok(())
+}
+
+impl Noise {
+    /// Runs the noise over an atlas on `ctx`'s GPU ([`Noise::render_atlas`], pruned for
+    /// the adapter's probed rules) and writes it into `texture`, an `Rgba8Unorm`
+    /// texture of the atlas's size with `COPY_DST` usage on the device `ctx` lends:
+    /// the noise byte in R, G and B, alpha 255 on the charts and 0 elsewhere.
+    pub fn render_atlas_into(
+        &self,
+        ctx: &Context,
+        coords: &Coordinates,
+        texture: &wgpu::Texture,
+    ) -> Result<RenderedAtlas> {
+        check_target(texture, self.precision)?;
+        if (texture.width(), texture.height()) != (coords.width, coords.height) {
+            return Err(Error::SizeMismatch {
+                a_width: texture.width(),
+                a_height: texture.height(),
+                b_width: coords.width,
+                b_height: coords.height,
+            });
+        }
+        let rules = ctx.probe()?.rules;
+        let mut machine = self.gpu_machine(ctx)?;
+        let out = self.render_atlas(machine.as_mut(), rules.as_ref(), coords)?;
+        ctx.upload(texture, out.image(coords)?.rgba())?;
+        ctx.wait()?;
+        Ok(out)
+    }
+}
+
+/// A GPU machine whose results stay on the GPU as textures ([`GpuMachine`],
+/// [`FusedGpu`]).
+pub trait GpuTarget: Machine {
+    /// The texture of a target of the last run, if the machine computed it.
+    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture>;
+}
+
+impl GpuTarget for GpuMachine {
+    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
+        self.texture(target)
+    }
+}
+
+impl GpuTarget for FusedGpu {
+    fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
+        self.texture(target)
+    }
+}
