@@ -27,44 +27,16 @@ fn floor_div(a: vec4<i32>, b: i32) -> vec4<i32> {
     return (a + vec4<i32>(1024 * b)) / b - vec4<i32>(1024);
 }
 
-fn map_input(e: vec4<i32>, mapping: u32) -> vec4<i32> {
-    let u = max(e, vec4<i32>(0));
-    switch mapping {
-        case 0u: { return u; }
-        case 1u: { return vec4<i32>(255) - min(u, vec4<i32>(255)); }
-        case 2u: { return 2 * u - vec4<i32>(255); }
-        case 3u: { return vec4<i32>(255) - 2 * u; }
-        case 4u: { return u - vec4<i32>(128); }
-        case 5u: { return vec4<i32>(127) - u; }
-        case 6u: { return e; }
-        default: { return min(-e, vec4<i32>(255)); }
-    }
-}
-
-fn product(a: vec4<i32>, b: vec4<i32>) -> vec4<i32> {
-    return floor_div(2 * a * b + vec4<i32>(255), 510);
-}
-
-fn output(v: vec4<i32>, flags: u32) -> vec4<i32> {
-    let h = 2 * v - select(vec4<i32>(0), vec4<i32>(255), (flags & 2u) != 0u);
-    var n: vec4<i32>;
-    switch (flags >> 2u) & 3u {
-        case 0u: { n = floor_div(h, 2); }
-        case 1u: { n = h; }
-        case 2u: { n = 2 * h; }
-        default: { n = floor_div(h, 4); }
-    }
-    return clamp(n, vec4<i32>(-255), vec4<i32>(255));
-}
+// The input mappings, products, portion outputs and the packed mappings and scales
+// are written into the generated code from their Rust twins (`map_input_wgsl`,
+// `product_wgsl`, `output_wgsl`, `packed_map_wgsl`, `packed_scale_wgsl` in
+// src/pass/combiner.rs, each beside the function the soft machine runs); no shader
+// depends on the order of a Rust enum.
 
 // Packed 16.8 luminance (section 6.1; `packed_product` in src/pass/combiner.rs): one
 // u32 scalar a register, 1 = 65280, saturating at 2^24 - 1.
 fn pack(v: vec4<i32>) -> u32 {
     return u32(v.x) << 16u | u32(v.y) << 8u | u32(v.z);
-}
-
-fn packed_invert(l: u32) -> u32 {
-    return 65280u - min(l, 65280u);
 }
 
 // floor((a b + 32640) / 65280) for a, b < 2^24, saturated, in 32-bit words: the
@@ -92,14 +64,6 @@ fn packed_product(a: u32, b: u32) -> u32 {
     return min(q, 16777215u);
 }
 
-fn packed_scale(v: u32, scale: u32) -> u32 {
-    switch scale {
-        case 0u: { return v; }
-        case 1u: { return min(2u * v, 16777215u); }
-        case 2u: { return min(4u * v, 16777215u); }
-        default: { return v / 2u; }
-    }
-}
 // END MATH
 
 

@@ -290,7 +290,7 @@ fn packed_body(
     combiner: &crate::pass::Combiner,
     constant: &dyn Fn(Option<usize>, usize) -> String,
 ) -> String {
-    use crate::pass::combiner::{Input, Mapping, Part, Reg, Scale};
+    use crate::pass::combiner::{Input, Mapping, Part, Reg};
     use std::fmt::Write;
     let input = |i: Input| {
         let bytes = match i.reg {
@@ -311,10 +311,7 @@ fn packed_body(
         map(i.mapping, l)
     };
     fn map(mapping: Mapping, l: String) -> String {
-        match mapping {
-            Mapping::UnsignedInvert => format!("packed_invert({l})"),
-            _ => l,
-        }
+        crate::pass::combiner::packed_map_wgsl(&l, mapping)
     }
     let mut body = String::new();
     let _ = writeln!(body, "    var r5 = 0u;");
@@ -337,19 +334,14 @@ fn packed_body(
             input(p.d)
         );
         let _ = writeln!(body, "        let s3 = min(ab + cd, 16777215u);");
-        let scale = match p.scale {
-            Scale::One => 0u32,
-            Scale::Two => 1,
-            Scale::Four => 2,
-            Scale::Half => 3,
-        };
         for (out, v) in p.outputs().iter().zip(["ab", "cd", "s3"]) {
             let r = match out {
                 Some(Reg::Spare0) => "r5",
                 Some(Reg::Spare1) => "r6",
                 _ => continue,
             };
-            let _ = writeln!(body, "        {r} = packed_scale({v}, {scale}u);");
+            let scaled = crate::pass::combiner::packed_scale_wgsl(v, p.scale);
+            let _ = writeln!(body, "        {r} = {scaled};");
         }
         let _ = writeln!(body, "    }}");
     }
@@ -359,8 +351,9 @@ fn packed_body(
     let _ = writeln!(body, "    let fa = {};", input(f.a));
     let _ = writeln!(
         body,
-        "    let l = min(packed_product(fa, {}) + packed_product(packed_invert(fa), {}) + {}, 16777215u);",
+        "    let l = min(packed_product(fa, {}) + packed_product({}, {}) + {}, 16777215u);",
         input(f.b),
+        crate::pass::combiner::packed_map_wgsl("fa", Mapping::UnsignedInvert),
         input(f.c),
         input(f.d)
     );
@@ -384,7 +377,7 @@ pub fn combiner_body(
     combiner: &crate::pass::Combiner,
     constant: &dyn Fn(Option<usize>, usize) -> String,
 ) -> String {
-    use crate::pass::combiner::{Input, Part, Portion, Reg, Scale, Third};
+    use crate::pass::combiner::{Input, Part, Portion, Reg, Third};
     use std::fmt::Write;
     let reg = |r: Reg| match r {
         Reg::Zero => "vec4<i32>(0)",
@@ -406,7 +399,7 @@ pub fn combiner_body(
             Part::Alpha => format!("vec4<i32>(({r}).w)"),
             Part::Blue => format!("vec4<i32>(({r}).z)"),
         };
-        format!("map_input({part}, {}u)", i.mapping as u32)
+        crate::pass::combiner::map_input_wgsl(&part, i.mapping)
     };
     if combiner.packed {
         return packed_body(combiner, constant);
@@ -427,7 +420,7 @@ pub fn combiner_body(
                 continue;
             }
             for (v, x, y, dot) in [("ab", p.a, p.b, p.dot_ab), ("cd", p.c, p.d, p.dot_cd)] {
-                let prod = format!("product({}, {})", input(x, false), input(y, false));
+                let prod = crate::pass::combiner::product_wgsl(&input(x, false), &input(y, false));
                 let _ = if dot {
                     writeln!(
                         body,
@@ -442,17 +435,14 @@ pub fn combiner_body(
                 Third::Mux => format!("select({name}ab, {name}cd, test)"),
             };
             let _ = writeln!(body, "        let {name}3 = {third};");
-            let scale = match p.scale {
-                Scale::One => 0u32,
-                Scale::Two => 1,
-                Scale::Four => 2,
-                Scale::Half => 3,
-            };
-            let flags = u32::from(p.bias_half) << 1 | scale << 2;
             for (out, v) in outs.iter().zip(["ab", "cd", "3"]) {
                 if let Some(r) = out {
                     let r = reg(*r);
-                    let value = format!("output({name}{v}, {flags}u)");
+                    let value = crate::pass::combiner::output_wgsl(
+                        &format!("{name}{v}"),
+                        p.bias_half,
+                        p.scale,
+                    );
                     let _ = if name == "c" {
                         writeln!(writes, "        {r} = vec4<i32>(({value}).xyz, {r}.w);")
                     } else {
@@ -468,11 +458,12 @@ pub fn combiner_body(
     let _ = writeln!(body, "    let k0 = {};", constant(None, 0));
     let _ = writeln!(body, "    let k1 = {};", constant(None, 1));
     let _ = writeln!(body, "    let fa = {};", input(f.a, true));
+    // The final combiner: A B + (1 - A) C + D, clamped to a byte (`Combiner::eval`).
     let _ = writeln!(
         body,
-        "    let rgb = clamp(product(fa, {}) + product(vec4<i32>(255) - fa, {}) + {}, vec4<i32>(0), vec4<i32>(255));",
-        input(f.b, true),
-        input(f.c, true),
+        "    let rgb = clamp({} + {} + {}, vec4<i32>(0), vec4<i32>(255));",
+        crate::pass::combiner::product_wgsl("fa", &input(f.b, true)),
+        crate::pass::combiner::product_wgsl("vec4<i32>(255) - fa", &input(f.c, true)),
         input(f.d, true)
     );
     let _ = writeln!(

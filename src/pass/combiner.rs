@@ -415,7 +415,8 @@ pub fn packed_codes(rgba: &[u8]) -> impl Iterator<Item = f64> + '_ {
 /// A register file: `n` per component of every register of [`Reg::ALL`].
 type Regs = [[i32; 4]; 7];
 
-/// An input mapping applied to a register value `e` (the model's arithmetic).
+/// An input mapping applied to a register value `e` (the model's arithmetic); the
+/// shaders' is `map_input_wgsl`, beside it.
 #[inline]
 pub fn map_input(e: i32, mapping: Mapping) -> i32 {
     let u = e.max(0);
@@ -431,13 +432,38 @@ pub fn map_input(e: i32, mapping: Mapping) -> i32 {
     }
 }
 
-/// `round(a * b / 255)`: the product on the 9-bit grid (never a tie).
+/// [`map_input`] in WGSL, of the `vec4<i32>` expression `e`: the same integers
+/// (`min` and `max` of i32 are exact everywhere). The generated combiner shaders
+/// inline it, so no shader depends on the order of [`Mapping`]'s variants.
+pub(crate) fn map_input_wgsl(e: &str, mapping: Mapping) -> String {
+    let u = format!("max({e}, vec4<i32>(0))");
+    match mapping {
+        Mapping::UnsignedIdentity => u,
+        Mapping::UnsignedInvert => format!("(vec4<i32>(255) - min({u}, vec4<i32>(255)))"),
+        Mapping::ExpandNormal => format!("(2 * {u} - vec4<i32>(255))"),
+        Mapping::ExpandNegate => format!("(vec4<i32>(255) - 2 * {u})"),
+        Mapping::HalfBiasNormal => format!("({u} - vec4<i32>(128))"),
+        Mapping::HalfBiasNegate => format!("(vec4<i32>(127) - {u})"),
+        Mapping::SignedIdentity => format!("({e})"),
+        Mapping::SignedNegate => format!("min(-({e}), vec4<i32>(255))"),
+    }
+}
+
+/// `round(a * b / 255)`: the product on the 9-bit grid (never a tie); the shaders'
+/// is `product_wgsl`, beside it.
 #[inline]
 pub fn product(a: i32, b: i32) -> i32 {
     (2 * a * b + 255).div_euclid(510)
 }
 
-/// A packed input mapping: identity, or `1 - L` clamped at 0.
+/// [`product`] in WGSL, of two `vec4<i32>` expressions: `floor_div` (the template's
+/// MATH region) floors as `div_euclid` does for the dividends a product reaches.
+pub(crate) fn product_wgsl(a: &str, b: &str) -> String {
+    format!("floor_div(2 * ({a}) * ({b}) + vec4<i32>(255), 510)")
+}
+
+/// A packed input mapping: identity, or `1 - L` clamped at 0; the shaders' is
+/// `packed_map_wgsl`, beside it.
 #[inline]
 fn packed_map(l: u32, mapping: Mapping) -> u32 {
     match mapping {
@@ -446,7 +472,16 @@ fn packed_map(l: u32, mapping: Mapping) -> u32 {
     }
 }
 
-/// A packed portion's scale, saturated (1/2 rounds down).
+/// [`packed_map`] in WGSL, of the `u32` expression `l`.
+pub(crate) fn packed_map_wgsl(l: &str, mapping: Mapping) -> String {
+    match mapping {
+        Mapping::UnsignedInvert => format!("({PACKED_ONE}u - min({l}, {PACKED_ONE}u))"),
+        _ => l.to_owned(),
+    }
+}
+
+/// A packed portion's scale, saturated (1/2 rounds down); the shaders' is
+/// `packed_scale_wgsl`, beside it.
 #[inline]
 fn packed_scale(v: u32, scale: Scale) -> u32 {
     match scale {
@@ -457,8 +492,19 @@ fn packed_scale(v: u32, scale: Scale) -> u32 {
     }
 }
 
+/// [`packed_scale`] in WGSL, of the `u32` expression `v` (below 2^24, so the products
+/// do not wrap).
+pub(crate) fn packed_scale_wgsl(v: &str, scale: Scale) -> String {
+    match scale {
+        Scale::One => v.to_owned(),
+        Scale::Two => format!("min(2u * {v}, {PACKED_MAX}u)"),
+        Scale::Four => format!("min(4u * {v}, {PACKED_MAX}u)"),
+        Scale::Half => format!("({v} / 2u)"),
+    }
+}
+
 /// A portion's output from its unscaled value `v`: bias, scale, toward -inf where
-/// half-way, clamped to [-255, 255].
+/// half-way, clamped to [-255, 255]; the shaders' is `output_wgsl`, beside it.
 #[inline]
 pub fn output(v: i32, bias_half: bool, scale: Scale) -> i32 {
     let h = 2 * v - if bias_half { 255 } else { 0 };
@@ -469,6 +515,23 @@ pub fn output(v: i32, bias_half: bool, scale: Scale) -> i32 {
         Scale::Half => h.div_euclid(4),
     };
     n.clamp(-255, 255)
+}
+
+/// [`output`] in WGSL, of the `vec4<i32>` expression `v`, its bias and scale fixed
+/// in the text.
+pub(crate) fn output_wgsl(v: &str, bias_half: bool, scale: Scale) -> String {
+    let h = if bias_half {
+        format!("(2 * ({v}) - vec4<i32>(255))")
+    } else {
+        format!("(2 * ({v}))")
+    };
+    let n = match scale {
+        Scale::One => format!("floor_div({h}, 2)"),
+        Scale::Two => h,
+        Scale::Four => format!("(2 * {h})"),
+        Scale::Half => format!("floor_div({h}, 4)"),
+    };
+    format!("clamp({n}, vec4<i32>(-255), vec4<i32>(255))")
 }
 
 impl Combiner {
