@@ -129,6 +129,18 @@ pub enum Mapping {
 }
 
 impl Mapping {
+    /// Every input mapping, the two the final combiner accepts first.
+    pub const ALL: [Mapping; 8] = [
+        Mapping::UnsignedIdentity,
+        Mapping::UnsignedInvert,
+        Mapping::ExpandNormal,
+        Mapping::ExpandNegate,
+        Mapping::HalfBiasNormal,
+        Mapping::HalfBiasNegate,
+        Mapping::SignedIdentity,
+        Mapping::SignedNegate,
+    ];
+
     /// Whether the final combiner accepts it.
     pub fn unsigned(self) -> bool {
         matches!(self, Mapping::UnsignedIdentity | Mapping::UnsignedInvert)

@@ -12,7 +12,7 @@ use mpnoise::pass::{Blend, ColorMask, Image, Op, Program};
 use mpnoise::programs::combiner::shift_left;
 use mpnoise::Error;
 
-use common::{LEGAL, MAPPINGS};
+use common::LEGAL;
 
 struct Rng(Drand48);
 
@@ -33,9 +33,9 @@ fn random_input(rng: &mut Rng, alpha: bool, unsigned: bool) -> Input {
         _ => Part::Alpha,
     };
     let mapping = if unsigned {
-        MAPPINGS[rng.below(2)]
+        Mapping::ALL[rng.below(2)]
     } else {
-        MAPPINGS[rng.below(8)]
+        Mapping::ALL[rng.below(8)]
     };
     Input { reg, part, mapping }
 }
@@ -393,7 +393,7 @@ mod independent {
 #[test]
 fn eval_agrees_with_an_independent_implementation_of_the_extension() {
     let mut checked = 0u64;
-    for mapping in MAPPINGS {
+    for mapping in Mapping::ALL {
         for (bias_half, scale) in LEGAL {
             for kind in [Third::Sum, Third::Mux] {
                 for alpha in [false, true] {
@@ -475,7 +475,7 @@ fn eval_agrees_with_an_independent_implementation_of_the_extension() {
     }
     assert_eq!(checked, 8 * 6 * 2 * 2 * 65536);
     // The mappings alone, on every register value n in [-256, 255].
-    for m in MAPPINGS {
+    for m in Mapping::ALL {
         for n in -256..=255 {
             let want = (independent::map(f64::from(n) / 255.0, m) * 255.0).round() as i32;
             assert_eq!(map_input(n, m).clamp(-256, 255), want, "{m:?} {n}");

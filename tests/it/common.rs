@@ -312,21 +312,6 @@ pub fn raw_devices(
         .collect()
 }
 
-/// Every register-combiner input mapping.
-pub const MAPPINGS: [mpnoise::pass::combiner::Mapping; 8] = {
-    use mpnoise::pass::combiner::Mapping::*;
-    [
-        UnsignedIdentity,
-        UnsignedInvert,
-        ExpandNormal,
-        ExpandNegate,
-        HalfBiasNormal,
-        HalfBiasNegate,
-        SignedIdentity,
-        SignedNegate,
-    ]
-};
-
 /// The six legal (bias -1/2, scale) pairs of a combiner portion.
 pub const LEGAL: [(bool, mpnoise::pass::combiner::Scale); 6] = {
     use mpnoise::pass::combiner::Scale::*;

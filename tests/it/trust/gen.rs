@@ -5,7 +5,7 @@
 //! proptest shrinks a failure to a short program, printed with `Program::listing`.
 
 use mpnoise::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
-use mpnoise::pass::combiner::{FinalCombiner, Input, Part, Portion, Reg, Stage, Third};
+use mpnoise::pass::combiner::{FinalCombiner, Input, Mapping, Part, Portion, Reg, Stage, Third};
 use mpnoise::pass::{
     Blend, ColorMask, Combiner, CombinerId, Image, MapId, Op, PixelMap, Program, TexId, Transfer,
 };
@@ -235,7 +235,7 @@ fn map(seed: u64) -> PixelMap {
     }
 }
 
-use crate::common::{LEGAL as SCALE_BIAS, MAPPINGS};
+use crate::common::LEGAL as SCALE_BIAS;
 const WRITABLE: [Reg; 4] = [Reg::Texture0, Reg::Texture1, Reg::Spare0, Reg::Spare1];
 
 fn input(r: &mut Rng, alpha: bool, packed: bool) -> Input {
@@ -246,9 +246,9 @@ fn input(r: &mut Rng, alpha: bool, packed: bool) -> Input {
         _ => Part::Alpha,
     };
     let mapping = if packed {
-        r.pick(&MAPPINGS[..2])
+        r.pick(&Mapping::ALL[..2])
     } else {
-        r.pick(&MAPPINGS)
+        r.pick(&Mapping::ALL)
     };
     Input { reg, part, mapping }
 }
@@ -295,7 +295,7 @@ pub fn setup(seed: u64) -> Combiner {
     let final_input = |r: &mut Rng| Input {
         reg: r.pick(&Reg::ALL),
         part: if r.chance(2) { Part::Rgb } else { Part::Alpha },
-        mapping: r.pick(&MAPPINGS[..2]),
+        mapping: r.pick(&Mapping::ALL[..2]),
     };
     let mut c = Combiner {
         constants: [
@@ -357,16 +357,6 @@ pub fn setup(seed: u64) -> Combiner {
     c
 }
 
-const BLENDS: [Blend; 7] = [
-    Blend::Replace,
-    Blend::Add,
-    Blend::Subtract,
-    Blend::ReverseSubtract,
-    Blend::Modulate,
-    Blend::ModulateInverse,
-    Blend::Xor,
-];
-
 /// The program and its input images.
 pub fn build(spec: &Spec) -> (Program, Vec<Image>) {
     let (w, h) = (spec.width, spec.height);
@@ -391,7 +381,8 @@ pub fn build(spec: &Spec) -> (Program, Vec<Image>) {
                 blend,
                 mask,
             } => {
-                let blend = BLENDS[usize::from(blend) % BLENDS.len()];
+                let k = usize::from(blend) % (Blend::ALL.len() + 1);
+                let blend = Blend::ALL.get(k).copied().unwrap_or(Blend::Xor);
                 let (transfer, map) = if blend == Blend::Xor {
                     (Transfer::IDENTITY, None)
                 } else {
@@ -422,7 +413,7 @@ pub fn build(spec: &Spec) -> (Program, Vec<Image>) {
                 tex0: pick(&written, tex0),
                 tex1: tex1.map(|t| pick(&written, t)),
                 combiner: setups[usize::from(setup) % setups.len()],
-                blend: BLENDS[usize::from(blend) % (BLENDS.len() - 1)],
+                blend: Blend::ALL[usize::from(blend) % Blend::ALL.len()],
                 mask: ColorMask(mask % 16),
             },
             OpSpec::Save { dst } => {
