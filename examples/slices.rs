@@ -14,15 +14,18 @@
 //! line on stdout. Bad arguments exit with status 2 and one line on stderr; nothing is
 //! written then.
 
+#[path = "common/flags.rs"]
+mod flags;
+
 use clap::{Parser, ValueEnum};
+use flags::{HashArg, InterpArg, OnOff, SumArg};
 use indicatif::{ProgressBar, ProgressStyle};
 use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Precision;
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Float32Gpu;
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions};
-use mpnoise::lattice::Interp;
-use mpnoise::lattice::{Hash, Octaves, Sum};
+use mpnoise::lattice::Octaves;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::optimize::Cost;
 use mpnoise::programs::combiner::CombinerOptions;
@@ -81,13 +84,6 @@ enum Variant {
     Shared,
 }
 
-/// How the pass programs interpolate (the names of [`Interp`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum InterpArg {
-    Linear,
-    Cubic,
-}
-
 /// Slices of a noise method as 8-bit grey PNG and f32 EXR, and one JSON line.
 #[derive(Debug, Parser)]
 #[command(name = "slices")]
@@ -139,7 +135,7 @@ struct Args {
     /// texture (section 6.2), the same bytes with the copies left out (the multipass
     /// GPU machine only).
     #[arg(long, value_enum, default_value = "on")]
-    copies: Copies,
+    copies: OnOff,
     /// The framebuffer format: rgba8 (the paper's), rgba16f or rgba32f (the precision
     /// sweep on the multipass GPU machine, judged by the error against the model), or
     /// packed24 (section 6.1: the weights and sum in packed 16.8 luminance combiners
@@ -161,25 +157,11 @@ struct Args {
     sum: SumArg,
     /// Prune the program for the slice (the same bytes): on or off.
     #[arg(long, value_enum, default_value = "on")]
-    prune: Copies,
+    prune: OnOff,
     /// Band-limit the octave sum: octaves above the slice's Nyquist limit add their
     /// mean instead of aliasing (changes the bytes; judged against its own model).
     #[arg(long)]
     band_limit: bool,
-}
-
-/// `--sum`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum SumArg {
-    Fbm,
-    Turbulence,
-}
-
-/// `--hash`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum HashArg {
-    Sum,
-    Xor,
 }
 
 /// `--format`.
@@ -218,13 +200,6 @@ impl FormatArg {
             f => f.precision().name(),
         }
     }
-}
-
-/// Whether saves copy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Copies {
-    On,
-    Off,
 }
 
 fn parse_fused(s: &str) -> Result<u32, String> {
@@ -287,7 +262,7 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
     if a.hash == HashArg::Xor && a.method != MethodArg::Sgi {
         return Err("--hash xor builds the sgi program only".into());
     }
-    if a.copies == Copies::Off && (a.fused.is_some() || a.backend == Some(Backend::Soft)) {
+    if a.copies == OnOff::Off && (a.fused.is_some() || a.backend == Some(Backend::Soft)) {
         return Err("--copies off renders to texture on the multipass GPU machine only; drop --fused and --backend soft".into());
     }
     let last = a.r + f64::from(a.volume - 1) / f64::from(format.shift());
@@ -350,7 +325,7 @@ fn machine(a: &Args) -> Result<Chosen, String> {
             None => Box::new(mpnoise::gpu::GpuMachine::with_options(
                 &ctx,
                 mpnoise::gpu::GpuOptions {
-                    render_to_texture: a.copies == Copies::Off,
+                    render_to_texture: a.copies == OnOff::Off,
                     ..Default::default()
                 },
             )?),
@@ -363,9 +338,7 @@ fn machine(a: &Args) -> Result<Chosen, String> {
             Ok((m, "gpu", ctx.adapter_name().to_owned(), rules))
         }
         Err(e)
-            if a.backend == Some(Backend::Gpu)
-                || a.adapter.is_some()
-                || a.copies == Copies::Off =>
+            if a.backend == Some(Backend::Gpu) || a.adapter.is_some() || a.copies == OnOff::Off =>
         {
             Err(e.to_string())
         }
@@ -400,10 +373,7 @@ fn programs(sgi: &SgiOptions, a: &Args) -> slice::ProgramOptions {
         octaves: Octaves {
             count: a.octaves,
             beta: a.beta,
-            sum: match a.sum {
-                SumArg::Fbm => Sum::Fbm,
-                SumArg::Turbulence => Sum::Turbulence,
-            },
+            sum: a.sum.into(),
         },
         band_limit: None,
     }
@@ -415,7 +385,7 @@ fn noise(a: &Args, sgi: &SgiOptions, format: FixedPoint) -> Result<Noise, String
         .map_err(|e| e.to_string())?
         .split(format)
         .programs(programs(sgi, a))
-        .prune(a.prune == Copies::On)
+        .prune(a.prune == OnOff::On)
         .band_limit(a.band_limit))
 }
 
@@ -503,7 +473,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         let ctx = context(&a.adapter).map_err(|e| e.to_string())?;
         let options = GpuOptions {
             precision: a.format.precision(),
-            render_to_texture: a.copies == Copies::Off,
+            render_to_texture: a.copies == OnOff::Off,
             ..GpuOptions::default()
         };
         sweep = Some(GpuMachine::with_options(&ctx, options).map_err(|e| e.to_string())?);
@@ -521,17 +491,11 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         (m, "cpu", "reference".to_owned(), None)
     };
     let mut sgi = SgiOptions {
-        interp: match a.interp {
-            InterpArg::Linear => Interp::Linear,
-            InterpArg::Cubic => Interp::Cubic,
-        },
+        interp: a.interp.into(),
         accumulate: a.format.accumulate(),
         ..SgiOptions::default()
     };
-    sgi.hash = match a.hash {
-        HashArg::Sum => Hash::Sum,
-        HashArg::Xor => Hash::Xor,
-    };
+    sgi.hash = a.hash.into();
     (sgi.fold_transfers, sgi.share_lookups) = match a.variant {
         Variant::AsWritten => (false, false),
         Variant::Folded => (true, false),
@@ -660,7 +624,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "interp": sgi.interp.name(),
         "stages": a.stages,
         "fused": a.fused,
-        "render_to_texture": a.copies == Copies::Off,
+        "render_to_texture": a.copies == OnOff::Off,
         "format": a.format.name(),
         "hash": sgi.hash.name(),
         "msamples_per_s": msamples,
@@ -674,7 +638,7 @@ fn run(a: Args, format: FixedPoint) -> Result<String, String> {
         "passes_before": if float { json!(null) } else { json!(before.passes) },
         "copies_before": if float { json!(null) } else { json!(before.copies) },
         "texels_before": if float { json!(null) } else { json!(before.texels) },
-        "prune": a.prune == Copies::On,
+        "prune": a.prune == OnOff::On,
         "band_limit": band_limit,
         "octaves": a.octaves,
         "beta": a.beta,

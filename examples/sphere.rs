@@ -12,10 +12,13 @@
 //! and the two atlases, then one JSON line on stdout (the slices tool's fields).
 //! Bad arguments exit with status 2 and one line on stderr; nothing is written then.
 
+#[path = "common/flags.rs"]
+mod flags;
+
 use clap::{Parser, ValueEnum};
+use flags::{OnOff, SumArg};
 use mpnoise::fb::Rules;
 use mpnoise::gpu::{Context, FusedGpu, GpuMachine};
-use mpnoise::lattice::Sum;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine};
 use mpnoise::scene::{self, Atlas, Camera, Mesh};
 use mpnoise::{FixedPoint, Noise};
@@ -55,18 +58,6 @@ impl MeshArg {
 enum Backend {
     Gpu,
     Soft,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum OnOff {
-    On,
-    Off,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum SumArg {
-    Fbm,
-    Turbulence,
 }
 
 /// Figure 13: a mesh with noise through a solid-texture atlas.
@@ -140,11 +131,8 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         .split(format)
         .octaves(a.octaves)
         .beta(a.beta)
-        .sum(match a.sum {
-            SumArg::Fbm => Sum::Fbm,
-            SumArg::Turbulence => Sum::Turbulence,
-        })
-        .prune(a.prune == OnOff::On)
+        .sum(a.sum.into())
+        .prune(a.prune.on())
         .band_limit(a.band_limit);
     noise.plan(1, 1, 0.0, None).map_err(e)?;
     Ok(Prepared {
@@ -274,7 +262,7 @@ fn run(a: &Args, p: Prepared) -> Result<String, String> {
         "beta": a.beta,
         "sum": format!("{:?}", a.sum).to_lowercase(),
         "fused": a.fused.then_some(8),
-        "prune": a.prune == OnOff::On,
+        "prune": a.prune.on(),
         "band_limit": result.band_limit,
         "passes": result.after.passes,
         "copies": result.after.copies,

@@ -18,4 +18,4 @@ pub use combiner::Combiner;
 pub use image::Image;
 pub use lower::{lower, Draw, Lowered, Shade, Source, Step};
 pub use op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
-pub use program::{Program, Recorder, TextureInfo};
+pub use program::{Program, Recorder, Section, TextureInfo};

@@ -28,6 +28,18 @@ pub struct Program {
     combiners: Vec<Combiner>,
     ops: Vec<Op>,
     outputs: Vec<TexId>,
+    sections: Vec<Section>,
+}
+
+/// A run of a program's ops that one part of the paper describes, named for it
+/// ([`Program::sections`]).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Section {
+    /// The index of its first op.
+    pub start: usize,
+    /// The paper's section and what the ops do, e.g. `§4.2 Logical shift operations:
+    /// s integer part`.
+    pub name: String,
 }
 
 impl Program {
@@ -41,7 +53,32 @@ impl Program {
             combiners: Vec::new(),
             ops: Vec::new(),
             outputs: Vec::new(),
+            sections: Vec::new(),
         }
+    }
+
+    /// Starts a section named `name` at the next op: it runs until the next one
+    /// starts. A section started where another starts replaces it.
+    pub fn begin_section(&mut self, name: impl Into<String>) {
+        self.name_section(self.ops.len(), name.into());
+    }
+
+    /// Names the ops from `start` on (until the next section) `name`.
+    pub(crate) fn name_section(&mut self, start: usize, name: String) {
+        self.sections.retain(|s| s.start != start);
+        let at = self.sections.partition_point(|s| s.start < start);
+        self.sections.insert(at, Section { start, name });
+    }
+
+    /// The sections, in op order. A program the optimizer rewrote has none.
+    pub fn sections(&self) -> &[Section] {
+        &self.sections
+    }
+
+    /// The name of the section op `op` belongs to, if any.
+    pub fn section_at(&self, op: usize) -> Option<&str> {
+        let at = self.sections.partition_point(|s| s.start <= op);
+        at.checked_sub(1).map(|i| self.sections[i].name.as_str())
     }
 
     /// Framebuffer width.
@@ -291,6 +328,7 @@ impl Program {
     pub fn prefix(&self, n: usize) -> Program {
         let mut p = self.clone();
         p.ops.truncate(n);
+        p.sections.retain(|s| s.start < n);
         p
     }
 
@@ -372,6 +410,12 @@ impl<'a> Recorder<'a> {
             blend: Blend::Replace,
             mask: ColorMask::ALL,
         }
+    }
+
+    /// Starts a section of the program at the next op ([`Program::begin_section`]).
+    pub fn section(&mut self, name: impl Into<String>) -> &mut Self {
+        self.program.begin_section(name);
+        self
     }
 
     /// `setPixelTransfer(scale, bias)` on all channels.

@@ -339,7 +339,17 @@ impl Phases {
         }
     }
 
-    fn close(&mut self, name: &str, p: &Program) {
+    fn close(&mut self, name: &str, p: &mut Program) {
+        let section = if name.starts_with("initialize") {
+            "§3 Figure 3"
+        } else if name == "decomposition" {
+            "§5.2 Logical shift operations"
+        } else if name.contains("weights") {
+            "§3 Figure 3 in combiners"
+        } else {
+            "§5.3 Random value synthesis"
+        };
+        p.name_section(self.at, format!("{section}: {name}"));
         let ops = &p.ops()[self.at..];
         let passes = ops.iter().filter(|o| o.is_pass()).count();
         self.list.push(Phase {
@@ -437,7 +447,7 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
         super::cubic_weight(&mut rec, options.interp, weight[a]);
         pass(&mut p, wrap_increment(bf), int[a], None, int_succ[a]);
     }
-    phases.close("decomposition", &p);
+    phases.close("decomposition", &mut p);
 
     let t = &options.tables;
     let mut marks = Vec::new();
@@ -464,7 +474,7 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
             }
         }
         marks.push((format!("corner{k}/corran"), p.ops().len()));
-        phases.close(&format!("corner {k}: randomize"), &p);
+        phases.close(&format!("corner {k}: randomize"), &mut p);
         let mut cur = corran;
         for bit in 0..8 {
             let (zero, one) = t.second[bit];
@@ -731,7 +741,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
         };
         pass(&mut p, wrap, int[a], None, int_succ[a]);
     }
-    phases.close("decomposition", &p);
+    phases.close("decomposition", &mut p);
 
     let t = &options.tables;
     let mut marks = Vec::new();
@@ -750,7 +760,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
             );
         }
         marks.push((format!("corner{k}/corran"), p.ops().len()));
-        phases.close(&format!("corner {k}: randomize"), &p);
+        phases.close(&format!("corner {k}: randomize"), &mut p);
         randomize(&mut p, corran, &t.second, None, corranran, scratch);
         phases.weigh_corner(&mut p, k, &textures, &mut marks);
     }

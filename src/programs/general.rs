@@ -121,7 +121,10 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
     let shift = f.shift() as f32;
 
     let mut rec = Recorder::new(&mut p);
-    rec.clear([0, 0, 0, 0]).savetex(noise);
+    rec.section("§3 Figure 3: initialize texture noise = black")
+        .clear([0, 0, 0, 0])
+        .savetex(noise);
+    rec.section("§3 Figure 3: solid_int, solid_intpp and weight");
     // solid_int = solid_map >> b_f; solid_intpp = solid_int + 1/255.
     rec.blendtex(solid_map)
         .set_pixel_transfer(1.0 / shift, options.rounding.bias(f))
@@ -143,12 +146,20 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
         .savetex(weight)
         .reset_pixel_transfer();
     // R(weight), G(weight), B(weight).
+    rec.section(if options.interp == crate::lattice::Interp::Cubic {
+        "§3 Figure 3: R(weight), G(weight), B(weight), §7's cubic SCURVE"
+    } else {
+        "§3 Figure 3: R(weight), G(weight), B(weight)"
+    });
     for c in 0..3 {
         rec.blend2tex(select[c], weight, None);
         super::cubic_weight(&mut rec, options.interp, weights[c]);
     }
     for k in 0..8u32 {
         let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
+        rec.section(format!(
+            "§3 Figure 3: corner {k}, masked overwrite and randomize"
+        ));
         rec.blendtex(int)
             .color_mask(ColorMask::new(hi[0], hi[1], hi[2], false))
             .blendtex(int_succ)
@@ -160,6 +171,12 @@ pub fn program(width: u32, height: u32, options: &GeneralOptions) -> Result<Gene
             .set_pixel_map(nran)
             .copy_pixels()
             .reset_pixel_transfer();
+        rec.section(match packed {
+            Some(_) => format!(
+                "§6.1 Limited precision: corner {k} weighted and summed in packed 16.8 combiners"
+            ),
+            None => format!("§3 Figure 3: corner {k} weighted, noise += corner"),
+        });
         match packed {
             Some(scratch) => super::weigh_and_add_packed(&mut rec, hi, weights, noise, scratch),
             None => super::weigh_and_add(&mut rec, hi, weights, noise),

@@ -216,8 +216,19 @@ pub(crate) fn record(
     let mut marks = Vec::new();
     let mut rec = Recorder::new(p);
     // Initialize texture noise = black.
-    rec.clear([0, 0, 0, 0]).savetex(noise);
+    rec.section("§3 Figure 3: initialize texture noise = black")
+        .clear([0, 0, 0, 0])
+        .savetex(noise);
     for a in 0..3 {
+        rec.section(format!(
+            "§4.2 Logical shift operations: {} integer part, fraction and weight{}",
+            ["s", "t", "r"][a],
+            if options.interp == crate::lattice::Interp::Cubic {
+                " (§7's cubic SCURVE)"
+            } else {
+                ""
+            }
+        ));
         // Shift right to remove the fractional part, save as the integer part.
         rec.blendtex(coords[a])
             .set_pixel_transfer(1.0 / shift, bias)
@@ -247,6 +258,7 @@ pub(crate) fn record(
             .reset_pixel_transfer();
     };
     if options.share_lookups {
+        rec.section("§4.3 Random value synthesis: each axis's PixelMap lookups, once");
         for a in 0..3 {
             lookup(&mut rec, a, false, random[a]);
             lookup(&mut rec, a, true, random_succ[a]);
@@ -255,6 +267,14 @@ pub(crate) fn record(
     for k in 0..8u32 {
         let hi = [k & 1 != 0, k & 2 != 0, k & 4 != 0];
         let component = |a: usize| if hi[a] { random_succ[a] } else { random[a] };
+        rec.section(match options.hash {
+            crate::lattice::Hash::Sum => {
+                format!("§4.3 Random value synthesis: corner {k}, lookups, sum, nran")
+            }
+            crate::lattice::Hash::Xor => {
+                format!("§6.3 Logical blend modes: corner {k}, lookups, exclusive-or, nran")
+            }
+        });
         if !options.share_lookups {
             for a in 0..3 {
                 lookup(&mut rec, a, hi[a], random[a]);
@@ -272,6 +292,10 @@ pub(crate) fn record(
         marks.push((format!("corner{k}/random"), rec.len()));
         // Weight by the fractional parts (or their complements), add into the noise
         // sum and keep track of it.
+        rec.section(match packed {
+            Some(_) => format!("§6.1 Limited precision: corner {k} weighted and summed in packed 16.8 combiners"),
+            None => format!("§4.3 Random value synthesis: corner {k} weighted by the fractional parts, added into noise"),
+        });
         let weighted = match packed {
             Some(scratch) => super::weigh_and_add_packed(&mut rec, hi, weight, noise, scratch),
             None => super::weigh_and_add(&mut rec, hi, weight, noise),

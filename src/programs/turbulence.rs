@@ -92,7 +92,10 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
     let double: Vec<u8> = (0..=255u8).map(|c| Octaves::code(c, 1)).collect();
     let double = p.map(PixelMap::luminance(&double)?);
     if o.sum == Sum::Turbulence {
-        Recorder::new(&mut p).clear([HALF; 4]).savetex(half);
+        Recorder::new(&mut p)
+            .section("Figure 1(b) 1/f sum: tex_half = 1/2, for turbulence's |2n - 1|")
+            .clear([HALF; 4])
+            .savetex(half);
     }
     let mut octave_ends = Vec::new();
     let limit = options.band_limit.unwrap_or(Octaves::MAX);
@@ -101,19 +104,25 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
         if i as u32 >= limit {
             let byte = (mean * 255.0).round().clamp(0.0, 255.0) as u8;
             let mut rec = Recorder::new(&mut p);
-            rec.clear([byte; 4])
-                .set_pixel_transfer(w as f32, 0.0)
-                .copy_pixels()
-                .reset_pixel_transfer()
-                .blend(Blend::Add)
-                .blendtex(sum)
-                .blend(Blend::Replace)
-                .savetex(sum);
+            rec.section(format!(
+                "Figure 1(b) 1/f sum: octave {i} band-limited, its mean added"
+            ))
+            .clear([byte; 4])
+            .set_pixel_transfer(w as f32, 0.0)
+            .copy_pixels()
+            .reset_pixel_transfer()
+            .blend(Blend::Add)
+            .blendtex(sum)
+            .blend(Blend::Replace)
+            .savetex(sum);
             octave_ends.push(rec.len());
             continue;
         }
         if i > 0 {
             let mut rec = Recorder::new(&mut p);
+            rec.section(format!(
+                "Figure 1(b) 1/f sum: octave {i} coordinates doubled"
+            ));
             for (&from, &to) in noise.coords.iter().zip(&octave_coords) {
                 rec.set_pixel_map(double)
                     .draw_pixels(from)
@@ -124,6 +133,9 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
         }
         sgi::record(&mut p, &noise, &options.noise)?;
         let mut rec = Recorder::new(&mut p);
+        rec.section(format!(
+            "Figure 1(b) 1/f sum: octave {i} weighted into tex_sum"
+        ));
         let scale = match o.sum {
             Sum::Fbm => w,
             Sum::Turbulence => {

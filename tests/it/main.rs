@@ -26,4 +26,5 @@ mod slices;
 mod sphere;
 mod trust;
 mod turbulence;
+mod viewer;
 mod xor;

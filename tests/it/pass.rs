@@ -220,3 +220,66 @@ fn folding_is_exact_on_every_transfer_and_map() {
         }
     }
 }
+
+/// Every op of every program lies in a section named for the paper's part that
+/// describes it; a prefix keeps the sections that start inside it.
+#[test]
+fn every_op_of_every_program_lies_in_a_section_of_the_paper() {
+    use mpnoise::lattice::{Hash, Interp, Sum};
+    use mpnoise::programs::Accumulate;
+    use mpnoise::slice::ProgramOptions;
+    use mpnoise::Noise;
+    let mut packed = ProgramOptions::default();
+    packed.sgi.accumulate = Accumulate::Packed24;
+    packed.combiner.accumulate = Accumulate::Packed24;
+    let noises = [
+        Noise::sgi(),
+        Noise::sgi().interp(Interp::Cubic).hash(Hash::Xor),
+        Noise::sgi().programs(packed.clone()),
+        Noise::sgi().octaves(3).sum(Sum::Turbulence),
+        Noise::general(),
+        Noise::general().programs(packed.clone()),
+        Noise::combiner(),
+        Noise::combiner().stages(8).interp(Interp::Cubic),
+        Noise::combiner().programs(packed),
+    ];
+    for (n, noise) in noises.into_iter().enumerate() {
+        let plan = noise.plan(8, 8, 0.5, None).unwrap();
+        let noise = format!("noise {n}");
+        let p = &plan.slice.program;
+        let sections = p.sections();
+        assert_eq!(sections.first().map(|s| s.start), Some(0), "{noise:?}");
+        assert!(
+            sections.windows(2).all(|w| w[0].start < w[1].start),
+            "{noise:?}"
+        );
+        assert!(sections.last().unwrap().start < p.ops().len());
+        for s in sections {
+            assert!(
+                s.name.starts_with('§') || s.name.starts_with("Figure"),
+                "{}",
+                s.name
+            );
+        }
+        for op in 0..p.ops().len() {
+            let at = p.section_at(op).unwrap();
+            let owner = sections.iter().rev().find(|s| s.start <= op).unwrap();
+            assert_eq!(at, owner.name);
+        }
+        let half = p.ops().len() / 2;
+        let cut = p.prefix(half);
+        assert!(cut.sections().iter().all(|s| s.start < half));
+        assert_eq!(
+            cut.sections().len(),
+            sections.iter().filter(|s| s.start < half).count()
+        );
+        assert_eq!(p.prefix(0).sections(), &[]);
+    }
+    let xor = Noise::sgi().hash(Hash::Xor).plan(8, 8, 0.0, None).unwrap();
+    assert!(xor
+        .slice
+        .program
+        .sections()
+        .iter()
+        .any(|s| s.name.starts_with("§6.3")));
+}
