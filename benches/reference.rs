@@ -4,7 +4,8 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::DVec3;
 use mpnoise::lattice::Interp;
 use mpnoise::lattice::{LatticeTables, WeightScale};
-use mpnoise::reference::{PaperModel, Rayshade, ValueNoise};
+use mpnoise::reference::rayshade::Rayshade;
+use mpnoise::reference::{PaperModel, ValueNoise};
 use mpnoise::FixedPoint;
 use std::hint::black_box;
 

@@ -22,7 +22,8 @@
 //! all 65 536 byte pairs), a PixelMap replaces a byte by its table entry, and a clear
 //! of byte `c` stores `c`.
 
-use crate::pass::{Blend, Combiner, PixelMap, Shade};
+use crate::pass::combiner::Combiner;
+use crate::pass::{Blend, PixelMap, Shade};
 use crate::{Error, Result};
 
 /// The colour format a multipass GPU machine computes in

@@ -9,7 +9,7 @@
 use crate::{Error, Result};
 
 /// Bits in one channel of the paper's framebuffer.
-pub const CHANNEL_BITS: u32 = 8;
+pub(crate) const CHANNEL_BITS: u32 = 8;
 
 /// A validated split of 8 bits into `b_i` integer and `b_f` fraction bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

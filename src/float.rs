@@ -65,9 +65,9 @@ impl Float32 {
     /// (`f / (2^b_f - 1)`, linear or SCURVE) and the sum in `f32`. The eight-stage
     /// program's axis-major bit order where `options.stages` is 8.
     pub fn of_combiner(options: &crate::programs::combiner::CombinerOptions) -> Self {
-        use crate::reference::combiner::{BitOrder, CombinerModel};
+        use crate::reference::{BitOrder, CombinerModel};
         let f = options.format;
-        let order = if options.stages == crate::pass::Combiner::MAX_STAGES {
+        let order = if options.stages == crate::pass::combiner::Combiner::MAX_STAGES {
             BitOrder::AxisMajor
         } else {
             BitOrder::Interleaved

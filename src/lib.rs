@@ -4,7 +4,7 @@
 //! - [`Noise`]: the builder applications use; [`slice`](mod@slice) and [`scene`] beneath it.
 //! - [`reference`](mod@reference): Rayshade, value noise and the f64 models; [`lattice`] their tables.
 //! - [`pass`] (programs as data) and [`programs`] (the paper's); [`fb`] the 8-bit
-//!   rules of each adapter; [`fixed`] the fixed-point split.
+//!   rules of each adapter; [`FixedPoint`] the fixed-point split.
 //! - [`machine`]: the soft and fused CPU machines; [`gpu`]: the wgpu machines and the
 //!   probe; [`float`]: Fused32.
 //! - [`accuracy`], [`limits`], [`error`], and `io` (PNG and EXR, the `io` feature).
@@ -13,7 +13,7 @@
 pub mod accuracy;
 pub mod error;
 pub mod fb;
-pub mod fixed;
+mod fixed;
 pub mod float;
 #[cfg(feature = "gpu")]
 pub mod gpu;
@@ -22,7 +22,7 @@ pub mod io;
 pub mod lattice;
 pub mod limits;
 pub mod machine;
-pub mod noise;
+mod noise;
 pub mod pass;
 pub mod programs;
 pub mod reference;
@@ -31,4 +31,6 @@ pub mod slice;
 
 pub use error::{Error, Result};
 pub use fixed::FixedPoint;
-pub use noise::Noise;
+#[cfg(feature = "gpu")]
+pub use noise::GpuTarget;
+pub use noise::{Noise, Planned, Rendered, RenderedAtlas};

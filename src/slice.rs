@@ -18,8 +18,9 @@ use crate::programs::general::{self, GeneralOptions};
 use crate::programs::sgi::{self, SgiOptions};
 use crate::programs::turbulence::{self, TurbulenceOptions};
 use crate::programs::Accumulate;
-use crate::reference::combiner::BitOrder;
-use crate::reference::{CombinerModel, PaperModel, Rayshade, ValueNoise};
+use crate::reference::rayshade::Rayshade;
+use crate::reference::BitOrder;
+use crate::reference::{CombinerModel, PaperModel, ValueNoise};
 use crate::{Error, Result};
 use glam::DVec3;
 
@@ -405,7 +406,7 @@ fn program_with(
                 ..programs.combiner.clone()
             };
             let p = combiner::program(width, height, &o)?;
-            let order = if o.stages == crate::pass::Combiner::MAX_STAGES {
+            let order = if o.stages == crate::pass::combiner::Combiner::MAX_STAGES {
                 BitOrder::AxisMajor
             } else {
                 BitOrder::Interleaved

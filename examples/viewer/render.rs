@@ -8,8 +8,8 @@ use mpnoise::accuracy::LsbError;
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine};
-use mpnoise::noise::{GpuTarget, Planned};
 use mpnoise::pass::optimize::Cost;
+use mpnoise::{GpuTarget, Planned};
 use std::time::{Duration, Instant};
 
 /// eframe's device as the crate borrows it, and what the probe found there.

@@ -1,18 +1,4 @@
-//! [`FusedGpu`]: a whole program as one WGSL fragment shader, byte for byte the
-//! multipass run of the same rules.
-//!
-//! The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)) and the plan
-//! written as straight-line WGSL from the template `shaders/fused.wgsl`: one `let`
-//! per instruction, all in `u32` arithmetic on bytes, the tables in one storage
-//! buffer (where the adapter has storage buffers) or one `R8Uint` texture, filled
-//! per run. One draw computes every output (a colour target each,
-//! written as exactly `n / 255`); nothing else is stored. The generated source is
-//! validated by naga before a pipeline is made ([`Error::FusedShader`] quotes the
-//! offending line).
-//!
-//! A fragment stage rather than a compute one: it runs on every backend the crate
-//! supports (OpenGL 3.3 has no compute shaders), and its outputs are ordinary
-//! textures an application can sample.
+//! The fused GPU machine: see [`FusedGpu`].
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
@@ -329,8 +315,21 @@ struct Cache {
     pipelines: Vec<((String, usize, usize, bool), wgpu::RenderPipeline)>,
 }
 
-/// Runs pass programs fused into one draw on a GPU; see the [module](self)
-/// documentation.
+/// Runs pass programs fused into one draw on a GPU: a whole program as one WGSL fragment shader, byte for byte the
+/// multipass run of the same rules.
+///
+/// The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)) and the plan
+/// written as straight-line WGSL from the template `shaders/fused.wgsl`: one `let`
+/// per instruction, all in `u32` arithmetic on bytes, the tables in one storage
+/// buffer (where the adapter has storage buffers) or one `R8Uint` texture, filled
+/// per run. One draw computes every output (a colour target each,
+/// written as exactly `n / 255`); nothing else is stored. The generated source is
+/// validated by naga before a pipeline is made ([`Error::FusedShader`] quotes the
+/// offending line).
+///
+/// A fragment stage rather than a compute one: it runs on every backend the crate
+/// supports (OpenGL 3.3 has no compute shaders), and its outputs are ordinary
+/// textures an application can sample.
 #[derive(Debug)]
 pub struct FusedGpu {
     ctx: Context,

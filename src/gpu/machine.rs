@@ -1,24 +1,4 @@
-//! [`GpuMachine`]: runs a [`Program`] with wgpu, one draw per op of its
-//! [lowered](mod@crate::pass::lower) form.
-//!
-//! - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`,
-//!   `combiner.wgsl`, which reads a second texture) and per
-//!   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
-//!   mask), created lazily and cached;
-//! - every save is an explicit `copy_texture_to_texture`, never elided, unless
-//!   [`GpuOptions::render_to_texture`] asks for section 6.2's render to texture
-//!   (a save then renames the framebuffer's texture; the bytes are the same);
-//! - `CopyPixels` draws the framebuffer into a second framebuffer texture, which
-//!   becomes the framebuffer (ping-pong), so it needs no hidden copy;
-//! - consecutive draws into one framebuffer share a wgpu render pass where the
-//!   adapter's probed rules allow it ([`PassGrouping::Auto`]); each op stays its own
-//!   draw with its own fixed-function state;
-//! - a program is compiled once (textures, bind groups, one uniform buffer holding
-//!   every draw's parameters, a lookup's with its table) and cached while the same
-//!   program runs again, so the steady path only records passes: one command encoder
-//!   and one submit per run;
-//! - every run starts from a transparent black framebuffer (the lowered program begins
-//!   with a clear), whatever ran before.
+//! The multipass GPU machine: see [`GpuMachine`].
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
@@ -26,7 +6,7 @@ use super::shaders::{CombinerParams, DrawParams, LookupParams};
 use crate::fb::Precision;
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::{
-    lower, Blend, ColorMask, Combiner, Image, Program, Shade, Source, Step as LoweredStep,
+    combiner::Combiner, lower, Blend, ColorMask, Image, Program, Shade, Source, Step as LoweredStep,
 };
 use crate::{Error, Result};
 use std::collections::HashMap;
@@ -166,6 +146,28 @@ struct Compiled {
 pub const CACHE_LIMIT: usize = 512;
 
 /// Runs pass programs on a wgpu device.
+///
+/// [`GpuMachine`]: runs a [`Program`] with wgpu, one draw per op of its
+/// [lowered](crate::pass::lower) form.
+///
+/// - one render pipeline per op kind (`transfer.wgsl`, `lookup.wgsl`,
+///   `combiner.wgsl`, which reads a second texture) and per
+///   fixed-function state (wgpu's `BlendState` for the blend, `ColorWrites` for the
+///   mask), created lazily and cached;
+/// - every save is an explicit `copy_texture_to_texture`, never elided, unless
+///   [`GpuOptions::render_to_texture`] asks for section 6.2's render to texture
+///   (a save then renames the framebuffer's texture; the bytes are the same);
+/// - `CopyPixels` draws the framebuffer into a second framebuffer texture, which
+///   becomes the framebuffer (ping-pong), so it needs no hidden copy;
+/// - consecutive draws into one framebuffer share a wgpu render pass where the
+///   adapter's probed rules allow it ([`PassGrouping::Auto`]); each op stays its own
+///   draw with its own fixed-function state;
+/// - a program is compiled once (textures, bind groups, one uniform buffer holding
+///   every draw's parameters, a lookup's with its table) and cached while the same
+///   program runs again, so the steady path only records passes: one command encoder
+///   and one submit per run;
+/// - every run starts from a transparent black framebuffer (the lowered program begins
+///   with a clear), whatever ran before.
 #[derive(Debug)]
 pub struct GpuMachine {
     ctx: Context,

@@ -1,19 +1,20 @@
 //! The wgpu side (the `gpu` feature, on by default): a device [`Context`], the
 //! [`GpuMachine`] that runs pass programs, [`FusedGpu`] and [`Float32Gpu`], the
-//! scene's raster ([`scene`]), and the [`probe`] that measures an adapter's 8-bit
+//! scene's raster ([`scene`]), and the [`Probe`] that measures an adapter's 8-bit
 //! [`Rules`](crate::fb::Rules).
 
-pub mod context;
+pub(crate) mod context;
 mod float32;
-pub mod fused;
-pub mod machine;
-pub mod probe;
+pub(crate) mod fused;
+pub(crate) mod machine;
+pub(crate) mod probe;
 pub mod scene;
 pub mod shaders;
 
-pub use context::{Context, ADAPTER_VAR, FORMAT};
+pub use context::{
+    f16_value, Context, ADAPTER_VAR, BACKENDS, DEFAULT_TIMEOUT, FORMAT, TEXEL_BYTES,
+};
 pub use float32::Float32Gpu;
-pub use fused::FusedGpu;
-pub use machine::{GpuMachine, GpuOptions, PassGrouping};
-pub use probe::{Probe, ProbePart};
-pub use shaders::DrawParams;
+pub use fused::{fused_source, validate_wgsl, FusedGpu, PIPELINE_CACHE};
+pub use machine::{GpuMachine, GpuOptions, PassGrouping, CACHE_LIMIT};
+pub use probe::{modulate_chain, Probe, ProbePart};

@@ -1,30 +1,4 @@
-//! [`Rules::probe`]: an adapter's 8-bit rules, measured with small probe programs.
-//!
-//! Each part measures one rule, with what the parts before it found:
-//! 1. **read**: every byte read by `shaders/probe.wgsl`'s `fs_read`, which writes the
-//!    f32 it saw bit for bit into an `Rgba32Uint` target (no arithmetic);
-//! 2. **store**: chosen f32 values output by `fs_store` into an `Rgba8Unorm` target:
-//!    every exact byte value, every tie `(k + 1/2) / 255` and the f32 values either
-//!    side of it, and values 0.02 to 0.3 LSB above and below each tie (a store
-//!    through fp16 rounding toward zero moves those just above a tie below it);
-//! 3. **fused**: the machine's own transfer pipeline on 32 (byte, scale, bias) cases
-//!    built so that `read(c) * scale + bias` stores a different byte fused than
-//!    unfused, with every other byte of the draws compared as well;
-//! 4. **map index**: the machine's lookup pipeline through an identity table, with
-//!    transfers that put values on exact ties;
-//! 5. **blends**: add, subtract, reverse subtract, modulate and modulate by `1 - src`
-//!    on all 65 536 byte pairs;
-//! 6. **draws in one pass**: every byte modulated twice onto 215 in one render pass
-//!    (where the framebuffer is wider than 8 bits within a pass the products are not
-//!    rounded in between), then with a pass per draw, which must round;
-//! 7. **blend source**: transfers whose results fall between bytes, blended by each
-//!    blend (each draw in its own pass where draws cannot share one): whether the
-//!    blend unit combines the stored byte or the f32 output;
-//! 8. **clear**: 32 clear values, 0, 1, 127, 128, 254 and 255 among them.
-//!
-//! A part matches the candidates (the variants of [`Read`], [`Store`], [`Round`],
-//! [`Modulate`], fused or not) that agree with every case; the first that does is
-//! taken. Where none does, the probe says what differs and gives no rules.
+//! The probe of an adapter: see [`Probe`].
 
 use super::context::{extent, Context, FORMAT};
 use super::machine::{begin_pass, GpuMachine, GpuOptions, PassGrouping};
@@ -36,6 +10,34 @@ use crate::Result;
 use std::time::Instant;
 
 /// What [`Rules::probe`] measured on an adapter.
+///
+/// [`Rules::probe`]: an adapter's 8-bit rules, measured with small probe programs.
+///
+/// Each part measures one rule, with what the parts before it found:
+/// 1. **read**: every byte read by `shaders/probe.wgsl`'s `fs_read`, which writes the
+///    f32 it saw bit for bit into an `Rgba32Uint` target (no arithmetic);
+/// 2. **store**: chosen f32 values output by `fs_store` into an `Rgba8Unorm` target:
+///    every exact byte value, every tie `(k + 1/2) / 255` and the f32 values either
+///    side of it, and values 0.02 to 0.3 LSB above and below each tie (a store
+///    through fp16 rounding toward zero moves those just above a tie below it);
+/// 3. **fused**: the machine's own transfer pipeline on 32 (byte, scale, bias) cases
+///    built so that `read(c) * scale + bias` stores a different byte fused than
+///    unfused, with every other byte of the draws compared as well;
+/// 4. **map index**: the machine's lookup pipeline through an identity table, with
+///    transfers that put values on exact ties;
+/// 5. **blends**: add, subtract, reverse subtract, modulate and modulate by `1 - src`
+///    on all 65 536 byte pairs;
+/// 6. **draws in one pass**: every byte modulated twice onto 215 in one render pass
+///    (where the framebuffer is wider than 8 bits within a pass the products are not
+///    rounded in between), then with a pass per draw, which must round;
+/// 7. **blend source**: transfers whose results fall between bytes, blended by each
+///    blend (each draw in its own pass where draws cannot share one): whether the
+///    blend unit combines the stored byte or the f32 output;
+/// 8. **clear**: 32 clear values, 0, 1, 127, 128, 254 and 255 among them.
+///
+/// A part matches the candidates (the variants of [`Read`], [`Store`], [`Round`],
+/// [`Modulate`], fused or not) that agree with every case; the first that does is
+/// taken. Where none does, the probe says what differs and gives no rules.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Probe {
     /// The adapter's name.
@@ -162,8 +164,7 @@ impl Matcher {
 }
 
 impl Rules {
-    /// Measures the rules of `ctx`'s adapter (see the [module](super::probe)
-    /// documentation); a few dozen small draws and readbacks.
+    /// Measures the rules of `ctx`'s adapter (see [`Probe`]); a few dozen small draws and readbacks.
     pub fn probe(ctx: &Context) -> Result<Probe> {
         let start = Instant::now();
         let mut m = Matcher {

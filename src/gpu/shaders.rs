@@ -194,7 +194,7 @@ pub struct CombinerParams {
 
 impl CombinerParams {
     /// The constants of `combiner`.
-    pub fn new(combiner: &crate::pass::Combiner) -> Self {
+    pub fn new(combiner: &crate::pass::combiner::Combiner) -> Self {
         let constants = |c: [[u8; 4]; 2]| c.map(|v| v.map(i32::from));
         let mut stage_constants = [[0; 4]; 16];
         for (s, stage) in combiner.stages.iter().enumerate() {
@@ -230,7 +230,7 @@ impl CombinerParams {
 /// `// BODY` replaced by straight-line code for `combiner`'s stages and final combiner
 /// (constants from [`CombinerParams`]), after `common.wgsl`. Setups that differ only in
 /// their constants share a module.
-pub fn combiner_source(combiner: &crate::pass::Combiner, tex1: bool) -> String {
+pub fn combiner_source(combiner: &crate::pass::combiner::Combiner, tex1: bool) -> String {
     use std::fmt::Write;
     let mut body = String::new();
     let _ = writeln!(body, "    var r3 = byte(textureLoad(src, p, 0));");
@@ -287,7 +287,7 @@ pub fn region<'a>(template: &'a str, marker: &str) -> &'a str {
 /// [`combiner_body`] of a packed setup (section 6.1, `Combiner::packed`): the spares
 /// are u32 scalars, every input a scalar read and mapped, and `rgb` the packed bytes.
 fn packed_body(
-    combiner: &crate::pass::Combiner,
+    combiner: &crate::pass::combiner::Combiner,
     constant: &dyn Fn(Option<usize>, usize) -> String,
 ) -> String {
     use crate::pass::combiner::{Input, Mapping, Part, Reg};
@@ -374,7 +374,7 @@ fn packed_body(
 /// `rgb` and `alpha`; `constant(stage, k)` spells constant `k` of a stage (`None`:
 /// the final combiner's).
 pub fn combiner_body(
-    combiner: &crate::pass::Combiner,
+    combiner: &crate::pass::combiner::Combiner,
     constant: &dyn Fn(Option<usize>, usize) -> String,
 ) -> String {
     use crate::pass::combiner::{Input, Part, Portion, Reg, Third};

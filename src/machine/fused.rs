@@ -1,12 +1,4 @@
-//! [`FusedMachine`]: a whole program per texel on the CPU, byte for byte the
-//! [`SoftMachine`](super::SoftMachine)'s multipass run under the same rules.
-//!
-//! The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)): what is
-//! constant per texel is folded into tables once per run, and what remains runs as a
-//! short list of instructions over tiles of texels, each instruction one tight loop
-//! over the tile (the blends vectorize; the lookups are 256-entry tables of bytes).
-//! Tiles are split between threads. Only the program's outputs
-//! ([`Program::outputs`]) are computed; every other texture stays in registers.
+//! The fused CPU machine: see [`FusedMachine`].
 
 use super::{check_run, Machine, Target};
 use crate::fb::{ByteLoop, Rules};
@@ -36,7 +28,17 @@ struct Prepared {
     live: Vec<bool>,
 }
 
-/// Runs pass programs fused on the CPU; see the [module](self) documentation.
+/// Runs pass programs fused on the CPU.
+///
+/// [`FusedMachine`]: a whole program per texel on the CPU, byte for byte the
+/// [`SoftMachine`](super::SoftMachine)'s multipass run under the same rules.
+///
+/// The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)): what is
+/// constant per texel is folded into tables once per run, and what remains runs as a
+/// short list of instructions over tiles of texels, each instruction one tight loop
+/// over the tile (the blends vectorize; the lookups are 256-entry tables of bytes).
+/// Tiles are split between threads. Only the program's outputs
+/// ([`Program::outputs`]) are computed; every other texture stays in registers.
 #[derive(Debug)]
 pub struct FusedMachine {
     rules: Rules,

@@ -26,11 +26,11 @@
 //! per context); `GpuMachine::texture` and `FusedGpu::texture` give the result as a
 //! wgpu texture to bind in the application's own passes, with no readback.
 
-pub mod fused;
-pub mod soft;
+pub(crate) mod fused;
+pub(crate) mod soft;
 
 pub use fused::FusedMachine;
-pub use soft::SoftMachine;
+pub use soft::{run_bytes, SoftMachine};
 
 use crate::pass::{Image, Program, TexId};
 use crate::{Error, Result};

@@ -1,22 +1,9 @@
-//! [`SoftMachine`]: a byte-exact CPU model of the 8-bit framebuffer of one rule set.
-//!
-//! Every step of a [lowered](mod@crate::pass::lower) program is pointwise (texel `i` of the
-//! result depends only on texel `i` of the framebuffer and of the textures), so a
-//! program runs tile by tile: all steps over one small tile while its bytes stay in
-//! cache, the tiles split between threads. A draw whose shade is a function of each
-//! channel's byte becomes a 256-entry table per channel (built from
-//! [`Rules::shade_channel`], so it is the per-texel arithmetic, tabulated) followed by
-//! the rules' byte blend; a draw that is not ([`Rules::tabulates`]), and every draw
-//! with [`SoftMachine::per_texel`], is evaluated texel by texel by
-//! [`Rules::draw_texel`]. Nothing is allocated per pass.
-//!
-//! Every run starts from the same state: a transparent black framebuffer, and black
-//! in every texture the program never saves.
+//! The soft machine: see [`SoftMachine`].
 
 use super::{check_run, Machine, Target};
 use crate::fb::{ByteLoop, Rules};
 use crate::pass::{
-    lower, Blend, ColorMask, Combiner, Image, PixelMap, Program, Shade, Source, Step,
+    combiner::Combiner, lower, Blend, ColorMask, Image, PixelMap, Program, Shade, Source, Step,
 };
 use crate::{Error, Result};
 use std::sync::Arc;
@@ -182,6 +169,21 @@ struct Compiled {
 }
 
 /// Runs pass programs on the CPU, byte for byte as an adapter with its [`Rules`].
+///
+/// [`SoftMachine`]: a byte-exact CPU model of the 8-bit framebuffer of one rule set.
+///
+/// Every step of a [lowered](crate::pass::lower) program is pointwise (texel `i` of the
+/// result depends only on texel `i` of the framebuffer and of the textures), so a
+/// program runs tile by tile: all steps over one small tile while its bytes stay in
+/// cache, the tiles split between threads. A draw whose shade is a function of each
+/// channel's byte becomes a 256-entry table per channel (built from
+/// [`Rules::shade_channel`], so it is the per-texel arithmetic, tabulated) followed by
+/// the rules' byte blend; a draw that is not ([`Rules::tabulates`]), and every draw
+/// with [`SoftMachine::per_texel`], is evaluated texel by texel by
+/// [`Rules::draw_texel`]. Nothing is allocated per pass.
+///
+/// Every run starts from the same state: a transparent black framebuffer, and black
+/// in every texture the program never saves.
 #[derive(Debug)]
 pub struct SoftMachine {
     rules: Rules,

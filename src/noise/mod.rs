@@ -1,23 +1,4 @@
 //! [`Noise`]: one entry point for applications.
-//!
-//! A builder names what to compute (the method, interpolation, octaves and their sum)
-//! and how (multipass or fused, the framebuffer format, pruned or not); it builds the
-//! pass program, plans it with the pruner ([`prune`]) for the slice it will render,
-//! and runs it on the soft machine, on the application's GPU, or into the
-//! application's own texture:
-//!
-//! ```no_run
-//! # fn main() -> mpnoise::Result<()> {
-//! use mpnoise::Noise;
-//! let noise = Noise::sgi().octaves(4).beta(1.0);
-//! let slice = noise.render(256, 256, 0.0)?; // the soft machine, 8-bit exact
-//! println!("{} passes (of {})", slice.after.passes, slice.before.passes);
-//! # Ok(()) }
-//! ```
-//!
-//! On a GPU, [`Noise::render_gpu`] reads the slice back and [`Noise::render_into`]
-//! copies it into a texture the application made, on its borrowed `Device` and
-//! `Queue` ([`Context::from_device`](crate::gpu::Context::from_device)).
 
 use crate::accuracy::LsbError;
 use crate::fb::Precision;
@@ -36,7 +17,26 @@ mod gpu;
 #[cfg(feature = "gpu")]
 pub use gpu::GpuTarget;
 
-/// What to compute and how: see the [module](self).
+/// [`Noise`]: one entry point for applications.
+///
+/// A builder names what to compute (the method, interpolation, octaves and their sum)
+/// and how (multipass or fused, the framebuffer format, pruned or not); it builds the
+/// pass program, plans it with the pruner ([`prune`]) for the slice it will render,
+/// and runs it on the soft machine, on the application's GPU, or into the
+/// application's own texture:
+///
+/// ```no_run
+/// # fn main() -> mpnoise::Result<()> {
+/// use mpnoise::Noise;
+/// let noise = Noise::sgi().octaves(4).beta(1.0);
+/// let slice = noise.render(256, 256, 0.0)?; // the soft machine, 8-bit exact
+/// println!("{} passes (of {})", slice.after.passes, slice.before.passes);
+/// # Ok(()) }
+/// ```
+///
+/// On a GPU, [`Noise::render_gpu`] reads the slice back and [`Noise::render_into`]
+/// copies it into a texture the application made, on its borrowed `Device` and
+/// `Queue` ([`Context::from_device`](crate::gpu::Context::from_device)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Noise {
     method: Method,

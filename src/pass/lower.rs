@@ -41,7 +41,7 @@ pub enum Shade {
         map: MapId,
     },
     /// The register combiners: the source texel is texture 0, `tex1`'s texel
-    /// texture 1 (see [`Combiner::eval`](super::Combiner::eval)).
+    /// texture 1 (see [`Combiner::eval`](super::combiner::Combiner::eval)).
     Combine {
         /// The setup.
         combiner: CombinerId,

@@ -4,17 +4,16 @@
 //! ([`PixelMap`]) with a [`Blend`] and a [`ColorMask`], copies the framebuffer onto
 //! itself through them (`CopyPixels`), saves it into a texture (`savetex`) or clears
 //! it. A [`Program`] is a list of ops over named textures; a
-//! [`Machine`](crate::machine::Machine) runs it, through its [`lower`](mod@lower)ed form.
+//! [`Machine`](crate::machine::Machine) runs it, through its [`lower`]ed form.
 
 pub mod combiner;
 pub mod fuse;
 mod image;
-pub mod lower;
+mod lower;
 mod op;
 pub mod optimize;
 mod program;
 
-pub use combiner::Combiner;
 pub use image::Image;
 pub use lower::{lower, Draw, Lowered, Shade, Source, Step};
 pub use op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};

@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 
 /// PixelTransfer: a per-channel `x * scale + bias` (the paper's `setPixelTransfer(a, b)`).
 ///
-/// Also the first two fields of [`DrawParams`](crate::gpu::DrawParams), the uniforms
+/// Also the first two fields of [`DrawParams`](crate::gpu::shaders::DrawParams), the uniforms
 /// of a GPU draw (a test checks them against `shaders/common.wgsl`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]

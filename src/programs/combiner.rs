@@ -381,7 +381,7 @@ fn pass(p: &mut Program, c: Combiner, tex0: TexId, tex1: Option<TexId>, into: Te
 /// - so the first randomization goes axis by axis (all of s's bits, then t's, then
 ///   r's) instead of bit by bit: the same twelve blends in another order, which
 ///   [`CombinerModel`](crate::reference::CombinerModel) follows with
-///   [`BitOrder::AxisMajor`](crate::reference::combiner::BitOrder::AxisMajor).
+///   [`BitOrder::AxisMajor`](crate::reference::BitOrder::AxisMajor).
 pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<CombinerProgram> {
     let f = options.format;
     let (bf, bi) = (f.frac_bits(), f.int_bits());

@@ -6,8 +6,9 @@ pub mod sgi;
 pub mod turbulence;
 
 use crate::lattice::Interp;
+use crate::pass::combiner::Combiner;
 use crate::pass::combiner::{FinalCombiner, Input, Mapping, Portion, Reg, Stage};
-use crate::pass::{Blend, Combiner, Program, Recorder, TexId};
+use crate::pass::{Blend, Program, Recorder, TexId};
 
 /// How a program weights its corners and sums them into the noise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

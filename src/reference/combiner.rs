@@ -1,32 +1,4 @@
-//! [`CombinerModel`]: the register-combiner program's randomization (section 5.3) in
-//! exact arithmetic, for expected values and the error of the 8-bit program in LSB.
-//!
-//! For a point with codes `c = i << b_f | f` per axis and a corner `k`:
-//! - the corner's integer parts are `i` or `(i + 1) mod 2^b_i` (the program's wrap);
-//! - `corran` starts at 0 and for `kk` in `0..b_i`, for each axis, becomes
-//!   `alpha * col + (1 - alpha) * corran`, `col` being `ranone` if bit
-//!   `b_i - 1 - kk` of the axis's integer part is set, else `ranzero`, and
-//!   `alpha = ALPHA / 255` (the byte the program blends with);
-//! - the second randomization does the same over the 8 bits of the byte `corran`,
-//!   highest first, into `corranran`, in exact arithmetic;
-//! - the weights are `f / (2^b_f - 1)` (the paper's `fracshift`, which the program's
-//!   bit replication forms exactly at `b_f = 4`), optionally through `SCURVE`, and the
-//!   noise is the weighted sum of the eight `corranran`.
-//!
-//! # Which arithmetic the first randomization takes
-//! The byte `corran` is not a value the program approximates: its bits *are* the
-//! input of the second randomization, which weighs its last-tested bit by 1/8 (so one
-//! LSB of `corran` can move a corner random by 32 LSB). The model therefore computes
-//! the first randomization as the register combiners do ([`Randomization::Combiner`],
-//! the default): each step is
-//! `corran' = round(col * ALPHA / 255) + round(corran * (255 - ALPHA) / 255)`, in
-//! integers (the mux's product, the final combiner's or the sum stage's product, and
-//! their sum, clamped, which never binds), the same at two stages a pass and at eight.
-//! The second randomization then tests the program's own bits, and what the model
-//! leaves exact is where the 8-bit program approximates: the second randomization's
-//! values and the weighted sum. [`Randomization::Exact`] blends in f64 and rounds
-//! `255 corran` to the byte it tests: the paper's algorithm in exact arithmetic,
-//! whose distance from the program measures how far 8-bit randomization drifts.
+//! The combiner program's model: see [`CombinerModel`].
 
 use crate::fixed::FixedPoint;
 use crate::lattice::{CombinerTables, Interp};
@@ -41,7 +13,7 @@ pub enum BitOrder {
     AxisMajor,
 }
 
-/// The arithmetic of the first randomization (see the [module](self) text).
+/// The arithmetic of the first randomization (see [`CombinerModel`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Randomization {
     /// In integers, each product rounded to the nearest byte as the register
@@ -53,6 +25,36 @@ pub enum Randomization {
 }
 
 /// The combiner program's algorithm in f64.
+///
+/// [`CombinerModel`]: the register-combiner program's randomization (section 5.3) in
+/// exact arithmetic, for expected values and the error of the 8-bit program in LSB.
+///
+/// For a point with codes `c = i << b_f | f` per axis and a corner `k`:
+/// - the corner's integer parts are `i` or `(i + 1) mod 2^b_i` (the program's wrap);
+/// - `corran` starts at 0 and for `kk` in `0..b_i`, for each axis, becomes
+///   `alpha * col + (1 - alpha) * corran`, `col` being `ranone` if bit
+///   `b_i - 1 - kk` of the axis's integer part is set, else `ranzero`, and
+///   `alpha = ALPHA / 255` (the byte the program blends with);
+/// - the second randomization does the same over the 8 bits of the byte `corran`,
+///   highest first, into `corranran`, in exact arithmetic;
+/// - the weights are `f / (2^b_f - 1)` (the paper's `fracshift`, which the program's
+///   bit replication forms exactly at `b_f = 4`), optionally through `SCURVE`, and the
+///   noise is the weighted sum of the eight `corranran`.
+///
+/// # Which arithmetic the first randomization takes
+/// The byte `corran` is not a value the program approximates: its bits *are* the
+/// input of the second randomization, which weighs its last-tested bit by 1/8 (so one
+/// LSB of `corran` can move a corner random by 32 LSB). The model therefore computes
+/// the first randomization as the register combiners do ([`Randomization::Combiner`],
+/// the default): each step is
+/// `corran' = round(col * ALPHA / 255) + round(corran * (255 - ALPHA) / 255)`, in
+/// integers (the mux's product, the final combiner's or the sum stage's product, and
+/// their sum, clamped, which never binds), the same at two stages a pass and at eight.
+/// The second randomization then tests the program's own bits, and what the model
+/// leaves exact is where the 8-bit program approximates: the second randomization's
+/// values and the weighted sum. [`Randomization::Exact`] blends in f64 and rounds
+/// `255 corran` to the byte it tests: the paper's algorithm in exact arithmetic,
+/// whose distance from the program measures how far 8-bit randomization drifts.
 #[derive(Debug, Clone)]
 pub struct CombinerModel {
     format: FixedPoint,

@@ -1,11 +1,10 @@
 //! Pure-Rust references that supply expected values. Nothing here depends on a machine.
 
-pub mod combiner;
-pub mod model;
+mod combiner;
+mod model;
 pub mod rayshade;
-pub mod value;
+mod value;
 
-pub use combiner::CombinerModel;
+pub use combiner::{BitOrder, CombinerModel, Randomization};
 pub use model::{Decomposition, PaperModel};
-pub use rayshade::Rayshade;
 pub use value::ValueNoise;

@@ -1,35 +1,4 @@
-//! An f64 model of the paper's multipass algorithm (Figure 3, as section 4 runs it).
-//!
-//! This is the expected value for every pass program: the same lattice tables, the
-//! same integer/fraction decomposition of 8-bit fixed-point coordinates, the same
-//! lattice indices, with the arithmetic done exactly in f64 instead of in 8-bit
-//! framebuffers.
-//!
-//! # The algorithm
-//!
-//! For each solid coordinate code `c` (s, t and r, one byte each, split `b = b_i + b_f`):
-//! - the integer part `ci = c >> b_f` and its successor `ci + 1` index the lattice,
-//!   the successor formed as the SGI program forms it, a PixelTransfer bias of 1/255
-//!   on the byte `ci`, which clamps at 255 (only reachable at `b_f = 0`);
-//! - the fraction `cf = c - (ci << b_f)` becomes a weight in [0, 1], either by the
-//!   paper's `fracshift` scaling `cf / (2^b_f - 1)` or by the exact `cf / 2^b_f`.
-//!
-//! For each corner `k` in 0..8 (bit 0: s, bit 1: t, bit 2: r take the successor) the
-//! random value is `nran[sran[s_k] + tran[t_k] + rran[r_k]]`: three tables uniform in
-//! [0, 1/3] summed, then re-randomized by a final table. It is weighted by `w` or
-//! `1 - w` per axis and the eight products summed.
-//!
-//! In Figure 3 the line `1 - R(weight)²` carries a footnote mark, not a square: the
-//! weight of the low corner is `1 - R(weight)`.
-//!
-//! # Hard cases, not errors
-//!
-//! - `b_f = 0`: there is no fraction; every weight is 0, so only corner 0 counts
-//!   (`fracshift` would divide by zero, and is not used).
-//! - `b_f = 8`: there is no integer part; every coordinate lies in cell 0.
-//! - Tiling: at `b_f = 4` an axis reads table entries 0..=16 (the integer part and its
-//!   successor), so a single octave does **not** tile over its 16 cells: the cell at
-//!   15 interpolates toward entry 16, not back to entry 0.
+//! The paper's algorithm in f64: see [`PaperModel`].
 
 use crate::fixed::FixedPoint;
 use crate::lattice::{Hash, Interp, LatticeTables, Octaves, WeightScale};
@@ -50,6 +19,39 @@ pub struct Decomposition {
 }
 
 /// The paper's algorithm in f64.
+///
+/// An f64 model of the paper's multipass algorithm (Figure 3, as section 4 runs it).
+///
+/// This is the expected value for every pass program: the same lattice tables, the
+/// same integer/fraction decomposition of 8-bit fixed-point coordinates, the same
+/// lattice indices, with the arithmetic done exactly in f64 instead of in 8-bit
+/// framebuffers.
+///
+/// # The algorithm
+///
+/// For each solid coordinate code `c` (s, t and r, one byte each, split `b = b_i + b_f`):
+/// - the integer part `ci = c >> b_f` and its successor `ci + 1` index the lattice,
+///   the successor formed as the SGI program forms it, a PixelTransfer bias of 1/255
+///   on the byte `ci`, which clamps at 255 (only reachable at `b_f = 0`);
+/// - the fraction `cf = c - (ci << b_f)` becomes a weight in [0, 1], either by the
+///   paper's `fracshift` scaling `cf / (2^b_f - 1)` or by the exact `cf / 2^b_f`.
+///
+/// For each corner `k` in 0..8 (bit 0: s, bit 1: t, bit 2: r take the successor) the
+/// random value is `nran[sran[s_k] + tran[t_k] + rran[r_k]]`: three tables uniform in
+/// [0, 1/3] summed, then re-randomized by a final table. It is weighted by `w` or
+/// `1 - w` per axis and the eight products summed.
+///
+/// In Figure 3 the line `1 - R(weight)²` carries a footnote mark, not a square: the
+/// weight of the low corner is `1 - R(weight)`.
+///
+/// # Hard cases, not errors
+///
+/// - `b_f = 0`: there is no fraction; every weight is 0, so only corner 0 counts
+///   (`fracshift` would divide by zero, and is not used).
+/// - `b_f = 8`: there is no integer part; every coordinate lies in cell 0.
+/// - Tiling: at `b_f = 4` an axis reads table entries 0..=16 (the integer part and its
+///   successor), so a single octave does **not** tile over its 16 cells: the cell at
+///   15 interpolates toward entry 16, not back to entry 0.
 #[derive(Debug, Clone)]
 pub struct PaperModel {
     format: FixedPoint,

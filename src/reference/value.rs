@@ -1,22 +1,4 @@
-//! The paper's Figure 2: value noise on the integer lattice.
-//!
-//! `noise(s,t,r) = sum_{i,j,k in {0,1}} V(Hash3d(floor s + i, floor t + j, floor r + k)) w(s,i) w(t,j) w(r,k)`
-//! with `w(s,1) = S(s - floor s)`, `w(s,0) = 1 - S(s - floor s)`
-//! and `S` either Rayshade's `SCURVE` (Figure 2a) or the identity (Figure 2b). The lattice
-//! values `V` are 256 `drand48()` draws in [0, 1), picked by `Hash3d & 0xff` with
-//! Rayshade's hash table. The output is in [0, 1).
-//!
-//! Unlike Rayshade's `Noise3` this uses a true floor (no +1e6 offset), so the field is
-//! the same on both sides of zero and repeats every 4096 cells.
-//!
-//! # Domain
-//!
-//! Every finite point. Only `floor(s) mod 4096` and the fraction matter, and both are
-//! exact in f64 at any magnitude (beyond 2^52 every double is an integer, so the
-//! fraction is 0), so `1e300` or `-2^31` get the value their lattice cell has. NaN and
-//! the infinities have no cell: [`ValueNoise::noise3`] returns NaN for them, as f64's own
-//! functions do, and [`ValueNoise::try_noise3`] refuses them with
-//! [`Error::NonFinite`](crate::Error::NonFinite).
+//! Figure 2's value noise: see [`ValueNoise`].
 
 use super::rayshade::{hash3d, hash_table, scurve};
 use crate::lattice::Drand48;
@@ -34,6 +16,26 @@ fn interpolant(interp: Interp, u: f64) -> f64 {
 }
 
 /// Figure 2's value noise.
+///
+/// The paper's Figure 2: value noise on the integer lattice.
+///
+/// `noise(s,t,r) = sum_{i,j,k in {0,1}} V(Hash3d(floor s + i, floor t + j, floor r + k)) w(s,i) w(t,j) w(r,k)`
+/// with `w(s,1) = S(s - floor s)`, `w(s,0) = 1 - S(s - floor s)`
+/// and `S` either Rayshade's `SCURVE` (Figure 2a) or the identity (Figure 2b). The lattice
+/// values `V` are 256 `drand48()` draws in [0, 1), picked by `Hash3d & 0xff` with
+/// Rayshade's hash table. The output is in [0, 1).
+///
+/// Unlike Rayshade's `Noise3` this uses a true floor (no +1e6 offset), so the field is
+/// the same on both sides of zero and repeats every 4096 cells.
+///
+/// # Domain
+///
+/// Every finite point. Only `floor(s) mod 4096` and the fraction matter, and both are
+/// exact in f64 at any magnitude (beyond 2^52 every double is an integer, so the
+/// fraction is 0), so `1e300` or `-2^31` get the value their lattice cell has. NaN and
+/// the infinities have no cell: [`ValueNoise::noise3`] returns NaN for them, as f64's own
+/// functions do, and [`ValueNoise::try_noise3`] refuses them with
+/// [`Error::NonFinite`](crate::Error::NonFinite).
 #[derive(Debug, Clone)]
 pub struct ValueNoise {
     hash: Vec<u16>,

@@ -70,7 +70,7 @@ struct Judged {
 }
 
 fn judge(noise: &Image, inputs: &[Image; 3], model: &CombinerModel) -> Judged {
-    use mpnoise::reference::combiner::Randomization;
+    use mpnoise::reference::Randomization;
     let exact = model.clone().with_randomization(Randomization::Exact);
     let n = noise.rgba().len() / 4;
     let want: Vec<f64> = (0..n).map(|i| model.eval_codes(codes(inputs, i))).collect();
@@ -418,7 +418,7 @@ fn tabulated_combiners_equal_the_per_texel_model() {
 
 #[test]
 fn eight_stages_pack_the_same_arithmetic_into_fewer_passes() {
-    use mpnoise::reference::combiner::BitOrder;
+    use mpnoise::reference::BitOrder;
     for bf in [4u32, 3, 2] {
         let format = FixedPoint::new(bf).unwrap();
         let o = CombinerOptions {

@@ -277,7 +277,7 @@ pub fn raw_devices(
     limits: impl Fn(&mut wgpu::Limits),
 ) -> Vec<(mpnoise::gpu::Context, wgpu::Device, wgpu::Queue)> {
     let mut desc = wgpu::InstanceDescriptor {
-        backends: mpnoise::gpu::context::BACKENDS,
+        backends: mpnoise::gpu::BACKENDS,
         ..wgpu::InstanceDescriptor::new_without_display_handle()
     }
     .with_env();

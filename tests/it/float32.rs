@@ -107,7 +107,7 @@ fn float32_takes_three_inputs_or_one() {
 #[test]
 fn combiner_float32_is_within_1e_5_of_its_model_at_every_split() {
     use mpnoise::programs::combiner::CombinerOptions;
-    use mpnoise::reference::combiner::{BitOrder, CombinerModel};
+    use mpnoise::reference::{BitOrder, CombinerModel};
     let gpus = common::gpus();
     let mut on_gpu: Vec<Float32Gpu> = gpus.iter().map(|c| Float32Gpu::new(c).unwrap()).collect();
     let mut overall = 0.0f64;

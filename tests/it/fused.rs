@@ -165,7 +165,7 @@ fn fused_machines_keep_only_the_outputs() {
 #[test]
 fn invalid_generated_wgsl_quotes_the_line() {
     let bad = "fn f() -> u32 {\n    let x = 1u;\n    return y;\n}\n";
-    let err = mpnoise::gpu::fused::validate_wgsl(bad).unwrap_err();
+    let err = mpnoise::gpu::validate_wgsl(bad).unwrap_err();
     match &err {
         mpnoise::Error::FusedShader { line, text, .. } => {
             assert_eq!(*line, 3, "{err}");

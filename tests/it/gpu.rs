@@ -385,7 +385,7 @@ fn a_render_pass_per_draw_where_the_framebuffer_is_wider_within_one() {
     // f32 tile cache keeps 72.5 between draws in one render pass and gives 24.
     for ctx in common::gpus() {
         let rules = ctx.probe().unwrap().rules.unwrap();
-        let p = mpnoise::gpu::probe::modulate_chain(4, 1, 215);
+        let p = mpnoise::gpu::modulate_chain(4, 1, 215);
         let img = Image::new(4, 1, vec![86; 16]).unwrap();
         let mut by_grouping = Vec::new();
         for grouping in [

@@ -6,10 +6,10 @@ use crate::common;
 
 use mpnoise::accuracy::LsbError;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::pass::combiner::Combiner;
 use mpnoise::pass::combiner::{
     packed_product, FinalCombiner, Input, Mapping, Portion, Reg, Scale, Stage, Third,
 };
-use mpnoise::pass::Combiner;
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::programs::turbulence::{self, TurbulenceOptions};
 use mpnoise::programs::Accumulate;

@@ -5,7 +5,7 @@ use crate::common;
 use glam::DVec3;
 use mpnoise::lattice::Drand48;
 use mpnoise::reference::rayshade::crc16;
-use mpnoise::reference::Rayshade;
+use mpnoise::reference::rayshade::Rayshade;
 
 #[test]
 fn hash_table_equals_the_original() {

@@ -106,8 +106,8 @@ fn check_struct(source: &str, name: &str, fields: &[(&str, &str, usize)], size: 
 
 #[test]
 fn draw_params_match_the_wgsl() {
+    use mpnoise::gpu::shaders::DrawParams;
     use mpnoise::gpu::shaders::{self, LookupParams};
-    use mpnoise::gpu::DrawParams;
     let transfer = shaders::module_source(shaders::TRANSFER);
     check_struct(
         &transfer,

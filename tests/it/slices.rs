@@ -1,7 +1,7 @@
 //! The slices tool, run as a user runs it, and the slice module it is built on.
 
 use glam::DVec3;
-use mpnoise::reference::Rayshade;
+use mpnoise::reference::rayshade::Rayshade;
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
 use std::path::{Path, PathBuf};

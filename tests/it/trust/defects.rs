@@ -3,8 +3,9 @@
 use crate::common;
 use mpnoise::lattice::LatticeTables;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
+use mpnoise::pass::combiner::Combiner;
 use mpnoise::pass::combiner::{FinalCombiner, Input, Portion, Reg, Stage};
-use mpnoise::pass::{Blend, ColorMask, Combiner, Image, Op, Program};
+use mpnoise::pass::{Blend, ColorMask, Image, Op, Program};
 use mpnoise::Error;
 
 /// A two-texture draw of white on white through a product stage: 1 x 1 = 1 on every
@@ -267,7 +268,8 @@ fn a_full_disk_leaves_no_file() {
 fn references_keep_their_domain() {
     use glam::DVec3;
     use mpnoise::lattice::Interp;
-    use mpnoise::reference::{Rayshade, ValueNoise};
+    use mpnoise::reference::rayshade::Rayshade;
+    use mpnoise::reference::ValueNoise;
     let ray = Rayshade::new();
     let value = ValueNoise::new(Interp::Cubic);
     let far = [

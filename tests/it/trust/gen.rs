@@ -7,7 +7,8 @@
 use mpnoise::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
 use mpnoise::pass::combiner::{FinalCombiner, Input, Mapping, Part, Portion, Reg, Stage, Third};
 use mpnoise::pass::{
-    Blend, ColorMask, Combiner, CombinerId, Image, MapId, Op, PixelMap, Program, TexId, Transfer,
+    combiner::Combiner, Blend, ColorMask, CombinerId, Image, MapId, Op, PixelMap, Program, TexId,
+    Transfer,
 };
 use proptest::prelude::*;
 
