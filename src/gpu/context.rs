@@ -1,6 +1,6 @@
 //! The device the crate draws with: its own headless one, or an application's.
 
-use super::probe::Probe;
+use super::probed::Probe;
 use crate::error::check_data_len;
 use crate::{Error, Result};
 use std::future::Future;
@@ -29,7 +29,7 @@ pub struct Context {
     uncaptured: Option<Arc<Mutex<Vec<String>>>>,
     /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured,
     /// and how many times it ran.
-    probe: Arc<Mutex<(Option<Probe>, u32)>>,
+    pub(crate) probe: Arc<Mutex<(Option<Probe>, u32)>>,
     /// The last readback's staging buffer, kept for the next one of the same size
     /// (a frame loop reads the same texture every frame).
     readback: Arc<Mutex<Option<wgpu::Buffer>>>,
@@ -466,45 +466,6 @@ impl Context {
             }),
             Err(e) => Err(Error::Wait(e.to_string())),
         }
-    }
-
-    /// The rules of this adapter, measured by [`Rules::probe`](crate::fb::Rules::probe)
-    /// on the first call and kept.
-    pub fn probe(&self) -> Result<Probe> {
-        self.check_device()?;
-        // Held while probing: threads that ask at once wait for the one probe.
-        let mut cached = self
-            .probe
-            .lock()
-            .map_err(|_| Error::Wait("a probe panicked".into()))?;
-        if let Some(p) = cached.0.as_ref() {
-            return Ok(p.clone());
-        }
-        cached.1 += 1;
-        let p = crate::fb::Rules::probe(self)?;
-        cached.0 = Some(p.clone());
-        Ok(p)
-    }
-
-    /// The soft machine that is this adapter's twin: the rules
-    /// [`Rules::probe`](crate::fb::Rules::probe) measures on it (probed once per
-    /// context). [`Error::UnmatchedRules`] if some part matched no candidate, with what
-    /// differed.
-    pub fn twin(&self) -> Result<crate::machine::SoftMachine> {
-        let probe = self.probe()?;
-        probe
-            .rules
-            .map(crate::machine::SoftMachine::with_rules)
-            .ok_or_else(|| Error::UnmatchedRules {
-                adapter: probe.adapter.clone(),
-                differences: probe.differences.join("; "),
-            })
-    }
-
-    /// How many times this context (and its clones) ran the probe: 1 once probed,
-    /// however many threads asked.
-    pub fn probes_run(&self) -> u32 {
-        self.probe.lock().map_or(0, |p| p.1)
     }
 
     /// Reads a texture back: its texels (4 bytes each for [`FORMAT`]), rows top to

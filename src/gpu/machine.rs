@@ -1,6 +1,7 @@
 //! The multipass GPU machine: see [`GpuMachine`].
 
 use super::context::{extent, Context, FORMAT};
+use super::probed::Facts;
 use super::shaders;
 use super::shaders::{CombinerParams, DrawParams, LookupParams};
 use crate::fb::Precision;
@@ -114,6 +115,15 @@ pub struct GpuOptions {
     pub precision: Precision,
 }
 
+/// Where a [`GpuMachine`] learns what it needs of its adapter.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum FactsFrom {
+    /// Known when the machine is made.
+    Known(Facts),
+    /// Asked of the adapter when a run first needs them (the probe, once per context).
+    Probe(fn(&Context) -> Result<Facts>),
+}
+
 /// The texture format of a [`Precision`].
 pub(crate) fn precision_format(precision: Precision) -> wgpu::TextureFormat {
     match precision {
@@ -178,8 +188,8 @@ pub struct GpuMachine {
     /// The transfer and lookup shaders; combiner shaders are generated per setup shape.
     /// The transfer, lookup and exclusive-or shaders.
     modules: [wgpu::ShaderModule; 3],
-    /// Set for the probe's own machine, which must not wait on the probe.
-    pub(crate) probing: bool,
+    /// What it knows of the adapter, or where it learns it.
+    facts: FactsFrom,
     /// One generated module per combiner shape (setup without its constants, and
     /// whether it binds texture 1).
     combiner_modules: Vec<((Combiner, bool), wgpu::ShaderModule)>,
@@ -210,12 +220,10 @@ fn texture_binding() -> wgpu::BindingType {
 impl GpuMachine {
     /// A machine on `ctx`'s device with the default options: the shaders and layouts
     /// are made here, the pipelines when first needed.
-    pub fn new(ctx: &Context) -> Result<Self> {
-        Self::with_options(ctx, GpuOptions::default())
-    }
-
-    /// A machine with the given options.
-    pub fn with_options(ctx: &Context, options: GpuOptions) -> Result<Self> {
+    /// A machine with the given options, knowing the adapter from `facts` (the
+    /// probe's own machines know what the probe has measured so far; the public
+    /// constructors, beside the probe, ask it).
+    pub(crate) fn with_facts(ctx: &Context, options: GpuOptions, facts: FactsFrom) -> Result<Self> {
         let device = ctx.device();
         if options.precision == Precision::Float32
             && !device
@@ -299,7 +307,7 @@ impl GpuMachine {
                     module("mpnoise lookup shader", shaders::LOOKUP),
                     module("mpnoise xor shader", shaders::XOR),
                 ],
-                probing: false,
+                facts,
                 combiner_modules: Vec::new(),
                 pipelines: HashMap::new(),
                 cache_limit: CACHE_LIMIT,
@@ -407,6 +415,14 @@ impl GpuMachine {
         self
     }
 
+    /// What the machine knows of the adapter.
+    fn facts(&self, ctx: &Context) -> Result<Facts> {
+        match self.facts {
+            FactsFrom::Known(facts) => Ok(facts),
+            FactsFrom::Probe(ask) => ask(ctx),
+        }
+    }
+
     /// The index of the generated module of `combiner`'s shape, made when first needed.
     fn combiner_module(&mut self, combiner: &Combiner, tex1: bool) -> usize {
         let key = (combiner.shape(), tex1);
@@ -490,8 +506,7 @@ impl GpuMachine {
         let merge = match self.options.grouping {
             PassGrouping::Merged => true,
             PassGrouping::OnePerOp => false,
-            PassGrouping::Auto if self.probing => true,
-            PassGrouping::Auto => ctx.probe()?.rules.is_none_or(|r| r.merge_draws),
+            PassGrouping::Auto => self.facts(&ctx)?.merge_draws,
         };
         let lowered = lower(program);
         let two_textures = lowered.steps.iter().any(|s| {
@@ -501,7 +516,7 @@ impl GpuMachine {
                     || d.blend == Blend::Xor
             )
         });
-        if two_textures && !self.probing && !ctx.probe()?.second_texture {
+        if two_textures && !self.facts(&ctx)?.second_texture {
             return Err(Error::SecondTexture {
                 adapter: ctx.adapter_name().to_string(),
             });
@@ -802,10 +817,12 @@ impl Machine for GpuMachine {
             .ops()
             .iter()
             .any(|op| matches!(op, crate::pass::Op::Combine { tex1: Some(_), .. }));
-        if !self.probing && (self.options.grouping == PassGrouping::Auto || two_textures) {
-            // Probed before the run's scope: a compile reads the probe, and on OpenGL
+        if matches!(self.facts, FactsFrom::Probe(_))
+            && (self.options.grouping == PassGrouping::Auto || two_textures)
+        {
+            // Learnt before the run's scope: a compile reads the facts, and on OpenGL
             // a scope holds the device's turn, which another thread's probe needs.
-            ctx.probe()?;
+            self.facts(&ctx)?;
         }
         ctx.scoped("program run", || -> Result<()> {
             if self.compiled.as_ref().map(|c| &c.program) != Some(program) {

@@ -8,6 +8,7 @@ mod float32;
 pub(crate) mod fused;
 pub(crate) mod machine;
 pub(crate) mod probe;
+mod probed;
 pub mod scene;
 pub mod shaders;
 
@@ -17,4 +18,5 @@ pub use context::{
 pub use float32::Float32Gpu;
 pub use fused::{fused_source, validate_wgsl, FusedGpu, PIPELINE_CACHE};
 pub use machine::{GpuMachine, GpuOptions, PassGrouping, CACHE_LIMIT};
-pub use probe::{modulate_chain, Probe, ProbePart};
+pub use probe::modulate_chain;
+pub use probed::{Probe, ProbePart};

@@ -1,101 +1,14 @@
 //! The probe of an adapter: see [`Probe`].
 
 use super::context::{extent, Context, FORMAT};
-use super::machine::{begin_pass, GpuMachine, GpuOptions, PassGrouping};
+use super::machine::{begin_pass, FactsFrom, GpuMachine, GpuOptions, PassGrouping};
+use super::probed::{Facts, Probe, ProbePart};
 use super::shaders;
 use crate::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
 use crate::machine::{Machine, Target};
 use crate::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, TexId, Transfer};
-use crate::Result;
+use crate::{Error, Result};
 use std::time::Instant;
-
-/// What [`Rules::probe`] measured on an adapter.
-///
-/// [`Rules::probe`]: an adapter's 8-bit rules, measured with small probe programs.
-///
-/// Each part measures one rule, with what the parts before it found:
-/// 1. **read**: every byte read by `shaders/probe.wgsl`'s `fs_read`, which writes the
-///    f32 it saw bit for bit into an `Rgba32Uint` target (no arithmetic);
-/// 2. **store**: chosen f32 values output by `fs_store` into an `Rgba8Unorm` target:
-///    every exact byte value, every tie `(k + 1/2) / 255` and the f32 values either
-///    side of it, and values 0.02 to 0.3 LSB above and below each tie (a store
-///    through fp16 rounding toward zero moves those just above a tie below it);
-/// 3. **fused**: the machine's own transfer pipeline on 32 (byte, scale, bias) cases
-///    built so that `read(c) * scale + bias` stores a different byte fused than
-///    unfused, with every other byte of the draws compared as well;
-/// 4. **map index**: the machine's lookup pipeline through an identity table, with
-///    transfers that put values on exact ties;
-/// 5. **blends**: add, subtract, reverse subtract, modulate and modulate by `1 - src`
-///    on all 65 536 byte pairs;
-/// 6. **draws in one pass**: every byte modulated twice onto 215 in one render pass
-///    (where the framebuffer is wider than 8 bits within a pass the products are not
-///    rounded in between), then with a pass per draw, which must round;
-/// 7. **blend source**: transfers whose results fall between bytes, blended by each
-///    blend (each draw in its own pass where draws cannot share one): whether the
-///    blend unit combines the stored byte or the f32 output;
-/// 8. **clear**: 32 clear values, 0, 1, 127, 128, 254 and 255 among them.
-///
-/// A part matches the candidates (the variants of [`Read`], [`Store`], [`Round`],
-/// [`Modulate`], fused or not) that agree with every case; the first that does is
-/// taken. Where none does, the probe says what differs and gives no rules.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Probe {
-    /// The adapter's name.
-    pub adapter: String,
-    /// Its backend.
-    pub backend: String,
-    /// The rules, when every part matched a candidate.
-    pub rules: Option<Rules>,
-    /// Each part of the probe.
-    pub parts: Vec<ProbePart>,
-    /// What matched no candidate, one line per part (empty when `rules` is some).
-    pub differences: Vec<String>,
-    /// Whether a pipeline reads its second texture through its own binding (the
-    /// register combiners' texture 1). Mesa's OpenGL 3.3 drivers with compute shaders
-    /// do not, through wgpu 30: it takes the binding layout as written in the shader,
-    /// which GLSL 3.30 cannot say, so every texture reads unit 0.
-    pub second_texture: bool,
-    /// How long the probe took, pipelines included, in milliseconds.
-    pub millis: f64,
-}
-
-/// One part of a probe.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct ProbePart {
-    /// What it measures (`read`, `store`, `fused`, `map index`, `add and subtract`,
-    /// `modulate`, `clear`).
-    pub name: &'static str,
-    /// The values compared.
-    pub cases: usize,
-    /// The candidates that agree with every case.
-    pub matched: Vec<&'static str>,
-}
-
-impl Probe {
-    /// The name of the known rule set the adapter follows, if any.
-    pub fn known(&self) -> Option<&'static str> {
-        self.rules.and_then(|r| r.known_name())
-    }
-
-    /// One line: the adapter, the rule set (or what differs) and the cost.
-    pub fn summary(&self) -> String {
-        let cases: usize = self.parts.iter().map(|p| p.cases).sum();
-        let rules = match (&self.rules, self.known()) {
-            (Some(_), Some(name)) => format!("rules {name}"),
-            (Some(r), None) => format!("rules of no known set: {}", r.describe()),
-            (None, _) => format!("no complete rule set: {}", self.differences.join("; ")),
-        };
-        let second = if self.second_texture {
-            ""
-        } else {
-            "; reads a second texture through the first's binding"
-        };
-        format!(
-            "{} ({}): {rules}{second}; {cases} values probed in {:.1} ms",
-            self.adapter, self.backend, self.millis
-        )
-    }
-}
 
 /// Channel offsets of the probe's byte rows, so that a channel mix-up shows.
 const OFFSETS: [usize; 4] = [0, 85, 170, 37];
@@ -163,6 +76,72 @@ impl Matcher {
     }
 }
 
+/// The facts of the probe's own machines: their grouping is explicit, and the
+/// second texture is what a part measures.
+const MEASURING: Facts = Facts {
+    merge_draws: true,
+    second_texture: true,
+};
+
+impl Context {
+    /// The rules of this adapter, measured by [`Rules::probe`](crate::fb::Rules::probe)
+    /// on the first call and kept.
+    pub fn probe(&self) -> Result<Probe> {
+        self.check_device()?;
+        // Held while probing: threads that ask at once wait for the one probe.
+        let mut cached = self
+            .probe
+            .lock()
+            .map_err(|_| Error::Wait("a probe panicked".into()))?;
+        if let Some(p) = cached.0.as_ref() {
+            return Ok(p.clone());
+        }
+        cached.1 += 1;
+        let p = crate::fb::Rules::probe(self)?;
+        cached.0 = Some(p.clone());
+        Ok(p)
+    }
+
+    /// The soft machine that is this adapter's twin: the rules
+    /// [`Rules::probe`](crate::fb::Rules::probe) measures on it (probed once per
+    /// context). [`Error::UnmatchedRules`] if some part matched no candidate, with what
+    /// differed.
+    pub fn twin(&self) -> Result<crate::machine::SoftMachine> {
+        let probe = self.probe()?;
+        probe
+            .rules
+            .map(crate::machine::SoftMachine::with_rules)
+            .ok_or_else(|| Error::UnmatchedRules {
+                adapter: probe.adapter.clone(),
+                differences: probe.differences.join("; "),
+            })
+    }
+
+    /// How many times this context (and its clones) ran the probe: 1 once probed,
+    /// however many threads asked.
+    pub fn probes_run(&self) -> u32 {
+        self.probe.lock().map_or(0, |p| p.1)
+    }
+}
+
+impl GpuMachine {
+    /// A machine with the default options.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        Self::with_options(ctx, GpuOptions::default())
+    }
+
+    /// A machine with the given options. What it needs to know of the adapter
+    /// (whether draws share a pass, whether a second texture binds) it takes from
+    /// [`Context::probe`] when a run first needs it.
+    pub fn with_options(ctx: &Context, options: GpuOptions) -> Result<Self> {
+        Self::with_facts(
+            ctx,
+            options,
+            FactsFrom::Probe(|ctx| Ok(ctx.probe()?.facts())),
+        )
+    }
+}
+
 impl Rules {
     /// Measures the rules of `ctx`'s adapter (see [`Probe`]); a few dozen small draws and readbacks.
     pub fn probe(ctx: &Context) -> Result<Probe> {
@@ -175,8 +154,7 @@ impl Rules {
             grouping: PassGrouping::Merged,
             ..GpuOptions::default()
         };
-        let mut gpu = GpuMachine::with_options(ctx, merged)?;
-        gpu.probing = true;
+        let mut gpu = GpuMachine::with_facts(ctx, merged, FactsFrom::Known(MEASURING))?;
 
         // 1. Reads.
         let row = byte_row();
@@ -354,14 +332,14 @@ impl Rules {
                 (false, _) => (0, String::new()),
             },
         );
-        let mut apart = GpuMachine::with_options(
+        let mut apart = GpuMachine::with_facts(
             ctx,
             GpuOptions {
                 grouping: PassGrouping::OnePerOp,
                 ..GpuOptions::default()
             },
+            FactsFrom::Known(MEASURING),
         )?;
-        apart.probing = true;
         let in_each = chained(&mut apart)?;
         m.part(
             "draws in passes of their own",
