@@ -72,10 +72,8 @@ impl Run<'_> {
     }
 
     fn at_mark(&mut self, mark: &str, tex: Option<TexId>) -> Result<Vec<u8>> {
-        let ops = self
-            .sgi
-            .mark(mark)
-            .ok_or_else(|| mpnoise::Error::UnknownMark {
+        let ops = self.sgi.mark(mark).ok_or_else(|| {
+            mpnoise::Error::Program(mpnoise::ProgramError::UnknownMark {
                 name: mark.to_owned(),
                 known: self
                     .sgi
@@ -84,7 +82,8 @@ impl Run<'_> {
                     .map(|(n, _)| n.as_str())
                     .collect::<Vec<_>>()
                     .join(", "),
-            })?;
+            })
+        })?;
         self.at(ops, tex)
     }
 }
@@ -93,9 +92,11 @@ fn main() -> Result<()> {
     let out = std::env::args()
         .nth(1)
         .map_or_else(|| PathBuf::from("docs/figures"), PathBuf::from);
-    std::fs::create_dir_all(&out).map_err(|e| mpnoise::Error::Write {
-        path: out.display().to_string(),
-        message: e.to_string(),
+    std::fs::create_dir_all(&out).map_err(|e| {
+        mpnoise::Error::Io(mpnoise::IoError::Write {
+            path: out.display().to_string(),
+            message: e.to_string(),
+        })
     })?;
     let options = SgiOptions::default();
     let sgi = sgi::program(SIDE, SIDE, &options)?;

@@ -267,9 +267,11 @@ fn main() -> Result<(), mpnoise::Error> {
         differ.len(),
         if ulp { ", each by one ulp" } else { "" }
     );
-    std::fs::create_dir_all(&a.out).map_err(|e| mpnoise::Error::Write {
-        path: a.out.display().to_string(),
-        message: e.to_string(),
+    std::fs::create_dir_all(&a.out).map_err(|e| {
+        mpnoise::Error::Io(mpnoise::IoError::Write {
+            path: a.out.display().to_string(),
+            message: e.to_string(),
+        })
     })?;
     let path = a.out.join("rules.md");
     mpnoise::io::write_atomic(&path, |w| w.write_all(md.as_bytes()))

@@ -1,6 +1,7 @@
 //! Error of 8-bit results against f64 expected values, in LSBs (1/255).
 
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 use std::collections::BTreeMap;
 
 /// Error statistics of bytes against expected values in [0, 1].
@@ -19,14 +20,14 @@ pub struct LsbError {
 }
 
 impl LsbError {
-    /// Compares `bytes` with `expected`, pairwise; [`Error::LengthMismatch`] unless
+    /// Compares `bytes` with `expected`, pairwise; [`ProgramError::LengthMismatch`] unless
     /// they have one length.
     pub fn measure(bytes: &[u8], expected: &[f64]) -> Result<Self> {
         Self::measure_lsb(bytes.iter().map(|&b| f64::from(b)), bytes.len(), expected)
     }
 
     /// Compares values in [0, 1] (unquantized results) with `expected`, in LSB of 8
-    /// bits; [`Error::LengthMismatch`] unless they have one length.
+    /// bits; [`ProgramError::LengthMismatch`] unless they have one length.
     pub fn measure_values(values: &[f32], expected: &[f64]) -> Result<Self> {
         let lsb = values.iter().map(|&v| 255.0 * f64::from(v));
         Self::measure_lsb(lsb, values.len(), expected)
@@ -43,11 +44,12 @@ impl LsbError {
     /// Results already in LSB (`n` of them) against `expected` in [0, 1].
     fn measure_lsb(got: impl Iterator<Item = f64>, n: usize, expected: &[f64]) -> Result<Self> {
         if n != expected.len() {
-            return Err(Error::LengthMismatch {
+            return Err(ProgramError::LengthMismatch {
                 what: "LsbError::measure",
                 a: n,
                 b: expected.len(),
-            });
+            }
+            .into());
         }
         let mut out = LsbError::default();
         let (mut sum, mut sum2) = (0.0, 0.0);

@@ -1,9 +1,31 @@
 //! The crate's typed errors. Every message says what to do about it.
 
-/// Anything that can go wrong in `mpnoise`.
+/// Anything that can go wrong in `mpnoise`: an error of one of the crate's layers.
+/// Match on the layer, then on its variant (`Error::Program(ProgramError::InvalidSplit
+/// { .. })`); every layer's error converts into it with `?`.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
+    /// A program, its options, inputs or sizes ([`ProgramError`]).
+    #[error(transparent)]
+    Program(#[from] ProgramError),
+    /// The GPU ([`GpuError`]).
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A mesh or scene ([`SceneError`]).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// An output file ([`IoError`]).
+    #[error(transparent)]
+    Io(#[from] IoError),
+}
+
+/// A program, its options or its inputs are not valid, or a reference was asked outside
+/// its domain: found before any work starts (the programs-as-data layer and the
+/// references).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProgramError {
     /// A fixed-point split outside `b_f` in `0..=8`.
     #[error("invalid fixed-point split: {frac_bits} fraction bits of 8; choose frac_bits in 0..=8 (b_i = 8 - b_f)")]
     InvalidSplit {
@@ -38,14 +60,6 @@ pub enum Error {
         /// What was asked for.
         what: &'static str,
     },
-    /// A texture [`Noise::render_into`](crate::Noise::render_into) cannot write.
-    #[error("cannot render noise into a {format} texture with usage {usage}: make a 2D Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
-    TargetTexture {
-        /// The texture's format (or what the settings would write).
-        format: String,
-        /// The texture's usage.
-        usage: String,
-    },
     /// A pass program asked of a reference method.
     #[error(
         "{method} is a reference, not a pass program; use the sgi, general or combiner method"
@@ -54,70 +68,6 @@ pub enum Error {
         /// The method asked for.
         method: &'static str,
     },
-    /// A built-in mesh too coarse to be a surface.
-    #[error("a mesh of {rings} rings and {segments} segments is too coarse; use at least {min_rings} rings and {min_segments} segments")]
-    MeshResolution {
-        /// Rings asked for.
-        rings: u32,
-        /// Segments asked for.
-        segments: u32,
-        /// The fewest rings.
-        min_rings: u32,
-        /// The fewest segments.
-        min_segments: u32,
-    },
-    /// Torus radii that make no torus.
-    #[error("a torus needs radii major > minor > 0; got major {major} and minor {minor}")]
-    TorusRadii {
-        /// The centre circle's radius.
-        major: f32,
-        /// The tube's radius.
-        minor: f32,
-    },
-    /// An OBJ file that could not be read as a mesh.
-    #[error("cannot read the OBJ mesh {path}: {message}; give a Wavefront OBJ file with at least one face")]
-    Obj {
-        /// The file.
-        path: String,
-        /// Why.
-        message: String,
-    },
-    /// A mesh with no triangles.
-    #[error("the mesh has no triangles; give it at least one")]
-    EmptyMesh,
-    /// A triangle that names a vertex the mesh does not have.
-    #[error("triangle {triangle} names vertex {index} but the mesh has {vertices}; fix the mesh's indices")]
-    MeshIndex {
-        /// The triangle.
-        triangle: usize,
-        /// The index.
-        index: u32,
-        /// Vertices of the mesh.
-        vertices: usize,
-    },
-    /// An atlas cell too small to hold a chart and its margin.
-    #[error(
-        "an atlas cell of {cell} texels cannot hold a triangle and its margin; use at least {min}"
-    )]
-    AtlasCell {
-        /// The cell side asked for.
-        cell: u32,
-        /// The smallest.
-        min: u32,
-    },
-    /// Lattice cells across a mesh that its 8-bit codes cannot hold.
-    #[error("{cells} lattice cells across the mesh do not fit 8-bit codes at {frac_bits} fraction bits; use a positive number up to {max}")]
-    SceneCells {
-        /// Cells asked for.
-        cells: f64,
-        /// The most.
-        max: f64,
-        /// The split's fraction bits.
-        frac_bits: u32,
-    },
-    /// An atlas pruned to no texels.
-    #[error("no texel is covered, so there is nothing to compute; cover at least one texel")]
-    EmptyCoverage,
     /// A number that must be finite is NaN or infinite.
     #[error("{what} {value} is not finite; pass a finite number")]
     NonFinite {
@@ -228,52 +178,12 @@ pub enum Error {
         /// Second texture height.
         b_height: u32,
     },
-    /// No graphics adapter could be found.
-    #[error("no GPU adapter found ({0}); install a Vulkan driver (e.g. Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1) or use the soft machine")]
-    NoAdapter(String),
-    /// The adapter refused to create a device.
-    #[error("could not create a GPU device: {0}; check the driver, or use the soft machine")]
-    RequestDevice(String),
-    /// A wgpu validation or out-of-memory error captured in an error scope.
-    #[error("GPU {kind} error in {during}: {message}")]
-    Gpu {
-        /// `validation`, `out-of-memory` or `internal`.
-        kind: &'static str,
-        /// What the crate was doing.
-        during: &'static str,
-        /// wgpu's own description.
-        message: String,
-    },
     /// Host memory for a machine's textures could not be allocated.
     #[error("could not allocate {bytes} bytes for the program's textures; use a smaller size")]
     OutOfMemory {
         /// The bytes asked for.
         bytes: u64,
     },
-    /// Waiting for submitted GPU work failed.
-    #[error(
-        "waiting for the GPU failed: {0}; the device may have been lost, create a new Context"
-    )]
-    Wait(String),
-    /// The GPU did not finish in the context's timeout.
-    #[error("the GPU did not finish within {seconds} s; the device may be hung: create a new Context, or give a longer timeout (Context::with_timeout)")]
-    Timeout {
-        /// The timeout.
-        seconds: f64,
-    },
-    /// The device is lost (destroyed, reset or removed).
-    #[error("the GPU device of {adapter} is lost ({why}); create a new Context (and its machines) on a working device")]
-    DeviceLost {
-        /// The adapter.
-        adapter: String,
-        /// What showed it.
-        why: String,
-    },
-    /// Reading a texture back to the host failed.
-    #[error(
-        "reading back a texture failed: {0}; the device may have been lost, create a new Context"
-    )]
-    Readback(String),
     /// A program draws from a texture that is neither an input nor saved before.
     #[error("the program reads texture {name:?} (op {op}) before anything is saved into it; savetex it first or declare it as an input")]
     UnsavedTexture {
@@ -306,17 +216,6 @@ pub enum Error {
         /// What was asked for.
         target: String,
     },
-    /// Generated WGSL that naga rejected (a bug in the code generator: report it with
-    /// the program).
-    #[error("the fused shader does not validate at line {line} ({text:?}): {message}; run the program on a multipass machine instead")]
-    FusedShader {
-        /// The line, from 1 (0 where naga gave no place).
-        line: usize,
-        /// The line's text.
-        text: String,
-        /// naga's message.
-        message: String,
-    },
     /// A program too large to fuse on this adapter.
     #[error("the program is too large to fuse on this adapter: {what}; run it on a multipass machine or split it")]
     FusedTooLarge {
@@ -328,16 +227,6 @@ pub enum Error {
     NoFloat32 {
         /// The method's name.
         method: &'static str,
-    },
-    /// A device feature a setting needs and the adapter lacks.
-    #[error("{what} needs the wgpu feature {feature}, which {adapter} does not have; choose another format or adapter")]
-    MissingFeature {
-        /// The feature.
-        feature: &'static str,
-        /// What needs it.
-        what: &'static str,
-        /// The adapter.
-        adapter: String,
     },
     /// An exclusive-or blend on a draw that is not a plain texture draw.
     #[error("op {op} blends with Xor through a transfer, a PixelMap or the combiners; Xor blends only plain draws: draw through them and save first, then blendtex the result with Xor")]
@@ -376,23 +265,6 @@ pub enum Error {
         name: String,
         /// The known names, comma separated.
         known: String,
-    },
-    /// An adapter whose probe matched no complete rule set, so no soft machine is its
-    /// exact twin.
-    #[error("the rules of adapter {adapter} match no known candidate ({differences}); choose a rule set by name, or compare within a tolerance")]
-    UnmatchedRules {
-        /// The adapter.
-        adapter: String,
-        /// What differed.
-        differences: String,
-    },
-    /// No adapter of that name.
-    #[error("no GPU adapter matches {wanted:?}; the adapters are: {available}")]
-    UnknownAdapter {
-        /// The name asked for (a part of `backend: name`).
-        wanted: String,
-        /// The adapters there are.
-        available: String,
     },
     /// A PixelMap lookup table that does not have one entry per byte.
     #[error(
@@ -433,18 +305,220 @@ pub enum Error {
         /// What is wrong and what to do.
         what: String,
     },
-    /// The adapter reads a pipeline's second texture through the first one's binding.
-    #[error("adapter {adapter} reads a second texture through the first one's binding, so register-combiner passes with two textures would be wrong; on Mesa's OpenGL 3.3 drivers (softpipe) set MESA_EXTENSION_OVERRIDE=-GL_ARB_compute_shader, or use another adapter")]
-    SecondTexture {
-        /// The adapter.
-        adapter: String,
-    },
     /// A split the register-combiner program cannot use.
     #[error("the register-combiner program needs integer and fraction bits: {frac_bits} fraction bits of 8 leaves none of one; choose frac_bits in 1..=7")]
     CombinerSplit {
         /// The fraction bits asked for.
         frac_bits: u32,
     },
+}
+
+/// The GPU: adapters and devices, wgpu's own errors (kept as the source), waits and
+/// readbacks, the application's textures.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GpuError {
+    /// A texture [`Noise::render_into`](crate::Noise::render_into) cannot write.
+    #[error("cannot render noise into a {format} texture with usage {usage}: make a 2D Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
+    TargetTexture {
+        /// The texture's format (or what the settings would write).
+        format: String,
+        /// The texture's usage.
+        usage: String,
+    },
+    /// No graphics adapter could be found.
+    #[error("no GPU adapter found ({0}); install a Vulkan driver (e.g. Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1) or use the soft machine")]
+    NoAdapter(String),
+    #[cfg(feature = "gpu")]
+    /// The adapter refused to create a device.
+    #[error("could not create a GPU device on {adapter}: {source}; check the driver, or use the soft machine")]
+    RequestDevice {
+        /// The adapter.
+        adapter: String,
+        /// wgpu's error.
+        #[source]
+        source: wgpu::RequestDeviceError,
+    },
+    #[cfg(feature = "gpu")]
+    /// A wgpu validation, out-of-memory or internal error captured in an error scope,
+    /// or one that escaped every scope on the crate's own device.
+    #[error("GPU {kind} error in {during}: {source}")]
+    Wgpu {
+        /// `validation`, `out-of-memory`, `internal` or `uncaptured`.
+        kind: &'static str,
+        /// What the crate was doing.
+        during: &'static str,
+        /// wgpu's error.
+        #[source]
+        source: wgpu::Error,
+    },
+    #[cfg(feature = "gpu")]
+    /// Waiting for submitted GPU work failed.
+    #[error(
+        "waiting for the GPU failed: {source}; the device may have been lost, create a new Context"
+    )]
+    Wait {
+        /// wgpu's error.
+        #[source]
+        source: wgpu::PollError,
+    },
+    /// A thread panicked while it probed the adapter; the context's probe is unusable.
+    #[error("a thread panicked while probing {adapter}; create a new Context")]
+    ProbePanicked {
+        /// The adapter.
+        adapter: String,
+    },
+    /// The GPU did not finish in the context's timeout.
+    #[error("the GPU did not finish within {seconds} s; the device may be hung: create a new Context, or give a longer timeout (Context::with_timeout)")]
+    Timeout {
+        /// The timeout.
+        seconds: f64,
+    },
+    /// The device is lost (destroyed, reset or removed).
+    #[error("the GPU device of {adapter} is lost ({why}); create a new Context (and its machines) on a working device")]
+    DeviceLost {
+        /// The adapter.
+        adapter: String,
+        /// What showed it.
+        why: String,
+    },
+    /// Reading a texture back to the host failed.
+    #[error(
+        "reading back a texture failed: {source}; the device may have been lost, create a new Context"
+    )]
+    Readback {
+        /// Why: wgpu's mapping error, or the map callback that never came.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// One row of a texture is larger than the device's largest buffer.
+    #[error("one row of {row_bytes} bytes exceeds the device's max_buffer_size of {max}; read a narrower texture")]
+    RowTooLarge {
+        /// The row's padded bytes.
+        row_bytes: u32,
+        /// The device's limit.
+        max: u64,
+    },
+    /// Generated WGSL that naga rejected (a bug in the code generator: report it with
+    /// the program).
+    #[error("the fused shader does not validate at line {line} ({text:?}): {message}; run the program on a multipass machine instead")]
+    FusedShader {
+        /// The line, from 1 (0 where naga gave no place).
+        line: usize,
+        /// The line's text.
+        text: String,
+        /// naga's message.
+        message: String,
+    },
+    /// A device feature a setting needs and the adapter lacks.
+    #[error("{what} needs the wgpu feature {feature}, which {adapter} does not have; choose another format or adapter")]
+    MissingFeature {
+        /// The feature.
+        feature: &'static str,
+        /// What needs it.
+        what: &'static str,
+        /// The adapter.
+        adapter: String,
+    },
+    /// An adapter whose probe matched no complete rule set, so no soft machine is its
+    /// exact twin.
+    #[error("the rules of adapter {adapter} match no known candidate ({differences}); choose a rule set by name, or compare within a tolerance")]
+    UnmatchedRules {
+        /// The adapter.
+        adapter: String,
+        /// What differed.
+        differences: String,
+    },
+    /// No adapter of that name.
+    #[error("no GPU adapter matches {wanted:?}; the adapters are: {available}")]
+    UnknownAdapter {
+        /// The name asked for (a part of `backend: name`).
+        wanted: String,
+        /// The adapters there are.
+        available: String,
+    },
+    /// The adapter reads a pipeline's second texture through the first one's binding.
+    #[error("adapter {adapter} reads a second texture through the first one's binding, so register-combiner passes with two textures would be wrong; on Mesa's OpenGL 3.3 drivers (softpipe) set MESA_EXTENSION_OVERRIDE=-GL_ARB_compute_shader, or use another adapter")]
+    SecondTexture {
+        /// The adapter.
+        adapter: String,
+    },
+}
+
+/// A mesh, its atlas or a scene's settings.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// A built-in mesh too coarse to be a surface.
+    #[error("a mesh of {rings} rings and {segments} segments is too coarse; use at least {min_rings} rings and {min_segments} segments")]
+    MeshResolution {
+        /// Rings asked for.
+        rings: u32,
+        /// Segments asked for.
+        segments: u32,
+        /// The fewest rings.
+        min_rings: u32,
+        /// The fewest segments.
+        min_segments: u32,
+    },
+    /// Torus radii that make no torus.
+    #[error("a torus needs radii major > minor > 0; got major {major} and minor {minor}")]
+    TorusRadii {
+        /// The centre circle's radius.
+        major: f32,
+        /// The tube's radius.
+        minor: f32,
+    },
+    /// An OBJ file that could not be read as a mesh.
+    #[error("cannot read the OBJ mesh {path}: {message}; give a Wavefront OBJ file with at least one face")]
+    Obj {
+        /// The file.
+        path: String,
+        /// Why.
+        message: String,
+    },
+    /// A mesh with no triangles.
+    #[error("the mesh has no triangles; give it at least one")]
+    EmptyMesh,
+    /// A triangle that names a vertex the mesh does not have.
+    #[error("triangle {triangle} names vertex {index} but the mesh has {vertices}; fix the mesh's indices")]
+    MeshIndex {
+        /// The triangle.
+        triangle: usize,
+        /// The index.
+        index: u32,
+        /// Vertices of the mesh.
+        vertices: usize,
+    },
+    /// An atlas cell too small to hold a chart and its margin.
+    #[error(
+        "an atlas cell of {cell} texels cannot hold a triangle and its margin; use at least {min}"
+    )]
+    AtlasCell {
+        /// The cell side asked for.
+        cell: u32,
+        /// The smallest.
+        min: u32,
+    },
+    /// Lattice cells across a mesh that its 8-bit codes cannot hold.
+    #[error("{cells} lattice cells across the mesh do not fit 8-bit codes at {frac_bits} fraction bits; use a positive number up to {max}")]
+    SceneCells {
+        /// Cells asked for.
+        cells: f64,
+        /// The most.
+        max: f64,
+        /// The split's fraction bits.
+        frac_bits: u32,
+    },
+    /// An atlas pruned to no texels.
+    #[error("no texel is covered, so there is nothing to compute; cover at least one texel")]
+    EmptyCoverage,
+}
+
+/// Writing an output file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum IoError {
     /// Writing an output file failed.
     #[error("could not write {path}: {message}; check that the folder exists and is writable")]
     Write {
@@ -458,7 +532,7 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// An [`Error::DataLength`] unless `got` is `per_texel` elements for each of the
+/// An [`ProgramError::DataLength`] unless `got` is `per_texel` elements for each of the
 /// `width * height` texels.
 pub(crate) fn check_data_len(
     what: &'static str,
@@ -473,13 +547,14 @@ pub(crate) fn check_data_len(
         .and_then(|n| n.checked_mul(per_texel));
     let expected = expected.unwrap_or(usize::MAX);
     if got != expected || expected == usize::MAX {
-        return Err(Error::DataLength {
+        return Err(ProgramError::DataLength {
             what,
             got,
             expected,
             width,
             height,
-        });
+        }
+        .into());
     }
     Ok(())
 }

@@ -24,7 +24,8 @@
 
 use crate::pass::combiner::Combiner;
 use crate::pass::{Blend, PixelMap, Shade};
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// The colour format a multipass GPU machine computes in
 /// ([`GpuOptions::precision`](crate::gpu::GpuOptions)); the soft machines compute
@@ -200,16 +201,17 @@ impl Rules {
         ]
     }
 
-    /// The set of that name; [`Error::UnknownRules`] lists the names otherwise.
+    /// The set of that name; [`ProgramError::UnknownRules`] lists the names otherwise.
     pub fn named(name: &str) -> Result<Rules> {
         Self::known()
             .into_iter()
             .find(|(n, _)| *n == name)
             .map(|(_, r)| r)
-            .ok_or_else(|| Error::UnknownRules {
+            .ok_or_else(|| ProgramError::UnknownRules {
                 name: name.to_owned(),
                 known: Self::known().map(|(n, _)| n).join(", "),
             })
+            .map_err(Into::into)
     }
 
     /// The name of the known set these rules equal, if any.

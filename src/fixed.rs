@@ -6,7 +6,8 @@
 //! Both ends of the range of splits are legal: `b_f = 0` has no fraction and
 //! `b_f = 8` has no integer part.
 
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// Bits in one channel of the paper's framebuffer.
 pub(crate) const CHANNEL_BITS: u32 = 8;
@@ -25,10 +26,10 @@ impl Default for FixedPoint {
 }
 
 impl FixedPoint {
-    /// A format with `frac_bits` fraction bits; [`Error::InvalidSplit`] unless in 0..=8.
+    /// A format with `frac_bits` fraction bits; [`ProgramError::InvalidSplit`] unless in 0..=8.
     pub fn new(frac_bits: u32) -> Result<Self> {
         if frac_bits > CHANNEL_BITS {
-            return Err(Error::InvalidSplit { frac_bits });
+            return Err(ProgramError::InvalidSplit { frac_bits }.into());
         }
         Ok(Self { frac_bits })
     }
@@ -73,11 +74,12 @@ impl FixedPoint {
     pub fn encode(self, s: f64) -> Result<u8> {
         let scaled = self.scaled(s)?;
         if !(0.0..256.0).contains(&scaled) {
-            return Err(Error::CoordinateOutOfRange {
+            return Err(ProgramError::CoordinateOutOfRange {
                 value: s,
                 max: self.max_value(),
                 frac_bits: self.frac_bits,
-            });
+            }
+            .into());
         }
         Ok(scaled as u8)
     }
@@ -90,17 +92,18 @@ impl FixedPoint {
     /// (`-1/16` is code 255 at `b_f = 4`).
     ///
     /// An error for a non-finite `s`, and for `|s| >= 2^(53 - b_f)`
-    /// ([`Error::CoordinateTooLarge`]), where an f64 no longer holds the integer
+    /// ([`ProgramError::CoordinateTooLarge`]), where an f64 no longer holds the integer
     /// `floor(s * 2^b_f)` exactly and the code would be arbitrary.
     pub fn encode_wrapping(self, s: f64) -> Result<u8> {
         let limit = self.wrap_limit();
         if s.is_finite() && s.abs() >= limit {
-            return Err(Error::CoordinateTooLarge {
+            return Err(ProgramError::CoordinateTooLarge {
                 value: s,
                 limit,
                 frac_bits: self.frac_bits,
                 period: f64::from(self.cells()),
-            });
+            }
+            .into());
         }
         let scaled = self.scaled(s)?;
         Ok(scaled.rem_euclid(256.0) as u8)
@@ -114,10 +117,11 @@ impl FixedPoint {
 
     fn scaled(self, s: f64) -> Result<f64> {
         if !s.is_finite() {
-            return Err(Error::NonFinite {
+            return Err(ProgramError::NonFinite {
                 what: "solid coordinate",
                 value: s,
-            });
+            }
+            .into());
         }
         Ok((s * f64::from(self.shift())).floor())
     }

@@ -17,7 +17,8 @@
 use crate::lattice::{Hash, Interp, LatticeTables, WeightScale};
 use crate::pass::Image;
 use crate::programs::sgi::SgiOptions;
-use crate::{Error, FixedPoint, Result};
+use crate::ProgramError;
+use crate::{FixedPoint, Result};
 use bytemuck::{Pod, Zeroable};
 
 /// The algorithm's parameters, and its tables as the `f32` evaluation reads them.
@@ -212,7 +213,7 @@ impl Float32 {
 
 /// The coordinate codes (s, t, r) of each texel of a program's inputs: the R of three
 /// images (the SGI program's `tex_s`, `tex_t`, `tex_r`) or R, G and B of one (the
-/// general program's `solid_map`). [`Error::InputCount`] otherwise.
+/// general program's `solid_map`). [`ProgramError::InputCount`] otherwise.
 pub fn codes_of(inputs: &[&Image]) -> Result<Vec<[u8; 3]>> {
     match inputs {
         [one] => Ok(one
@@ -223,12 +224,13 @@ pub fn codes_of(inputs: &[&Image]) -> Result<Vec<[u8; 3]>> {
         [s, t, r] => {
             for i in [t, r] {
                 if (i.width(), i.height()) != (s.width(), s.height()) {
-                    return Err(Error::SizeMismatch {
+                    return Err(ProgramError::SizeMismatch {
                         a_width: s.width(),
                         a_height: s.height(),
                         b_width: i.width(),
                         b_height: i.height(),
-                    });
+                    }
+                    .into());
                 }
             }
             Ok(s.rgba()
@@ -238,11 +240,12 @@ pub fn codes_of(inputs: &[&Image]) -> Result<Vec<[u8; 3]>> {
                 .map(|((a, b), c)| [a[0], b[0], c[0]])
                 .collect())
         }
-        _ => Err(Error::InputCount {
+        _ => Err(ProgramError::InputCount {
             expected: 3,
             got: inputs.len(),
             names: "tex_s, tex_t, tex_r (or one RGB solid_map)".into(),
-        }),
+        }
+        .into()),
     }
 }
 

@@ -4,21 +4,23 @@
 //! Every error surfaces. The encoders write into memory first, so nothing they finish
 //! in a destructor can fail unseen; the bytes are then written, flushed and synced to
 //! the temporary file before the rename, so a full disk is an
-//! [`Error::Write`] and never a truncated file in place.
+//! [`IoError::Write`] and never a truncated file in place.
 //!
 //! Behind the default `io` feature: a crate that only wants noise on the GPU can turn
 //! it off and build neither `image` nor `exr`.
 
 use crate::error::check_data_len;
+use crate::IoError;
 use crate::{Error, Result};
 use std::io::Write;
 use std::path::Path;
 
 fn write_error(path: &Path, message: impl ToString) -> Error {
-    Error::Write {
+    IoError::Write {
         path: path.display().to_string(),
         message: message.to_string(),
     }
+    .into()
 }
 
 /// Writes `path` by writing a temporary file beside it, syncing it to the disk and
@@ -64,7 +66,7 @@ pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result
 }
 
 /// Writes 8-bit grey levels as a PNG into `out` and flushes it: every error of the
-/// writer, the final flush included, is returned ([`Error::Write`], naming `what`).
+/// writer, the final flush included, is returned ([`IoError::Write`], naming `what`).
 pub fn write_png_to(
     out: &mut dyn Write,
     what: &str,

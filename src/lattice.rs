@@ -318,13 +318,14 @@ impl Octaves {
     /// negative.
     pub fn validate(&self) -> crate::Result<()> {
         if !(1..=Self::MAX).contains(&self.count) {
-            return Err(crate::Error::InvalidOctaves {
+            return Err(crate::ProgramError::InvalidOctaves {
                 count: self.count,
                 max: Self::MAX,
-            });
+            }
+            .into());
         }
         if !self.beta.is_finite() || self.beta < 0.0 {
-            return Err(crate::Error::InvalidBeta { value: self.beta });
+            return Err(crate::ProgramError::InvalidBeta { value: self.beta }.into());
         }
         Ok(())
     }

@@ -7,11 +7,11 @@
 //!   rules of each adapter; [`FixedPoint`] the fixed-point split.
 //! - [`machine`]: the soft and fused CPU machines; [`gpu`]: the wgpu machines and the
 //!   probe; [`float`]: Fused32.
-//! - [`accuracy`], [`limits`], [`error`], and `io` (PNG and EXR, the `io` feature).
+//! - [`accuracy`], [`limits`], [`Error`] (one enum per layer), and `io` (PNG and EXR, the `io` feature).
 #![warn(missing_docs)]
 
 pub mod accuracy;
-pub mod error;
+mod error;
 pub mod fb;
 mod fixed;
 pub mod float;
@@ -29,7 +29,7 @@ pub mod reference;
 pub mod scene;
 pub mod slice;
 
-pub use error::{Error, Result};
+pub use error::{Error, GpuError, IoError, ProgramError, Result, SceneError};
 pub use fixed::FixedPoint;
 #[cfg(feature = "gpu")]
 pub use noise::GpuTarget;

@@ -2,7 +2,8 @@
 //! them before it allocates anything, so input too large for them is a typed error
 //! and never an abort or an exhausted host.
 
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// The largest side of an image, texture, slice or atlas: a GPU's usual 2D texture
 /// limit, and the soft machine's.
@@ -19,25 +20,27 @@ pub const MAX_OPS: usize = 1 << 20;
 /// their ids are 16 bits.
 pub const MAX_IDS: usize = 1 << 16;
 
-/// [`Error::InvalidSize`] unless both sides are in `1..=MAX_SIDE`.
+/// [`ProgramError::InvalidSize`] unless both sides are in `1..=MAX_SIDE`.
 pub fn check_side(width: u32, height: u32) -> Result<()> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(Error::InvalidSize {
+        return Err(ProgramError::InvalidSize {
             width,
             height,
             max: MAX_SIDE,
-        });
+        }
+        .into());
     }
     Ok(())
 }
 
-/// [`Error::OutOfMemory`] if `bytes` (`None`: beyond `u64`) exceed [`MAX_BYTES`].
+/// [`ProgramError::OutOfMemory`] if `bytes` (`None`: beyond `u64`) exceed [`MAX_BYTES`].
 pub fn check_bytes(bytes: Option<u64>) -> Result<()> {
     match bytes {
         Some(b) if b <= MAX_BYTES => Ok(()),
-        b => Err(Error::OutOfMemory {
+        b => Err(ProgramError::OutOfMemory {
             bytes: b.unwrap_or(u64::MAX),
-        }),
+        }
+        .into()),
     }
 }
 

@@ -16,7 +16,8 @@
 //!    CPU, [`render_gpu`](crate::gpu::scene::render_gpu)), nearest texel.
 
 use crate::fixed::FixedPoint;
-use crate::{Error, Result};
+use crate::Result;
+use crate::{ProgramError, SceneError};
 use glam::{DVec2, Mat4, Vec2, Vec3, Vec4Swizzles};
 
 /// A triangle mesh.
@@ -33,12 +34,13 @@ impl Mesh {
     /// (at least 3); fans at the poles, two triangles per other quad.
     pub fn uv_sphere(rings: u32, segments: u32) -> Result<Mesh> {
         if rings < 2 || segments < 3 {
-            return Err(Error::MeshResolution {
+            return Err(SceneError::MeshResolution {
                 rings,
                 segments,
                 min_rings: 2,
                 min_segments: 3,
-            });
+            }
+            .into());
         }
         let mut positions = vec![Vec3::Y];
         for i in 1..rings {
@@ -78,15 +80,16 @@ impl Mesh {
     /// `segments` around the tube (at least 3 each).
     pub fn torus(rings: u32, segments: u32, major: f32, minor: f32) -> Result<Mesh> {
         if rings < 3 || segments < 3 {
-            return Err(Error::MeshResolution {
+            return Err(SceneError::MeshResolution {
                 rings,
                 segments,
                 min_rings: 3,
                 min_segments: 3,
-            });
+            }
+            .into());
         }
         if !(major.is_finite() && minor > 0.0 && major > minor) {
-            return Err(Error::TorusRadii { major, minor });
+            return Err(SceneError::TorusRadii { major, minor }.into());
         }
         let mut positions = Vec::new();
         for i in 0..rings {
@@ -113,11 +116,11 @@ impl Mesh {
     }
 
     /// Every triangle of a Wavefront OBJ file (all its objects; polygons triangulated,
-    /// points and lines left out), through the `tobj` crate. [`Error::Obj`] where the
+    /// points and lines left out), through the `tobj` crate. [`SceneError::Obj`] where the
     /// file cannot be read or holds no triangle.
     #[cfg(feature = "obj")]
     pub fn load_obj(path: &std::path::Path) -> Result<Mesh> {
-        let fail = |message: String| Error::Obj {
+        let fail = |message: String| SceneError::Obj {
             path: path.display().to_string(),
             message,
         };
@@ -143,7 +146,7 @@ impl Mesh {
             );
         }
         if mesh.triangles.is_empty() {
-            return Err(fail("no triangles in it".into()));
+            return Err(fail("no triangles in it".into()).into());
         }
         mesh.validate().map_err(|e| fail(e.to_string()))?;
         Ok(mesh)
@@ -160,22 +163,24 @@ impl Mesh {
     /// Checks that the mesh has triangles, finite positions and indices in range.
     pub fn validate(&self) -> Result<()> {
         if self.triangles.is_empty() {
-            return Err(Error::EmptyMesh);
+            return Err(SceneError::EmptyMesh.into());
         }
         if let Some(p) = self.positions.iter().find(|p| !p.is_finite()) {
-            return Err(Error::NonFinite {
+            return Err(ProgramError::NonFinite {
                 what: "mesh vertex coordinate",
                 value: f64::from(if p.x.is_finite() { p.y } else { p.x }),
-            });
+            }
+            .into());
         }
         let n = self.positions.len();
         for (t, tri) in self.triangles.iter().enumerate() {
             if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
-                return Err(Error::MeshIndex {
+                return Err(SceneError::MeshIndex {
                     triangle: t,
                     index: i,
                     vertices: n,
-                });
+                }
+                .into());
             }
         }
         Ok(())
@@ -219,13 +224,14 @@ impl Atlas {
     pub fn new(mesh: &Mesh, cell: u32) -> Result<Atlas> {
         mesh.validate()?;
         if cell < Self::MIN_CELL {
-            return Err(Error::AtlasCell {
+            return Err(SceneError::AtlasCell {
                 cell,
                 min: Self::MIN_CELL,
-            });
+            }
+            .into());
         }
         let max = crate::limits::MAX_SIDE;
-        let too_large = |width: u64, height: u64| Error::InvalidSize {
+        let too_large = |width: u64, height: u64| ProgramError::InvalidSize {
             width: u32::try_from(width).unwrap_or(u32::MAX),
             height: u32::try_from(height).unwrap_or(u32::MAX),
             max,
@@ -236,7 +242,7 @@ impl Atlas {
         let rows = n.div_ceil(columns);
         let (w, h) = (columns * u64::from(cell), rows * u64::from(cell));
         if w > u64::from(max) || h > u64::from(max) {
-            return Err(too_large(w, h));
+            return Err(too_large(w, h).into());
         }
         let (n, columns, width, height) = (n as u32, columns as u32, w as u32, h as u32);
         let c = cell as f32;
@@ -269,7 +275,7 @@ impl Atlas {
         })
     }
 
-    /// [`Error::InvalidSize`] unless both sides are in `1..=MAX_SIDE`
+    /// [`ProgramError::InvalidSize`] unless both sides are in `1..=MAX_SIDE`
     /// ([`crate::limits`]): an atlas whose public fields were set by hand is checked
     /// before use.
     pub fn validate(&self) -> Result<()> {
@@ -321,11 +327,12 @@ pub fn vertex_codes(mesh: &Mesh, format: FixedPoint, cells: f64) -> Result<Vec<[
     mesh.validate()?;
     let max_cells = 255.0 / f64::from(format.shift());
     if !(cells.is_finite() && cells > 0.0 && cells <= max_cells) {
-        return Err(Error::SceneCells {
+        return Err(SceneError::SceneCells {
             cells,
             max: max_cells,
             frac_bits: format.frac_bits(),
-        });
+        }
+        .into());
     }
     let (lo, hi) = mesh.bounds();
     let extent = f64::from((hi - lo).max_element()).max(f64::MIN_POSITIVE);
@@ -399,11 +406,12 @@ pub fn rasterize(mesh: &Mesh, atlas: &Atlas, codes: &[[u8; 3]]) -> Result<Coordi
     check_codes(mesh, codes)?;
     atlas.validate()?;
     if atlas.charts.len() != mesh.triangles.len() {
-        return Err(Error::LengthMismatch {
+        return Err(ProgramError::LengthMismatch {
             what: "atlas charts against mesh triangles",
             a: atlas.charts.len(),
             b: mesh.triangles.len(),
-        });
+        }
+        .into());
     }
     let n = atlas.texels();
     let mut out = Coordinates {
@@ -451,11 +459,12 @@ fn for_each_texel(tri: [DVec2; 3], width: u32, height: u32, mut f: impl FnMut(u3
 pub(crate) fn check_codes(mesh: &Mesh, codes: &[[u8; 3]]) -> Result<()> {
     mesh.validate()?;
     if codes.len() != mesh.positions.len() {
-        return Err(Error::LengthMismatch {
+        return Err(ProgramError::LengthMismatch {
             what: "vertex codes against mesh vertices",
             a: codes.len(),
             b: mesh.positions.len(),
-        });
+        }
+        .into());
     }
     Ok(())
 }
@@ -577,18 +586,20 @@ pub fn render(
 pub(crate) fn check_render(mesh: &Mesh, atlas: &Atlas, texture: &[u8], size: u32) -> Result<()> {
     mesh.validate()?;
     if atlas.charts.len() != mesh.triangles.len() {
-        return Err(Error::LengthMismatch {
+        return Err(ProgramError::LengthMismatch {
             what: "atlas charts against mesh triangles",
             a: atlas.charts.len(),
             b: mesh.triangles.len(),
-        });
+        }
+        .into());
     }
     if texture.len() != 4 * atlas.texels() {
-        return Err(Error::LengthMismatch {
+        return Err(ProgramError::LengthMismatch {
             what: "texture bytes against 4 per atlas texel",
             a: texture.len(),
             b: 4 * atlas.texels(),
-        });
+        }
+        .into());
     }
     atlas.validate()?;
     crate::limits::check_side(size, size)

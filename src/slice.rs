@@ -21,7 +21,8 @@ use crate::programs::Accumulate;
 use crate::reference::rayshade::Rayshade;
 use crate::reference::BitOrder;
 use crate::reference::{CombinerModel, PaperModel, ValueNoise};
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 use glam::DVec3;
 
 /// What computes a slice.
@@ -111,10 +112,11 @@ impl SliceSpec {
     pub fn validate(&self) -> Result<()> {
         crate::limits::check_side(self.width, self.height)?;
         if !self.r.is_finite() {
-            return Err(Error::NonFinite {
+            return Err(ProgramError::NonFinite {
                 what: "slice coordinate r",
                 value: self.r,
-            });
+            }
+            .into());
         }
         Ok(())
     }
@@ -196,7 +198,7 @@ pub struct ProgramOptions {
     pub combiner: CombinerOptions,
     /// The octaves of a 1/f^beta sum ([`turbulence`](crate::programs::turbulence::program)) of
     /// the SGI program; the default, one octave of fBm, is the SGI program itself.
-    /// The other programs take one octave only ([`Error::OctavesUnsupported`]).
+    /// The other programs take one octave only ([`ProgramError::OctavesUnsupported`]).
     pub octaves: Octaves,
     /// Band-limit the octave sum from this octave on
     /// ([`TurbulenceOptions::band_limit`]); `None`: sample every octave.
@@ -214,9 +216,10 @@ pub fn render_with(
         return Ok((sample(spec, eval), None));
     }
     let Some(sp) = slice_program_for(spec, programs, &|p| machine.host_bytes(p))? else {
-        return Err(Error::NotAProgram {
+        return Err(ProgramError::NotAProgram {
             method: spec.method.name(),
-        });
+        }
+        .into());
     };
     let (slice, error) = sp.run_on(machine)?;
     let stats = ProgramStats {
@@ -343,11 +346,12 @@ pub fn program_over(
     crate::limits::check_side(width, height)?;
     let n = width as usize * height as usize;
     if codes.len() != n {
-        return Err(Error::LengthMismatch {
+        return Err(ProgramError::LengthMismatch {
             what: "solid coordinate codes against texels",
             a: codes.len(),
             b: n,
-        });
+        }
+        .into());
     }
     program_with(
         method,
@@ -370,9 +374,10 @@ fn program_with(
     (codes, machine_bytes): (&dyn Fn(usize) -> [u8; 3], &MachineBytes<'_>),
 ) -> Result<SliceProgram> {
     if !method.is_program() {
-        return Err(Error::NotAProgram {
+        return Err(ProgramError::NotAProgram {
             method: method.name(),
-        });
+        }
+        .into());
     }
     crate::limits::check_side(width, height)?;
     let n = width as usize * height as usize;
@@ -382,9 +387,10 @@ fn program_with(
     };
     programs.octaves.validate()?;
     if !programs.octaves.is_plain() && method != Method::Sgi {
-        return Err(Error::OctavesUnsupported {
+        return Err(ProgramError::OctavesUnsupported {
             method: method.name(),
-        });
+        }
+        .into());
     }
     let packed = match method {
         Method::Combiner => programs.combiner.accumulate,
@@ -495,7 +501,7 @@ pub fn render_values(
     gpu: &mut crate::gpu::GpuMachine,
     programs: &ProgramOptions,
 ) -> Result<(Slice, ProgramStats)> {
-    let sp = slice_program(spec, programs)?.ok_or(Error::NotAProgram {
+    let sp = slice_program(spec, programs)?.ok_or(ProgramError::NotAProgram {
         method: spec.method.name(),
     })?;
     gpu.run(&sp.program, &sp.input_refs())?;
@@ -537,21 +543,23 @@ pub fn float_program(
     programs: &ProgramOptions,
 ) -> Result<(SliceProgram, crate::float::Float32)> {
     if !spec.method.is_program() {
-        return Err(Error::NoFloat32 {
+        return Err(ProgramError::NoFloat32 {
             method: spec.method.name(),
-        });
+        }
+        .into());
     }
     if !programs.octaves.is_plain() {
-        return Err(Error::NoFloat32 {
+        return Err(ProgramError::NoFloat32 {
             method: "an octave sum",
-        });
+        }
+        .into());
     }
     // The algorithm is the same however a program accumulates: judged against the
     // paper's (or the combiner's) model.
     let mut programs = programs.clone();
     programs.sgi.accumulate = Accumulate::Blend8;
     programs.combiner.accumulate = Accumulate::Blend8;
-    let sp = slice_program(spec, &programs)?.ok_or(Error::NotAProgram {
+    let sp = slice_program(spec, &programs)?.ok_or(ProgramError::NotAProgram {
         method: spec.method.name(),
     })?;
     let algorithm = match spec.method {
@@ -574,7 +582,7 @@ pub fn float_program(
 
 /// A slice of a pass program by Fused32 ([`crate::float`]): the algorithm in f32
 /// with no 8-bit quantization, and its error against the f64 model (same tables,
-/// weights and interpolation; the combiner program's own model). [`Error::NoFloat32`]
+/// weights and interpolation; the combiner program's own model). [`ProgramError::NoFloat32`]
 /// for the references and octave sums.
 pub fn render_float(
     spec: &SliceSpec,

@@ -3,6 +3,7 @@
 use super::probed::Probe;
 use crate::error::check_data_len;
 use crate::{Error, Result};
+use crate::{GpuError, ProgramError};
 use std::future::Future;
 use std::sync::{Arc, Mutex};
 
@@ -26,14 +27,14 @@ pub struct Context {
     backend: String,
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
-    uncaptured: Option<Arc<Mutex<Vec<String>>>>,
+    uncaptured: Option<Arc<Mutex<Vec<wgpu::Error>>>>,
     /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured,
     /// and how many times it ran.
     pub(crate) probe: Arc<Mutex<(Option<Probe>, u32)>>,
     /// The last readback's staging buffer, kept for the next one of the same size
     /// (a frame loop reads the same texture every frame).
     readback: Arc<Mutex<Option<wgpu::Buffer>>>,
-    /// How long [`Context::wait`] waits for the GPU before [`Error::Timeout`].
+    /// How long [`Context::wait`] waits for the GPU before [`GpuError::Timeout`].
     timeout: std::time::Duration,
     /// Set once the device is known to be lost: every later call fails at once.
     lost: Arc<Mutex<Option<String>>>,
@@ -178,17 +179,16 @@ impl Context {
             Some(name) => Self::named(&name),
             None => {
                 let (adapters, backends) = adapters();
-                let adapter = adapters
-                    .into_iter()
-                    .next()
-                    .ok_or_else(|| Error::NoAdapter(format!("searched backends {backends:?}")))?;
+                let adapter = adapters.into_iter().next().ok_or_else(|| {
+                    GpuError::NoAdapter(format!("searched backends {backends:?}"))
+                })?;
                 Self::on(adapter)
             }
         }
     }
 
     /// A headless device on the first adapter whose `backend: name` contains `name`
-    /// (case-insensitive); [`Error::UnknownAdapter`] lists the adapters otherwise.
+    /// (case-insensitive); [`GpuError::UnknownAdapter`] lists the adapters otherwise.
     pub fn named(name: &str) -> Result<Self> {
         let (all, _) = adapters();
         let names: Vec<String> = all.iter().map(|a| label(&a.get_info())).collect();
@@ -196,7 +196,7 @@ impl Context {
             matching(all, name)
                 .into_iter()
                 .next()
-                .ok_or_else(|| Error::UnknownAdapter {
+                .ok_or_else(|| GpuError::UnknownAdapter {
                     wanted: name.to_owned(),
                     available: if names.is_empty() {
                         "none".to_owned()
@@ -245,12 +245,15 @@ impl Context {
             required_limits: limits,
             ..Default::default()
         }))
-        .map_err(|e| Error::RequestDevice(format!("{}: {e}", label(&info))))?;
+        .map_err(|source| GpuError::RequestDevice {
+            adapter: label(&info),
+            source,
+        })?;
         let sink = Arc::new(Mutex::new(Vec::new()));
         let errors = sink.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             if let Ok(mut v) = errors.lock() {
-                v.push(e.to_string());
+                v.push(e);
             }
         }));
         let lost: Arc<Mutex<Option<String>>> = Arc::default();
@@ -280,7 +283,7 @@ impl Context {
     /// The crate installs no handler on a shared device: every call it makes runs in
     /// its own error scopes, so no error of the crate's reaches the application's
     /// handler (or wgpu's default one, which panics), and a lost device is found by
-    /// the crate itself ([`Error::DeviceLost`]).
+    /// the crate itself ([`GpuError::DeviceLost`]).
     pub fn from_device(device: &wgpu::Device, queue: &wgpu::Queue, adapter_name: &str) -> Self {
         Self {
             device: device.clone(),
@@ -308,7 +311,7 @@ impl Context {
         self
     }
 
-    /// [`Error::DeviceLost`] if the device is lost (destroyed, reset, or removed),
+    /// [`GpuError::DeviceLost`] if the device is lost (destroyed, reset, or removed),
     /// found without waiting on the GPU: a 4-byte buffer mapped at creation, which a
     /// lost device cannot map (the crate's own device-lost callback runs only at the
     /// next poll, and an application's device has the application's). Every scoped
@@ -319,13 +322,13 @@ impl Context {
             if let Ok(mut l) = self.lost.lock() {
                 l.get_or_insert_with(|| why.clone());
             }
-            Error::DeviceLost {
+            GpuError::DeviceLost {
                 adapter: self.adapter_name.clone(),
                 why,
             }
         };
         if let Some(why) = self.lost.lock().ok().and_then(|l| l.clone()) {
-            return Err(lost(why));
+            return Err(lost(why).into());
         }
         let _turn = self.turn();
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
@@ -343,7 +346,9 @@ impl Context {
             .map_err(|e| e.to_string());
         drop(canary);
         let _ = (block_on(validation.pop()), block_on(oom.pop()));
-        mapped.map_err(|e| lost(format!("a buffer cannot be mapped ({e})")))
+        mapped
+            .map_err(|e| lost(format!("a buffer cannot be mapped ({e})")))
+            .map_err(Into::into)
     }
 
     /// The device.
@@ -375,7 +380,7 @@ impl Context {
     pub fn check_size(&self, width: u32, height: u32) -> Result<()> {
         let max = self.max_side();
         if width == 0 || height == 0 || width > max || height > max {
-            return Err(Error::InvalidSize { width, height, max });
+            return Err(ProgramError::InvalidSize { width, height, max }.into());
         }
         Ok(())
     }
@@ -451,7 +456,7 @@ impl Context {
     }
 
     /// Waits until all submitted work has finished, at most the context's timeout
-    /// ([`Context::with_timeout`]): [`Error::Timeout`] after it.
+    /// ([`Context::with_timeout`]): [`GpuError::Timeout`] after it.
     pub fn wait(&self) -> Result<()> {
         self.check_device()?;
         let _turn = self.turn();
@@ -461,10 +466,11 @@ impl Context {
         };
         match self.device.poll(wait) {
             Ok(_) => Ok(()),
-            Err(wgpu::PollError::Timeout) => Err(Error::Timeout {
+            Err(wgpu::PollError::Timeout) => Err(GpuError::Timeout {
                 seconds: self.timeout.as_secs_f64(),
-            }),
-            Err(e) => Err(Error::Wait(e.to_string())),
+            }
+            .into()),
+            Err(source) => Err(GpuError::Wait { source }.into()),
         }
     }
 
@@ -486,13 +492,15 @@ impl Context {
             .unwrap_or(u32::MAX)
             .clamp(1, height.max(1));
         if u64::from(padded) > max {
-            return Err(Error::Readback(format!(
-                "one row of {padded} bytes exceeds the device's max_buffer_size of {max}"
-            )));
+            return Err(GpuError::RowTooLarge {
+                row_bytes: padded,
+                max,
+            }
+            .into());
         }
         let mut out = Vec::new();
         out.try_reserve_exact(row as usize * height as usize)
-            .map_err(|_| Error::OutOfMemory {
+            .map_err(|_| ProgramError::OutOfMemory {
                 bytes: u64::from(row) * u64::from(height),
             })?;
         let mut y = 0;
@@ -558,15 +566,17 @@ impl Context {
             buffer
         })?;
         self.wait()?;
+        let readback =
+            |e: Box<dyn std::error::Error + Send + Sync>| GpuError::Readback { source: e };
         rx.recv_timeout(self.timeout)
-            .map_err(|e| Error::Readback(e.to_string()))?
-            .map_err(|e| Error::Readback(e.to_string()))?;
+            .map_err(|e| readback(e.into()))?
+            .map_err(|e| readback(e.into()))?;
         self.scoped("readback unmap", || -> Result<()> {
             {
                 let mapped = buffer
                     .slice(..)
                     .get_mapped_range()
-                    .map_err(|e| Error::Readback(e.to_string()))?;
+                    .map_err(|e| readback(e.into()))?;
                 for r in 0..rows as usize {
                     let start = r * padded as usize;
                     out.extend_from_slice(&mapped[start..start + row as usize]);
@@ -581,25 +591,22 @@ impl Context {
         Ok(())
     }
 
-    /// Errors on the crate's own device that no error scope caught (e.g. a lost
-    /// device), joined, and cleared. Always `None` on a shared device, whose
-    /// uncaptured errors go to the application's handler.
-    pub fn take_uncaptured(&self) -> Option<String> {
+    /// The first error on the crate's own device that no error scope caught (e.g. a
+    /// lost device); every one kept is cleared. Always `None` on a shared device,
+    /// whose uncaptured errors go to the application's handler.
+    pub fn take_uncaptured(&self) -> Option<wgpu::Error> {
         let sink = self.uncaptured.as_ref()?;
         let mut v = sink.lock().ok()?;
-        if v.is_empty() {
-            return None;
-        }
-        let joined = v.join("; ");
+        let first = (!v.is_empty()).then(|| v.remove(0));
         v.clear();
-        Some(joined)
+        first
     }
 
     /// Runs `f` inside validation and out-of-memory error scopes and returns the first
     /// error they caught, instead of letting wgpu print it or panic.
     ///
     /// It checks the device first ([`Context::check_device`]): a lost device is
-    /// [`Error::DeviceLost`] before anything is recorded.
+    /// [`GpuError::DeviceLost`] before anything is recorded.
     pub fn scoped<T>(&self, during: &'static str, f: impl FnOnce() -> T) -> Result<T> {
         self.check_device()?;
         let _turn = self.turn();
@@ -610,12 +617,13 @@ impl Context {
         if let Some(e) = errors.into_iter().flatten().next() {
             return Err(gpu_error(during, e));
         }
-        if let Some(message) = self.take_uncaptured() {
-            return Err(Error::Gpu {
+        if let Some(source) = self.take_uncaptured() {
+            return Err(GpuError::Wgpu {
                 kind: "uncaptured",
                 during,
-                message,
-            });
+                source,
+            }
+            .into());
         }
         Ok(value)
     }
@@ -627,11 +635,12 @@ fn gpu_error(during: &'static str, e: wgpu::Error) -> Error {
         wgpu::Error::Validation { .. } => "validation",
         _ => "internal",
     };
-    Error::Gpu {
+    GpuError::Wgpu {
         kind,
         during,
-        message: e.to_string(),
+        source: e,
     }
+    .into()
 }
 
 /// The IEEE half-precision bits nearest to `v` (ties to even), for `v` in

@@ -5,7 +5,8 @@ use super::shaders;
 use super::Context;
 use crate::float::{codes_of, Float32, Float32Params};
 use crate::pass::Image;
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// Fused32 on a GPU: one draw of `shaders/float32.wgsl` into an `R32Float` target.
 #[derive(Debug)]
@@ -218,7 +219,7 @@ impl Float32Gpu {
         let (w, h) = (inputs[0].width(), inputs[0].height());
         self.sized(w, h, algorithm.corners().unwrap_or(&[0.0]))?;
         let ctx = self.ctx.clone();
-        let s = self.sized.as_ref().ok_or(Error::NotRun)?;
+        let s = self.sized.as_ref().ok_or(ProgramError::NotRun)?;
         let params = algorithm.params(inputs.len() == 1);
         ctx.queue()
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));

@@ -6,7 +6,8 @@ use crate::fb::{Modulate, Rules};
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ref, Shape};
 use crate::pass::{Blend, Image, Program, TexId};
-use crate::{Error, Result};
+use crate::Result;
+use crate::{GpuError, ProgramError};
 use std::fmt::Write;
 
 /// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
@@ -254,7 +255,7 @@ pub fn validate_wgsl(source: &str) -> Result<()> {
             }
             None => (0, String::new()),
         };
-        Error::FusedShader {
+        GpuError::FusedShader {
             line,
             text,
             message,
@@ -324,7 +325,7 @@ struct Cache {
 /// buffer (where the adapter has storage buffers) or one `R8Uint` texture, filled
 /// per run. One draw computes every output (a colour target each,
 /// written as exactly `n / 255`); nothing else is stored. The generated source is
-/// validated by naga before a pipeline is made ([`Error::FusedShader`] quotes the
+/// validated by naga before a pipeline is made ([`GpuError::FusedShader`] quotes the
 /// offending line).
 ///
 /// A fragment stage rather than a compute one: it runs on every backend the crate
@@ -343,16 +344,17 @@ pub struct FusedGpu {
 impl FusedGpu {
     /// A fused machine on `ctx` with the adapter's probed rules, so its bytes are
     /// the multipass [`GpuMachine`](super::GpuMachine)'s on the same adapter.
-    /// [`Error::SecondTexture`] where the adapter reads every texture through the
+    /// [`GpuError::SecondTexture`] where the adapter reads every texture through the
     /// first binding (a fused shader reads at least two).
     pub fn new(ctx: &Context) -> Result<Self> {
         let probe = ctx.probe()?;
         if !probe.second_texture {
-            return Err(Error::SecondTexture {
+            return Err(GpuError::SecondTexture {
                 adapter: ctx.adapter_name().to_string(),
-            });
+            }
+            .into());
         }
-        let rules = probe.rules.ok_or_else(|| Error::UnmatchedRules {
+        let rules = probe.rules.ok_or_else(|| GpuError::UnmatchedRules {
             adapter: probe.adapter.clone(),
             differences: probe.differences.join("; "),
         })?;
@@ -423,14 +425,14 @@ impl FusedGpu {
         if targets.len() > limits.max_color_attachments as usize
             || inputs + 1 > limits.max_sampled_textures_per_shader_stage as usize
         {
-            return Err(Error::FusedTooLarge {
+            return Err(ProgramError::FusedTooLarge {
                 what: format!(
                     "{} outputs and {inputs} inputs (the adapter allows {} colour targets and {} textures per shader)",
                     targets.len(),
                     limits.max_color_attachments,
                     limits.max_sampled_textures_per_shader_stage
                 ),
-            });
+            }.into());
         }
         let table_rows = table_rows(&plan);
         let storage = self.storage && limits.max_storage_buffers_per_shader_stage > 0;
@@ -443,12 +445,13 @@ impl FusedGpu {
         if storage && table_bytes > limits.max_storage_buffer_binding_size
             || !storage && table_rows > limits.max_texture_dimension_2d
         {
-            return Err(Error::FusedTooLarge {
+            return Err(ProgramError::FusedTooLarge {
                 what: format!(
                     "{table_rows} table rows (the adapter allows {})",
                     limits.max_texture_dimension_2d
                 ),
-            });
+            }
+            .into());
         }
         let (w, h) = (program.width(), program.height());
         ctx.scoped("fused program setup", || {
@@ -723,7 +726,7 @@ impl Machine for FusedGpu {
             self.compiled = None;
             self.compiled = Some(self.compile(program, &shape)?);
         }
-        let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
+        let c = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
         let values = shape.values();
         if c.data.as_ref() != Some(&values) {
             let data = c.plan.prepare(&shape);
@@ -741,7 +744,7 @@ impl Machine for FusedGpu {
                 }
             }
         }
-        let c = self.compiled.as_mut().ok_or(Error::NotRun)?;
+        let c = self.compiled.as_mut().ok_or(ProgramError::NotRun)?;
         // Only inputs the shader reads, and only when they changed.
         for (p, (tex, image)) in c.inputs.iter().zip(inputs).enumerate() {
             let read = c.plan.vars().iter().any(|&v| usize::from(v) / 4 == p);
@@ -757,8 +760,8 @@ impl Machine for FusedGpu {
                 }
             }
         }
-        let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
-        let (_, pipeline) = c.pipeline.as_ref().ok_or(Error::NotRun)?;
+        let c = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
+        let (_, pipeline) = c.pipeline.as_ref().ok_or(ProgramError::NotRun)?;
         let ctx = &self.ctx;
         ctx.scoped("fused program run", || {
             let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = c
@@ -806,7 +809,7 @@ impl Machine for FusedGpu {
 
     fn read(&mut self, target: Target) -> Result<Image> {
         if !self.ran {
-            return Err(Error::NotRun);
+            return Err(ProgramError::NotRun.into());
         }
         let texture = self
             .texture(target)

@@ -9,7 +9,8 @@ use crate::machine::{check_run, Machine, Target};
 use crate::pass::{
     combiner::Combiner, lower, Blend, ColorMask, Image, Program, Shade, Source, Step as LoweredStep,
 };
-use crate::{Error, Result};
+use crate::Result;
+use crate::{GpuError, ProgramError};
 use std::collections::HashMap;
 use std::mem::size_of;
 
@@ -230,11 +231,12 @@ impl GpuMachine {
                 .features()
                 .contains(wgpu::Features::FLOAT32_BLENDABLE)
         {
-            return Err(Error::MissingFeature {
+            return Err(GpuError::MissingFeature {
                 feature: "FLOAT32_BLENDABLE",
                 what: "blending into Rgba32Float",
                 adapter: ctx.adapter_name().to_owned(),
-            });
+            }
+            .into());
         }
         ctx.scoped("GPU machine setup", || {
             let params = wgpu::BindingType::Buffer {
@@ -355,15 +357,17 @@ impl GpuMachine {
     /// The texture of a target of the last run, or why there is none.
     fn target_texture(&self, target: Target) -> Result<&wgpu::Texture> {
         if !self.ran {
-            return Err(Error::NotRun);
+            return Err(ProgramError::NotRun.into());
         }
-        self.texture(target).ok_or_else(|| Error::UnknownTarget {
-            index: match target {
-                Target::Texture(t) => usize::from(t.0),
-                Target::Framebuffer => 0,
-            },
-            textures: self.compiled.as_ref().map_or(0, |c| c.final_textures.len()),
-        })
+        self.texture(target)
+            .ok_or_else(|| ProgramError::UnknownTarget {
+                index: match target {
+                    Target::Texture(t) => usize::from(t.0),
+                    Target::Framebuffer => 0,
+                },
+                textures: self.compiled.as_ref().map_or(0, |c| c.final_textures.len()),
+            })
+            .map_err(Into::into)
     }
 
     /// A texture or the framebuffer as the last run left it, as values: the bytes
@@ -517,9 +521,10 @@ impl GpuMachine {
             )
         });
         if two_textures && !self.facts(&ctx)?.second_texture {
-            return Err(Error::SecondTexture {
+            return Err(GpuError::SecondTexture {
                 adapter: ctx.adapter_name().to_string(),
-            });
+            }
+            .into());
         }
         let align = u64::from(device.limits().min_uniform_buffer_offset_alignment);
         let mut params: Vec<u8> = Vec::new();
@@ -829,7 +834,7 @@ impl Machine for GpuMachine {
                 self.compiled = None;
                 self.compiled = Some(self.compile(program)?);
             }
-            let c = self.compiled.as_ref().ok_or(Error::NotRun)?;
+            let c = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
             for (tex, image) in program.inputs().into_iter().zip(inputs) {
                 ctx.upload(&c.surfaces[usize::from(tex.0)], image.rgba())?;
             }

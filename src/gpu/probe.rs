@@ -7,7 +7,8 @@ use super::shaders;
 use crate::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
 use crate::machine::{Machine, Target};
 use crate::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, TexId, Transfer};
-use crate::{Error, Result};
+use crate::GpuError;
+use crate::Result;
 use std::time::Instant;
 
 /// Channel offsets of the probe's byte rows, so that a channel mix-up shows.
@@ -89,10 +90,9 @@ impl Context {
     pub fn probe(&self) -> Result<Probe> {
         self.check_device()?;
         // Held while probing: threads that ask at once wait for the one probe.
-        let mut cached = self
-            .probe
-            .lock()
-            .map_err(|_| Error::Wait("a probe panicked".into()))?;
+        let mut cached = self.probe.lock().map_err(|_| GpuError::ProbePanicked {
+            adapter: self.adapter_name().to_owned(),
+        })?;
         if let Some(p) = cached.0.as_ref() {
             return Ok(p.clone());
         }
@@ -104,17 +104,18 @@ impl Context {
 
     /// The soft machine that is this adapter's twin: the rules
     /// [`Rules::probe`](crate::fb::Rules::probe) measures on it (probed once per
-    /// context). [`Error::UnmatchedRules`] if some part matched no candidate, with what
+    /// context). [`GpuError::UnmatchedRules`] if some part matched no candidate, with what
     /// differed.
     pub fn twin(&self) -> Result<crate::machine::SoftMachine> {
         let probe = self.probe()?;
         probe
             .rules
             .map(crate::machine::SoftMachine::with_rules)
-            .ok_or_else(|| Error::UnmatchedRules {
+            .ok_or_else(|| GpuError::UnmatchedRules {
                 adapter: probe.adapter.clone(),
                 differences: probe.differences.join("; "),
             })
+            .map_err(Into::into)
     }
 
     /// How many times this context (and its clones) ran the probe: 1 once probed,

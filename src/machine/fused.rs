@@ -5,7 +5,8 @@ use crate::fb::{ByteLoop, Rules};
 use crate::pass::fuse::{Data, Form, Inst, Plan, Ref, Shape};
 use crate::pass::Blend;
 use crate::pass::{Image, Program, TexId};
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// Texels per tile.
 const TILE: usize = 512;
@@ -303,7 +304,7 @@ impl Machine for FusedMachine {
                 data: None,
             });
         }
-        let compiled = self.compiled.as_mut().ok_or(Error::NotRun)?;
+        let compiled = self.compiled.as_mut().ok_or(ProgramError::NotRun)?;
         let values = shape.values();
         if compiled.data.as_ref().map(|(v, _)| v) != Some(&values) {
             let data = compiled.plan.prepare(&shape);
@@ -311,10 +312,10 @@ impl Machine for FusedMachine {
             let live = compiled.plan.live(&forms);
             compiled.data = Some((values, Prepared { data, forms, live }));
         }
-        let compiled = self.compiled.as_ref().ok_or(Error::NotRun)?;
+        let compiled = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
         let (plan, data) = (
             &compiled.plan,
-            &compiled.data.as_ref().ok_or(Error::NotRun)?.1,
+            &compiled.data.as_ref().ok_or(ProgramError::NotRun)?.1,
         );
         let (w, h) = (program.width(), program.height());
         let texels = w as usize * h as usize;
@@ -325,7 +326,7 @@ impl Machine for FusedMachine {
             for _ in &targets {
                 let mut v = Vec::new();
                 v.try_reserve_exact(texels * 4)
-                    .map_err(|_| Error::OutOfMemory { bytes })?;
+                    .map_err(|_| ProgramError::OutOfMemory { bytes })?;
                 v.resize(texels * 4, 0);
                 outs.push(v);
             }
@@ -380,7 +381,7 @@ impl Machine for FusedMachine {
 
     fn read(&mut self, target: Target) -> Result<Image> {
         if !self.ran {
-            return Err(Error::NotRun);
+            return Err(ProgramError::NotRun.into());
         }
         let want = match target {
             Target::Framebuffer => None,

@@ -33,6 +33,7 @@ pub use fused::FusedMachine;
 pub use soft::{run_bytes, SoftMachine};
 
 use crate::pass::{Image, Program, TexId};
+use crate::ProgramError;
 use crate::{Error, Result};
 
 /// What to read back after a run.
@@ -74,14 +75,15 @@ pub trait Machine {
     }
 }
 
-/// [`Error::NotAnOutput`] for a target a fused machine did not compute.
+/// [`ProgramError::NotAnOutput`] for a target a fused machine did not compute.
 pub(crate) fn not_an_output(target: Target) -> Error {
-    Error::NotAnOutput {
+    ProgramError::NotAnOutput {
         target: match target {
             Target::Framebuffer => "the framebuffer".to_owned(),
             Target::Texture(t) => format!("texture {}", t.0),
         },
     }
+    .into()
 }
 
 /// The checks every machine makes before a run: a valid program within the size
@@ -92,7 +94,7 @@ pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
     crate::limits::check_side(program.width(), program.height())?;
     let declared = program.inputs();
     if declared.len() != inputs.len() {
-        return Err(Error::InputCount {
+        return Err(ProgramError::InputCount {
             expected: declared.len(),
             got: inputs.len(),
             names: declared
@@ -100,16 +102,18 @@ pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
                 .map(|&t| program.name(t))
                 .collect::<Vec<_>>()
                 .join(", "),
-        });
+        }
+        .into());
     }
     for image in inputs {
         if (image.width(), image.height()) != (program.width(), program.height()) {
-            return Err(Error::SizeMismatch {
+            return Err(ProgramError::SizeMismatch {
                 a_width: image.width(),
                 a_height: image.height(),
                 b_width: program.width(),
                 b_height: program.height(),
-            });
+            }
+            .into());
         }
     }
     Ok(())

@@ -5,7 +5,8 @@ use crate::fb::{ByteLoop, Rules};
 use crate::pass::{
     combiner::Combiner, lower, Blend, ColorMask, Image, PixelMap, Program, Shade, Source, Step,
 };
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 use std::sync::Arc;
 
 /// Texels per tile: 4 KiB of each texture, so a whole program's tiles stay in cache.
@@ -762,7 +763,7 @@ impl Machine for SoftMachine {
             let buffer = || -> Result<Vec<u8>> {
                 let mut v = Vec::new();
                 v.try_reserve_exact(bytes)
-                    .map_err(|_| Error::OutOfMemory { bytes: total })?;
+                    .map_err(|_| ProgramError::OutOfMemory { bytes: total })?;
                 v.resize(bytes, 0);
                 Ok(v)
             };
@@ -775,7 +776,7 @@ impl Machine for SoftMachine {
                 .collect::<Result<_>>()?;
             self.size = (w, h);
         }
-        let compiled = self.compiled.as_ref().ok_or(Error::NotRun)?;
+        let compiled = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
         for (tex, image) in program.inputs().into_iter().zip(inputs) {
             // check_run made sure every image is the program's size.
             self.textures[usize::from(tex.0)].copy_from_slice(image.rgba());
@@ -833,7 +834,7 @@ impl Machine for SoftMachine {
 
     fn read(&mut self, target: Target) -> Result<Image> {
         if !self.ran {
-            return Err(Error::NotRun);
+            return Err(ProgramError::NotRun.into());
         }
         let (w, h) = self.size;
         let bytes = match target {
@@ -841,7 +842,7 @@ impl Machine for SoftMachine {
             Target::Texture(t) => self
                 .textures
                 .get(usize::from(t.0))
-                .ok_or(Error::UnknownTarget {
+                .ok_or(ProgramError::UnknownTarget {
                     index: usize::from(t.0),
                     textures: self.textures.len(),
                 })?

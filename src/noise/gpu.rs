@@ -8,7 +8,8 @@ use crate::machine::{Machine, Target};
 use crate::pass::optimize::Cost;
 use crate::scene::Coordinates;
 use crate::slice;
-use crate::{Error, Result};
+use crate::Result;
+use crate::{GpuError, ProgramError};
 
 impl Noise {
     /// Renders a slice on `ctx`'s GPU and reads it back, pruned for the adapter's
@@ -116,19 +117,21 @@ fn check_target(texture: &wgpu::Texture, precision: Precision) -> Result<()> {
         || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
         || texture.dimension() != wgpu::TextureDimension::D2
     {
-        return Err(Error::TargetTexture {
+        return Err(GpuError::TargetTexture {
             format: format!("{:?}", texture.format()),
             usage: format!("{:?}", texture.usage()),
-        });
+        }
+        .into());
     }
     if precision != Precision::Unorm8 {
-        return Err(Error::TargetTexture {
+        return Err(GpuError::TargetTexture {
             format: format!(
                 "{:?} framebuffers",
                 crate::gpu::machine::precision_format(precision)
             ),
             usage: format!("{:?}", texture.usage()),
-        });
+        }
+        .into());
     }
     Ok(())
 }
@@ -146,12 +149,13 @@ impl Noise {
     ) -> Result<RenderedAtlas> {
         check_target(texture, self.precision)?;
         if (texture.width(), texture.height()) != (coords.width, coords.height) {
-            return Err(Error::SizeMismatch {
+            return Err(ProgramError::SizeMismatch {
                 a_width: texture.width(),
                 a_height: texture.height(),
                 b_width: coords.width,
                 b_height: coords.height,
-            });
+            }
+            .into());
         }
         let rules = ctx.probe()?.rules;
         let mut machine = self.gpu_machine(ctx)?;

@@ -10,7 +10,8 @@ use crate::pass::fuse::Shape;
 use crate::pass::optimize::{prune, Compaction, Cost};
 use crate::scene::Coordinates;
 use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec};
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 #[cfg(feature = "gpu")]
 mod gpu;
@@ -97,13 +98,14 @@ impl Noise {
         }
     }
 
-    /// A pass-program method by its [`Method`]; [`Error::NotAProgram`] for a
+    /// A pass-program method by its [`Method`]; [`ProgramError::NotAProgram`] for a
     /// reference.
     pub fn of_method(method: Method) -> Result<Self> {
         if !method.is_program() {
-            return Err(Error::NotAProgram {
+            return Err(ProgramError::NotAProgram {
                 method: method.name(),
-            });
+            }
+            .into());
         }
         Ok(Self::of(method))
     }
@@ -252,7 +254,7 @@ impl Noise {
         let spec = self.spec(width, height, r);
         let programs = self.programs_for(1.0);
         let mut sp = slice::slice_program_for(&spec, &programs, machine_bytes)?.ok_or(
-            Error::NotAProgram {
+            ProgramError::NotAProgram {
                 method: spec.method.name(),
             },
         )?;
@@ -351,11 +353,12 @@ impl Noise {
         let (width, height) = (coords.width, coords.height);
         let n = width as usize * height as usize;
         if coords.codes.len() != n || coords.coverage.len() != n {
-            return Err(Error::LengthMismatch {
+            return Err(ProgramError::LengthMismatch {
                 what: "atlas codes and coverage against texels",
                 a: coords.codes.len().min(coords.coverage.len()),
                 b: n,
-            });
+            }
+            .into());
         }
         let area = |w: u32, h: u32| u64::from(w) * u64::from(h);
         let programs = self.programs_for(largest_step(coords));

@@ -53,7 +53,8 @@
 //!   `B = L & 255` (so G is the 8-bit code and B its fraction), alpha as
 //!   `min(L >> 8, 255)` of its G input.
 
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// A combiner register.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -574,10 +575,11 @@ impl Combiner {
     pub fn validate(&self, max_stages: usize) -> Result<()> {
         let n = self.stages.len();
         if n == 0 || n > max_stages.min(Self::MAX_STAGES) {
-            return Err(Error::CombinerStages {
+            return Err(ProgramError::CombinerStages {
                 stages: n,
                 max: max_stages.min(Self::MAX_STAGES),
-            });
+            }
+            .into());
         }
         if self.packed {
             self.validate_packed()?;
@@ -586,7 +588,7 @@ impl Combiner {
             for (name, portion, alpha) in
                 [("RGB", &stage.rgb, false), ("alpha", &stage.alpha, true)]
             {
-                let bad = |what: String| Error::InvalidCombiner {
+                let bad = |what: String| ProgramError::InvalidCombiner {
                     stage: s,
                     portion: name,
                     what,
@@ -595,13 +597,14 @@ impl Combiner {
                     return Err(bad(
                         "the alpha portion has no dot product; compute it in the RGB portion"
                             .to_string(),
-                    ));
+                    )
+                    .into());
                 }
                 if portion.bias_half && matches!(portion.scale, Scale::Half | Scale::Four) {
                     return Err(bad(format!(
                         "bias -1/2 with scale {:?} is INVALID_OPERATION; use scale 1 or 2 with the bias",
                         portion.scale
-                    )));
+                    )).into());
                 }
                 for input in portion.inputs() {
                     // Zero reads the same in every part.
@@ -615,30 +618,31 @@ impl Combiner {
                         return Err(bad(format!(
                             "an input reads {:?} of {:?}, which this portion cannot read",
                             input.part, input.reg
-                        )));
+                        ))
+                        .into());
                     }
                 }
                 let outs: Vec<Reg> = portion.outputs().into_iter().flatten().collect();
                 for (i, r) in outs.iter().enumerate() {
                     if !r.writable() {
-                        return Err(bad(format!("{r:?} is not writable")));
+                        return Err(bad(format!("{r:?} is not writable")).into());
                     }
                     if outs[..i].contains(r) {
-                        return Err(bad(format!("two outputs write {r:?}")));
+                        return Err(bad(format!("two outputs write {r:?}")).into());
                     }
                 }
             }
         }
         for input in self.final_combiner.inputs() {
             if !input.mapping.unsigned() {
-                return Err(Error::InvalidCombiner {
+                return Err(ProgramError::InvalidCombiner {
                     stage: n,
                     portion: "final",
                     what: format!(
                         "mapping {:?} is not unsigned; the final combiner takes unsigned identity or invert",
                         input.mapping
                     ),
-                });
+                }.into());
             }
         }
         Ok(())
@@ -649,7 +653,7 @@ impl Combiner {
     fn validate_packed(&self) -> Result<()> {
         let plain = |m: Mapping| matches!(m, Mapping::UnsignedIdentity | Mapping::UnsignedInvert);
         for (s, stage) in self.stages.iter().enumerate() {
-            let bad = |portion: &'static str, what: &str| Error::InvalidCombiner {
+            let bad = |portion: &'static str, what: &str| ProgramError::InvalidCombiner {
                 stage: s,
                 portion,
                 what: format!(
@@ -661,20 +665,21 @@ impl Combiner {
                 return Err(bad(
                     "alpha",
                     "an alpha portion (a packed register is one scalar)",
-                ));
+                )
+                .into());
             }
             let p = &stage.rgb;
             if p.kind == Third::Mux {
-                return Err(bad("RGB", "the mux"));
+                return Err(bad("RGB", "the mux").into());
             }
             if p.dot_ab || p.dot_cd {
-                return Err(bad("RGB", "a dot product"));
+                return Err(bad("RGB", "a dot product").into());
             }
             if p.bias_half {
-                return Err(bad("RGB", "the -1/2 bias"));
+                return Err(bad("RGB", "the -1/2 bias").into());
             }
             if !p.inputs().iter().all(|i| plain(i.mapping)) {
-                return Err(bad("RGB", "a signed or expanding mapping"));
+                return Err(bad("RGB", "a signed or expanding mapping").into());
             }
         }
         Ok(())

@@ -71,12 +71,12 @@ impl Shape {
     }
 
     /// Checks `program` ([`Program::validate`]) and that the shape measured as many
-    /// inputs as it declares ([`crate::Error::InputCount`] otherwise).
+    /// inputs as it declares ([`crate::ProgramError::InputCount`] otherwise).
     pub fn check(&self, program: &Program) -> crate::Result<()> {
         program.validate()?;
         let declared = program.inputs();
         if declared.len() != self.inputs() {
-            return Err(crate::Error::InputCount {
+            return Err(crate::ProgramError::InputCount {
                 expected: declared.len(),
                 got: self.inputs(),
                 names: declared
@@ -84,7 +84,8 @@ impl Shape {
                     .map(|&t| program.name(t))
                     .collect::<Vec<_>>()
                     .join(", "),
-            });
+            }
+            .into());
         }
         Ok(())
     }

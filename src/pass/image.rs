@@ -1,7 +1,8 @@
 //! Host-side RGBA8 images, the inputs and outputs of machines.
 
 use crate::error::check_data_len;
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// An RGBA8 image, rows top to bottom.
 ///
@@ -15,7 +16,7 @@ pub struct Image {
 }
 
 impl Image {
-    /// An image from RGBA bytes; [`Error::DataLength`] unless there are 4 per texel.
+    /// An image from RGBA bytes; [`ProgramError::DataLength`] unless there are 4 per texel.
     pub fn new(width: u32, height: u32, rgba: Vec<u8>) -> Result<Self> {
         check_data_len("image", rgba.len(), width, height, 4)?;
         Ok(Self {
@@ -35,7 +36,7 @@ impl Image {
         })
     }
 
-    /// A black image (`A = 0` too); [`Error::OutOfMemory`] if its bytes would exceed
+    /// A black image (`A = 0` too); [`ProgramError::OutOfMemory`] if its bytes would exceed
     /// [`MAX_BYTES`](crate::limits::MAX_BYTES) or cannot be had.
     pub fn zeroed(width: u32, height: u32) -> Result<Self> {
         let bytes = crate::limits::rgba_bytes(width, height, 1);
@@ -43,7 +44,7 @@ impl Image {
         let bytes = bytes.unwrap_or(u64::MAX);
         let mut rgba = Vec::new();
         rgba.try_reserve_exact(bytes as usize)
-            .map_err(|_| Error::OutOfMemory { bytes })?;
+            .map_err(|_| ProgramError::OutOfMemory { bytes })?;
         rgba.resize(bytes as usize, 0);
         Ok(Self {
             width,
@@ -72,10 +73,10 @@ impl Image {
         self.rgba
     }
 
-    /// One channel's bytes (0 = R .. 3 = A); [`Error::Channel`] for `c >= 4`.
+    /// One channel's bytes (0 = R .. 3 = A); [`ProgramError::Channel`] for `c >= 4`.
     pub fn channel(&self, c: usize) -> Result<Vec<u8>> {
         if c >= 4 {
-            return Err(Error::Channel { channel: c });
+            return Err(ProgramError::Channel { channel: c }.into());
         }
         Ok(self.rgba.iter().skip(c).step_by(4).copied().collect())
     }

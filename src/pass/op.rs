@@ -1,6 +1,7 @@
 //! The ops of the paper's framebuffer "assembly language".
 
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 use bytemuck::{Pod, Zeroable};
 
 /// PixelTransfer: a per-channel `x * scale + bias` (the paper's `setPixelTransfer(a, b)`).
@@ -57,7 +58,9 @@ impl PixelMap {
     /// Four tables, one per channel (R, G, B, A); each must have 256 entries.
     pub fn new(r: &[u8], g: &[u8], b: &[u8], a: &[u8]) -> Result<Self> {
         let table = |t: &[u8]| -> Result<[u8; 256]> {
-            t.try_into().map_err(|_| Error::MapLength { got: t.len() })
+            t.try_into()
+                .map_err(|_| ProgramError::MapLength { got: t.len() })
+                .map_err(Into::into)
         };
         Ok(Self {
             tables: [table(r)?, table(g)?, table(b)?, table(a)?],

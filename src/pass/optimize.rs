@@ -154,11 +154,12 @@ pub fn prune(
     shape.check(program)?;
     let textures = program.textures().len();
     if let Some(&(t, _)) = reads.iter().find(|(t, _)| usize::from(t.0) >= textures) {
-        return Err(crate::Error::UnknownId {
+        return Err(crate::ProgramError::UnknownId {
             what: "texture",
             index: usize::from(t.0),
             op: program.ops().len(),
-        });
+        }
+        .into());
     }
     Ok(prune_checked(program, rules, shape, reads))
 }
@@ -435,13 +436,13 @@ pub struct Compaction {
 
 impl Compaction {
     /// Packs the texels where `coverage` is true into rows of at most `width`
-    /// (the whole image's width, say); [`Error::EmptyCoverage`](crate::Error::EmptyCoverage) if none is.
+    /// (the whole image's width, say); [`SceneError::EmptyCoverage`](crate::SceneError::EmptyCoverage) if none is.
     pub fn new(coverage: &[bool], width: u32) -> crate::Result<Compaction> {
         let texels: Vec<u32> = (0..coverage.len() as u32)
             .filter(|&i| coverage[i as usize])
             .collect();
         if texels.is_empty() {
-            return Err(crate::Error::EmptyCoverage);
+            return Err(crate::SceneError::EmptyCoverage.into());
         }
         let width = width.clamp(1, texels.len() as u32);
         let height = (texels.len() as u32).div_ceil(width);

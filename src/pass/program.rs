@@ -3,7 +3,8 @@
 
 use super::combiner::Combiner;
 use super::op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// A texture a program declares.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -213,10 +214,11 @@ impl Program {
     /// saved earlier.
     pub fn validate(&self) -> Result<()> {
         if self.width == 0 || self.height == 0 {
-            return Err(Error::EmptySize {
+            return Err(ProgramError::EmptySize {
                 width: self.width,
                 height: self.height,
-            });
+            }
+            .into());
         }
         let counts = [
             ("textures", self.textures.len(), crate::limits::MAX_IDS),
@@ -229,27 +231,31 @@ impl Program {
             ("ops", self.ops.len(), crate::limits::MAX_OPS),
         ];
         if let Some(&(what, count, max)) = counts.iter().find(|(_, n, max)| n > max) {
-            return Err(Error::TooMany { what, count, max });
+            return Err(ProgramError::TooMany { what, count, max }.into());
         }
         let mut written: Vec<bool> = self.textures.iter().map(|t| t.input).collect();
         let tex = |id: TexId, op: usize| -> Result<usize> {
             let i = usize::from(id.0);
             if i >= self.textures.len() {
-                return Err(Error::UnknownId {
+                return Err(ProgramError::UnknownId {
                     what: "texture",
                     index: i,
                     op,
-                });
+                }
+                .into());
             }
             Ok(i)
         };
         let map = |id: Option<MapId>, op: usize| -> Result<()> {
             match id {
-                Some(MapId(m)) if usize::from(m) >= self.maps.len() => Err(Error::UnknownId {
-                    what: "lookup table",
-                    index: usize::from(m),
-                    op,
-                }),
+                Some(MapId(m)) if usize::from(m) >= self.maps.len() => {
+                    Err(ProgramError::UnknownId {
+                        what: "lookup table",
+                        index: usize::from(m),
+                        op,
+                    }
+                    .into())
+                }
                 _ => Ok(()),
             }
         };
@@ -258,7 +264,7 @@ impl Program {
                 let values = transfer.scale.iter().map(|v| ("scale", v));
                 let mut values = values.chain(transfer.bias.iter().map(|v| ("bias", v)));
                 if let Some((what, &value)) = values.find(|(_, v)| !v.is_finite()) {
-                    return Err(Error::NonFiniteTransfer { op: n, what, value });
+                    return Err(ProgramError::NonFiniteTransfer { op: n, what, value }.into());
                 }
             }
             let xor_draw_ok = match *op {
@@ -274,7 +280,7 @@ impl Program {
                 _ => true,
             };
             if !xor_draw_ok {
-                return Err(Error::XorDraw { op: n });
+                return Err(ProgramError::XorDraw { op: n }.into());
             }
             match *op {
                 Op::Clear { .. } => {}
@@ -282,10 +288,11 @@ impl Program {
                     let i = tex(src, n)?;
                     map(m, n)?;
                     if !written[i] {
-                        return Err(Error::UnsavedTexture {
+                        return Err(ProgramError::UnsavedTexture {
                             name: self.textures[i].name.clone(),
                             op: n,
-                        });
+                        }
+                        .into());
                     }
                 }
                 Op::CopyPixels { map: m, .. } => map(m, n)?,
@@ -295,22 +302,22 @@ impl Program {
                     combiner,
                     ..
                 } => {
-                    let c =
-                        self.combiners
-                            .get(usize::from(combiner.0))
-                            .ok_or(Error::UnknownId {
-                                what: "register-combiner setup",
-                                index: usize::from(combiner.0),
-                                op: n,
-                            })?;
+                    let c = self.combiners.get(usize::from(combiner.0)).ok_or(
+                        ProgramError::UnknownId {
+                            what: "register-combiner setup",
+                            index: usize::from(combiner.0),
+                            op: n,
+                        },
+                    )?;
                     c.validate(Combiner::MAX_STAGES)?;
                     for t in std::iter::once(tex0).chain(tex1) {
                         let i = tex(t, n)?;
                         if !written[i] {
-                            return Err(Error::UnsavedTexture {
+                            return Err(ProgramError::UnsavedTexture {
                                 name: self.textures[i].name.clone(),
                                 op: n,
-                            });
+                            }
+                            .into());
                         }
                     }
                 }

@@ -39,7 +39,8 @@ use crate::fixed::FixedPoint;
 use crate::lattice::CombinerTables;
 use crate::pass::combiner::{Combiner, FinalCombiner, Input, Mapping, Portion, Reg, Scale, Stage};
 use crate::pass::{Blend, CombinerId, Program, Recorder, TexId};
-use crate::{Error, Result};
+use crate::ProgramError;
+use crate::Result;
 
 /// What the combiner program is built with.
 #[derive(Debug, Clone, PartialEq)]
@@ -386,16 +387,17 @@ pub fn program(width: u32, height: u32, options: &CombinerOptions) -> Result<Com
     let f = options.format;
     let (bf, bi) = (f.frac_bits(), f.int_bits());
     if bf == 0 || bi == 0 {
-        return Err(Error::CombinerSplit { frac_bits: bf });
+        return Err(ProgramError::CombinerSplit { frac_bits: bf }.into());
     }
     match options.stages {
         Combiner::GEFORCE2_STAGES => {}
         Combiner::MAX_STAGES => return program_eight(width, height, options),
         stages => {
-            return Err(Error::CombinerStages {
+            return Err(ProgramError::CombinerStages {
                 stages,
                 max: Combiner::MAX_STAGES,
-            })
+            }
+            .into())
         }
     }
     let mut p = Program::new(width, height);
@@ -706,7 +708,7 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
             scratch,
         );
         let at = |k: usize| shifted.iter().find(|&&(j, _)| j == k).map(|&(_, t)| t[a]);
-        let frac = at(bi as usize).ok_or(Error::CombinerSplit { frac_bits: bf })?;
+        let frac = at(bi as usize).ok_or(ProgramError::CombinerSplit { frac_bits: bf })?;
         // tex_ai = c - f, in one pass.
         let minus = Stage {
             rgb: Portion::sum(

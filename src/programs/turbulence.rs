@@ -77,9 +77,10 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
     let o = &options.octaves;
     o.validate()?;
     if options.noise.accumulate != super::Accumulate::Blend8 {
-        return Err(crate::Error::PackedUnsupported {
+        return Err(crate::ProgramError::PackedUnsupported {
             what: "an octave sum",
-        });
+        }
+        .into());
     }
     let mut p = Program::new(width, height);
     let axes = ["s", "t", "r"];

@@ -30,7 +30,7 @@
 //! gives: its `cvttsd2si` makes the cell's low corner `INT_MIN` and the high corner
 //! `INT_MIN + 1`, so the local coordinates are huge and the value is meaningless (an
 //! infinity or NaN past about 1e100). [`Rayshade::try_noise3`] refuses such points with
-//! [`Error::OutOfDomain`](crate::Error::OutOfDomain) instead.
+//! [`ProgramError::OutOfDomain`](crate::ProgramError::OutOfDomain) instead.
 
 use glam::DVec3;
 
@@ -232,17 +232,18 @@ impl Rayshade {
     /// [module](self) documentation): each of `x`, `y`, `z` in this range.
     pub const DOMAIN: std::ops::RangeInclusive<f64> = -2_148_483_647.0..=2_146_483_646.0;
 
-    /// [`Error::OutOfDomain`](crate::Error::OutOfDomain) unless every coordinate of `p`
+    /// [`ProgramError::OutOfDomain`](crate::ProgramError::OutOfDomain) unless every coordinate of `p`
     /// lies in [`Rayshade::DOMAIN`].
     pub fn check(p: DVec3) -> crate::Result<()> {
         match p.to_array().into_iter().find(|v| !Self::DOMAIN.contains(v)) {
             None => Ok(()),
-            Some(value) => Err(crate::Error::OutOfDomain {
+            Some(value) => Err(crate::ProgramError::OutOfDomain {
                 what: "Rayshade's noise",
                 value,
                 min: *Self::DOMAIN.start(),
                 max: *Self::DOMAIN.end(),
-            }),
+            }
+            .into()),
         }
     }
 

@@ -35,7 +35,7 @@ fn interpolant(interp: Interp, u: f64) -> f64 {
 /// fraction is 0), so `1e300` or `-2^31` get the value their lattice cell has. NaN and
 /// the infinities have no cell: [`ValueNoise::noise3`] returns NaN for them, as f64's own
 /// functions do, and [`ValueNoise::try_noise3`] refuses them with
-/// [`Error::NonFinite`](crate::Error::NonFinite).
+/// [`ProgramError::NonFinite`](crate::ProgramError::NonFinite).
 #[derive(Debug, Clone)]
 pub struct ValueNoise {
     hash: Vec<u16>,
@@ -83,10 +83,11 @@ impl ValueNoise {
     pub fn try_noise3(&self, p: DVec3) -> crate::Result<f64> {
         match p.to_array().into_iter().find(|v| !v.is_finite()) {
             None => Ok(self.noise3(p)),
-            Some(value) => Err(crate::Error::NonFinite {
+            Some(value) => Err(crate::ProgramError::NonFinite {
                 what: "value-noise coordinate",
                 value,
-            }),
+            }
+            .into()),
         }
     }
 

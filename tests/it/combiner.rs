@@ -2,6 +2,7 @@
 //! soft machine on random setups.
 
 use crate::common;
+use mpnoise::{GpuError, ProgramError};
 
 use mpnoise::lattice::Drand48;
 use mpnoise::machine::{Machine, SoftMachine, Target};
@@ -137,8 +138,10 @@ fn illegal_setups_are_typed_errors() {
     c.stages[0].rgb = c.stages[0].rgb.with(true, Scale::Half);
     let e = c.validate(8).unwrap_err();
     assert!(
-        matches!(e, Error::InvalidCombiner { stage: 0, .. })
-            && e.to_string().contains("INVALID_OPERATION"),
+        matches!(
+            e,
+            Error::Program(ProgramError::InvalidCombiner { stage: 0, .. })
+        ) && e.to_string().contains("INVALID_OPERATION"),
         "{e}"
     );
     let mut c = shift_left();
@@ -151,21 +154,27 @@ fn illegal_setups_are_typed_errors() {
     };
     assert!(matches!(
         c3.validate(2),
-        Err(Error::CombinerStages { stages: 3, max: 2 })
+        Err(Error::Program(ProgramError::CombinerStages {
+            stages: 3,
+            max: 2
+        }))
     ));
     c3.validate(8).unwrap();
     assert!(matches!(
         Combiner::default().validate(2),
-        Err(Error::CombinerStages { stages: 0, .. })
+        Err(Error::Program(ProgramError::CombinerStages {
+            stages: 0,
+            ..
+        }))
     ));
     let mut c = shift_left();
     c.stages[0].alpha.a = Input::rgb(Reg::Texture0);
     assert!(matches!(
         c.validate(2),
-        Err(Error::InvalidCombiner {
+        Err(Error::Program(ProgramError::InvalidCombiner {
             portion: "alpha",
             ..
-        })
+        }))
     ));
     let mut c = shift_left();
     c.stages[0].rgb.cd = Some(Reg::Spare0);
@@ -188,10 +197,10 @@ fn illegal_setups_are_typed_errors() {
     c.final_combiner.a = Input::rgb(Reg::Spare0).map(Mapping::SignedIdentity);
     assert!(matches!(
         c.validate(2),
-        Err(Error::InvalidCombiner {
+        Err(Error::Program(ProgramError::InvalidCombiner {
             portion: "final",
             ..
-        })
+        }))
     ));
     // A program refuses an illegal setup before any work.
     let mut p = Program::new(2, 2);
@@ -206,7 +215,10 @@ fn illegal_setups_are_typed_errors() {
         blend: Blend::Replace,
         mask: ColorMask::ALL,
     });
-    assert!(matches!(p.validate(), Err(Error::InvalidCombiner { .. })));
+    assert!(matches!(
+        p.validate(),
+        Err(Error::Program(ProgramError::InvalidCombiner { .. }))
+    ));
 }
 
 /// A program of `count` random combiner draws over two inputs, each saved.
@@ -297,9 +309,9 @@ fn gpu_equals_soft_on_random_setups() {
             probe.second_texture,
             "{}: {}",
             common::name(&ctx),
-            Error::SecondTexture {
+            Error::Gpu(GpuError::SecondTexture {
                 adapter: ctx.adapter_name().into()
-            }
+            })
         );
         let mut gpu = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
         let mut soft = common::twin(&ctx);

@@ -336,7 +336,9 @@ fn splits_without_integer_or_fraction_bits_are_refused() {
         };
         assert!(matches!(
             combiner::program(8, 8, &o),
-            Err(mpnoise::Error::CombinerSplit { .. })
+            Err(mpnoise::Error::Program(
+                mpnoise::ProgramError::CombinerSplit { .. }
+            ))
         ));
     }
 }

@@ -91,7 +91,13 @@ fn gpu_float32_is_within_1e_5_of_the_model_at_every_split() {
 fn float32_takes_three_inputs_or_one() {
     let inputs = sgi::slice_inputs(4, 4, 0).unwrap();
     let err = codes_of(&[&inputs[0], &inputs[1]]).unwrap_err();
-    assert!(matches!(err, mpnoise::Error::InputCount { .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            mpnoise::Error::Program(mpnoise::ProgramError::InputCount { .. })
+        ),
+        "{err}"
+    );
     let f = Float32::of_sgi(&Default::default());
     assert!(f.run(&[&inputs[0], &inputs[1]], 1).is_err());
     for ctx in common::gpus() {

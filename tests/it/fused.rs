@@ -157,7 +157,13 @@ fn fused_machines_keep_only_the_outputs() {
         soft.read(Target::Texture(p.textures.noise)).unwrap()
     );
     let err = fused.read(Target::Texture(p.textures.int[0])).unwrap_err();
-    assert!(matches!(err, mpnoise::Error::NotAnOutput { .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            mpnoise::Error::Program(mpnoise::ProgramError::NotAnOutput { .. })
+        ),
+        "{err}"
+    );
     assert!(err.to_string().contains("Program::output"), "{err}");
 }
 
@@ -167,7 +173,7 @@ fn invalid_generated_wgsl_quotes_the_line() {
     let bad = "fn f() -> u32 {\n    let x = 1u;\n    return y;\n}\n";
     let err = mpnoise::gpu::validate_wgsl(bad).unwrap_err();
     match &err {
-        mpnoise::Error::FusedShader { line, text, .. } => {
+        mpnoise::Error::Gpu(mpnoise::GpuError::FusedShader { line, text, .. }) => {
             assert_eq!(*line, 3, "{err}");
             assert_eq!(text, "return y;", "{err}");
         }

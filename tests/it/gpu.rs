@@ -2,6 +2,7 @@
 //! an explicit texture copy and the readback, against the 8-bit framebuffer rule.
 
 use crate::common;
+use mpnoise::{GpuError, ProgramError};
 
 use mpnoise::gpu::{Context, GpuMachine, GpuOptions, PassGrouping};
 use mpnoise::machine::{Machine, Target};
@@ -141,16 +142,16 @@ fn bad_input_is_a_typed_error_before_any_gpu_work() {
         let max = ctx.max_side();
         assert!(matches!(
             ctx.create_texture("t", 0, 4),
-            Err(Error::InvalidSize { .. })
+            Err(Error::Program(ProgramError::InvalidSize { .. }))
         ));
         assert!(matches!(
             ctx.create_texture("t", max + 1, 1),
-            Err(Error::InvalidSize { .. })
+            Err(Error::Program(ProgramError::InvalidSize { .. }))
         ));
         let a = ctx.create_texture("a", 4, 4).unwrap();
         assert!(matches!(
             ctx.upload(&a, &[0; 10]),
-            Err(Error::DataLength { .. })
+            Err(Error::Program(ProgramError::DataLength { .. }))
         ));
 
         let mut gpu = GpuMachine::new(&ctx).unwrap();
@@ -159,11 +160,14 @@ fn bad_input_is_a_typed_error_before_any_gpu_work() {
         let p = transfer_program(5, 4, Transfer::IDENTITY);
         assert!(matches!(
             gpu.run(&p, &[&small]),
-            Err(Error::SizeMismatch { .. })
+            Err(Error::Program(ProgramError::SizeMismatch { .. }))
         ));
         // The wrong number of inputs.
         let p = transfer_program(4, 4, Transfer::IDENTITY);
-        assert!(matches!(gpu.run(&p, &[]), Err(Error::InputCount { .. })));
+        assert!(matches!(
+            gpu.run(&p, &[]),
+            Err(Error::Program(ProgramError::InputCount { .. }))
+        ));
         // A texture read before it is saved.
         let mut p = Program::new(4, 4);
         let never = p.texture("never_saved");
@@ -175,7 +179,9 @@ fn bad_input_is_a_typed_error_before_any_gpu_work() {
             mask: ColorMask::ALL,
         });
         match gpu.run(&p, &[]) {
-            Err(e @ Error::UnsavedTexture { .. }) => assert!(e.to_string().contains("never_saved")),
+            Err(e @ Error::Program(ProgramError::UnsavedTexture { .. })) => {
+                assert!(e.to_string().contains("never_saved"))
+            }
             other => panic!("{other:?}"),
         }
         // A size above the device's limit.
@@ -183,44 +189,44 @@ fn bad_input_is_a_typed_error_before_any_gpu_work() {
         let huge = Image::zeroed(max + 1, 1).unwrap();
         assert!(matches!(
             gpu.run(&p, &[&huge]),
-            Err(Error::InvalidSize { .. })
+            Err(Error::Program(ProgramError::InvalidSize { .. }))
         ));
         // A lookup table of the wrong length.
         assert!(matches!(
             PixelMap::luminance(&[0; 255]),
-            Err(Error::MapLength { got: 255 })
+            Err(Error::Program(ProgramError::MapLength { got: 255 }))
         ));
         assert!(matches!(
             PixelMap::new(&[0; 256], &[0; 256], &[0; 257], &[0; 256]),
-            Err(Error::MapLength { got: 257 })
+            Err(Error::Program(ProgramError::MapLength { got: 257 }))
         ));
         // Reading before any run.
         assert!(matches!(
             GpuMachine::new(&ctx).unwrap().read(Target::Framebuffer),
-            Err(Error::NotRun)
+            Err(Error::Program(ProgramError::NotRun))
         ));
         // A read of a texture the program does not declare, and a NaN transfer.
         gpu.run(&transfer_program(4, 4, Transfer::IDENTITY), &[&small])
             .unwrap();
         assert!(matches!(
             gpu.read(Target::Texture(mpnoise::pass::TexId(7))),
-            Err(Error::UnknownTarget {
+            Err(Error::Program(ProgramError::UnknownTarget {
                 index: 7,
                 textures: 2
-            })
+            }))
         ));
         let p = transfer_program(4, 4, Transfer::uniform(1.0, f32::INFINITY));
         assert!(matches!(
             gpu.run(&p, &[&small]),
-            Err(Error::NonFiniteTransfer {
+            Err(Error::Program(ProgramError::NonFiniteTransfer {
                 op: 0,
                 what: "bias",
                 ..
-            })
+            }))
         ));
         // An adapter that does not exist is named as such, with the ones that do.
         match Context::named("no-such-adapter") {
-            Err(e @ Error::UnknownAdapter { .. }) => {
+            Err(e @ Error::Gpu(GpuError::UnknownAdapter { .. })) => {
                 assert!(e.to_string().contains(ctx.adapter_name()), "{e}")
             }
             other => panic!("{other:?}"),
@@ -249,6 +255,17 @@ fn invalid_texture(device: &wgpu::Device, label: &str) -> wgpu::Texture {
     })
 }
 
+/// `e`'s source is wgpu's own validation error, not a string of it.
+fn wgpu_is_the_source(e: &Error) {
+    let source = std::error::Error::source(e).expect("wgpu's error as the source");
+    let wgpu = source.downcast_ref::<wgpu::Error>();
+    assert!(
+        matches!(wgpu, Some(wgpu::Error::Validation { .. })),
+        "{source:?}"
+    );
+    assert!(e.to_string().contains(&source.to_string()), "{e}");
+}
+
 #[test]
 fn validation_errors_are_returned_not_printed() {
     for ctx in common::gpus() {
@@ -256,12 +273,15 @@ fn validation_errors_are_returned_not_printed() {
             invalid_texture(ctx.device(), "mpnoise test invalid texture")
         });
         match e {
-            Err(Error::Gpu {
-                kind: "validation",
-                during,
-                ..
-            }) => {
-                assert_eq!(during, "a deliberately invalid texture")
+            Err(
+                ref e @ Error::Gpu(GpuError::Wgpu {
+                    kind: "validation",
+                    during,
+                    ..
+                }),
+            ) => {
+                assert_eq!(during, "a deliberately invalid texture");
+                wgpu_is_the_source(e);
             }
             other => panic!("expected a captured validation error, got {other:?}"),
         }
@@ -337,11 +357,11 @@ fn errors_outside_any_scope_are_returned_later_not_printed() {
         .join()
         .unwrap();
         match ctx.scoped("the next call", || ()) {
-            Err(Error::Gpu {
-                kind: "uncaptured",
-                message,
-                ..
-            }) => assert!(!message.is_empty()),
+            Err(
+                e @ Error::Gpu(GpuError::Wgpu {
+                    kind: "uncaptured", ..
+                }),
+            ) => wgpu_is_the_source(&e),
             other => panic!("expected the escaped error, got {other:?}"),
         }
         // Reported once.

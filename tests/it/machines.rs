@@ -1,6 +1,7 @@
 //! The soft and GPU machines give the same bytes, op by op, on lavapipe.
 
 use crate::common;
+use mpnoise::ProgramError;
 
 use mpnoise::gpu::GpuMachine;
 use mpnoise::machine::{Machine, SoftMachine, Target};
@@ -239,18 +240,27 @@ fn colour_masks(ctx: &mpnoise::gpu::Context) {
 fn soft_machine_bad_input_is_a_typed_error() {
     let mut soft = SoftMachine::new();
     // Reading before a run.
-    assert!(matches!(soft.read(Target::Framebuffer), Err(Error::NotRun)));
+    assert!(matches!(
+        soft.read(Target::Framebuffer),
+        Err(Error::Program(ProgramError::NotRun))
+    ));
     // A side above the limit, and a program whose textures would not fit in memory.
     let big = mpnoise::limits::MAX_SIDE + 1;
     let mut p = Program::new(big, 1);
     p.push(Op::Clear { color: [0; 4] });
-    assert!(matches!(soft.run(&p, &[]), Err(Error::InvalidSize { .. })));
+    assert!(matches!(
+        soft.run(&p, &[]),
+        Err(Error::Program(ProgramError::InvalidSize { .. }))
+    ));
     let mut p = Program::new(16384, 16384);
     for i in 0..8 {
         p.texture(&format!("t{i}"));
     }
     p.push(Op::Clear { color: [0; 4] });
-    assert!(matches!(soft.run(&p, &[]), Err(Error::OutOfMemory { .. })));
+    assert!(matches!(
+        soft.run(&p, &[]),
+        Err(Error::Program(ProgramError::OutOfMemory { .. }))
+    ));
     // A NaN transfer.
     let mut p = Program::new(4, 4);
     let src = p.input("src");
@@ -262,7 +272,7 @@ fn soft_machine_bad_input_is_a_typed_error() {
         mask: ColorMask::ALL,
     });
     match soft.run(&p, &[&Image::zeroed(4, 4).unwrap()]) {
-        Err(e @ Error::NonFiniteTransfer { op: 0, .. }) => {
+        Err(e @ Error::Program(ProgramError::NonFiniteTransfer { op: 0, .. })) => {
             assert!(e.to_string().contains("op 0"), "{e}")
         }
         other => panic!("{other:?}"),
@@ -275,10 +285,10 @@ fn soft_machine_bad_input_is_a_typed_error() {
     });
     assert!(matches!(
         soft.run(&p, &[]),
-        Err(Error::UnknownId {
+        Err(Error::Program(ProgramError::UnknownId {
             what: "lookup table",
             ..
-        })
+        }))
     ));
     let mut p = Program::new(4, 4);
     p.push(Op::Save {
@@ -286,10 +296,10 @@ fn soft_machine_bad_input_is_a_typed_error() {
     });
     assert!(matches!(
         soft.run(&p, &[]),
-        Err(Error::UnknownId {
+        Err(Error::Program(ProgramError::UnknownId {
             what: "texture",
             ..
-        })
+        }))
     ));
     // After all that the machine still runs a good program.
     let mut p = Program::new(4, 4);
@@ -381,18 +391,21 @@ fn every_run_starts_from_a_black_framebuffer() {
 fn images_and_rules_refuse_bad_input() {
     assert!(matches!(
         Image::new(2, 2, vec![0; 15]),
-        Err(Error::DataLength {
+        Err(Error::Program(ProgramError::DataLength {
             got: 15,
             expected: 16,
             ..
-        })
+        }))
     ));
     let img = Image::new(2, 1, vec![1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
     assert_eq!(img.channel(3).unwrap(), [4, 8]);
-    assert!(matches!(img.channel(4), Err(Error::Channel { channel: 4 })));
+    assert!(matches!(
+        img.channel(4),
+        Err(Error::Program(ProgramError::Channel { channel: 4 }))
+    ));
     assert!(matches!(
         mpnoise::fb::Rules::named("nvidia"),
-        Err(Error::UnknownRules { .. })
+        Err(Error::Program(ProgramError::UnknownRules { .. }))
     ));
     for (name, rules) in mpnoise::fb::Rules::known() {
         assert_eq!(mpnoise::fb::Rules::named(name).unwrap(), rules);
@@ -403,10 +416,10 @@ fn images_and_rules_refuse_bad_input() {
     let p = Program::new(0, 3);
     assert!(matches!(
         SoftMachine::new().run(&p, &[]),
-        Err(Error::EmptySize {
+        Err(Error::Program(ProgramError::EmptySize {
             width: 0,
             height: 3
-        })
+        }))
     ));
     let mut soft = SoftMachine::new();
     let mut p = Program::new(2, 1);
@@ -414,15 +427,19 @@ fn images_and_rules_refuse_bad_input() {
     soft.run(&p, &[]).unwrap();
     assert!(matches!(
         soft.read(Target::Texture(mpnoise::pass::TexId(5))),
-        Err(Error::UnknownTarget {
+        Err(Error::Program(ProgramError::UnknownTarget {
             index: 5,
             textures: 0
-        })
+        }))
     ));
     // Measuring an error over sequences of different lengths.
     assert!(matches!(
         mpnoise::accuracy::LsbError::measure(&[1, 2, 3], &[0.0, 0.5]),
-        Err(Error::LengthMismatch { a: 3, b: 2, .. })
+        Err(Error::Program(ProgramError::LengthMismatch {
+            a: 3,
+            b: 2,
+            ..
+        }))
     ));
 }
 

@@ -2,6 +2,7 @@
 //! not, on the CPU, on every adapter and into an application's own texture.
 
 use crate::common;
+use mpnoise::{GpuError, ProgramError};
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
@@ -37,7 +38,7 @@ fn the_builder_renders_the_hand_assembled_program() {
     for m in [Method::Rayshade, Method::Model] {
         assert!(matches!(
             Noise::of_method(m),
-            Err(Error::NotAProgram { .. })
+            Err(Error::Program(ProgramError::NotAProgram { .. }))
         ));
     }
 }
@@ -95,7 +96,10 @@ fn on_every_adapter_and_into_the_applications_texture() {
             ),
         ] {
             let e = noise.render_into(&app, &bad, 0.5).unwrap_err();
-            assert!(matches!(e, Error::TargetTexture { .. }), "{e}");
+            assert!(
+                matches!(e, Error::Gpu(GpuError::TargetTexture { .. })),
+                "{e}"
+            );
         }
     }
 }

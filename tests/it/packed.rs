@@ -3,6 +3,7 @@
 //! byte in every texture, error against its own f64 model and the paper's).
 
 use crate::common;
+use mpnoise::ProgramError;
 
 use mpnoise::accuracy::LsbError;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
@@ -112,7 +113,10 @@ fn packed_setups_compute_in_16_8_and_refuse_the_rest() {
     assert_eq!(out[..3], [1, 44, 7], "300 = 256 + 44, fraction 7");
     let refuse = |c: Combiner, what: &str| {
         let e = c.validate(2).unwrap_err();
-        assert!(matches!(e, Error::InvalidCombiner { .. }), "{what}: {e}");
+        assert!(
+            matches!(e, Error::Program(ProgramError::InvalidCombiner { .. })),
+            "{what}: {e}"
+        );
         assert!(e.to_string().contains("packed"), "{what}: {e}");
     };
     let p = Portion::product(Input::blue(Reg::Texture0), Input::ONE, Reg::Spare0);
@@ -228,5 +232,8 @@ fn octave_sums_refuse_packed_noise() {
         ..TurbulenceOptions::default()
     };
     let e = turbulence::program(64, 64, &o).unwrap_err();
-    assert!(matches!(e, Error::PackedUnsupported { .. }), "{e}");
+    assert!(
+        matches!(e, Error::Program(ProgramError::PackedUnsupported { .. })),
+        "{e}"
+    );
 }

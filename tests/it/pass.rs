@@ -5,6 +5,7 @@ use mpnoise::machine::{Machine, SoftMachine, Target};
 use mpnoise::pass::optimize::fold_transfers;
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Recorder, TexId, Transfer};
 use mpnoise::Error;
+use mpnoise::ProgramError;
 
 #[test]
 fn recorder_lowers_the_papers_calls() {
@@ -92,16 +93,22 @@ fn validation_names_the_problem() {
     });
     q.push(Op::Save { dst: u });
     let e = q.validate().unwrap_err();
-    assert!(matches!(e, Error::UnsavedTexture { op: 0, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            Error::Program(ProgramError::UnsavedTexture { op: 0, .. })
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("unsaved"));
     let e = Program::new(0, 3).validate().unwrap_err();
     assert!(
         matches!(
             e,
-            Error::EmptySize {
+            Error::Program(ProgramError::EmptySize {
                 width: 0,
                 height: 3
-            }
+            })
         ),
         "{e}"
     );

@@ -44,7 +44,13 @@ fn float_targets_against_the_model() {
                 Err(e) => {
                     // Only Rgba32Float needs a feature, and the error names it.
                     assert!(precision == Precision::Float32 && !blendable, "{name}: {e}");
-                    assert!(matches!(e, mpnoise::Error::MissingFeature { .. }), "{e}");
+                    assert!(
+                        matches!(
+                            e,
+                            mpnoise::Error::Gpu(mpnoise::GpuError::MissingFeature { .. })
+                        ),
+                        "{e}"
+                    );
                     assert!(e.to_string().contains("FLOAT32_BLENDABLE"), "{e}");
                     continue;
                 }

@@ -1,6 +1,7 @@
 //! Figure 2 value noise, the paper model and the fixed-point format.
 
 use crate::common;
+use mpnoise::ProgramError;
 
 use glam::DVec3;
 use mpnoise::lattice::Drand48;
@@ -85,7 +86,9 @@ fn value_noise_is_continuous_and_in_unit_range() {
 fn invalid_splits_are_typed_errors() {
     for bad in [9, 10, 32, u32::MAX] {
         match FixedPoint::new(bad) {
-            Err(e @ Error::InvalidSplit { .. }) => assert!(e.to_string().contains("0..=8")),
+            Err(e @ Error::Program(ProgramError::InvalidSplit { .. })) => {
+                assert!(e.to_string().contains("0..=8"))
+            }
             other => panic!("{bad}: {other:?}"),
         }
     }
@@ -116,16 +119,19 @@ fn encode_rejects_what_8_bits_cannot_hold() {
     assert_eq!(f.max_value(), 15.9375);
     assert!(matches!(
         f.encode(16.0),
-        Err(Error::CoordinateOutOfRange { .. })
+        Err(Error::Program(ProgramError::CoordinateOutOfRange { .. }))
     ));
     assert!(matches!(
         f.encode(-0.01),
-        Err(Error::CoordinateOutOfRange { .. })
+        Err(Error::Program(ProgramError::CoordinateOutOfRange { .. }))
     ));
-    assert!(matches!(f.encode(f64::NAN), Err(Error::NonFinite { .. })));
+    assert!(matches!(
+        f.encode(f64::NAN),
+        Err(Error::Program(ProgramError::NonFinite { .. }))
+    ));
     assert!(matches!(
         f.encode_wrapping(f64::INFINITY),
-        Err(Error::NonFinite { .. })
+        Err(Error::Program(ProgramError::NonFinite { .. }))
     ));
     assert_eq!(f.encode_wrapping(-1.0 / 16.0).unwrap(), 255);
     assert_eq!(f.encode_wrapping(16.5).unwrap(), 8);

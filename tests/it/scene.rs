@@ -3,6 +3,7 @@
 //! (pruned or not, the same bytes), and the final render.
 
 use crate::common;
+use mpnoise::{ProgramError, SceneError};
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::GpuMachine;
@@ -31,18 +32,24 @@ fn meshes_have_the_triangles_they_should() {
     }
     assert!(matches!(
         Mesh::uv_sphere(1, 8),
-        Err(Error::MeshResolution { .. })
+        Err(Error::Scene(SceneError::MeshResolution { .. }))
     ));
     assert!(matches!(
         Mesh::torus(8, 8, 0.2, 0.4),
-        Err(Error::TorusRadii { .. })
+        Err(Error::Scene(SceneError::TorusRadii { .. }))
     ));
     let bad = Mesh {
         positions: vec![],
         triangles: vec![[0, 1, 2]],
     };
-    assert!(matches!(Atlas::new(&bad, 16), Err(Error::MeshIndex { .. })));
-    assert!(matches!(Atlas::new(&s, 4), Err(Error::AtlasCell { .. })));
+    assert!(matches!(
+        Atlas::new(&bad, 16),
+        Err(Error::Scene(SceneError::MeshIndex { .. }))
+    ));
+    assert!(matches!(
+        Atlas::new(&s, 4),
+        Err(Error::Scene(SceneError::AtlasCell { .. }))
+    ));
 }
 
 #[test]
@@ -80,7 +87,7 @@ fn charts_do_not_overlap_and_cover_every_texel_the_render_samples() {
     assert_eq!(u32::from(max), 8 * format.shift());
     assert!(matches!(
         scene::vertex_codes(&mesh, format, 17.0),
-        Err(Error::SceneCells { .. })
+        Err(Error::Scene(SceneError::SceneCells { .. }))
     ));
     // Inside a chart's triangle the codes interpolate the vertices': each lies
     // between the smallest and largest of its three vertices' codes.
@@ -237,7 +244,7 @@ fn the_render_shows_the_mesh_and_the_gpu_agrees() {
     }
     assert!(matches!(
         scene::render(&mesh, &atlas, &texture[4..], size, &camera),
-        Err(Error::LengthMismatch { .. })
+        Err(Error::Program(ProgramError::LengthMismatch { .. }))
     ));
 }
 
@@ -265,7 +272,10 @@ fn obj_meshes_load_through_tobj() {
     std::fs::write(&empty, "v 0 0 0\n").unwrap();
     for bad in [empty, dir.join("missing.obj")] {
         assert!(
-            matches!(Mesh::load_obj(&bad), Err(Error::Obj { .. })),
+            matches!(
+                Mesh::load_obj(&bad),
+                Err(Error::Scene(SceneError::Obj { .. }))
+            ),
             "{}",
             bad.display()
         );
@@ -330,7 +340,7 @@ fn the_atlas_noise_goes_into_the_applications_texture() {
         });
         assert!(matches!(
             noise.render_atlas_into(&app, &coords, &wrong),
-            Err(Error::SizeMismatch { .. })
+            Err(Error::Program(ProgramError::SizeMismatch { .. }))
         ));
     }
 }

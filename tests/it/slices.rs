@@ -424,7 +424,10 @@ fn a_failed_write_leaves_no_file() {
         w.write_all(b"half")?;
         Err(std::io::Error::other("disk full"))
     });
-    assert!(matches!(e, Err(mpnoise::Error::Write { .. })));
+    assert!(matches!(
+        e,
+        Err(mpnoise::Error::Io(mpnoise::IoError::Write { .. }))
+    ));
     assert!(files_in(&dir).is_empty(), "{:?}", files_in(&dir));
     // A wrong data length is refused before anything is written.
     assert!(mpnoise::io::write_png(&target, 4, 4, &[0; 15]).is_err());
@@ -476,7 +479,9 @@ fn slice_spec_validation() {
     s.r = 1e300;
     assert!(matches!(
         slice::render(&s),
-        Err(mpnoise::Error::CoordinateTooLarge { .. })
+        Err(mpnoise::Error::Program(
+            mpnoise::ProgramError::CoordinateTooLarge { .. }
+        ))
     ));
 }
 

@@ -10,6 +10,7 @@ use mpnoise::pass::Op;
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::programs::turbulence::{self, TurbulenceOptions};
 use mpnoise::reference::PaperModel;
+use mpnoise::ProgramError;
 use mpnoise::{Error, FixedPoint, Noise};
 
 #[test]
@@ -38,7 +39,7 @@ fn octave_weights_and_codes() {
             ..Octaves::default()
         }
         .validate(),
-        Err(Error::InvalidOctaves { .. })
+        Err(Error::Program(ProgramError::InvalidOctaves { .. }))
     ));
     assert!(matches!(
         Octaves {
@@ -46,7 +47,7 @@ fn octave_weights_and_codes() {
             ..Octaves::default()
         }
         .validate(),
-        Err(Error::InvalidOctaves { .. })
+        Err(Error::Program(ProgramError::InvalidOctaves { .. }))
     ));
     assert!(matches!(
         Octaves {
@@ -54,7 +55,7 @@ fn octave_weights_and_codes() {
             ..Octaves::default()
         }
         .validate(),
-        Err(Error::InvalidBeta { .. })
+        Err(Error::Program(ProgramError::InvalidBeta { .. }))
     ));
 }
 
@@ -232,10 +233,16 @@ fn pruning_drops_octaves_under_half_an_lsb() {
 fn octave_sums_are_for_the_sgi_program_only() {
     for noise in [Noise::general(), Noise::combiner()] {
         let e = noise.octaves(2).render(16, 16, 0.0).unwrap_err();
-        assert!(matches!(e, Error::OctavesUnsupported { .. }), "{e}");
+        assert!(
+            matches!(e, Error::Program(ProgramError::OctavesUnsupported { .. })),
+            "{e}"
+        );
     }
     let e = Noise::sgi().octaves(0).render(16, 16, 0.0).unwrap_err();
-    assert!(matches!(e, Error::InvalidOctaves { .. }));
+    assert!(matches!(
+        e,
+        Error::Program(ProgramError::InvalidOctaves { .. })
+    ));
 }
 
 #[test]

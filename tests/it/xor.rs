@@ -100,7 +100,13 @@ fn xor_blends_only_plain_draws() {
         mask: ColorMask::ALL,
     });
     let err = p.validate().unwrap_err();
-    assert!(matches!(err, mpnoise::Error::XorDraw { op: 0 }), "{err}");
+    assert!(
+        matches!(
+            err,
+            mpnoise::Error::Program(mpnoise::ProgramError::XorDraw { op: 0 })
+        ),
+        "{err}"
+    );
     let img = Image::zeroed(4, 4).unwrap();
     assert!(SoftMachine::new().run(&p, &[&img]).is_err());
 }

@@ -7,6 +7,7 @@ use mpnoise::pass::combiner::Combiner;
 use mpnoise::pass::combiner::{FinalCombiner, Input, Portion, Reg, Stage};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, Program};
 use mpnoise::Error;
+use mpnoise::{GpuError, IoError, ProgramError};
 
 /// A two-texture draw of white on white through a product stage: 1 x 1 = 1 on every
 /// channel, so 255 everywhere. The combiner caches once took the key of two all-0xFF
@@ -206,11 +207,11 @@ fn png_writes_surface_every_error() {
     };
     assert!(ok(usize::MAX, false).is_ok());
     assert!(
-        matches!(ok(usize::MAX, true), Err(Error::Write { .. })),
+        matches!(ok(usize::MAX, true), Err(Error::Io(IoError::Write { .. }))),
         "a failed flush"
     );
     assert!(
-        matches!(ok(100, false), Err(Error::Write { .. })),
+        matches!(ok(100, false), Err(Error::Io(IoError::Write { .. }))),
         "a failed write"
     );
     // The bytes are a PNG that decodes to the image.
@@ -256,8 +257,14 @@ fn a_full_disk_leaves_no_file() {
         .collect();
     let _ = std::process::Command::new("umount").arg(&dir).status();
     let _ = std::fs::remove_dir(&dir);
-    assert!(matches!(png, Err(Error::Write { .. })), "{png:?}");
-    assert!(matches!(exr, Err(Error::Write { .. })), "{exr:?}");
+    assert!(
+        matches!(png, Err(Error::Io(IoError::Write { .. }))),
+        "{png:?}"
+    );
+    assert!(
+        matches!(exr, Err(Error::Io(IoError::Write { .. }))),
+        "{exr:?}"
+    );
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
@@ -293,7 +300,10 @@ fn references_keep_their_domain() {
             assert!(ray.try_noise3(p).unwrap().is_finite(), "{x}");
         } else {
             assert!(
-                matches!(ray.try_noise3(p), Err(Error::OutOfDomain { .. })),
+                matches!(
+                    ray.try_noise3(p),
+                    Err(Error::Program(ProgramError::OutOfDomain { .. }))
+                ),
                 "{x}"
             );
         }
@@ -308,7 +318,10 @@ fn references_keep_their_domain() {
             assert!((0.0..1.0).contains(&v));
         } else {
             assert!(v.is_nan(), "{x}: {v}");
-            assert!(matches!(value.try_noise3(p), Err(Error::NonFinite { .. })));
+            assert!(matches!(
+                value.try_noise3(p),
+                Err(Error::Program(ProgramError::NonFinite { .. }))
+            ));
         }
     }
     // Inside the domain the checked form is the function.
@@ -349,7 +362,10 @@ fn sizes_are_checked_before_the_allocation() {
     let before = peak_rss();
     for noise in [mpnoise::Noise::sgi(), mpnoise::Noise::general()] {
         let e = noise.render(16384, 16384, 0.5);
-        assert!(matches!(e, Err(Error::OutOfMemory { .. })), "{e:?}");
+        assert!(
+            matches!(e, Err(Error::Program(ProgramError::OutOfMemory { .. }))),
+            "{e:?}"
+        );
     }
     let after = peak_rss();
     if before > 0 {
@@ -363,7 +379,7 @@ fn sizes_are_checked_before_the_allocation() {
     let big = mpnoise::limits::MAX_SIDE + 1;
     assert!(matches!(
         mpnoise::Noise::sgi().render(big, 1, 0.0),
-        Err(Error::InvalidSize { max, .. }) if max == mpnoise::limits::MAX_SIDE
+        Err(Error::Program(ProgramError::InvalidSize { max, .. })) if max == mpnoise::limits::MAX_SIDE
     ));
 }
 
@@ -380,17 +396,20 @@ fn huge_programs_are_refused() {
     many.push(Op::plain(first));
     assert!(matches!(
         many.validate(),
-        Err(Error::TooMany {
+        Err(Error::Program(ProgramError::TooMany {
             what: "textures",
             ..
-        })
+        }))
     ));
     let img = Image::new(2, 2, vec![7; 16]).unwrap();
     for m in [
         &mut SoftMachine::new() as &mut dyn Machine,
         &mut FusedMachine::new(),
     ] {
-        assert!(matches!(m.run(&many, &[&img]), Err(Error::TooMany { .. })));
+        assert!(matches!(
+            m.run(&many, &[&img]),
+            Err(Error::Program(ProgramError::TooMany { .. }))
+        ));
     }
     let mut long = Program::new(2, 2);
     let input = long.input("in");
@@ -399,7 +418,7 @@ fn huge_programs_are_refused() {
     }
     assert!(matches!(
         long.validate(),
-        Err(Error::TooMany { what: "ops", .. })
+        Err(Error::Program(ProgramError::TooMany { what: "ops", .. }))
     ));
     // 20 000 distinct setups: their tables would take more than the memory limit.
     let mut setups = Program::new(2, 2);
@@ -427,7 +446,10 @@ fn huge_programs_are_refused() {
         });
     }
     let e = SoftMachine::new().run(&setups, &[&img]);
-    assert!(matches!(e, Err(Error::OutOfMemory { .. })), "{e:?}");
+    assert!(
+        matches!(e, Err(Error::Program(ProgramError::OutOfMemory { .. }))),
+        "{e:?}"
+    );
 }
 
 /// Sizes whose products overflow are errors, not wrapped arithmetic.
@@ -442,7 +464,7 @@ fn size_products_do_not_overflow() {
     for cell in [u32::MAX, u32::MAX / 2, 1 << 20] {
         assert!(matches!(
             Atlas::new(&mesh, cell),
-            Err(Error::InvalidSize { .. })
+            Err(Error::Program(ProgramError::InvalidSize { .. }))
         ));
     }
     let mut atlas = Atlas::new(&mesh, 16).unwrap();
@@ -475,7 +497,7 @@ fn a_read_after_a_rejected_run_is_an_error() {
         assert!(m.read(noise).is_ok());
         assert!(m.run(&p, &bad).is_err());
         assert!(
-            matches!(m.read(noise), Err(Error::NotRun)),
+            matches!(m.read(noise), Err(Error::Program(ProgramError::NotRun))),
             "{}",
             m.describe()
         );
@@ -556,7 +578,7 @@ fn a_readback_above_the_buffer_limit_reads_in_bands() {
     }
 }
 
-/// A wait past the context's timeout is [`Error::Timeout`], not a wait forever: a
+/// A wait past the context's timeout is [`Error::Gpu(GpuError::Timeout)`], not a wait forever: a
 /// 1024 x 1024 run of 131 passes cannot finish in a microsecond on lavapipe, whose
 /// queue runs on its own thread.
 #[test]
@@ -574,7 +596,10 @@ fn a_wait_past_the_timeout_is_an_error() {
         let mut gpu = mpnoise::gpu::GpuMachine::new(&short).unwrap();
         gpu.run(&p.program, &refs).unwrap();
         let e = gpu.finish();
-        assert!(matches!(e, Err(Error::Timeout { .. })), "{e:?}");
+        assert!(
+            matches!(e, Err(Error::Gpu(GpuError::Timeout { .. }))),
+            "{e:?}"
+        );
         // The work finishes; the context with the default timeout waits for it.
         ctx.wait().unwrap();
     }

@@ -8,6 +8,7 @@ use mpnoise::gpu::{Context, FusedGpu, GpuMachine};
 use mpnoise::machine::{Machine, Target};
 use mpnoise::pass::Image;
 use mpnoise::{Error, Noise};
+use mpnoise::{GpuError, ProgramError};
 use std::time::Duration;
 
 /// Runs `f` on a thread of its own and fails if it takes more than a minute: a hang is
@@ -42,7 +43,11 @@ fn texture(ctx: &Context, w: u32, h: u32) -> wgpu::Texture {
 
 fn lost<T: std::fmt::Debug>(what: &str, r: mpnoise::Result<T>) {
     assert!(
-        matches!(r, Err(Error::DeviceLost { .. }) | Err(Error::NotRun)),
+        matches!(
+            r,
+            Err(Error::Gpu(GpuError::DeviceLost { .. }))
+                | Err(Error::Program(ProgramError::NotRun))
+        ),
         "{what}: {r:?}"
     );
 }
@@ -154,7 +159,7 @@ fn errors_on_an_applications_device_stay_in_the_crate() {
         });
         assert!(matches!(
             sgi.render_into(&ctx, &wrong, 0.5),
-            Err(Error::TargetTexture { .. })
+            Err(Error::Gpu(GpuError::TargetTexture { .. }))
         ));
         let image = Image::new(4, 4, vec![0; 64]).unwrap();
         let small = ctx.create_texture("small", 4, 4).unwrap();

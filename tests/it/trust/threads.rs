@@ -56,7 +56,9 @@ fn eight_threads_share_a_context() {
                             bad.push(Op::plain(TexId(999)));
                             assert!(matches!(
                                 machine.run(&bad, &refs),
-                                Err(mpnoise::Error::UnknownId { .. })
+                                Err(mpnoise::Error::Program(
+                                    mpnoise::ProgramError::UnknownId { .. }
+                                ))
                             ));
                             assert!(machine.run(&p, &refs[..1]).is_err());
                             let tex = ctx.create_texture("thread texture", 4, 4).unwrap();
