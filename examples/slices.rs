@@ -40,30 +40,16 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// What computes the slice (the names of [`Method`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum MethodArg {
-    Sgi,
-    Rayshade,
-    ValueLinear,
-    ValueCubic,
-    Model,
-    Combiner,
-    General,
-}
-
-impl MethodArg {
-    fn method(self) -> Method {
-        match self {
-            Self::Sgi => Method::Sgi,
-            Self::Rayshade => Method::Rayshade,
-            Self::ValueLinear => Method::ValueLinear,
-            Self::ValueCubic => Method::ValueCubic,
-            Self::Model => Method::Model,
-            Self::Combiner => Method::Combiner,
-            Self::General => Method::General,
-        }
-    }
+/// `--method`: a [`Method`] by its name.
+fn parse_method(name: &str) -> Result<Method, String> {
+    Method::named(name).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL
+            .iter()
+            .chain(&[Method::Plane])
+            .map(|m| m.name())
+            .collect();
+        format!("{name:?} is not a method: {}", names.join(", "))
+    })
 }
 
 /// Where a pass program runs.
@@ -88,9 +74,10 @@ enum Variant {
 #[derive(Debug, Parser)]
 #[command(name = "slices")]
 struct Args {
-    /// The method.
-    #[arg(long, value_enum, default_value = "sgi")]
-    method: MethodArg,
+    /// The method: rayshade, value-cubic, value-linear, model (references), or the
+    /// pass programs sgi, general, combiner, plane (2D noise over s and t).
+    #[arg(long, default_value = "sgi", value_parser = parse_method)]
+    method: Method,
     /// Where a pass program runs (default: the GPU, else the soft machine).
     #[arg(long, value_enum)]
     backend: Option<Backend>,
@@ -236,13 +223,11 @@ fn parse_rules(name: &str) -> Result<RulesArg, String> {
 /// Checks what clap cannot: every slice's r wraps into the 8-bit format exactly.
 fn check(a: &Args) -> Result<FixedPoint, String> {
     let format = FixedPoint::new(a.frac_bits).map_err(|e| e.to_string())?;
-    if a.fused == Some(32) && !a.method.method().is_program() {
+    if a.fused == Some(32) && !a.method.is_program() {
         return Err("--fused 32 computes the sgi, general and combiner programs only".into());
     }
     if a.format.is_float()
-        && (a.fused.is_some()
-            || a.backend == Some(Backend::Soft)
-            || !a.method.method().is_program())
+        && (a.fused.is_some() || a.backend == Some(Backend::Soft) || !a.method.is_program())
     {
         return Err("--format rgba16f|rgba32f runs a pass program on the multipass GPU machine only; drop --fused and --backend soft".into());
     }
@@ -250,17 +235,17 @@ fn check(a: &Args) -> Result<FixedPoint, String> {
         return Err(format!("--beta {} is not a finite number >= 0", a.beta));
     }
     let sum = a.octaves > 1 || a.sum == SumArg::Turbulence;
-    if sum && a.method != MethodArg::Sgi {
+    if sum && a.method != Method::Sgi {
         return Err("--octaves and --sum turbulence sum octaves of the sgi program only".into());
     }
-    if a.format == FormatArg::Packed24 && (a.fused == Some(32) || !a.method.method().is_program()) {
+    if a.format == FormatArg::Packed24 && (a.fused == Some(32) || !a.method.is_program()) {
         return Err("--format packed24 weights and sums a pass program in packed combiners: drop --fused 32, use the sgi, general or combiner method".into());
     }
     if sum && (a.fused == Some(32) || a.format != FormatArg::Rgba8) {
         return Err("--octaves and --sum turbulence run on 8-bit framebuffers: drop --fused 32 and --format".into());
     }
-    if a.hash == HashArg::Xor && a.method != MethodArg::Sgi {
-        return Err("--hash xor builds the sgi program only".into());
+    if a.hash == HashArg::Xor && !matches!(a.method, Method::Sgi | Method::Plane) {
+        return Err("--hash xor builds the sgi and plane programs only".into());
     }
     if a.copies == OnOff::Off && (a.fused.is_some() || a.backend == Some(Backend::Soft)) {
         return Err("--copies off renders to texture on the multipass GPU machine only; drop --fused and --backend soft".into());
@@ -381,7 +366,7 @@ fn programs(sgi: &SgiOptions, a: &Args) -> slice::ProgramOptions {
 
 /// The pass-program run: the [`Noise`] builder of the arguments.
 fn noise(a: &Args, sgi: &SgiOptions, format: FixedPoint) -> Result<Noise, String> {
-    Ok(Noise::of_method(a.method.method())
+    Ok(Noise::of_method(a.method)
         .map_err(|e| e.to_string())?
         .split(format)
         .programs(programs(sgi, a))
@@ -464,7 +449,7 @@ fn throughput_float(
 
 fn run(a: Args, format: FixedPoint) -> Result<String, String> {
     prepare_dir(&a.out)?;
-    let method = a.method.method();
+    let method = a.method;
     let float = a.fused == Some(32);
     let mut float_gpu = None;
     // The precision sweep: the multipass GPU machine on a float format.

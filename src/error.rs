@@ -60,6 +60,12 @@ pub enum ProgramError {
         /// What was asked for.
         what: &'static str,
     },
+    /// What is written for the cube's three axes, asked of the 2D program.
+    #[error("{what} is written for three axes (the cube's eight corners); the plane program has two: use the rgba8 format")]
+    ThreeAxesOnly {
+        /// What was asked for.
+        what: &'static str,
+    },
     /// A pass program asked of a reference method.
     #[error(
         "{method} is a reference, not a pass program; use the sgi, general or combiner method"

@@ -58,6 +58,14 @@ impl Float32 {
         }
     }
 
+    /// The f32 algorithm a program names ([`NoiseProgram::float32`](crate::programs::NoiseProgram::float32)).
+    pub fn of(algorithm: &crate::programs::Float32Of) -> Self {
+        match algorithm {
+            crate::programs::Float32Of::Sgi(o) => Self::of_sgi(o),
+            crate::programs::Float32Of::Combiner(o) => Self::of_combiner(o),
+        }
+    }
+
     /// The algorithm of the combiner program built with `options` (its own model,
     /// [`CombinerModel`](crate::reference::CombinerModel)): each corner's value is the
     /// model's `tex_corranran` of the corner's integer parts (successors wrapping at

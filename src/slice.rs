@@ -13,14 +13,14 @@ use crate::fixed::FixedPoint;
 use crate::lattice::Octaves;
 use crate::lattice::{LatticeTables, WeightScale};
 use crate::machine::{Machine, SoftMachine, Target};
-use crate::programs::combiner::{self, CombinerOptions};
-use crate::programs::general::{self, GeneralOptions};
-use crate::programs::sgi::{self, SgiOptions};
-use crate::programs::turbulence::{self, TurbulenceOptions};
-use crate::programs::Accumulate;
+use crate::programs::combiner::CombinerOptions;
+use crate::programs::general::GeneralOptions;
+use crate::programs::plane::PlaneOptions;
+use crate::programs::sgi::SgiOptions;
+use crate::programs::turbulence::TurbulenceOptions;
+use crate::programs::{Accumulate, Built, NoiseProgram};
 use crate::reference::rayshade::Rayshade;
-use crate::reference::BitOrder;
-use crate::reference::{CombinerModel, PaperModel, ValueNoise};
+use crate::reference::{PaperModel, ValueNoise};
 use crate::ProgramError;
 use crate::Result;
 use glam::DVec3;
@@ -42,6 +42,9 @@ pub enum Method {
     Combiner,
     /// Figure 3's general program on one RGB texture, on a machine.
     General,
+    /// 2D noise over (s, t): the SGI program with two axes and four corners
+    /// ([`plane`](crate::programs::plane)); `r` is not used.
+    Plane,
 }
 
 impl Method {
@@ -56,9 +59,25 @@ impl Method {
         Method::General,
     ];
 
+    /// The pass programs, for lists of choices.
+    pub const PROGRAMS: [Method; 4] = [
+        Method::Sgi,
+        Method::General,
+        Method::Combiner,
+        Method::Plane,
+    ];
+
+    /// The method of a name ([`Method::name`]), if any.
+    pub fn named(name: &str) -> Option<Method> {
+        Self::ALL
+            .into_iter()
+            .chain([Method::Plane])
+            .find(|m| m.name() == name)
+    }
+
     /// Whether the method is a pass program run on a machine.
     pub fn is_program(self) -> bool {
-        matches!(self, Method::Sgi | Method::Combiner | Method::General)
+        Self::PROGRAMS.contains(&self)
     }
 
     /// The method's name, as file names and reports use it.
@@ -71,6 +90,7 @@ impl Method {
             Self::Sgi => "sgi",
             Self::Combiner => "combiner",
             Self::General => "general",
+            Self::Plane => "plane",
         }
     }
 
@@ -381,108 +401,22 @@ fn program_with(
     }
     crate::limits::check_side(width, height)?;
     let n = width as usize * height as usize;
-    let options = SgiOptions {
-        format,
-        ..programs.sgi.clone()
-    };
-    programs.octaves.validate()?;
-    if !programs.octaves.is_plain() && method != Method::Sgi {
-        return Err(ProgramError::OctavesUnsupported {
-            method: method.name(),
-        }
-        .into());
-    }
-    let packed = match method {
-        Method::Combiner => programs.combiner.accumulate,
-        _ => options.accumulate,
-    } == Accumulate::Packed24;
-    // The packed programs' own model keeps the weights their 8-bit textures store.
-    type Expected<'a> = Box<dyn Fn(usize) -> f64 + 'a>;
-    let paper = |hash| -> Expected<'_> {
-        let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
-            .with_interp(options.interp)
-            .with_hash(hash)
-            .with_byte_weights(packed);
-        Box::new(move |i| model.eval_codes(codes(i)))
-    };
-    let (program, noise, expected): (_, _, Expected<'_>) = match method {
-        Method::Combiner => {
-            let o = CombinerOptions {
-                format,
-                ..programs.combiner.clone()
-            };
-            let p = combiner::program(width, height, &o)?;
-            let order = if o.stages == crate::pass::combiner::Combiner::MAX_STAGES {
-                BitOrder::AxisMajor
-            } else {
-                BitOrder::Interleaved
-            };
-            let model = CombinerModel::new(format, o.tables.clone(), o.interp).with_order(order);
-            let expected: Expected<'_> = Box::new(move |i| model.eval_codes(codes(i)));
-            (p.program, p.textures.noise, expected)
-        }
-        Method::General => {
-            let o = GeneralOptions {
-                format,
-                tables: options.tables.clone(),
-                weights: options.weights,
-                rounding: options.rounding,
-                interp: options.interp,
-                accumulate: options.accumulate,
-            };
-            let p = general::program(width, height, &o)?;
-            (
-                p.program,
-                p.textures.noise,
-                paper(crate::lattice::Hash::Sum),
-            )
-        }
-        _ if !programs.octaves.is_plain() => {
-            let o = TurbulenceOptions {
-                noise: options.clone(),
-                octaves: programs.octaves,
-                band_limit: programs.band_limit,
-            };
-            let p = turbulence::program(width, height, &o)?;
-            let model = PaperModel::new(options.format, options.tables.clone(), options.weights)
-                .with_interp(options.interp)
-                .with_hash(options.hash);
-            let limit = o.band_limit.unwrap_or(Octaves::MAX);
-            let mean = model.octave_mean(&o.octaves);
-            let octaves = o.octaves;
-            let expected: Expected<'_> =
-                Box::new(move |i| model.eval_octaves_limited(codes(i), &octaves, limit, mean));
-            (p.program, p.textures.sum, expected)
-        }
-        _ => {
-            let p = sgi::program(width, height, &options)?;
-            (p.program, p.textures.noise, paper(options.hash))
-        }
-    };
+    let noise_program = method.program(format, programs)?;
+    let Built {
+        program,
+        noise,
+        packed,
+    } = noise_program.build(width, height)?;
+    let inputs_kind = noise_program.inputs();
     // The run's host memory, before any of it is made: the machine's, the inputs and
     // the expected values.
-    let inputs_count: u64 = if method == Method::General { 1 } else { 3 };
     let machine = machine_bytes(&program);
-    let rest = crate::limits::rgba_bytes(width, height, inputs_count)
+    let rest = crate::limits::rgba_bytes(width, height, inputs_kind.count())
         .and_then(|b| b.checked_add(8 * n as u64));
     crate::limits::check_bytes(machine.zip(rest).and_then(|(a, b)| a.checked_add(b)))?;
-    let expected = (0..n).map(expected).collect();
-    let inputs = if method == Method::General {
-        let rgba = (0..n)
-            .flat_map(|i| {
-                let [s, t, r] = codes(i);
-                [s, t, r, 255]
-            })
-            .collect();
-        vec![crate::pass::Image::new(width, height, rgba)?]
-    } else {
-        (0..3)
-            .map(|a| {
-                let l: Vec<u8> = (0..n).map(|i| codes(i)[a]).collect();
-                crate::pass::Image::luminance(width, height, &l)
-            })
-            .collect::<Result<Vec<_>>>()?
-    };
+    let model = noise_program.model();
+    let expected = (0..n).map(|i| model(codes(i))).collect();
+    let inputs = inputs_kind.images(width, height, codes)?;
     Ok(SliceProgram {
         program,
         inputs,
@@ -490,6 +424,67 @@ fn program_with(
         expected,
         packed,
     })
+}
+
+impl Method {
+    /// The pass program of this method with `programs`' options at `format`: the
+    /// registration of every [`NoiseProgram`]. The SGI program with more than one
+    /// octave is the 1/f sum ([`TurbulenceOptions`]); the other programs have none
+    /// ([`ProgramError::OctavesUnsupported`]): the octave sum scales the SGI program's
+    /// coordinate textures by PixelMap and sums its 8-bit noise, and it is written for
+    /// that program's textures.
+    pub fn program(
+        self,
+        format: FixedPoint,
+        programs: &ProgramOptions,
+    ) -> Result<Box<dyn NoiseProgram>> {
+        programs.octaves.validate()?;
+        if !programs.octaves.is_plain() && self != Method::Sgi {
+            return Err(ProgramError::OctavesUnsupported {
+                method: self.name(),
+            }
+            .into());
+        }
+        let sgi = SgiOptions {
+            format,
+            ..programs.sgi.clone()
+        };
+        Ok(match self {
+            Method::Sgi if !programs.octaves.is_plain() => Box::new(TurbulenceOptions {
+                noise: sgi,
+                octaves: programs.octaves,
+                band_limit: programs.band_limit,
+            }),
+            Method::Sgi => Box::new(sgi),
+            Method::General => Box::new(GeneralOptions {
+                format,
+                tables: sgi.tables,
+                weights: sgi.weights,
+                rounding: sgi.rounding,
+                interp: sgi.interp,
+                accumulate: sgi.accumulate,
+            }),
+            Method::Combiner => Box::new(CombinerOptions {
+                format,
+                ..programs.combiner.clone()
+            }),
+            Method::Plane => Box::new(PlaneOptions {
+                format,
+                tables: sgi.tables,
+                weights: sgi.weights,
+                rounding: sgi.rounding,
+                interp: sgi.interp,
+                hash: sgi.hash,
+                accumulate: sgi.accumulate,
+            }),
+            _ => {
+                return Err(ProgramError::NotAProgram {
+                    method: self.name(),
+                }
+                .into())
+            }
+        })
+    }
 }
 
 /// A pass-program slice on a GPU machine of any [`Precision`](crate::fb::Precision),
@@ -562,21 +557,14 @@ pub fn float_program(
     let sp = slice_program(spec, &programs)?.ok_or(ProgramError::NotAProgram {
         method: spec.method.name(),
     })?;
-    let algorithm = match spec.method {
-        Method::Combiner => crate::float::Float32::of_combiner(&CombinerOptions {
-            format: spec.format,
-            ..programs.combiner.clone()
-        }),
-        _ => crate::float::Float32::of_sgi(&SgiOptions {
-            format: spec.format,
-            // The general program has the sum hash only.
-            hash: match spec.method {
-                Method::General => crate::lattice::Hash::Sum,
-                _ => programs.sgi.hash,
-            },
-            ..programs.sgi.clone()
-        }),
-    };
+    let algorithm = spec
+        .method
+        .program(spec.format, &programs)?
+        .float32()
+        .map(|f| crate::float::Float32::of(&f))
+        .ok_or(ProgramError::NoFloat32 {
+            method: spec.method.name(),
+        })?;
     Ok((sp, algorithm))
 }
 
@@ -634,7 +622,7 @@ fn reference(spec: &SliceSpec) -> Result<Option<Eval>> {
                 m.eval_codes([s, t, r])
             })
         }
-        Method::Sgi | Method::Combiner | Method::General => return Ok(None),
+        Method::Sgi | Method::Combiner | Method::General | Method::Plane => return Ok(None),
     }))
 }
 

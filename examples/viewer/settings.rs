@@ -15,16 +15,18 @@ pub enum MethodSel {
     Sgi,
     General,
     Combiner,
+    Plane,
 }
 
 impl MethodSel {
-    pub const ALL: [Self; 3] = [Self::Sgi, Self::General, Self::Combiner];
+    pub const ALL: [Self; 4] = [Self::Sgi, Self::General, Self::Combiner, Self::Plane];
 
     pub fn method(self) -> Method {
         match self {
             Self::Sgi => Method::Sgi,
             Self::General => Method::General,
             Self::Combiner => Method::Combiner,
+            Self::Plane => Method::Plane,
         }
     }
 }

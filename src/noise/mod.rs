@@ -126,6 +126,12 @@ impl Noise {
         Self::of(Method::Combiner)
     }
 
+    /// 2D noise over (s, t) ([`plane`](crate::programs::plane)): the SGI program with
+    /// two axes and four corners; `r` is not used.
+    pub fn plane() -> Self {
+        Self::of(Method::Plane)
+    }
+
     /// Linear or cubic (`SCURVE`) weights.
     pub fn interp(mut self, interp: Interp) -> Self {
         self.programs.sgi.interp = interp;

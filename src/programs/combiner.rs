@@ -768,3 +768,36 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
     }
     Ok(phases.finish(p, textures, marks))
 }
+
+impl super::NoiseProgram for CombinerOptions {
+    fn inputs(&self) -> super::Inputs {
+        super::Inputs::Axes(3)
+    }
+
+    fn build(&self, width: u32, height: u32) -> Result<super::Built> {
+        let p = program(width, height, self)?;
+        Ok(super::Built {
+            program: p.program,
+            noise: p.textures.noise,
+            packed: self.accumulate == super::Accumulate::Packed24,
+        })
+    }
+
+    /// [`CombinerModel`](crate::reference::CombinerModel): the first randomization
+    /// in the combiners' integers, in the bit order of the stage count.
+    fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
+        let order = if self.stages == Combiner::MAX_STAGES {
+            crate::reference::BitOrder::AxisMajor
+        } else {
+            crate::reference::BitOrder::Interleaved
+        };
+        let model =
+            crate::reference::CombinerModel::new(self.format, self.tables.clone(), self.interp)
+                .with_order(order);
+        Box::new(move |codes| model.eval_codes(codes))
+    }
+
+    fn float32(&self) -> Option<super::Float32Of> {
+        Some(super::Float32Of::Combiner(Box::new(self.clone())))
+    }
+}

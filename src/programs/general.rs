@@ -205,3 +205,48 @@ pub fn slice_input(width: u32, height: u32, r_code: u8) -> Result<Image> {
         .collect();
     Image::new(width, height, rgba)
 }
+
+impl GeneralOptions {
+    /// The SGI program's options with the same arithmetic (the sum hash).
+    fn as_sgi(&self) -> SgiOptions {
+        SgiOptions {
+            format: self.format,
+            tables: self.tables.clone(),
+            weights: self.weights,
+            rounding: self.rounding,
+            interp: self.interp,
+            hash: crate::lattice::Hash::Sum,
+            accumulate: self.accumulate,
+            ..SgiOptions::default()
+        }
+    }
+}
+
+impl super::NoiseProgram for GeneralOptions {
+    fn inputs(&self) -> super::Inputs {
+        super::Inputs::Rgb
+    }
+
+    fn build(&self, width: u32, height: u32) -> Result<super::Built> {
+        let p = program(width, height, self)?;
+        Ok(super::Built {
+            program: p.program,
+            noise: p.textures.noise,
+            packed: self.accumulate == super::Accumulate::Packed24,
+        })
+    }
+
+    /// The SGI program's model: the same algorithm, with the sum hash.
+    fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
+        let sgi = self.as_sgi();
+        let model = crate::reference::PaperModel::new(sgi.format, sgi.tables, sgi.weights)
+            .with_interp(sgi.interp)
+            .with_hash(sgi.hash)
+            .with_byte_weights(sgi.accumulate == super::Accumulate::Packed24);
+        Box::new(move |codes| model.eval_codes(codes))
+    }
+
+    fn float32(&self) -> Option<super::Float32Of> {
+        Some(super::Float32Of::Sgi(Box::new(self.as_sgi())))
+    }
+}

@@ -2,13 +2,110 @@
 
 pub mod combiner;
 pub mod general;
+pub mod plane;
 pub mod sgi;
 pub mod turbulence;
 
 use crate::lattice::Interp;
 use crate::pass::combiner::Combiner;
 use crate::pass::combiner::{FinalCombiner, Input, Mapping, Portion, Reg, Stage};
-use crate::pass::{Blend, Program, Recorder, TexId};
+use crate::pass::{Blend, Image, Program, Recorder, TexId};
+use crate::Result;
+
+/// One of the paper's noise programs, in the one shape every program has: how it takes
+/// its coordinates, its passes, its f64 model and its algorithm in f32. The options
+/// types of the programs implement it ([`sgi::SgiOptions`], [`general::GeneralOptions`],
+/// [`combiner::CombinerOptions`], [`turbulence::TurbulenceOptions`],
+/// [`plane::PlaneOptions`]); [`crate::slice`] and [`crate::Noise`] run any of them, on
+/// a slice or an atlas, on every machine.
+///
+/// A new program is one file implementing this trait and one registration
+/// (`slice::Method`'s `program`): [`plane`] is the example, 2D noise over (s, t).
+pub trait NoiseProgram: std::fmt::Debug {
+    /// How it takes its coordinates.
+    fn inputs(&self) -> Inputs;
+
+    /// Its passes over a `width` x `height` framebuffer, and the texture that ends
+    /// holding the noise.
+    fn build(&self, width: u32, height: u32) -> Result<Built>;
+
+    /// Its f64 model: the value the noise approximates at a texel whose coordinate
+    /// codes are `[s, t, r]` (`r` unused by a 2D program), in `[0, 1]` (a packed
+    /// noise's `L / 65280`).
+    fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_>;
+
+    /// Its algorithm in f32 with no 8-bit quantization ([`crate::float::Float32`]),
+    /// where the program has one.
+    fn float32(&self) -> Option<Float32Of>;
+}
+
+/// How a program takes its coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inputs {
+    /// One luminance texture per axis: `tex_s`, `tex_t` and (for three) `tex_r`.
+    Axes(usize),
+    /// One RGB texture with s, t, r in R, G, B (Figure 3's `solid_map`).
+    Rgb,
+}
+
+impl Inputs {
+    /// The input images of `width` x `height` texels whose codes are `codes(i)`.
+    pub fn images(
+        self,
+        width: u32,
+        height: u32,
+        codes: &dyn Fn(usize) -> [u8; 3],
+    ) -> Result<Vec<Image>> {
+        let n = width as usize * height as usize;
+        match self {
+            Inputs::Rgb => {
+                let rgba = (0..n)
+                    .flat_map(|i| {
+                        let [s, t, r] = codes(i);
+                        [s, t, r, 255]
+                    })
+                    .collect();
+                Ok(vec![Image::new(width, height, rgba)?])
+            }
+            Inputs::Axes(axes) => (0..axes)
+                .map(|a| {
+                    let l: Vec<u8> = (0..n).map(|i| codes(i)[a]).collect();
+                    Image::luminance(width, height, &l)
+                })
+                .collect(),
+        }
+    }
+
+    /// How many images.
+    pub fn count(self) -> u64 {
+        match self {
+            Inputs::Rgb => 1,
+            Inputs::Axes(a) => a as u64,
+        }
+    }
+}
+
+/// A built program: its ops, the texture holding the noise, and whether that noise is
+/// packed 16.8 luminance ([`Accumulate::Packed24`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Built {
+    /// The program.
+    pub program: Program,
+    /// Its noise texture (declared as an output).
+    pub noise: TexId,
+    /// Whether the noise is packed.
+    pub packed: bool,
+}
+
+/// Which f32 algorithm a program has ([`NoiseProgram::float32`]), built by
+/// [`Float32::of`](crate::float::Float32::of).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Float32Of {
+    /// The SGI program's (and the general program's, with the sum hash).
+    Sgi(Box<sgi::SgiOptions>),
+    /// The combiner program's.
+    Combiner(Box<combiner::CombinerOptions>),
+}
 
 /// How a program weights its corners and sums them into the noise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -155,14 +252,14 @@ pub(crate) fn cubic_weight(rec: &mut Recorder, interp: Interp, weight: TexId) {
 /// (a modulate blend by `w`, or by `1 - w` for the low corner), add it into `noise` and
 /// save that. Returns the op counts after the first, second and third weight, for
 /// marks.
-pub(crate) fn weigh_and_add(
+pub(crate) fn weigh_and_add<const N: usize>(
     rec: &mut Recorder,
-    hi: [bool; 3],
-    weights: [TexId; 3],
+    hi: [bool; N],
+    weights: [TexId; N],
     noise: TexId,
-) -> [usize; 3] {
-    let mut after = [0; 3];
-    for a in 0..3 {
+) -> [usize; N] {
+    let mut after = [0; N];
+    for a in 0..N {
         rec.blend(if hi[a] {
             Blend::Modulate
         } else {

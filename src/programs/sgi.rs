@@ -320,3 +320,34 @@ pub fn slice_inputs(width: u32, height: u32, r_code: u8) -> Result<[Image; 3]> {
         Image::luminance(width, height, &r)?,
     ])
 }
+
+impl super::NoiseProgram for SgiOptions {
+    fn inputs(&self) -> super::Inputs {
+        super::Inputs::Axes(3)
+    }
+
+    fn build(&self, width: u32, height: u32) -> Result<super::Built> {
+        let p = program(width, height, self)?;
+        Ok(super::Built {
+            program: p.program,
+            noise: p.textures.noise,
+            packed: self.accumulate == super::Accumulate::Packed24,
+        })
+    }
+
+    /// [`PaperModel`](crate::reference::PaperModel) with the program's tables,
+    /// weights, interpolation and hash; a packed program's keeps the weights its
+    /// 8-bit textures store.
+    fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
+        let model =
+            crate::reference::PaperModel::new(self.format, self.tables.clone(), self.weights)
+                .with_interp(self.interp)
+                .with_hash(self.hash)
+                .with_byte_weights(self.accumulate == super::Accumulate::Packed24);
+        Box::new(move |codes| model.eval_codes(codes))
+    }
+
+    fn float32(&self) -> Option<super::Float32Of> {
+        Some(super::Float32Of::Sgi(Box::new(self.clone())))
+    }
+}

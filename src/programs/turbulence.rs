@@ -179,3 +179,37 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
         octave_ends,
     })
 }
+
+impl super::NoiseProgram for TurbulenceOptions {
+    fn inputs(&self) -> super::Inputs {
+        super::Inputs::Axes(3)
+    }
+
+    fn build(&self, width: u32, height: u32) -> Result<super::Built> {
+        let p = program(width, height, self)?;
+        Ok(super::Built {
+            program: p.program,
+            noise: p.textures.sum,
+            packed: false,
+        })
+    }
+
+    /// [`PaperModel::eval_octaves_limited`](crate::reference::PaperModel::eval_octaves_limited):
+    /// the octaves' weighted sum, the band-limited ones at their mean.
+    fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
+        let n = &self.noise;
+        let model = crate::reference::PaperModel::new(n.format, n.tables.clone(), n.weights)
+            .with_interp(n.interp)
+            .with_hash(n.hash);
+        let limit = self.band_limit.unwrap_or(Octaves::MAX);
+        let mean = model.octave_mean(&self.octaves);
+        let octaves = self.octaves;
+        Box::new(move |codes| model.eval_octaves_limited(codes, &octaves, limit, mean))
+    }
+
+    /// None: Fused32 computes one octave; a sum rounds once per octave in 8 bits,
+    /// and its f32 form would be the octaves' own sum, not this program's.
+    fn float32(&self) -> Option<super::Float32Of> {
+        None
+    }
+}

@@ -15,6 +15,7 @@ mod machines;
 mod noise;
 mod packed;
 mod pass;
+mod plane;
 mod precision;
 mod prune;
 mod rayshade;
