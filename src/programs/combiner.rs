@@ -770,17 +770,13 @@ fn program_eight(width: u32, height: u32, options: &CombinerOptions) -> Result<C
 }
 
 impl super::NoiseProgram for CombinerOptions {
-    fn inputs(&self) -> super::Inputs {
-        super::Inputs::Axes(3)
-    }
-
     fn build(&self, width: u32, height: u32) -> Result<super::Built> {
         let p = program(width, height, self)?;
-        Ok(super::Built {
-            program: p.program,
-            noise: p.textures.noise,
-            packed: self.accumulate == super::Accumulate::Packed24,
-        })
+        Ok(super::Built::new(
+            p.program,
+            p.textures.noise,
+            self.accumulate,
+        ))
     }
 
     /// [`CombinerModel`](crate::reference::CombinerModel): the first randomization

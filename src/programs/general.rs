@@ -229,19 +229,18 @@ impl super::NoiseProgram for GeneralOptions {
 
     fn build(&self, width: u32, height: u32) -> Result<super::Built> {
         let p = program(width, height, self)?;
-        Ok(super::Built {
-            program: p.program,
-            noise: p.textures.noise,
-            packed: self.accumulate == super::Accumulate::Packed24,
-        })
+        Ok(super::Built::new(
+            p.program,
+            p.textures.noise,
+            self.accumulate,
+        ))
     }
 
     /// The SGI program's model: the same algorithm, with the sum hash.
     fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
         let sgi = self.as_sgi();
-        let model = crate::reference::PaperModel::new(sgi.format, sgi.tables, sgi.weights)
-            .with_interp(sgi.interp)
-            .with_hash(sgi.hash)
+        let model = sgi
+            .paper_model()
             .with_byte_weights(sgi.accumulate == super::Accumulate::Packed24);
         Box::new(move |codes| model.eval_codes(codes))
     }

@@ -22,8 +22,11 @@ use crate::Result;
 /// A new program is one file implementing this trait and one registration
 /// (`slice::Method`'s `program`): [`plane`] is the example, 2D noise over (s, t).
 pub trait NoiseProgram: std::fmt::Debug {
-    /// How it takes its coordinates.
-    fn inputs(&self) -> Inputs;
+    /// How it takes its coordinates: by default one luminance texture per axis s, t,
+    /// r.
+    fn inputs(&self) -> Inputs {
+        Inputs::Axes(3)
+    }
 
     /// Its passes over a `width` x `height` framebuffer, and the texture that ends
     /// holding the noise.
@@ -95,6 +98,17 @@ pub struct Built {
     pub noise: TexId,
     /// Whether the noise is packed.
     pub packed: bool,
+}
+
+impl Built {
+    /// A built program whose noise is packed where `accumulate` packs it.
+    pub fn new(program: Program, noise: TexId, accumulate: Accumulate) -> Built {
+        Built {
+            program,
+            noise,
+            packed: accumulate == Accumulate::Packed24,
+        }
+    }
 }
 
 /// Which f32 algorithm a program has ([`NoiseProgram::float32`]), built by
@@ -227,6 +241,40 @@ pub(crate) fn weigh_and_add_packed(
         rec.savetex(into);
     }
     after
+}
+
+/// Section 4.2 for one axis: `coord` shifted right by `b_f` (with the rounding's
+/// bias) and saved as the integer part `int`, shifted back left, subtracted from the
+/// coordinate, and the fraction scaled into a weight saved into `weight` (through
+/// [`cubic_weight`]).
+pub(crate) fn decompose(
+    rec: &mut Recorder,
+    options: &sgi::SgiOptions,
+    coord: TexId,
+    int: TexId,
+    weight: TexId,
+) {
+    let f = options.format;
+    let shift = f.shift() as f32;
+    // Shift right to remove the fractional part, save as the integer part.
+    rec.blendtex(coord)
+        .set_pixel_transfer(1.0 / shift, options.rounding.bias(f))
+        .savetex(int)
+        .reset_pixel_transfer();
+    // Shift it back left.
+    rec.blendtex(int)
+        .set_pixel_transfer(shift, 0.0)
+        .copy_pixels()
+        .reset_pixel_transfer();
+    // Subtract it from the coordinate to get the fractional part.
+    rec.blend(Blend::Subtract)
+        .blendtex(coord)
+        .blend(Blend::Replace);
+    // Scale the fraction into a normalized weight.
+    rec.set_pixel_transfer(options.weight_scale(), 0.0)
+        .copy_pixels()
+        .reset_pixel_transfer();
+    cubic_weight(rec, options.interp, weight);
 }
 
 /// The framebuffer holds a weight `u`: save it into `weight`, and for cubic

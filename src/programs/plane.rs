@@ -53,6 +53,7 @@ impl PlaneOptions {
             format: self.format,
             weights: self.weights,
             rounding: self.rounding,
+            interp: self.interp,
             ..SgiOptions::default()
         }
     }
@@ -77,7 +78,6 @@ impl PlaneOptions {
             }
             .into());
         }
-        let f = self.format;
         let mut p = Program::new(width, height);
         let coords = AXES.map(|a| p.input(&format!("tex_{a}")));
         let int = AXES.map(|a| p.texture(&format!("tex_{a}i")));
@@ -91,7 +91,6 @@ impl PlaneOptions {
         ];
         let nran = p.map(PixelMap::luminance(&self.tables.nran)?);
         let sgi = self.sgi();
-        let shift = f.shift() as f32;
         let mut rec = Recorder::new(&mut p);
         rec.section("§3 Figure 3: initialize texture noise = black")
             .clear([0, 0, 0, 0])
@@ -101,21 +100,7 @@ impl PlaneOptions {
                 "§4.2 Logical shift operations: {} integer part, fraction and weight",
                 AXES[a]
             ));
-            rec.blendtex(coords[a])
-                .set_pixel_transfer(1.0 / shift, self.rounding.bias(f))
-                .savetex(int[a])
-                .reset_pixel_transfer();
-            rec.blendtex(int[a])
-                .set_pixel_transfer(shift, 0.0)
-                .copy_pixels()
-                .reset_pixel_transfer();
-            rec.blend(Blend::Subtract)
-                .blendtex(coords[a])
-                .blend(Blend::Replace);
-            rec.set_pixel_transfer(sgi.weight_scale(), 0.0)
-                .copy_pixels()
-                .reset_pixel_transfer();
-            super::cubic_weight(&mut rec, self.interp, weight[a]);
+            super::decompose(&mut rec, &sgi, coords[a], int[a], weight[a]);
         }
         for k in 0..4u32 {
             let hi = [k & 1 != 0, k & 2 != 0];

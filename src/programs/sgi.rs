@@ -83,6 +83,13 @@ pub struct SgiOptions {
 }
 
 impl SgiOptions {
+    /// The paper's model with these tables, weights, interpolation and hash.
+    pub fn paper_model(&self) -> crate::reference::PaperModel {
+        crate::reference::PaperModel::new(self.format, self.tables.clone(), self.weights)
+            .with_interp(self.interp)
+            .with_hash(self.hash)
+    }
+
     /// The PixelTransfer scale that turns a fraction code into a weight:
     /// `fracshift = 255 / (2^b_f - 1)`, or `255 / 2^b_f` for exact weights; 0 at
     /// `b_f = 0`, where there is no fraction.
@@ -187,7 +194,6 @@ pub(crate) fn record(
     textures: &SgiTextures,
     options: &SgiOptions,
 ) -> Result<Vec<(String, usize)>> {
-    let f = options.format;
     let SgiTextures {
         coords,
         int,
@@ -207,9 +213,6 @@ pub(crate) fn record(
         p.map(PixelMap::luminance(&ran[2])?),
     ];
     let nran = p.map(PixelMap::luminance(&t.nran)?);
-    let shift = f.shift() as f32;
-    let bias = options.rounding.bias(f);
-    let fracshift = options.weight_scale();
 
     let packed = (options.accumulate == super::Accumulate::Packed24)
         .then(|| super::PackedScratch::declare(p));
@@ -229,25 +232,7 @@ pub(crate) fn record(
                 ""
             }
         ));
-        // Shift right to remove the fractional part, save as the integer part.
-        rec.blendtex(coords[a])
-            .set_pixel_transfer(1.0 / shift, bias)
-            .savetex(int[a])
-            .reset_pixel_transfer();
-        // Shift it back left.
-        rec.blendtex(int[a])
-            .set_pixel_transfer(shift, 0.0)
-            .copy_pixels()
-            .reset_pixel_transfer();
-        // Subtract it from the coordinate to get the fractional part.
-        rec.blend(Blend::Subtract)
-            .blendtex(coords[a])
-            .blend(Blend::Replace);
-        // Scale the fraction into a normalized weight.
-        rec.set_pixel_transfer(fracshift, 0.0)
-            .copy_pixels()
-            .reset_pixel_transfer();
-        super::cubic_weight(&mut rec, options.interp, weight[a]);
+        super::decompose(&mut rec, options, coords[a], int[a], weight[a]);
     }
     // tex_ain = random(ai) or random(ai + 1), into `into[a]`.
     let lookup = |rec: &mut Recorder, a: usize, succ: bool, into: TexId| {
@@ -322,28 +307,22 @@ pub fn slice_inputs(width: u32, height: u32, r_code: u8) -> Result<[Image; 3]> {
 }
 
 impl super::NoiseProgram for SgiOptions {
-    fn inputs(&self) -> super::Inputs {
-        super::Inputs::Axes(3)
-    }
-
     fn build(&self, width: u32, height: u32) -> Result<super::Built> {
         let p = program(width, height, self)?;
-        Ok(super::Built {
-            program: p.program,
-            noise: p.textures.noise,
-            packed: self.accumulate == super::Accumulate::Packed24,
-        })
+        Ok(super::Built::new(
+            p.program,
+            p.textures.noise,
+            self.accumulate,
+        ))
     }
 
     /// [`PaperModel`](crate::reference::PaperModel) with the program's tables,
     /// weights, interpolation and hash; a packed program's keeps the weights its
     /// 8-bit textures store.
     fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
-        let model =
-            crate::reference::PaperModel::new(self.format, self.tables.clone(), self.weights)
-                .with_interp(self.interp)
-                .with_hash(self.hash)
-                .with_byte_weights(self.accumulate == super::Accumulate::Packed24);
+        let model = self
+            .paper_model()
+            .with_byte_weights(self.accumulate == super::Accumulate::Packed24);
         Box::new(move |codes| model.eval_codes(codes))
     }
 

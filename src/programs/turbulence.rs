@@ -181,26 +181,19 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
 }
 
 impl super::NoiseProgram for TurbulenceOptions {
-    fn inputs(&self) -> super::Inputs {
-        super::Inputs::Axes(3)
-    }
-
     fn build(&self, width: u32, height: u32) -> Result<super::Built> {
         let p = program(width, height, self)?;
-        Ok(super::Built {
-            program: p.program,
-            noise: p.textures.sum,
-            packed: false,
-        })
+        Ok(super::Built::new(
+            p.program,
+            p.textures.sum,
+            super::Accumulate::Blend8,
+        ))
     }
 
     /// [`PaperModel::eval_octaves_limited`](crate::reference::PaperModel::eval_octaves_limited):
     /// the octaves' weighted sum, the band-limited ones at their mean.
     fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
-        let n = &self.noise;
-        let model = crate::reference::PaperModel::new(n.format, n.tables.clone(), n.weights)
-            .with_interp(n.interp)
-            .with_hash(n.hash);
+        let model = self.noise.paper_model();
         let limit = self.band_limit.unwrap_or(Octaves::MAX);
         let mean = model.octave_mean(&self.octaves);
         let octaves = self.octaves;
