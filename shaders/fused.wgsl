@@ -29,28 +29,8 @@ fn to_unit(n: u32) -> f32 {
     return f32(n) / 255.0;
 }
 
-fn add_sat(s: u32, d: u32) -> u32 {
-    return min(s + d, 255u);
-}
-
-fn sub_sat(s: u32, d: u32) -> u32 {
-    return max(s, d) - d;
-}
-
-// The rules' `a * b / 255` (src/fb.rs): llvmpipe's, the nearest, the floor.
-fn mul_llvmpipe(a: u32, b: u32) -> u32 {
-    let ab = a * b;
-    return (ab + (ab >> 8u) + 128u) >> 8u;
-}
-
-fn mul_nearest(a: u32, b: u32) -> u32 {
-    let t = a * b + 128u;
-    return (t + (t >> 8u)) >> 8u;
-}
-
-fn mul_floor(a: u32, b: u32) -> u32 {
-    return a * b / 255u;
-}
+// The blend unit's byte arithmetic (add_sat, sub_sat and the rules' mul255) is
+// written beside its Rust in src/fb.rs and generated into the declarations.
 
 // DECLARATIONS
 struct Out {

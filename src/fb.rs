@@ -97,6 +97,110 @@ pub enum Modulate {
     Floor,
 }
 
+// The blend unit's byte arithmetic, each rule beside the WGSL that the fused shader
+// runs for it (`shaders/fused.wgsl`'s `// RULES`), so no shader restates one.
+
+impl Modulate {
+    /// `a * b / 255` under this rule.
+    #[inline]
+    pub fn mul255(self, a: u8, b: u8) -> u8 {
+        match self {
+            Modulate::Llvmpipe => mul255_llvmpipe(a, b),
+            Modulate::Nearest => mul255_nearest(a, b),
+            Modulate::Floor => mul255_floor(a, b),
+        }
+    }
+
+    /// [`Modulate::mul255`] as the WGSL function `mul255(a: u32, b: u32) -> u32` on
+    /// bytes held in `u32`.
+    #[cfg(feature = "gpu")]
+    pub(crate) fn mul255_wgsl(self) -> &'static str {
+        match self {
+            Modulate::Llvmpipe => {
+                "fn mul255(a: u32, b: u32) -> u32 {\n    let ab = a * b;\n    return (ab + (ab >> 8u) + 128u) >> 8u;\n}\n"
+            }
+            Modulate::Nearest => {
+                "fn mul255(a: u32, b: u32) -> u32 {\n    let t = a * b + 128u;\n    return (t + (t >> 8u)) >> 8u;\n}\n"
+            }
+            Modulate::Floor => "fn mul255(a: u32, b: u32) -> u32 {\n    return a * b / 255u;\n}\n",
+        }
+    }
+}
+
+/// The blend of source byte `s` onto destination byte `d` in the blend unit's 8-bit
+/// fixed point: add and subtract saturate, modulate multiplies by `modulate`.
+#[inline]
+pub fn blend_bytes(blend: Blend, modulate: Modulate, s: u8, d: u8) -> u8 {
+    match blend {
+        Blend::Replace => s,
+        Blend::Add => s.saturating_add(d),
+        Blend::Subtract => s.saturating_sub(d),
+        Blend::ReverseSubtract => d.saturating_sub(s),
+        Blend::Modulate => modulate.mul255(s, d),
+        Blend::ModulateInverse => modulate.mul255(255 - s, d),
+        Blend::Xor => s ^ d,
+    }
+}
+
+/// [`blend_bytes`] as a WGSL expression over the `u32` bytes `s` and `d`, calling the
+/// functions of [`BLEND_BYTES_WGSL`] and [`Modulate::mul255_wgsl`].
+#[cfg(feature = "gpu")]
+pub(crate) fn blend_bytes_wgsl(blend: Blend, s: &str, d: &str) -> String {
+    match blend {
+        Blend::Replace => s.to_owned(),
+        Blend::Add => format!("add_sat({s}, {d})"),
+        Blend::Subtract => format!("sub_sat({s}, {d})"),
+        Blend::ReverseSubtract => format!("sub_sat({d}, {s})"),
+        Blend::Modulate => format!("mul255({s}, {d})"),
+        Blend::ModulateInverse => format!("mul255(255u - {s}, {d})"),
+        Blend::Xor => format!("({s} ^ {d})"),
+    }
+}
+
+/// The saturating add and subtract of [`blend_bytes`] in WGSL.
+#[cfg(feature = "gpu")]
+pub(crate) const BLEND_BYTES_WGSL: &str = "fn add_sat(s: u32, d: u32) -> u32 {\n    return min(s + d, 255u);\n}\n\nfn sub_sat(s: u32, d: u32) -> u32 {\n    return max(s, d) - d;\n}\n";
+
+/// The blend of source value `v` onto destination value `d` in the blend unit's
+/// floats, before the store ([`Blend::Xor`] is a logic op on bytes: `None`).
+#[inline]
+pub fn blend_floats(blend: Blend, v: f32, d: f32) -> Option<f32> {
+    Some(match blend {
+        Blend::Replace => v,
+        Blend::Add => v + d,
+        Blend::Subtract => v - d,
+        Blend::ReverseSubtract => d - v,
+        Blend::Modulate => v * d,
+        Blend::ModulateInverse => (1.0 - v) * d,
+        Blend::Xor => return None,
+    })
+}
+
+/// The fixed-function blend state that computes [`blend_floats`] on a GPU (`None`:
+/// no blending, for a replace, and for the exclusive-or, which `shaders/xor.wgsl`
+/// computes from both textures).
+#[cfg(feature = "gpu")]
+pub(crate) fn blend_state(blend: Blend) -> Option<wgpu::BlendState> {
+    use wgpu::{BlendFactor as F, BlendOperation as O};
+    let c = |src_factor, dst_factor, operation| wgpu::BlendComponent {
+        src_factor,
+        dst_factor,
+        operation,
+    };
+    let component = match blend {
+        Blend::Replace | Blend::Xor => return None,
+        Blend::Add => c(F::One, F::One, O::Add),
+        Blend::Subtract => c(F::One, F::One, O::Subtract),
+        Blend::ReverseSubtract => c(F::One, F::One, O::ReverseSubtract),
+        Blend::Modulate => c(F::Zero, F::Src, O::Add),
+        Blend::ModulateInverse => c(F::Zero, F::OneMinusSrc, O::Add),
+    };
+    Some(wgpu::BlendState {
+        color: component,
+        alpha: component,
+    })
+}
+
 /// What the blend unit combines with the destination byte.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum BlendSource {
@@ -338,25 +442,13 @@ impl Rules {
     /// `a * b / 255` in the blend unit ([`Rules::multiply`]).
     #[inline]
     pub fn mul255(&self, a: u8, b: u8) -> u8 {
-        match self.multiply() {
-            Modulate::Llvmpipe => mul255_llvmpipe(a, b),
-            Modulate::Nearest => mul255_nearest(a, b),
-            Modulate::Floor => mul255_floor(a, b),
-        }
+        self.multiply().mul255(a, b)
     }
 
     /// A blend of source byte `s` onto destination byte `d`.
     #[inline]
     pub fn blend(&self, blend: Blend, s: u8, d: u8) -> u8 {
-        match blend {
-            Blend::Replace => s,
-            Blend::Add => s.saturating_add(d),
-            Blend::Subtract => s.saturating_sub(d),
-            Blend::ReverseSubtract => d.saturating_sub(s),
-            Blend::Modulate => self.mul255(s, d),
-            Blend::ModulateInverse => self.mul255(255 - s, d),
-            Blend::Xor => s ^ d,
-        }
+        blend_bytes(blend, self.multiply(), s, d)
     }
 
     /// Channel `c` (0 = R .. 3 = A) of a draw's colour before blending, for source
@@ -414,20 +506,11 @@ impl Rules {
     /// The f32 blend of source value `v` onto byte `d`, stored.
     #[inline]
     fn blend_float(&self, blend: Blend, v: f32, d: u8) -> u8 {
-        if blend == Blend::Xor {
+        match blend_floats(blend, v, self.read(d)) {
+            Some(value) => self.store(value),
             // A logic op on the stored source byte.
-            return self.store(v) ^ d;
+            None => self.store(v) ^ d,
         }
-        let d = self.read(d);
-        self.store(match blend {
-            Blend::Replace => v,
-            Blend::Add => v + d,
-            Blend::Subtract => v - d,
-            Blend::ReverseSubtract => d - v,
-            Blend::Modulate => v * d,
-            Blend::ModulateInverse => (1.0 - v) * d,
-            Blend::Xor => unreachable!("handled above"),
-        })
     }
 
     /// The per-texel meaning of a register-combiner draw: texels `t0` and `t1` through
@@ -556,6 +639,27 @@ pub fn f16_toward_zero(v: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The byte rules' WGSL is valid WGSL and calls only what it defines: each
+    /// modulate's `mul255` beside the saturating add and subtract, used by every
+    /// blend's expression (the fused GPU suites hold its bytes to the Rust's).
+    #[cfg(feature = "gpu")]
+    #[test]
+    fn the_byte_rules_wgsl_validates_for_every_blend_and_modulate() {
+        for m in [Modulate::Llvmpipe, Modulate::Nearest, Modulate::Floor] {
+            let calls: Vec<String> = Blend::ALL
+                .iter()
+                .enumerate()
+                .map(|(i, &b)| format!("    let v{i} = {};", blend_bytes_wgsl(b, "s", "d")))
+                .collect();
+            let source = format!(
+                "{BLEND_BYTES_WGSL}{}\nfn all(s: u32, d: u32) {{\n{}\n}}\n",
+                m.mul255_wgsl(),
+                calls.join("\n")
+            );
+            crate::gpu::validate_wgsl(&source).unwrap_or_else(|e| panic!("{m:?}: {e}\n{source}"));
+        }
+    }
 
     /// The three modulate formulas against exact arithmetic on all 65 536 pairs:
     /// nearest and floor are exact, llvmpipe's is one below the nearest on 24 pairs.

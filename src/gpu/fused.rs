@@ -2,10 +2,10 @@
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
-use crate::fb::{Modulate, Rules};
+use crate::fb::Rules;
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ref, Shape};
-use crate::pass::{Blend, Image, Program, TexId};
+use crate::pass::{Image, Program, TexId};
 use crate::Result;
 use crate::{GpuError, ProgramError};
 use std::fmt::Write;
@@ -51,11 +51,9 @@ pub(crate) fn specialized_source(
         let _ = writeln!(decl, "    @location({o}) o{o}: vec4<f32>,");
     }
     let _ = writeln!(decl, "}}");
-    let mul = match plan.rules().modulate {
-        Modulate::Llvmpipe => "mul_llvmpipe",
-        Modulate::Nearest => "mul_nearest",
-        Modulate::Floor => "mul_floor",
-    };
+    // The rules' byte arithmetic, as the soft machine runs it (`fb`).
+    decl.push_str(crate::fb::BLEND_BYTES_WGSL);
+    decl.push_str(plan.rules().modulate.mul255_wgsl());
     let mut combiners: Vec<u16> = Vec::new();
     let mut body = String::new();
     let mut loaded = vec![false; inputs];
@@ -90,7 +88,7 @@ pub(crate) fn specialized_source(
                 match forms.get(t).copied().unwrap_or(Form::Table) {
                     Form::Identity => operand(x),
                     Form::Const(c) => format!("{c}u"),
-                    Form::Modulate(_) => format!("{mul}({}, lut({table}u, 0u))", operand(x)),
+                    Form::Modulate(_) => format!("mul255({}, lut({table}u, 0u))", operand(x)),
                     Form::Table if storage => {
                         let (g, j) = groups
                             .iter()
@@ -112,15 +110,7 @@ pub(crate) fn specialized_source(
             }
             Inst::Blend { op, s, d } => {
                 let (s, d) = (operand(s), operand(d));
-                match op {
-                    Blend::Replace => s,
-                    Blend::Add => format!("add_sat({s}, {d})"),
-                    Blend::Subtract => format!("sub_sat({s}, {d})"),
-                    Blend::ReverseSubtract => format!("sub_sat({d}, {s})"),
-                    Blend::Modulate => format!("{mul}({s}, {d})"),
-                    Blend::ModulateInverse => format!("{mul}(255u - {s}, {d})"),
-                    Blend::Xor => format!("({s} ^ {d})"),
-                }
+                crate::fb::blend_bytes_wgsl(op, &s, &d)
             }
             Inst::Table2 { table, s, d } => format!(
                 "lut({}u + {}, {})",

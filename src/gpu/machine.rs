@@ -33,28 +33,6 @@ struct PipelineKey {
     module: usize,
 }
 
-fn blend_state(blend: Blend) -> Option<wgpu::BlendState> {
-    use wgpu::{BlendFactor as F, BlendOperation as O};
-    let c = |src_factor, dst_factor, operation| wgpu::BlendComponent {
-        src_factor,
-        dst_factor,
-        operation,
-    };
-    let component = match blend {
-        // The exclusive-or is the shader's (`xor.wgsl`), written as it is.
-        Blend::Replace | Blend::Xor => return None,
-        Blend::Add => c(F::One, F::One, O::Add),
-        Blend::Subtract => c(F::One, F::One, O::Subtract),
-        Blend::ReverseSubtract => c(F::One, F::One, O::ReverseSubtract),
-        Blend::Modulate => c(F::Zero, F::Src, O::Add),
-        Blend::ModulateInverse => c(F::Zero, F::OneMinusSrc, O::Add),
-    };
-    Some(wgpu::BlendState {
-        color: component,
-        alpha: component,
-    })
-}
-
 /// One draw of a compiled program.
 #[derive(Debug, Clone, Copy)]
 struct DrawCmd {
@@ -465,7 +443,7 @@ impl GpuMachine {
             "fs_main",
             wgpu::ColorTargetState {
                 format: precision_format(self.options.precision),
-                blend: blend_state(key.blend),
+                blend: crate::fb::blend_state(key.blend),
                 write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
             },
         );
