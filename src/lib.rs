@@ -1,4 +1,30 @@
-#![doc = include_str!("../README.md")]
+//! John C. Hart's *Perlin Noise Pixel Shaders* (Graphics Hardware 2001) computes
+//! Perlin noise with 2001-era framebuffer operations only: textures drawn through a
+//! per-channel scale and bias (PixelTransfer) or a lookup table (PixelMap), blended
+//! into an 8-bit framebuffer, masked by channel and saved back into textures, pass
+//! after pass (the SGI program of section 4, the GeForce2 register combiners of
+//! section 5, Figure 3's general algorithm). `mpnoise` runs those programs as data on
+//! wgpu (every op a WGSL draw over `Rgba8Unorm` textures, every save a texture copy)
+//! and on a pure-Rust soft machine with the same bytes, beside references that supply
+//! expected values: Rayshade's noise bit for bit, Figure 2's value noise, and an f64
+//! model of each program.
+//!
+//! ```no_run
+//! # fn app(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> mpnoise::Result<()> {
+//! let noise = mpnoise::Noise::sgi().octaves(4).fused(true); // fBm of the SGI program
+//! let slice = noise.render(256, 256, 0.5)?; // on the CPU: 8-bit grey, its error against the model
+//! let ctx = mpnoise::gpu::Context::from_device(device, queue, "my adapter"); // borrowed
+//! noise.render_into(&ctx, texture, 0.5)?; // into the application's Rgba8Unorm texture
+//! # Ok(()) }
+//! ```
+//!
+//! **The guarantee.** On every adapter whose probe matches a rule set
+//! ([`fb::Rules`], [`gpu::Probe`]), the GPU machines give the soft twin's bytes in every
+//! texture, for the paper's programs and for generated programs of every op kind; the
+//! tests hold this on Mesa's lavapipe (Vulkan) and softpipe (OpenGL). Bad input is a
+//! typed [`Error`] before any work, never a panic; files are written whole or not at
+//! all. The README and `docs/` give the measurements and the design.
+//!
 //! ## Modules
 //!
 //! - [`Noise`]: the builder applications use; [`slice`](mod@slice) and [`scene`] beneath it.
