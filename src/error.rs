@@ -60,6 +60,12 @@ pub enum ProgramError {
         /// What was asked for.
         what: &'static str,
     },
+    /// The exclusive-or hash asked of a program whose arithmetic has no exclusive-or.
+    #[error("the {method} program has no exclusive-or: the general program adds its three components in one register-combiner dot product, and the combiner program randomizes bit by bit in the combiners; use the sum hash, or the sgi or plane program")]
+    XorHashUnsupported {
+        /// The program.
+        method: &'static str,
+    },
     /// What is written for the cube's three axes, asked of the 2D program.
     #[error("{what} is written for three axes (the cube's eight corners); the plane program has two: use the rgba8 format")]
     ThreeAxesOnly {

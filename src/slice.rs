@@ -432,7 +432,8 @@ impl Method {
     /// octave is the 1/f sum ([`TurbulenceOptions`]); the other programs have none
     /// ([`ProgramError::OctavesUnsupported`]): the octave sum scales the SGI program's
     /// coordinate textures by PixelMap and sums its 8-bit noise, and it is written for
-    /// that program's textures.
+    /// that program's textures. The exclusive-or hash is the SGI and plane programs'
+    /// ([`ProgramError::XorHashUnsupported`] names why the others have none).
     pub fn program(
         self,
         format: FixedPoint,
@@ -441,6 +442,14 @@ impl Method {
         programs.octaves.validate()?;
         if !programs.octaves.is_plain() && self != Method::Sgi {
             return Err(ProgramError::OctavesUnsupported {
+                method: self.name(),
+            }
+            .into());
+        }
+        if programs.sgi.hash == crate::lattice::Hash::Xor
+            && matches!(self, Method::General | Method::Combiner)
+        {
+            return Err(ProgramError::XorHashUnsupported {
                 method: self.name(),
             }
             .into());

@@ -221,3 +221,24 @@ fn the_xor_sgi_program_against_its_model_on_every_machine() {
         }
     }
 }
+
+/// The exclusive-or hash where the program's arithmetic has none is refused by name,
+/// not built with the sum hash in its place.
+#[test]
+fn the_programs_without_an_exclusive_or_refuse_the_hash() {
+    use mpnoise::{Error, Noise, ProgramError};
+    for (noise, method) in [
+        (Noise::general(), "general"),
+        (Noise::combiner(), "combiner"),
+    ] {
+        match noise.hash(Hash::Xor).render(8, 8, 0.0) {
+            Err(Error::Program(ProgramError::XorHashUnsupported { method: m })) => {
+                assert_eq!(m, method)
+            }
+            other => panic!("{method}: {other:?}"),
+        }
+    }
+    for noise in [Noise::sgi(), Noise::plane()] {
+        assert!(noise.hash(Hash::Xor).render(8, 8, 0.0).is_ok());
+    }
+}
