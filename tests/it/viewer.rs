@@ -68,8 +68,13 @@ impl Shot {
     }
 }
 
+/// One viewer at a time: `xvfb-run -a` picks a free display number, and two started
+/// at once can pick the same.
+static DISPLAY: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Runs the viewer under Xvfb with `args`, capturing the window after 6 frames.
 fn viewer(dir: &Path, args: &[&str]) -> Shot {
+    let _one = DISPLAY.lock().unwrap_or_else(|e| e.into_inner());
     let png = dir.join("window.png");
     let out = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1600x1000x24"])
