@@ -403,3 +403,32 @@ pub fn byte_pairs() -> (mpnoise::pass::Image, mpnoise::pass::Image) {
         mpnoise::pass::Image::new(256, 256, d).unwrap(),
     )
 }
+
+/// An empty scratch folder for test `name` (removed first if a run left one).
+pub fn fresh_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mpnoise-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Runs the slices tool with `args` into `dir` and reads the grey PNG its JSON line
+/// names: `(width, height, grey)`, and the JSON line.
+pub fn slices_png(dir: &std::path::Path, args: &[&str]) -> (u32, u32, Vec<u8>, serde_json::Value) {
+    let out = std::process::Command::new(example("slices"))
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .expect("slices runs");
+    assert!(
+        out.status.success(),
+        "slices {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("a JSON line")).unwrap();
+    let png = line["files"][0].as_str().expect("the PNG's path");
+    let grey = image::open(png).unwrap().to_luma8();
+    (grey.width(), grey.height(), grey.into_raw(), line)
+}

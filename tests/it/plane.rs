@@ -241,32 +241,20 @@ fn what_the_plane_cannot_take_is_refused_by_name() {
 
 #[test]
 fn the_slices_tool_runs_the_plane_method() {
-    let dir = std::env::temp_dir().join(format!("mpnoise-plane-{}", std::process::id()));
-    let out = std::process::Command::new(common::example("slices"))
-        .args([
-            "--method",
-            "plane",
-            "--backend",
-            "soft",
-            "--size",
-            "64",
-            "--r",
-            "0.5",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let line: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    let dir = common::fresh_dir("plane");
+    let args = [
+        "--method",
+        "plane",
+        "--backend",
+        "soft",
+        "--size",
+        "64",
+        "--r",
+        "0.5",
+    ];
+    let (w, h, grey, line) = common::slices_png(&dir, &args);
     assert_eq!(line["method"], "plane");
-    let png = line["files"][0].as_str().unwrap();
-    let grey = image::open(png).unwrap().to_luma8().into_raw();
+    assert_eq!((w, h), (64, 64));
     let soft = Noise::plane().render(64, 64, 0.5).unwrap();
     assert_eq!(grey, soft.slice.grey);
     let _ = std::fs::remove_dir_all(dir);

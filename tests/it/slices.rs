@@ -24,12 +24,6 @@ fn backends() -> &'static [&'static str] {
     }
 }
 
-fn fresh_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mpnoise-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 fn run(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(tool()).args(args).output().unwrap();
     (
@@ -60,7 +54,7 @@ fn read_exr(path: &Path) -> (usize, usize, Vec<f32>) {
 
 #[test]
 fn rayshade_slice_files_hold_the_reference() {
-    let dir = fresh_dir("rayshade");
+    let dir = common::fresh_dir("rayshade");
     let d = dir.to_str().unwrap();
     let (code, stdout, stderr) = run(&[
         "--method",
@@ -114,7 +108,7 @@ fn rayshade_slice_files_hold_the_reference() {
 #[test]
 fn every_method_writes_and_volume_writes_k_slices() {
     for m in Method::ALL {
-        let dir = fresh_dir(m.name());
+        let dir = common::fresh_dir(m.name());
         let (code, stdout, stderr) = run(&[
             "--method",
             m.name(),
@@ -184,7 +178,7 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
         if backend == "gpu" && !common::have_gpu() {
             continue;
         }
-        let dir = fresh_dir(&format!("sgi-{backend}"));
+        let dir = common::fresh_dir(&format!("sgi-{backend}"));
         // The soft machine with the rules probed on the default adapter: its twin.
         let rules = if backend == "soft" && pngs.is_empty() && common::have_gpu() {
             "probed"
@@ -235,7 +229,7 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
     }
     // The optimized variants: fewer passes, the same PNG.
     for (variant, passes, copies) in [("folded", 101.0, 39.0), ("shared", 83.0, 21.0)] {
-        let dir = fresh_dir(&format!("sgi-{variant}"));
+        let dir = common::fresh_dir(&format!("sgi-{variant}"));
         let (code, stdout, stderr) = run(&[
             "--method",
             "sgi",
@@ -269,7 +263,7 @@ fn sgi_on_both_backends_gives_the_same_png_and_reports_its_error() {
 
 #[test]
 fn no_method_runs_sgi() {
-    let dir = fresh_dir("default");
+    let dir = common::fresh_dir("default");
     let (code, stdout, stderr) = run(&["--size", "32", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("\"method\":\"sgi\""), "{stdout}");
@@ -286,7 +280,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
     let blocker = std::env::temp_dir().join(format!("mpnoise-test-blocker-{}", std::process::id()));
     std::fs::write(&blocker, b"a file, not a folder").unwrap();
     let unwritable = blocker.join("out");
-    let dir = fresh_dir("bad");
+    let dir = common::fresh_dir("bad");
     let d = dir.to_str().unwrap().to_string();
     let cases: Vec<Vec<String>> = vec![
         vec!["--size".into(), "0".into(), "--out".into(), d.clone()],
@@ -417,7 +411,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
 
 #[test]
 fn a_failed_write_leaves_no_file() {
-    let dir = fresh_dir("atomic");
+    let dir = common::fresh_dir("atomic");
     std::fs::create_dir_all(&dir).unwrap();
     let target = dir.join("x.png");
     let e = mpnoise::io::write_atomic(&target, |w| {
@@ -487,7 +481,7 @@ fn slice_spec_validation() {
 
 #[test]
 fn the_json_line_names_the_interpolation_and_stages() {
-    let dir = fresh_dir("stages");
+    let dir = common::fresh_dir("stages");
     let (code, stdout, stderr) = run(&[
         "--method",
         "combiner",
@@ -516,7 +510,7 @@ fn fused_slices_are_the_multipass_pngs_and_report_their_speed() {
     let backends = backends();
     for backend in backends {
         for fused in [false, true] {
-            let dir = fresh_dir(&format!("fused-{backend}-{fused}"));
+            let dir = common::fresh_dir(&format!("fused-{backend}-{fused}"));
             let mut args = vec![
                 "--backend",
                 backend,
@@ -567,7 +561,7 @@ fn fused32_slices_are_within_1e_5_of_the_model() {
     let backends = backends();
     for backend in backends {
         for method in ["sgi", "general", "combiner"] {
-            let dir = fresh_dir(&format!("fused32-{backend}-{method}"));
+            let dir = common::fresh_dir(&format!("fused32-{backend}-{method}"));
             let (code, stdout, stderr, wall) = run_timed(&[
                 "--backend",
                 backend,
@@ -601,7 +595,7 @@ fn the_format_flag_runs_the_precision_sweep() {
         eprintln!("the_format_flag_runs_the_precision_sweep: no GPU adapter, not run");
         return;
     }
-    let dir = fresh_dir("format");
+    let dir = common::fresh_dir("format");
     let (code, stdout, stderr) = run(&[
         "--format",
         "rgba16f",
@@ -629,7 +623,7 @@ fn the_packed_format_reports_its_error_against_its_model() {
         for method in ["sgi", "general"] {
             let mut rms = Vec::new();
             for format in ["rgba8", "packed24"] {
-                let dir = fresh_dir(&format!("packed-{backend}-{method}-{format}"));
+                let dir = common::fresh_dir(&format!("packed-{backend}-{method}-{format}"));
                 let (code, stdout, stderr) = run(&[
                     "--method",
                     method,
@@ -661,7 +655,7 @@ fn the_packed_format_reports_its_error_against_its_model() {
 fn the_xor_hash_slice_reports_its_error_against_its_model() {
     let backends = backends();
     for backend in backends {
-        let dir = fresh_dir(&format!("xor-{backend}"));
+        let dir = common::fresh_dir(&format!("xor-{backend}"));
         let (code, stdout, stderr) = run(&[
             "--hash",
             "xor",
@@ -694,7 +688,7 @@ fn pruning_keeps_the_png_and_reports_the_cost_before_and_after() {
             let mut pngs = Vec::new();
             let mut lines = Vec::new();
             for prune in ["on", "off"] {
-                let dir = fresh_dir(&format!("prune-{backend}-{prune}-{}", octaves.len()));
+                let dir = common::fresh_dir(&format!("prune-{backend}-{prune}-{}", octaves.len()));
                 let mut args = vec![
                     "--backend",
                     backend,

@@ -28,8 +28,7 @@ fn xvfb() -> bool {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mpnoise-viewer-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = common::fresh_dir(&format!("viewer-{name}"));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -102,26 +101,6 @@ fn viewer(dir: &Path, args: &[&str]) -> Shot {
     }
 }
 
-/// The slices tool's grey PNG at `args`.
-fn slices(dir: &Path, args: &[&str]) -> (u32, u32, Vec<u8>) {
-    let out = Command::new(common::example("slices"))
-        .args(args)
-        .arg("--out")
-        .arg(dir)
-        .output()
-        .expect("slices runs");
-    assert!(
-        out.status.success(),
-        "slices {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let line: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
-    let png = line["files"][0].as_str().unwrap();
-    let grey = image::open(png).unwrap().to_luma8();
-    (grey.width(), grey.height(), grey.into_raw())
-}
-
 #[test]
 fn the_noise_region_is_the_slices_png_texel_for_texel() {
     if !xvfb() {
@@ -155,7 +134,7 @@ fn the_noise_region_is_the_slices_png_texel_for_texel() {
         let dir = scratch(&format!("noise{k}"));
         let shot = viewer(&dir, v);
         let (w, h, texels) = shot.region("noise");
-        let (sw, sh, grey) = slices(&dir, s);
+        let (sw, sh, grey, _) = common::slices_png(&dir, s);
         assert_eq!((w, h), (sw, sh), "{v:?}");
         let wrong = texels
             .iter()
