@@ -9,7 +9,8 @@ use clap::Parser;
 use mpnoise::gpu::{Context, FusedGpu, GpuMachine};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Image, Program};
-use mpnoise::programs::{combiner, general, sgi, turbulence};
+use mpnoise::programs::turbulence::{self, TurbulenceOptions};
+use mpnoise::programs::{combiner, general, sgi};
 use mpnoise::Noise;
 
 #[derive(Parser)]
@@ -35,7 +36,7 @@ fn programs() -> Vec<(Program, Vec<Image>, Target)> {
         out.push((g.program, vec![input], Target::Texture(g.textures.noise)));
         let c = combiner::program(side, side, &Default::default()).unwrap();
         out.push((c.program, inputs.clone(), Target::Texture(c.textures.noise)));
-        let t = turbulence::program(side, side, &Default::default()).unwrap();
+        let t = turbulence::program(side, side, &TurbulenceOptions::default()).unwrap();
         out.push((t.program, inputs, Target::Texture(t.textures.sum)));
     }
     for (p, _, t) in &mut out {

@@ -48,14 +48,8 @@ pub enum ProgramError {
         /// The rejected exponent.
         value: f64,
     },
-    /// Octave sums of a program that has none.
-    #[error("the {method} program has no octave sums; use the sgi method for fBm and turbulence, or one octave")]
-    OctavesUnsupported {
-        /// The method asked for.
-        method: &'static str,
-    },
     /// Packed 16.8 accumulation where 8-bit blends would read the packed bytes.
-    #[error("{what} cannot take packed 16.8 luminance: its 8-bit blends would split the packed bytes; use the rgba8 format, or one octave of the sgi, general or combiner program")]
+    #[error("{what} cannot take packed 16.8 luminance: its 8-bit blends would split the packed bytes; use the rgba8 format, or one octave")]
     PackedUnsupported {
         /// What was asked for.
         what: &'static str,
@@ -402,6 +396,18 @@ pub enum GpuError {
         /// Why: wgpu's mapping error, or the map callback that never came.
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A GPU backend asked of a runner made without a GPU.
+    #[error("the {backend} backend runs on a GPU: make its runner with a Context (Runner::gpu), or pick a CPU backend")]
+    NeedsGpu {
+        /// The backend's name.
+        backend: String,
+    },
+    /// A CPU twin of an adapter whose probe matched no rule set.
+    #[error("the 8-bit rules of {adapter} are not known (its probe matched no rule set); name a rule set for the CPU machines")]
+    RulesUnknown {
+        /// The adapter.
+        adapter: String,
     },
     /// One row of a texture is larger than the device's largest buffer.
     #[error("one row of {row_bytes} bytes exceeds the device's max_buffer_size of {max}; read a narrower texture")]

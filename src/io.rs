@@ -116,3 +116,31 @@ pub fn write_exr(path: &Path, width: u32, height: u32, values: &[f32]) -> Result
     let bytes = bytes.into_inner();
     write_atomic(path, |w| w.write_all(&bytes))
 }
+
+/// Writes a slice as `dir/{stem}.png` (its grey levels) and `dir/{stem}.exr` (its
+/// values), each atomically, creating `dir` where it is missing; returns the two
+/// paths.
+pub fn write_slice(
+    dir: &Path,
+    stem: &str,
+    slice: &crate::slice::Slice,
+) -> Result<[std::path::PathBuf; 2]> {
+    std::fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
+    let (png, exr) = (
+        dir.join(format!("{stem}.png")),
+        dir.join(format!("{stem}.exr")),
+    );
+    write_png(&png, slice.width, slice.height, &slice.grey)?;
+    write_exr(&exr, slice.width, slice.height, &slice.values)?;
+    Ok([png, exr])
+}
+
+/// Checks before any work that files can be written into `dir` (created where it is
+/// missing), by writing and removing an empty file there.
+pub fn check_writable(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
+    let probe = dir.join(format!(".mpnoise-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| write_error(dir, e))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}

@@ -17,7 +17,7 @@ use crate::programs::combiner::CombinerOptions;
 use crate::programs::general::GeneralOptions;
 use crate::programs::plane::PlaneOptions;
 use crate::programs::sgi::SgiOptions;
-use crate::programs::turbulence::TurbulenceOptions;
+use crate::programs::turbulence::OctaveSum;
 use crate::programs::{Accumulate, Built, NoiseProgram};
 use crate::reference::rayshade::Rayshade;
 use crate::reference::{PaperModel, ValueNoise};
@@ -216,12 +216,11 @@ pub struct ProgramOptions {
     pub sgi: SgiOptions,
     /// The combiner program's options.
     pub combiner: CombinerOptions,
-    /// The octaves of a 1/f^beta sum ([`turbulence`](crate::programs::turbulence::program)) of
-    /// the SGI program; the default, one octave of fBm, is the SGI program itself.
-    /// The other programs take one octave only ([`ProgramError::OctavesUnsupported`]).
+    /// The octaves of a 1/f^beta sum ([`OctaveSum`]) of the program; the default, one
+    /// octave of fBm, is the program itself.
     pub octaves: Octaves,
-    /// Band-limit the octave sum from this octave on
-    /// ([`TurbulenceOptions::band_limit`]); `None`: sample every octave.
+    /// Band-limit the octave sum from this octave on ([`OctaveSum::band_limit`]);
+    /// `None`: sample every octave.
     pub band_limit: Option<u32>,
 }
 
@@ -428,24 +427,16 @@ fn program_with(
 
 impl Method {
     /// The pass program of this method with `programs`' options at `format`: the
-    /// registration of every [`NoiseProgram`]. The SGI program with more than one
-    /// octave is the 1/f sum ([`TurbulenceOptions`]); the other programs have none
-    /// ([`ProgramError::OctavesUnsupported`]): the octave sum scales the SGI program's
-    /// coordinate textures by PixelMap and sums its 8-bit noise, and it is written for
-    /// that program's textures. The exclusive-or hash is the SGI and plane programs'
-    /// ([`ProgramError::XorHashUnsupported`] names why the others have none).
+    /// registration of every [`NoiseProgram`]. With more than one octave, the
+    /// program's 1/f sum ([`OctaveSum`]) of any program. The exclusive-or hash is the
+    /// SGI and plane programs' ([`ProgramError::XorHashUnsupported`] names why the
+    /// others have none).
     pub fn program(
         self,
         format: FixedPoint,
         programs: &ProgramOptions,
     ) -> Result<Box<dyn NoiseProgram>> {
         programs.octaves.validate()?;
-        if !programs.octaves.is_plain() && self != Method::Sgi {
-            return Err(ProgramError::OctavesUnsupported {
-                method: self.name(),
-            }
-            .into());
-        }
         if programs.sgi.hash == crate::lattice::Hash::Xor
             && matches!(self, Method::General | Method::Combiner)
         {
@@ -458,12 +449,7 @@ impl Method {
             format,
             ..programs.sgi.clone()
         };
-        Ok(match self {
-            Method::Sgi if !programs.octaves.is_plain() => Box::new(TurbulenceOptions {
-                noise: sgi,
-                octaves: programs.octaves,
-                band_limit: programs.band_limit,
-            }),
+        let noise: Box<dyn NoiseProgram> = match self {
             Method::Sgi => Box::new(sgi),
             Method::General => Box::new(GeneralOptions {
                 format,
@@ -492,6 +478,15 @@ impl Method {
                 }
                 .into())
             }
+        };
+        Ok(if programs.octaves.is_plain() {
+            noise
+        } else {
+            Box::new(OctaveSum {
+                noise,
+                octaves: programs.octaves,
+                band_limit: programs.band_limit,
+            })
         })
     }
 }

@@ -67,3 +67,50 @@ impl From<HashArg> for Hash {
         }
     }
 }
+
+/// A tool's `main`: parses `A` (one line on stderr and status 2 where the flags are
+/// bad), checks what clap cannot (`check`, status 2), runs (`run`; one line and status
+/// 1 where it fails), and prints the line it returns on stdout.
+pub fn main<A: clap::Parser, C>(
+    check: impl FnOnce(&A) -> Result<C, String>,
+    run: impl FnOnce(A, C) -> Result<String, String>,
+) -> std::process::ExitCode {
+    use std::process::ExitCode;
+    let args = match A::try_parse() {
+        Ok(a) => a,
+        Err(e) if !e.use_stderr() => {
+            print!("{e}");
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // clap's first paragraph (the error and the values it takes), not the usage.
+            let text = e.to_string();
+            let first: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let first = first.join(" ");
+            let first = first.strip_prefix("error: ").unwrap_or(&first);
+            eprintln!("error: {first}; see --help");
+            return ExitCode::from(2);
+        }
+    };
+    let checked = match check(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(args, checked) {
+        Ok(line) => {
+            println!("{line}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,13 +1,11 @@
 //! The GPU half of [`Noise`] (the `gpu` feature): slices read back, rendered into the
 //! application's texture, and atlases written into its texture.
 
-use super::{Noise, Planned, Rendered, RenderedAtlas};
+use super::{Backend, Noise, Planned, Rendered, RenderedAtlas};
 use crate::fb::Precision;
 use crate::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
 use crate::machine::{Machine, Target};
-use crate::pass::optimize::Cost;
 use crate::scene::Coordinates;
-use crate::slice;
 use crate::Result;
 use crate::{GpuError, ProgramError};
 
@@ -15,29 +13,14 @@ impl Noise {
     /// Renders a slice on `ctx`'s GPU and reads it back, pruned for the adapter's
     /// probed rules (unpruned where the probe matched none).
     pub fn render_gpu(&self, ctx: &Context, width: u32, height: u32, r: f64) -> Result<Rendered> {
-        let rules = ctx.probe()?.rules;
-        if self.precision != Precision::Unorm8 {
-            let spec = self.spec(width, height, r);
-            let options = GpuOptions {
+        let backend = match self.fused {
+            true => Backend::FusedGpu,
+            false => Backend::Gpu {
                 precision: self.precision,
-                ..GpuOptions::default()
-            };
-            let (slice, stats) = slice::render_values(
-                &spec,
-                &mut GpuMachine::with_options(ctx, options)?,
-                &self.programs,
-            )?;
-            let before = Cost::of(&self.plan(width, height, r, None)?.slice.program);
-            return Ok(Rendered {
-                slice,
-                before,
-                after: before,
-                band_limit: None,
-                error: stats.error,
-            });
-        }
-        let mut machine = self.gpu_machine(ctx)?;
-        self.render_on(machine.as_mut(), rules.as_ref(), width, height, r)
+                render_to_texture: false,
+            },
+        };
+        super::Runner::gpu(backend, ctx)?.render(self, width, height, r)
     }
 
     /// The GPU machine these settings run on (the fused or the multipass one, at the

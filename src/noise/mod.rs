@@ -5,7 +5,7 @@ use crate::fb::Precision;
 use crate::fb::Rules;
 use crate::fixed::FixedPoint;
 use crate::lattice::{Hash, Interp, Octaves, Sum};
-use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
+use crate::machine::{Machine, Target};
 use crate::pass::fuse::Shape;
 use crate::pass::optimize::{prune, Compaction, Cost};
 use crate::scene::Coordinates;
@@ -13,8 +13,10 @@ use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec}
 use crate::ProgramError;
 use crate::Result;
 
+mod backend;
 #[cfg(feature = "gpu")]
 mod gpu;
+pub use backend::{Backend, Runner, Timing};
 #[cfg(feature = "gpu")]
 pub use gpu::GpuTarget;
 
@@ -110,8 +112,7 @@ impl Noise {
         Ok(Self::of(method))
     }
 
-    /// The SGI PixelTransfer/PixelMap program (section 4), the only one with octave
-    /// sums.
+    /// The SGI PixelTransfer/PixelMap program (section 4).
     pub fn sgi() -> Self {
         Self::of(Method::Sgi)
     }
@@ -166,6 +167,14 @@ impl Noise {
     /// The summed (the paper's) or exclusive-or hash of the SGI program.
     pub fn hash(mut self, hash: Hash) -> Self {
         self.programs.sgi.hash = hash;
+        self
+    }
+
+    /// How the SGI, general and combiner programs weight and sum their corners: the
+    /// paper's 8-bit blends, or section 6.1's packed 16.8 combiners.
+    pub fn accumulate(mut self, accumulate: crate::programs::Accumulate) -> Self {
+        self.programs.sgi.accumulate = accumulate;
+        self.programs.combiner.accumulate = accumulate;
         self
     }
 
@@ -309,24 +318,11 @@ impl Noise {
     /// Renders a slice on the CPU: the soft machine (exact rules), or fused on all
     /// threads.
     pub fn render(&self, width: u32, height: u32, r: f64) -> Result<Rendered> {
-        let rules = Rules::default();
-        if self.fused {
-            self.render_on(
-                &mut FusedMachine::with_rules(rules),
-                Some(&rules),
-                width,
-                height,
-                r,
-            )
-        } else {
-            self.render_on(
-                &mut SoftMachine::with_rules(rules),
-                Some(&rules),
-                width,
-                height,
-                r,
-            )
-        }
+        let backend = match self.fused {
+            true => Backend::FusedCpu { threads: 0 },
+            false => Backend::Soft,
+        };
+        Runner::cpu(backend, Rules::default())?.render(self, width, height, r)
     }
 }
 

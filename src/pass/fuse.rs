@@ -3,7 +3,8 @@
 //!
 //! Every step of a lowered program is pointwise, so each channel of each texture and
 //! of the framebuffer, at every point of the program, is a function of the texel's
-//! input bytes. [`Graph::build`] runs the program symbolically: each channel becomes a
+//! input bytes. [`Graph::build`] runs the program symbolically (through the evaluator the
+//! planner's [`prune`](super::optimize::prune) runs too): each channel becomes a
 //! node of a hash-consed graph whose leaves are input channels and constants, and
 //! whose inner nodes are the per-texel meaning of a draw under one [`Rules`] set (a
 //! 256-entry table of one byte, a byte blend of two, a 65 536-entry table of two, a
@@ -23,35 +24,11 @@
 //! are the multipass run's (on an adapter that follows the same rules).
 
 use super::combiner::Combiner;
-use super::lower::{lower, Shade, Source, Step};
-use super::op::{Blend, PixelMap, TexId};
+pub use super::eval::{Graph, Node, NodeId};
+use super::op::{Blend, TexId};
 use super::program::Program;
 use crate::fb::Rules;
 use std::collections::HashMap;
-
-/// A node of a [`Graph`].
-pub type NodeId = u32;
-
-/// What a node computes.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub enum Node {
-    /// A constant byte.
-    Const(u8),
-    /// Input channel `var`: channel `var % 4` of the program's input `var / 4` (in the
-    /// order of [`Program::inputs`]).
-    Input(u16),
-    /// `tables[table][x]`.
-    Table(u32, NodeId),
-    /// A byte blend ([`Rules::blend`]; never [`Blend::Replace`]) of a source onto a
-    /// destination.
-    Blend(Blend, NodeId, NodeId),
-    /// `tables2[table][s << 8 | d]`: a draw that is not a table and a byte blend (a
-    /// blend of an f32 source).
-    Table2(u32, NodeId, NodeId),
-    /// Channel `channel` of combiner setup `combiner` for texture 0 and 1 texels of
-    /// these eight nodes (the ones the channel does not read are constant 0).
-    Combine(u16, u8, [NodeId; 8]),
-}
 
 /// Which input channels are the same at every texel, and which equal another.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -157,213 +134,6 @@ impl Shape {
     /// The uniform values, per input channel.
     pub fn values(&self) -> Vec<Option<u8>> {
         self.uniform.clone()
-    }
-}
-
-/// The symbolic run of a program: every channel of every output as a node.
-#[derive(Debug, Clone)]
-pub struct Graph {
-    nodes: Vec<Node>,
-    index: HashMap<Node, NodeId>,
-    tables: Vec<[u8; 256]>,
-    table_index: HashMap<Box<[u8; 256]>, u32>,
-    tables2: Vec<Box<[u8]>>,
-    combiners: Vec<Combiner>,
-    rules: Rules,
-    /// Per output (the program's [`Program::outputs`], or the framebuffer), the nodes
-    /// of its four channels.
-    outputs: Vec<[NodeId; 4]>,
-}
-
-impl Graph {
-    fn intern(&mut self, node: Node) -> NodeId {
-        if let Some(&id) = self.index.get(&node) {
-            return id;
-        }
-        let id = self.nodes.len() as NodeId;
-        self.nodes.push(node.clone());
-        self.index.insert(node, id);
-        id
-    }
-
-    fn table(&mut self, table: Box<[u8; 256]>, x: NodeId) -> NodeId {
-        if table.iter().enumerate().all(|(i, &v)| usize::from(v) == i) {
-            return x;
-        }
-        let next = self.tables.len() as u32;
-        let id = *self.table_index.entry(table.clone()).or_insert(next);
-        if id == next {
-            self.tables.push(*table);
-        }
-        self.intern(Node::Table(id, x))
-    }
-
-    /// The program run symbolically under `rules`; its outputs are
-    /// [`Program::outputs`] (the framebuffer where it declares none). Input channels
-    /// are read through `shape`'s aliases.
-    pub fn build(program: &Program, rules: &Rules, shape: &Shape) -> Graph {
-        let mut g = Graph {
-            nodes: Vec::new(),
-            index: HashMap::new(),
-            tables: Vec::new(),
-            table_index: HashMap::new(),
-            tables2: Vec::new(),
-            combiners: program.combiners().to_vec(),
-            rules: *rules,
-            outputs: Vec::new(),
-        };
-        let maps: &[PixelMap] = program.maps();
-        let deps: Vec<[u8; 4]> = program
-            .combiners()
-            .iter()
-            .map(|c| c.dependencies())
-            .collect();
-        let zero = g.intern(Node::Const(0));
-        let mut textures: Vec<[NodeId; 4]> = vec![[zero; 4]; program.textures().len()];
-        for (p, t) in program.inputs().into_iter().enumerate() {
-            textures[usize::from(t.0)] = std::array::from_fn(|c| {
-                let v = shape
-                    .alias
-                    .get(4 * p + c)
-                    .copied()
-                    .unwrap_or((4 * p + c) as u16);
-                g.intern(Node::Input(v))
-            });
-        }
-        let mut fb = [zero; 4];
-        // Each draw's tables, once per distinct shade.
-        let mut shade_tables: Vec<(Shade, [Box<[u8; 256]>; 4])> = Vec::new();
-        for step in lower(program).steps {
-            match step {
-                Step::Clear(color) => fb = color.map(|c| g.intern(Node::Const(c))),
-                Step::Save(t) => textures[usize::from(t.0)] = fb,
-                Step::Draw(d) => {
-                    let src = match d.src {
-                        Source::Texture(t) => textures[usize::from(t.0)],
-                        Source::Framebuffer => fb,
-                    };
-                    let before = fb;
-                    for c in (0..4).filter(|&c| d.mask.writes(c)) {
-                        let dst = before[c];
-                        let value = match d.shade {
-                            Shade::Combine { combiner, tex1 } => {
-                                let i = usize::from(combiner.0);
-                                let t1 = tex1.map_or([zero; 4], |t| textures[usize::from(t.0)]);
-                                let ins: [NodeId; 8] = std::array::from_fn(|k| {
-                                    let read = deps[i][c] >> k & 1 == 1;
-                                    match (read, k < 4) {
-                                        (false, _) => zero,
-                                        (true, true) => src[k],
-                                        (true, false) => t1[k - 4],
-                                    }
-                                });
-                                g.intern(Node::Combine(i as u16, c as u8, ins))
-                            }
-                            Shade::Copy => src[c],
-                            _ if rules.tabulates(&d.shade, d.blend) => {
-                                let tables = match shade_tables.iter().find(|(s, _)| *s == d.shade)
-                                {
-                                    Some((_, t)) => t.clone(),
-                                    None => {
-                                        let t: [Box<[u8; 256]>; 4] = std::array::from_fn(|ch| {
-                                            Box::new(std::array::from_fn(|v| {
-                                                rules.shade_channel(&d.shade, maps, ch, v as u8)
-                                            }))
-                                        });
-                                        shade_tables.push((d.shade, t.clone()));
-                                        t
-                                    }
-                                };
-                                g.table(tables[c].clone(), src[c])
-                            }
-                            _ => {
-                                // An f32 source blended before it is stored: a function
-                                // of both bytes.
-                                let table: Box<[u8]> = (0..65536usize)
-                                    .map(|i| {
-                                        let (s, dd) = ((i >> 8) as u8, i as u8);
-                                        rules.draw_texel(&d.shade, maps, d.blend, [s; 4], [dd; 4])
-                                            [c]
-                                    })
-                                    .collect();
-                                g.tables2.push(table);
-                                let id = (g.tables2.len() - 1) as u32;
-                                fb[c] = g.intern(Node::Table2(id, src[c], dst));
-                                continue;
-                            }
-                        };
-                        fb[c] = match d.blend {
-                            Blend::Replace => value,
-                            op if rules.blends_bytes(op) => g.intern(Node::Blend(op, value, dst)),
-                            _ => {
-                                // An f32 blend that is no byte blend: the per-texel
-                                // meaning of the draw, of the source as read (a copy) or
-                                // of the exact byte a lookup or the combiners output.
-                                let copy = matches!(d.shade, Shade::Copy);
-                                let table: Box<[u8]> = (0..65536usize)
-                                    .map(|i| {
-                                        let (s, dd) = ((i >> 8) as u8, i as u8);
-                                        if copy {
-                                            rules.draw_texel(
-                                                &d.shade, maps, d.blend, [s; 4], [dd; 4],
-                                            )[c]
-                                        } else {
-                                            rules.blend_exact(d.blend, s, dd)
-                                        }
-                                    })
-                                    .collect();
-                                g.tables2.push(table);
-                                let id = (g.tables2.len() - 1) as u32;
-                                g.intern(Node::Table2(id, value, dst))
-                            }
-                        };
-                    }
-                }
-            }
-        }
-        g.outputs = if program.outputs().is_empty() {
-            vec![fb]
-        } else {
-            program
-                .outputs()
-                .iter()
-                .map(|t| textures[usize::from(t.0)])
-                .collect()
-        };
-        g
-    }
-
-    /// The nodes, in an order where every node's arguments come first.
-    pub fn nodes(&self) -> &[Node] {
-        &self.nodes
-    }
-
-    /// The value of a node (not an input) from the values of its arguments.
-    #[inline]
-    fn apply(&self, node: &Node, arg: impl Fn(NodeId) -> u8) -> u8 {
-        match *node {
-            Node::Const(c) => c,
-            Node::Input(_) => 0,
-            Node::Table(t, x) => self.tables[t as usize][usize::from(arg(x))],
-            Node::Blend(op, s, d) => self.rules.blend(op, arg(s), arg(d)),
-            Node::Table2(t, s, d) => {
-                self.tables2[t as usize][usize::from(arg(s)) << 8 | usize::from(arg(d))]
-            }
-            Node::Combine(c, ch, ins) => {
-                let v = ins.map(&arg);
-                self.combiners[usize::from(c)]
-                    .eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]])[usize::from(ch)]
-            }
-        }
-    }
-
-    fn args(node: &Node) -> Vec<NodeId> {
-        match *node {
-            Node::Const(_) | Node::Input(_) => Vec::new(),
-            Node::Table(_, x) => vec![x],
-            Node::Blend(_, s, d) | Node::Table2(_, s, d) => vec![s, d],
-            Node::Combine(_, _, ins) => ins.to_vec(),
-        }
     }
 }
 
@@ -517,14 +287,16 @@ impl Plan {
     /// [`Plan::new`] of a program and shape already checked.
     pub(crate) fn new_checked(program: &Program, rules: &Rules, shape: &Shape) -> Plan {
         let shape = shape.structure();
-        let graph = Graph::build(program, rules, &shape);
+        let graph = Graph::build(program, rules, |v| {
+            shape.alias.get(usize::from(v)).copied().unwrap_or(v)
+        });
         let n = graph.nodes.len();
         // Only what an output needs.
         let mut live = vec![false; n];
         let mut stack: Vec<NodeId> = graph.outputs.iter().flatten().copied().collect();
         while let Some(id) = stack.pop() {
             if !std::mem::replace(&mut live[id as usize], true) {
-                stack.extend(Graph::args(&graph.nodes[id as usize]));
+                stack.extend(graph.nodes[id as usize].args());
             }
         }
         let mut plan = Plan {
@@ -554,7 +326,7 @@ impl Plan {
                     Class::Unary(plan.bases.len() as u32 - 1)
                 }
                 _ => {
-                    let args = Graph::args(&node);
+                    let args = node.args();
                     let mut bases: Vec<u32> = args
                         .iter()
                         .filter_map(|&a| match plan.class[a as usize] {
@@ -764,7 +536,7 @@ impl Plan {
                 needed[id as usize] = true;
                 ids.push(id);
                 if id != base {
-                    stack.extend(Graph::args(&g.nodes[id as usize]));
+                    stack.extend(g.nodes[id as usize].args());
                 }
             }
             ids.sort_unstable();

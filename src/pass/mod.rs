@@ -7,6 +7,7 @@
 //! [`Machine`](crate::machine::Machine) runs it, through its [`lower`]ed form.
 
 pub mod combiner;
+mod eval;
 pub mod fuse;
 mod image;
 mod lower;

@@ -1,8 +1,9 @@
 //! Rewrites of a [`Program`] that keep every byte of its output.
 
+use super::eval::{Eval, Node};
 use super::fuse::Shape;
-use super::lower::Shade;
-use super::op::{Blend, ColorMask, Op, PixelMap, TexId};
+use super::lower::lower;
+use super::op::{Blend, ColorMask, Op, TexId};
 use super::program::Program;
 use crate::fb::Rules;
 
@@ -107,18 +108,6 @@ pub struct Pruned {
 /// needs it saved before.
 const REFERENCED: u8 = 16;
 
-/// The value a channel of a surface holds at a point of the program, per texel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-enum Val {
-    /// The same byte at every texel.
-    Const(u8),
-    /// Something per texel: an input channel, or the result of op `n`'s channel `c`
-    /// (numbered, so two are equal only if they are the same computation).
-    Var(u32),
-    /// A texture never saved yet (distinct from everything).
-    Unset(u16),
-}
-
 /// The part of a program the output depends on, for inputs of `shape` and a machine
 /// that follows `rules`, when the caller reads only `reads` (every channel of
 /// [`Program::outputs`] where empty).
@@ -166,111 +155,49 @@ pub fn prune(
 
 fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> Pruned {
     let ops = program.ops();
-    let maps = program.maps();
     let ntex = program.textures().len();
-    let mut textures: Vec<[Val; 4]> = (0..ntex).map(|i| [Val::Unset(i as u16); 4]).collect();
-    let mut next = 0u32;
-    let mut fresh = || {
-        next += 1;
-        Val::Var(next)
-    };
-    for (p, t) in program.inputs().into_iter().enumerate() {
-        textures[usize::from(t.0)] = std::array::from_fn(|c| match shape.uniform(4 * p + c) {
-            Some(v) => Val::Const(v),
-            None => fresh(),
-        });
+    // Uniform input channels are their constants; the others are distinct unknowns.
+    let mut ev = Eval::new(program, rules, |v| match shape.uniform(usize::from(v)) {
+        Some(b) => Node::Const(b),
+        None => Node::Input(v),
+    });
+    let mut saved: Vec<bool> = program.textures().iter().map(|t| t.input).collect();
+    let steps = lower(program).steps;
+    // Lowering adds a clear where the program begins with none: one step per op after.
+    let first = steps.len() - ops.len();
+    for step in &steps[..first] {
+        ev.step(step);
     }
-    let mut fb = [Val::Const(0); 4];
-    // Step 1 and 2: a rewritten op list (None: dropped as a no-op).
-    // Each op as rewritten, with the channels it changes (of the framebuffer, or of a
-    // saved texture); `None` where it is dropped as a no-op.
+    // Step 1 and 2: each op as rewritten, with the channels it changes (of the
+    // framebuffer, or of a saved texture); `None` where it is dropped as a no-op.
     let mut kept: Vec<Option<(Op, u8)>> = Vec::with_capacity(ops.len());
     let (mut no_ops, mut cleared) = (0, 0);
-    for op in ops {
-        let before = fb;
-        let mut written: &mut [Val; 4] = &mut fb;
-        let mut after = before;
-        match *op {
-            Op::Clear { color } => after = color.map(Val::Const),
-            Op::Save { dst } => {
-                written = &mut textures[usize::from(dst.0)];
-                after = fb;
-            }
-            Op::Draw {
-                src,
-                transfer,
-                map,
-                blend,
-                mask,
-            } => {
-                let shade = Shade::of(transfer, map);
-                let s = textures[usize::from(src.0)];
-                for c in (0..4).filter(|&c| mask.writes(c)) {
-                    after[c] = unary(rules, &shade, maps, blend, c, s[c], before[c], &mut fresh);
-                }
-            }
-            Op::CopyPixels { transfer, map } => {
-                let shade = Shade::of(transfer, map);
-                for c in 0..4 {
-                    after[c] = unary(
-                        rules,
-                        &shade,
-                        maps,
-                        Blend::Replace,
-                        c,
-                        before[c],
-                        before[c],
-                        &mut fresh,
-                    );
-                }
-            }
-            Op::Combine {
-                tex0,
-                tex1,
-                combiner,
-                blend,
-                mask,
-            } => {
-                let t0 = textures[usize::from(tex0.0)];
-                let t1 = tex1.map_or([Val::Const(0); 4], |t| textures[usize::from(t.0)]);
-                let setup = &program.combiners()[usize::from(combiner.0)];
-                let deps = setup.dependencies();
-                let known = |v: Val| match v {
-                    Val::Const(b) => Some(b),
-                    _ => None,
-                };
-                for c in (0..4).filter(|&c| mask.writes(c)) {
-                    let reads_var = (0..8).any(|k| {
-                        deps[c] >> k & 1 == 1
-                            && known(if k < 4 { t0[k] } else { t1[k - 4] }).is_none()
-                    });
-                    let dst_known = blend == Blend::Replace || known(before[c]).is_some();
-                    after[c] = if reads_var || !dst_known {
-                        fresh()
-                    } else {
-                        let b0 = t0.map(|v| known(v).unwrap_or(0));
-                        let b1 = t1.map(|v| known(v).unwrap_or(0));
-                        let d = before.map(|v| known(v).unwrap_or(0));
-                        Val::Const(rules.draw_combined(setup, blend, b0, b1, d)[c])
-                    };
-                }
-            }
-        }
-        if *written == after {
+    for (op, step) in ops.iter().zip(&steps[first..]) {
+        let surface = |ev: &Eval| match *op {
+            Op::Save { dst } => ev.textures[usize::from(dst.0)],
+            _ => ev.fb,
+        };
+        let before = surface(&ev);
+        ev.step(step);
+        let after = surface(&ev);
+        // A texture saved for the first time changes, whatever it held.
+        let first_save = match *op {
+            Op::Save { dst } => !std::mem::replace(&mut saved[usize::from(dst.0)], true),
+            _ => false,
+        };
+        if before == after && !first_save {
             no_ops += 1;
             kept.push(None);
             continue;
         }
-        let changes = (0..4).fold(0u8, |m, c| m | u8::from(written[c] != after[c]) << c);
-        *written = after;
-        let constant = after.iter().all(|v| matches!(v, Val::Const(_)));
-        if op.is_pass() && constant && !matches!(op, Op::Clear { .. }) {
+        let changes = (0..4).fold(0u8, |m, c| {
+            m | u8::from(first_save || before[c] != after[c]) << c
+        });
+        let constant = after.map(|id| ev.graph.constant(id));
+        if op.is_pass() && constant.iter().all(Option::is_some) && !matches!(op, Op::Clear { .. }) {
             cleared += 1;
             let clear = Op::Clear {
-                color: after.map(|v| match v {
-                    Val::Const(b) => b,
-                    _ => 0,
-                }),
+                color: constant.map(|b| b.unwrap_or(0)),
             };
             kept.push(Some((clear, changes)));
         } else {
@@ -377,47 +304,6 @@ fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads)
         no_ops,
         cleared,
         dead,
-    }
-}
-
-/// Channel `c` of a draw with `shade` and `blend` from source value `s` onto
-/// destination value `d`: a constant where both are known (or the one that matters),
-/// the other value where the draw is the identity on it, a new value otherwise.
-#[allow(clippy::too_many_arguments)]
-fn unary(
-    rules: &Rules,
-    shade: &Shade,
-    maps: &[PixelMap],
-    blend: Blend,
-    c: usize,
-    s: Val,
-    d: Val,
-    fresh: &mut impl FnMut() -> Val,
-) -> Val {
-    let f = |s: u8, d: u8| rules.draw_texel(shade, maps, blend, [s; 4], [d; 4])[c];
-    let d = if blend == Blend::Replace {
-        Val::Const(0)
-    } else {
-        d
-    };
-    match (s, d) {
-        (Val::Const(s), Val::Const(d)) => Val::Const(f(s, d)),
-        (Val::Const(s), var) => function_of(|x| f(s, x), var, fresh),
-        (var, Val::Const(d)) => function_of(|x| f(x, d), var, fresh),
-        _ => fresh(),
-    }
-}
-
-/// `g(x)` for a value `x` known only per texel: a constant if `g` is, `x` itself if
-/// `g` is the identity, a new value otherwise.
-fn function_of(g: impl Fn(u8) -> u8, x: Val, fresh: &mut impl FnMut() -> Val) -> Val {
-    let first = g(0);
-    if (0..=255u8).all(|v| g(v) == first) {
-        Val::Const(first)
-    } else if (0..=255u8).all(|v| g(v) == v) {
-        x
-    } else {
-        fresh()
     }
 }
 

@@ -330,6 +330,60 @@ impl Program {
         Ok(())
     }
 
+    /// Appends `other`'s ops (of the same framebuffer size), `other`'s texture `i`
+    /// read and written as this program's `textures[i]`, its maps and combiner setups
+    /// added ([`Program::map`], [`Program::combiner`]), its sections named
+    /// `"{name}{suffix}"`. How a program is run inside another: once per octave of an
+    /// [`OctaveSum`](crate::programs::turbulence::OctaveSum), on its coordinates.
+    pub(crate) fn append(&mut self, other: &Program, textures: &[TexId], suffix: &str) {
+        let t = |id: TexId| textures[usize::from(id.0)];
+        let maps: Vec<MapId> = other.maps.iter().map(|m| self.map(m.clone())).collect();
+        let combiners: Vec<CombinerId> = other
+            .combiners
+            .iter()
+            .map(|c| self.combiner(c.clone()))
+            .collect();
+        let m = |id: Option<MapId>| id.map(|id| maps[usize::from(id.0)]);
+        let start = self.ops.len();
+        for s in &other.sections {
+            self.name_section(start + s.start, format!("{}{suffix}", s.name));
+        }
+        self.ops.extend(other.ops.iter().map(|op| match *op {
+            Op::Clear { color } => Op::Clear { color },
+            Op::Save { dst } => Op::Save { dst: t(dst) },
+            Op::Draw {
+                src,
+                transfer,
+                map,
+                blend,
+                mask,
+            } => Op::Draw {
+                src: t(src),
+                transfer,
+                map: m(map),
+                blend,
+                mask,
+            },
+            Op::CopyPixels { transfer, map } => Op::CopyPixels {
+                transfer,
+                map: m(map),
+            },
+            Op::Combine {
+                tex0,
+                tex1,
+                combiner,
+                blend,
+                mask,
+            } => Op::Combine {
+                tex0: t(tex0),
+                tex1: tex1.map(t),
+                combiner: combiners[usize::from(combiner.0)],
+                blend,
+                mask,
+            },
+        }));
+    }
+
     /// The same program cut after its first `n` ops (all of it if `n` is larger): the
     /// framebuffer after running it is the framebuffer at that point of the whole.
     pub fn prefix(&self, n: usize) -> Program {

@@ -796,4 +796,10 @@ impl super::NoiseProgram for CombinerOptions {
     fn float32(&self) -> Option<super::Float32Of> {
         Some(super::Float32Of::Combiner(Box::new(self.clone())))
     }
+
+    /// The term of the model over the lattice points.
+    fn octave_mean(&self, octaves: &crate::lattice::Octaves) -> f64 {
+        let model = self.model();
+        super::lattice_mean(&*model, self.format.frac_bits(), self.inputs(), octaves)
+    }
 }

@@ -248,4 +248,9 @@ impl super::NoiseProgram for GeneralOptions {
     fn float32(&self) -> Option<super::Float32Of> {
         Some(super::Float32Of::Sgi(Box::new(self.as_sgi())))
     }
+
+    /// The SGI program's, with the sum hash.
+    fn octave_mean(&self, octaves: &crate::lattice::Octaves) -> f64 {
+        self.as_sgi().paper_model().octave_mean(octaves)
+    }
 }

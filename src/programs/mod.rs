@@ -6,7 +6,7 @@ pub mod plane;
 pub mod sgi;
 pub mod turbulence;
 
-use crate::lattice::Interp;
+use crate::lattice::{Interp, Octaves};
 use crate::pass::combiner::Combiner;
 use crate::pass::combiner::{FinalCombiner, Input, Mapping, Portion, Reg, Stage};
 use crate::pass::{Blend, Image, Program, Recorder, TexId};
@@ -40,6 +40,69 @@ pub trait NoiseProgram: std::fmt::Debug {
     /// Its algorithm in f32 with no 8-bit quantization ([`crate::float::Float32`]),
     /// where the program has one.
     fn float32(&self) -> Option<Float32Of>;
+
+    /// The mean of an octave's term ([`Octaves::term`]) over the lattice: what a
+    /// band-limited octave of a sum of this program adds
+    /// ([`OctaveSum::band_limit`](turbulence::OctaveSum::band_limit)).
+    fn octave_mean(&self, octaves: &Octaves) -> f64;
+}
+
+impl<P: NoiseProgram + ?Sized> NoiseProgram for Box<P> {
+    fn inputs(&self) -> Inputs {
+        (**self).inputs()
+    }
+
+    fn build(&self, width: u32, height: u32) -> Result<Built> {
+        (**self).build(width, height)
+    }
+
+    fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
+        (**self).model()
+    }
+
+    fn float32(&self) -> Option<Float32Of> {
+        (**self).float32()
+    }
+
+    fn octave_mean(&self, octaves: &Octaves) -> f64 {
+        (**self).octave_mean(octaves)
+    }
+}
+
+/// The mean of `octaves`' term of `model` over the lattice points of a split with
+/// `frac_bits` fraction bits (the codes whose fraction is 0) on `inputs`' axes: at
+/// most 64 points a side, evenly spaced, where the lattice has more.
+pub(crate) fn lattice_mean(
+    model: &dyn Fn([u8; 3]) -> f64,
+    frac_bits: u32,
+    inputs: Inputs,
+    octaves: &Octaves,
+) -> f64 {
+    let axes = match inputs {
+        Inputs::Axes(a) => a,
+        Inputs::Rgb => 3,
+    };
+    let side = (256u32 >> frac_bits.min(8)).max(1);
+    let step = (side / 64).max(1) << frac_bits.min(8);
+    let codes: Vec<u8> = (0..256u32)
+        .step_by(step as usize)
+        .map(|c| c as u8)
+        .collect();
+    let n = codes.len();
+    let count = n.pow(axes as u32);
+    let total: f64 = (0..count)
+        .map(|k| {
+            let at = |a: usize| {
+                if a < axes {
+                    codes[k / n.pow(a as u32) % n]
+                } else {
+                    0
+                }
+            };
+            octaves.term(model([at(0), at(1), at(2)]))
+        })
+        .sum();
+    total / count as f64
 }
 
 /// How a program takes its coordinates.

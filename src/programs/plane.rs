@@ -186,4 +186,10 @@ impl NoiseProgram for PlaneOptions {
     fn float32(&self) -> Option<Float32Of> {
         None
     }
+
+    /// The term of the model over the plane's lattice points.
+    fn octave_mean(&self, octaves: &crate::lattice::Octaves) -> f64 {
+        let model = NoiseProgram::model(self);
+        super::lattice_mean(&*model, self.format.frac_bits(), self.inputs(), octaves)
+    }
 }

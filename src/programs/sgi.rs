@@ -329,4 +329,10 @@ impl super::NoiseProgram for SgiOptions {
     fn float32(&self) -> Option<super::Float32Of> {
         Some(super::Float32Of::Sgi(Box::new(self.clone())))
     }
+
+    /// [`Octaves::mean`](crate::lattice::Octaves::mean) of the program's tables and
+    /// hash.
+    fn octave_mean(&self, octaves: &crate::lattice::Octaves) -> f64 {
+        self.paper_model().octave_mean(octaves)
+    }
 }

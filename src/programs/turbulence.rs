@@ -1,13 +1,17 @@
-//! 1/f^beta sums of the SGI program's noise: fBm and turbulence (the paper's
-//! Figure 1b), 8 bits throughout.
+//! 1/f^beta sums of any program's noise: fBm and turbulence (the paper's Figure
+//! 1b), 8 bits throughout. [`OctaveSum`] composes over a [`NoiseProgram`] by type, as
+//! noise-rs composes its noise functions: `OctaveSum<SgiOptions>` is the paper's sum
+//! ([`TurbulenceOptions`]), and the general, combiner and plane programs take octaves
+//! the same way.
 //!
 //! Octave `i` samples the noise at the coordinates scaled by `2^i`. A PixelTransfer
 //! scale of 2 would clamp every code above 127 (section 5.2 shows the same for the
 //! combiners), so the scaling is a PixelMap, `c -> 2c mod 256`, applied once per
-//! octave to the last octave's coordinates: a DrawPixels and a save per axis, exact.
-//! Each octave runs the whole SGI program ([`sgi`](super::sgi::program)) into `tex_noise`, over
-//! the same textures, and is added into `tex_sum` with its weight `w_i`
-//! ([`Octaves::weights`]) as a PixelTransfer scale:
+//! octave to the last octave's coordinates: a DrawPixels and a save per input texture
+//! (the RGB `solid_map` of the general program keeps its alpha), exact. Each octave
+//! runs the whole program (its ops appended again) into its noise texture, over the same
+//! textures, and is added into `tex_sum` with its weight `w_i` ([`Octaves::weights`])
+//! as a PixelTransfer scale:
 //!
 //! - fBm: `sum += store(w_i n_i)`. The signed octaves centred on 1/2 need no signed
 //!   arithmetic, as the weights add up to 1.
@@ -16,39 +20,49 @@
 //!   noise and a constant texture `tex_half`, the first saved in `tex_above`, an add,
 //!   then `sum += store(2 w_i (..))`.
 //!
-//! The 8-bit sum rounds once per octave, so its error against
-//! [`PaperModel::eval_octaves`](crate::reference::PaperModel::eval_octaves) grows with
-//! the octave count while the octaves' own contribution shrinks as `2^(-beta i)`:
-//! past the octave whose weight is under an LSB, more octaves add rounding and no
-//! detail (measured by `tests/it/turbulence.rs` and the `octaves` example).
+//! The one refusal is arithmetic: a packed 16.8 noise ([`Accumulate::Packed24`]) is
+//! two bytes of one 16-bit value, which the sum's 8-bit blends would add byte by
+//! byte ([`crate::ProgramError::PackedUnsupported`]).
+//!
+//! The 8-bit sum rounds once per octave, so its error against the octaves' model
+//! ([`PaperModel::eval_octaves`](crate::reference::PaperModel::eval_octaves) for the
+//! SGI program) grows with the octave count while the octaves' own contribution
+//! shrinks as `2^(-beta i)`: past the octave whose weight is under an LSB, more
+//! octaves add rounding and no detail (measured by `tests/it/turbulence.rs` and the
+//! `octaves` example).
 
-use super::sgi::{self, SgiOptions, SgiTextures};
+use super::sgi::SgiOptions;
+use super::{Accumulate, Built, Float32Of, Inputs, NoiseProgram};
 use crate::lattice::{Octaves, Sum};
 use crate::pass::{Blend, PixelMap, Program, Recorder, TexId};
 use crate::Result;
 
-/// What the sum is built with.
+/// A 1/f^beta sum of program `P`'s noise.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct TurbulenceOptions {
-    /// The noise of each octave (split, tables, weights, interpolation, hash).
-    pub noise: SgiOptions,
+pub struct OctaveSum<P> {
+    /// The noise of each octave (for the SGI program: split, tables, weights,
+    /// interpolation, hash).
+    pub noise: P,
     /// The octaves.
     pub octaves: Octaves,
     /// Band-limiting: octaves from this one on are too fine for the sampling (see
     /// [`Octaves::nyquist_limit`]) and add the byte nearest their term's mean over the
-    /// lattice ([`Octaves::mean`]) instead of their noise: a clear and the weighted
-    /// add, no noise passes. `None`: every octave is sampled.
+    /// lattice ([`NoiseProgram::octave_mean`]) instead of their noise: a clear and the
+    /// weighted add, no noise passes. `None`: every octave is sampled.
     pub band_limit: Option<u32>,
 }
 
-/// The textures of a sum.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The paper's sum: octaves of the SGI program.
+pub type TurbulenceOptions = OctaveSum<SgiOptions>;
+
+/// The textures of a sum beside its program's own.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TurbulenceTextures {
-    /// The SGI program's textures (with the inputs as `coords`).
-    pub noise: SgiTextures,
-    /// The scaled coordinates of the octaves after the first (`tex_so`, `tex_to`,
-    /// `tex_ro`).
-    pub octave_coords: [TexId; 3],
+    /// The program's noise texture.
+    pub noise: TexId,
+    /// The scaled coordinates of the octaves after the first, one per input texture
+    /// (`tex_so`, `tex_to`, `tex_ro` for the SGI program).
+    pub octave_coords: Vec<TexId>,
     /// The constant byte 128 (turbulence).
     pub half: TexId,
     /// `max(h - n, 0)` of the octave (turbulence).
@@ -71,27 +85,71 @@ pub struct TurbulenceProgram {
 /// The byte that stands for 1/2 in the turbulence's absolute value.
 pub const HALF: u8 = 128;
 
-/// Builds the sum for a `width` x `height` framebuffer; the inputs are the SGI
-/// program's `tex_s`, `tex_t`, `tex_r`.
-pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<TurbulenceProgram> {
-    let o = &options.octaves;
+/// Builds the sum for a `width` x `height` framebuffer; the inputs are the
+/// program's ([`NoiseProgram::inputs`]).
+pub fn program<P: NoiseProgram>(
+    width: u32,
+    height: u32,
+    options: &OctaveSum<P>,
+) -> Result<TurbulenceProgram> {
+    sum_program(
+        width,
+        height,
+        &options.noise,
+        &options.octaves,
+        options.band_limit,
+    )
+}
+
+fn sum_program(
+    width: u32,
+    height: u32,
+    noise: &dyn NoiseProgram,
+    o: &Octaves,
+    band_limit: Option<u32>,
+) -> Result<TurbulenceProgram> {
     o.validate()?;
-    if options.noise.accumulate != super::Accumulate::Blend8 {
+    let built = noise.build(width, height)?;
+    if built.packed {
         return Err(crate::ProgramError::PackedUnsupported {
             what: "an octave sum",
         }
         .into());
     }
+    let inner = &built.program;
     let mut p = Program::new(width, height);
-    let axes = ["s", "t", "r"];
-    let inputs = axes.map(|a| p.input(&format!("tex_{a}")));
-    let mut noise = sgi::declare(&mut p, inputs, &options.noise);
-    let octave_coords = axes.map(|a| p.texture(&format!("tex_{a}o")));
+    let mut bind: Vec<TexId> = inner
+        .textures()
+        .iter()
+        .map(|t| match t.input {
+            true => p.input(&t.name),
+            false => p.texture(&t.name),
+        })
+        .collect();
+    let inputs: Vec<TexId> = inner
+        .inputs()
+        .iter()
+        .map(|t| bind[usize::from(t.0)])
+        .collect();
+    let octave_coords: Vec<TexId> = inputs
+        .iter()
+        .map(|&t| {
+            let name = format!("{}o", p.name(t));
+            p.texture(&name)
+        })
+        .collect();
     let half = p.texture("tex_half");
     let above = p.texture("tex_above");
     let sum = p.texture("tex_sum");
+    let noise_tex = bind[usize::from(built.noise.0)];
     let double: Vec<u8> = (0..=255u8).map(|c| Octaves::code(c, 1)).collect();
-    let double = p.map(PixelMap::luminance(&double)?);
+    let double = p.map(match noise.inputs() {
+        Inputs::Rgb => {
+            let alpha: Vec<u8> = (0..=255u8).collect();
+            PixelMap::new(&double, &double, &double, &alpha)?
+        }
+        Inputs::Axes(_) => PixelMap::luminance(&double)?,
+    });
     if o.sum == Sum::Turbulence {
         Recorder::new(&mut p)
             .section("Figure 1(b) 1/f sum: tex_half = 1/2, for turbulence's |2n - 1|")
@@ -99,8 +157,9 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
             .savetex(half);
     }
     let mut octave_ends = Vec::new();
-    let limit = options.band_limit.unwrap_or(Octaves::MAX);
-    let mean = o.mean(&options.noise.tables, options.noise.hash);
+    let limit = band_limit.unwrap_or(Octaves::MAX);
+    let mean = noise.octave_mean(o);
+    let mut coords = inputs.clone();
     for (i, w) in o.weights().into_iter().enumerate() {
         if i as u32 >= limit {
             let byte = (mean * 255.0).round().clamp(0.0, 255.0) as u8;
@@ -124,30 +183,37 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
             rec.section(format!(
                 "Figure 1(b) 1/f sum: octave {i} coordinates doubled"
             ));
-            for (&from, &to) in noise.coords.iter().zip(&octave_coords) {
+            for (&from, &to) in coords.iter().zip(&octave_coords) {
                 rec.set_pixel_map(double)
                     .draw_pixels(from)
                     .reset_pixel_transfer()
                     .savetex(to);
             }
-            noise.coords = octave_coords;
+            coords.clone_from(&octave_coords);
         }
-        sgi::record(&mut p, &noise, &options.noise)?;
+        for (input, &c) in inner.inputs().iter().zip(&coords) {
+            bind[usize::from(input.0)] = c;
+        }
+        p.append(inner, &bind, &format!(" (octave {i})"));
         let mut rec = Recorder::new(&mut p);
         rec.section(format!(
             "Figure 1(b) 1/f sum: octave {i} weighted into tex_sum"
         ));
+        let noise = noise_tex;
         let scale = match o.sum {
-            Sum::Fbm => w,
+            Sum::Fbm => {
+                rec.draw_pixels(noise);
+                w
+            }
             Sum::Turbulence => {
                 // Drawn fresh rather than blended onto the noise just saved, so that
                 // rendering to texture needs no copy.
                 rec.blendtex(half)
                     .blend(Blend::ReverseSubtract)
-                    .blendtex(noise.noise)
+                    .blendtex(noise)
                     .blend(Blend::Replace)
                     .savetex(above)
-                    .blendtex(noise.noise)
+                    .blendtex(noise)
                     .blend(Blend::ReverseSubtract)
                     .blendtex(half)
                     .blend(Blend::Add)
@@ -165,12 +231,11 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
         rec.savetex(sum);
         octave_ends.push(rec.len());
     }
-    noise.coords = inputs;
     p.output(sum);
     Ok(TurbulenceProgram {
         program: p,
         textures: TurbulenceTextures {
-            noise,
+            noise: noise_tex,
             octave_coords,
             half,
             above,
@@ -180,29 +245,36 @@ pub fn program(width: u32, height: u32, options: &TurbulenceOptions) -> Result<T
     })
 }
 
-impl super::NoiseProgram for TurbulenceOptions {
-    fn build(&self, width: u32, height: u32) -> Result<super::Built> {
-        let p = program(width, height, self)?;
-        Ok(super::Built::new(
-            p.program,
-            p.textures.sum,
-            super::Accumulate::Blend8,
-        ))
+impl<P: NoiseProgram> NoiseProgram for OctaveSum<P> {
+    fn inputs(&self) -> Inputs {
+        self.noise.inputs()
     }
 
-    /// [`PaperModel::eval_octaves_limited`](crate::reference::PaperModel::eval_octaves_limited):
-    /// the octaves' weighted sum, the band-limited ones at their mean.
+    fn build(&self, width: u32, height: u32) -> Result<Built> {
+        let p = sum_program(width, height, &self.noise, &self.octaves, self.band_limit)?;
+        Ok(Built::new(p.program, p.textures.sum, Accumulate::Blend8))
+    }
+
+    /// The octaves' weighted sum of the program's model at the scaled codes
+    /// ([`Octaves::combine_limited`]), the band-limited ones at their mean.
     fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_> {
-        let model = self.noise.paper_model();
+        let model = self.noise.model();
         let limit = self.band_limit.unwrap_or(Octaves::MAX);
-        let mean = model.octave_mean(&self.octaves);
+        let mean = self.noise.octave_mean(&self.octaves);
         let octaves = self.octaves;
-        Box::new(move |codes| model.eval_octaves_limited(codes, &octaves, limit, mean))
+        Box::new(move |codes| {
+            octaves.combine_limited(|i| model(codes.map(|c| Octaves::code(c, i))), limit, mean)
+        })
     }
 
     /// None: Fused32 computes one octave; a sum rounds once per octave in 8 bits,
     /// and its f32 form would be the octaves' own sum, not this program's.
-    fn float32(&self) -> Option<super::Float32Of> {
+    fn float32(&self) -> Option<Float32Of> {
         None
+    }
+
+    /// A sum of sums: the term's mean over its model at a grid of 32 codes a side.
+    fn octave_mean(&self, octaves: &Octaves) -> f64 {
+        super::lattice_mean(&*self.model(), 3, self.inputs(), octaves)
     }
 }

@@ -103,3 +103,76 @@ fn on_every_adapter_and_into_the_applications_texture() {
         }
     }
 }
+
+/// Every backend through one `Runner`: the 8-bit ones give the soft machine's bytes
+/// under the rules they follow, the f32 ones their model's values within 1e-5; a
+/// timing's speed is its samples over its seconds.
+#[test]
+fn every_backend_runs_through_one_runner() {
+    use mpnoise::{Backend, Runner};
+    let (w, h, r) = (48, 20, 0.5);
+    let noise = Noise::combiner().octaves(2);
+    let float = Noise::sgi();
+    let check = |runner: &mut Runner, rules: Rules| {
+        let b = runner.backend();
+        let n = if b.is_float() { &float } else { &noise };
+        let out = runner.render(n, w, h, r).unwrap();
+        if b.is_float() {
+            assert!(
+                out.error.max < 1e-5 * 255.0,
+                "{}: {}",
+                b.name(),
+                out.error.max
+            );
+        } else {
+            let want = n
+                .render_on(&mut SoftMachine::with_rules(rules), Some(&rules), w, h, r)
+                .unwrap();
+            assert_eq!(out.slice.grey, want.slice.grey, "{}", b.name());
+        }
+        let t = runner.time(n, (w, h, r), 2).unwrap();
+        assert!(t.seconds > 0.0, "{}", b.name());
+        let want = f64::from(w * h) / t.seconds / 1e6;
+        assert!((t.msamples_per_s - want).abs() <= 1e-9 * want);
+        assert!(t.memory_bytes > 0, "{}", b.name());
+        assert_eq!(t.texture_copies.is_some(), matches!(b, Backend::Gpu { .. }));
+    };
+    let cpu = [
+        Backend::Soft,
+        Backend::FusedCpu { threads: 1 },
+        Backend::FusedCpu { threads: 0 },
+        Backend::Float32Cpu { threads: 2 },
+    ];
+    for b in cpu {
+        assert!(!b.is_gpu() && b.cpu_twin() == b);
+        check(
+            &mut Runner::cpu(b, Rules::LAVAPIPE).unwrap(),
+            Rules::LAVAPIPE,
+        );
+    }
+    for b in [Backend::GPU, Backend::FusedGpu, Backend::Float32Gpu] {
+        assert!(b.is_gpu() && !b.cpu_twin().is_gpu());
+        assert!(matches!(
+            Runner::cpu(b, Rules::default()),
+            Err(Error::Gpu(GpuError::NeedsGpu { .. }))
+        ));
+    }
+    for ctx in common::gpus() {
+        let rules = ctx.probe().unwrap().rules.unwrap();
+        let gpu = [
+            Backend::GPU,
+            Backend::Gpu {
+                precision: mpnoise::fb::Precision::Unorm8,
+                render_to_texture: true,
+            },
+            Backend::FusedGpu,
+            Backend::Float32Gpu,
+            Backend::Soft,
+        ];
+        for b in gpu {
+            let mut runner = Runner::gpu(b, &ctx).unwrap();
+            assert_eq!(runner.rules(), Some(rules), "{}", common::name(&ctx));
+            check(&mut runner, rules);
+        }
+    }
+}

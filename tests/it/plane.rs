@@ -222,10 +222,6 @@ fn every_machine_and_noise_give_the_same_bytes() {
 
 #[test]
 fn what_the_plane_cannot_take_is_refused_by_name() {
-    match Noise::plane().octaves(3).render(8, 8, 0.0) {
-        Err(Error::Program(ProgramError::OctavesUnsupported { method: "plane" })) => {}
-        other => panic!("{other:?}"),
-    }
     let mut packed = mpnoise::slice::ProgramOptions::default();
     packed.sgi.accumulate = mpnoise::programs::Accumulate::Packed24;
     match Noise::plane().programs(packed).render(8, 8, 0.0) {

@@ -381,7 +381,7 @@ fn bad_arguments_fail_with_one_line_and_no_file() {
             "--octaves".into(),
             "3".into(),
             "--method".into(),
-            "general".into(),
+            "rayshade".into(),
             "--out".into(),
             d.clone(),
         ],

@@ -9,7 +9,9 @@ use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::Op;
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::programs::turbulence::{self, TurbulenceOptions};
+use mpnoise::programs::{Accumulate, NoiseProgram};
 use mpnoise::reference::PaperModel;
+use mpnoise::slice::{Method, ProgramOptions};
 use mpnoise::ProgramError;
 use mpnoise::{Error, FixedPoint, Noise};
 
@@ -229,13 +231,154 @@ fn pruning_drops_octaves_under_half_an_lsb() {
     assert!(plan.after.passes < plan.before.passes);
 }
 
+/// The noise bytes of `method`'s program alone at the codes `codes(i)`, on the soft
+/// machine.
+fn program_bytes(method: Method, w: u32, h: u32, codes: &dyn Fn(usize) -> [u8; 3]) -> Vec<u8> {
+    let p = method
+        .program(FixedPoint::default(), &ProgramOptions::default())
+        .unwrap();
+    let built = p.build(w, h).unwrap();
+    let images = p.inputs().images(w, h, codes).unwrap();
+    let refs: Vec<_> = images.iter().collect();
+    let mut soft = SoftMachine::with_rules(Rules::LAVAPIPE);
+    soft.run(&built.program, &refs).unwrap();
+    soft.read(Target::Texture(built.noise))
+        .unwrap()
+        .channel(0)
+        .unwrap()
+}
+
 #[test]
-fn octave_sums_are_for_the_sgi_program_only() {
-    for noise in [Noise::general(), Noise::combiner()] {
-        let e = noise.octaves(2).render(16, 16, 0.0).unwrap_err();
+fn octave_sums_compose_over_every_program() {
+    let (w, h, rc) = (64u32, 24u32, 37u8);
+    let codes = |i: usize| [(i % w as usize) as u8, (i / w as usize) as u8, rc];
+    let rules = Rules::LAVAPIPE;
+    for method in [
+        Method::Sgi,
+        Method::General,
+        Method::Combiner,
+        Method::Plane,
+    ] {
+        // Two octaves of fBm, worked out from the program run alone at the codes and
+        // at the codes doubled (wrapped): sum = store(w0 n0) + store(w1 n1), clamped.
+        let octaves = Octaves {
+            count: 2,
+            beta: 1.0,
+            sum: Sum::Fbm,
+        };
+        let options = ProgramOptions {
+            octaves,
+            ..ProgramOptions::default()
+        };
+        let sum = method.program(FixedPoint::default(), &options).unwrap();
+        let built = sum.build(w, h).unwrap();
+        let images = sum.inputs().images(w, h, &codes).unwrap();
+        let refs: Vec<_> = images.iter().collect();
+        let mut soft = SoftMachine::with_rules(rules);
+        soft.run(&built.program, &refs).unwrap();
+        let got = soft
+            .read(Target::Texture(built.noise))
+            .unwrap()
+            .channel(0)
+            .unwrap();
+        let n0 = program_bytes(method, w, h, &codes);
+        let n1 = program_bytes(method, w, h, &|i| codes(i).map(|c| Octaves::code(c, 1)));
+        let wt = octaves.weights();
+        let want: Vec<u8> = n0
+            .iter()
+            .zip(&n1)
+            .map(|(&a, &b)| {
+                let a = rules.transfer(a, wt[0] as f32, 0.0);
+                let b = rules.transfer(b, wt[1] as f32, 0.0);
+                a.saturating_add(b)
+            })
+            .collect();
+        assert_eq!(got, want, "{}", method.name());
+        // Each octave runs the whole program once.
+        let one = method
+            .program(FixedPoint::default(), &ProgramOptions::default())
+            .unwrap()
+            .build(w, h)
+            .unwrap()
+            .program
+            .passes();
+        assert!(built.program.passes() > 2 * one, "{}", method.name());
+    }
+}
+
+#[test]
+fn octave_sums_of_every_program_are_the_same_bytes_on_each_gpu_and_near_their_model() {
+    for (noise, name) in [
+        (Noise::general(), "general"),
+        (Noise::combiner(), "combiner"),
+        (Noise::plane(), "plane"),
+    ] {
+        for sum in [Sum::Fbm, Sum::Turbulence] {
+            let noise = noise.clone().octaves(3).sum(sum);
+            let soft = noise.render(96, 40, 0.5).unwrap();
+            // The 8-bit sum against the octaves of the program's own model: within
+            // the rounding of three octaves (turbulence doubles the noise's error).
+            let bound = if sum == Sum::Fbm { 1.6 } else { 3.2 };
+            assert!(
+                soft.error.rms < bound,
+                "{name} {sum:?}: {} LSB RMS",
+                soft.error.rms
+            );
+            let fused = noise.clone().fused(true).render(96, 40, 0.5).unwrap();
+            assert_eq!(fused.slice.grey, soft.slice.grey, "{name} {sum:?} fused8");
+            for ctx in crate::common::gpus() {
+                let rules = ctx.probe().unwrap().rules.unwrap();
+                let cpu = noise
+                    .render_on(
+                        &mut SoftMachine::with_rules(rules),
+                        Some(&rules),
+                        96,
+                        40,
+                        0.5,
+                    )
+                    .unwrap();
+                let gpu = noise.render_gpu(&ctx, 96, 40, 0.5).unwrap();
+                assert_eq!(
+                    gpu.slice.grey,
+                    cpu.slice.grey,
+                    "{name} {sum:?} on {}",
+                    crate::common::name(&ctx)
+                );
+            }
+        }
+        // Band-limited: the octaves past Nyquist add the program's lattice mean.
+        let limited = noise.clone().octaves(6).band_limit(true);
+        let plan = limited.plan(64, 64, 0.5, Some(&Rules::LAVAPIPE)).unwrap();
+        assert!(plan.band_limit.is_some(), "{name}");
+        let out = limited.render(64, 64, 0.5).unwrap();
         assert!(
-            matches!(e, Error::Program(ProgramError::OctavesUnsupported { .. })),
-            "{e}"
+            out.error.rms < 2.0,
+            "{name} band-limited: {}",
+            out.error.rms
+        );
+    }
+}
+
+#[test]
+fn a_packed_noise_takes_no_octave_sum_and_a_count_of_0_is_refused() {
+    for method in [Method::Sgi, Method::General, Method::Combiner] {
+        let mut options = ProgramOptions {
+            octaves: Octaves {
+                count: 2,
+                ..Octaves::default()
+            },
+            ..ProgramOptions::default()
+        };
+        options.sgi.accumulate = Accumulate::Packed24;
+        options.combiner.accumulate = Accumulate::Packed24;
+        let e = method
+            .program(FixedPoint::default(), &options)
+            .and_then(|p| p.build(16, 16))
+            .unwrap_err();
+        assert!(
+            matches!(e, Error::Program(ProgramError::PackedUnsupported { .. })),
+            "{}: {e}",
+            method.name()
         );
     }
     let e = Noise::sgi().octaves(0).render(16, 16, 0.0).unwrap_err();
