@@ -190,7 +190,7 @@ impl Noise {
         self
     }
 
-    /// Run the whole program per texel ([`FusedMachine`], [`FusedGpu`](crate::gpu::FusedGpu)): the same
+    /// Run the whole program per texel ([`FusedMachine`](crate::machine::FusedMachine), [`FusedGpu`](crate::gpu::FusedGpu)): the same
     /// bytes as the multipass run, much faster.
     pub fn fused(mut self, on: bool) -> Self {
         self.fused = on;
