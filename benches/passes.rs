@@ -4,7 +4,8 @@
 //! of the same passes (and, for the combiner program, the same copies).
 //!
 //! The planner's gain (`pruning`): the SGI program at an integer and a fractional r,
-//! and the sphere scene's atlas, pruned and not.
+//! and the sphere scene's atlas, pruned and not. Volumes (`volumes`): samples per
+//! second of a volume of slices on every 8-bit backend.
 //!
 //! The GPU benches run when an adapter exists (set `MPNOISE_REQUIRE_GPU=1` to fail
 //! instead of skipping them). Each GPU iteration runs the program and waits for it.
@@ -569,12 +570,52 @@ fn pruning(c: &mut Criterion) {
     g.finish();
 }
 
+/// Volumes: 16 slices of 64x64 from `r = 0.5` of the SGI program, one lattice code
+/// apart, on every 8-bit backend: the CPU ones into memory (`Runner::render_volume`),
+/// the GPU ones into a 3D texture on the device (`Runner::render_volume_into`, no
+/// readback). Throughput in samples.
+fn volumes(c: &mut Criterion) {
+    use mpnoise::{Backend, Noise, Runner};
+    let ctx = gpu();
+    let (side, depth) = (64, 16);
+    let noise = Noise::sgi();
+    let mut g = c.benchmark_group("volume 16x64x64");
+    g.throughput(Throughput::Elements(u64::from(side * side * depth)));
+    let rules = mpnoise::fb::Rules::LAVAPIPE;
+    for b in [
+        Backend::Soft,
+        Backend::FusedCpu { threads: 1 },
+        Backend::FusedCpu { threads: 0 },
+    ] {
+        let mut runner = Runner::cpu(b, rules).unwrap();
+        g.bench_function(b.name(), |bench| {
+            bench.iter(|| {
+                runner
+                    .render_volume(&noise, (side, side, depth), 0.5, &mut |_| {})
+                    .unwrap()
+            })
+        });
+    }
+    if let Some(ctx) = &ctx {
+        let texture = ctx
+            .create_volume_texture("bench volume", (side, side, depth))
+            .unwrap();
+        for b in [Backend::GPU, Backend::FusedGpu] {
+            let mut runner = Runner::gpu(b, ctx).unwrap();
+            g.bench_function(b.name(), |bench| {
+                bench.iter(|| runner.render_volume_into(&noise, &texture, 0.5).unwrap())
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning
+    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning, volumes
 }
 criterion_main!(benches);

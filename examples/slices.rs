@@ -17,12 +17,11 @@ mod flags;
 use clap::Parser;
 use flags::{HashArg, InterpArg, OnOff, SumArg};
 use indicatif::ProgressBar;
-use mpnoise::accuracy::LsbError;
 use mpnoise::fb::{Precision, Rules};
 use mpnoise::gpu::Context;
 use mpnoise::lattice::{Hash, Interp, Sum};
 use mpnoise::programs::Accumulate;
-use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};
+use mpnoise::slice::{Method, ProgramOptions};
 use mpnoise::{Backend, FixedPoint, Noise, Runner};
 use serde_json::json;
 use std::io::IsTerminal;
@@ -157,11 +156,10 @@ fn runner(a: &Args, backend: Backend, fallback: bool) -> Result<Runner, String> 
     }
 }
 
-fn noise(a: &Args, format: FixedPoint) -> Result<Noise, String> {
+fn noise(a: &Args, format: FixedPoint) -> Noise {
     let mut programs = ProgramOptions::default();
     (programs.sgi.fold_transfers, programs.sgi.share_lookups) = a.variant;
-    Ok(Noise::of_method(a.method)
-        .map_err(|e| e.to_string())?
+    Noise::of_method(a.method)
         .programs(programs)
         .accumulate(a.format.1)
         .interp(a.interp.into())
@@ -172,7 +170,7 @@ fn noise(a: &Args, format: FixedPoint) -> Result<Noise, String> {
         .sum(a.sum.into())
         .split(format)
         .prune(a.prune.on())
-        .band_limit(a.band_limit))
+        .band_limit(a.band_limit)
 }
 
 /// Checks what clap cannot: every slice's r wraps into the 8-bit format exactly, and
@@ -196,46 +194,27 @@ type Checked = (FixedPoint, Backend, bool);
 fn run(a: Args, (format, backend, fallback): Checked) -> Result<String, String> {
     let e = |e: mpnoise::Error| e.to_string();
     mpnoise::io::check_writable(&a.out).map_err(e)?;
-    let noise = a
-        .method
-        .is_program()
-        .then(|| noise(&a, format))
-        .transpose()?;
-    let mut runner = match &noise {
-        Some(_) => runner(&a, backend, fallback)?,
-        None => Runner::cpu(Backend::Soft, Rules::default()).map_err(e)?,
+    let noise = noise(&a, format);
+    let mut runner = match a.method.is_program() {
+        true => runner(&a, backend, fallback)?,
+        false => Runner::cpu(Backend::Soft, Rules::default()).map_err(e)?,
     };
     let start = std::time::Instant::now();
     let bar = (a.volume > 1 && std::io::stderr().is_terminal())
         .then(|| ProgressBar::new(a.volume.into()));
-    let (mut files, mut last, mut error) = (Vec::new(), None, LsbError::default());
-    for k in 0..a.volume {
-        let r = a.r + f64::from(k) / f64::from(format.shift());
-        let s = match &noise {
-            Some(noise) => {
-                let out = runner.render(noise, a.size, a.size, r).map_err(e)?;
-                error.merge(&out.error);
-                last.insert(out).slice.clone()
-            }
-            None => {
-                let (width, height, method) = (a.size, a.size, a.method);
-                slice::render(&SliceSpec {
-                    method,
-                    width,
-                    height,
-                    r,
-                    format,
-                })
-                .map_err(e)?
-            }
-        };
+    let size = (a.size, a.size, a.volume);
+    let mut tick = |_| bar.iter().for_each(|b| b.inc(1));
+    let v = runner
+        .render_volume(&noise, size, a.r, &mut tick)
+        .map_err(e)?;
+    let mut files = Vec::new();
+    for (k, s) in v.slices.iter().enumerate() {
         let stem = match a.volume {
             1 => a.method.name().to_string(),
             _ => format!("{}_r{k:04}", a.method.name()),
         };
-        let paths = mpnoise::io::write_slice(&a.out, &stem, &s).map_err(e)?;
+        let paths = mpnoise::io::write_slice(&a.out, &stem, s).map_err(e)?;
         files.extend(paths.map(|p| p.display().to_string()));
-        bar.iter().for_each(|b| b.inc(1));
     }
     match bar {
         Some(bar) => bar.finish(),
@@ -243,21 +222,22 @@ fn run(a: Args, (format, backend, fallback): Checked) -> Result<String, String> 
         None => {}
     }
     const TIMED_RUNS: usize = 3;
-    let size = (a.size, a.size, a.r);
-    let timing = noise.as_ref().map(|n| runner.time(n, size, TIMED_RUNS));
+    let program = a.method.is_program();
+    let timing = program.then(|| runner.time(&noise, (a.size, a.size, a.r), TIMED_RUNS));
     let timing = timing.transpose().map_err(e)?;
     // Fused32 runs no pass program; the references have no error but the model's 0.
-    let cost = last
-        .as_ref()
-        .filter(|_| !matches!(backend, Backend::Float32Cpu { .. } | Backend::Float32Gpu));
+    // Per slice (a volume's mean); Fused32 runs no pass program.
+    let float = matches!(backend, Backend::Float32Cpu { .. } | Backend::Float32Gpu);
+    let cost = Some(v.cost).filter(|_| program && !float);
+    let per = |n: usize| n as u64 / u64::from(a.volume);
     let (rms, max) = match a.method {
-        m if m.is_program() => (Some(error.rms), Some(error.max)),
+        _ if program => (Some(v.error.rms), Some(v.error.max)),
         Method::Model => (Some(0.0), Some(0.0)),
         _ => (None, None),
     };
     let line = json!({
         "method": a.method.name(),
-        "backend": match (noise.is_some(), runner.backend().is_gpu()) { (false, _) => "cpu", (_, true) => "gpu", _ => "soft" },
+        "backend": match (program, runner.backend().is_gpu()) { (false, _) => "cpu", (_, true) => "gpu", _ => "soft" },
         "adapter": format!("{}: {}", runner.backend().name(), runner.adapter()),
         "rules": runner.rules().map(|r| r.to_string()),
         "width": a.size, "height": a.size, "r": a.r, "frac_bits": format.frac_bits(),
@@ -266,10 +246,11 @@ fn run(a: Args, (format, backend, fallback): Checked) -> Result<String, String> 
         "format": a.format.2, "hash": Hash::from(a.hash).name(),
         "msamples_per_s": timing.map(|t| t.msamples_per_s), "timed_runs": timing.map(|_| TIMED_RUNS),
         "samples_per_run": timing.map(|_| u64::from(a.size).pow(2)), "seconds_per_run": timing.map(|t| t.seconds),
-        "passes": cost.map(|o| o.after.passes), "copies": cost.map(|o| o.after.copies),
-        "texels": cost.map(|o| o.after.texels), "passes_before": cost.map(|o| o.before.passes),
-        "copies_before": cost.map(|o| o.before.copies), "texels_before": cost.map(|o| o.before.texels),
-        "prune": a.prune.on(), "band_limit": last.as_ref().and_then(|o| o.band_limit),
+        "passes": cost.map(|c| per(c.after.passes)), "copies": cost.map(|c| per(c.after.copies)),
+        "texels": cost.map(|c| c.after.texels / u64::from(a.volume)),
+        "passes_before": cost.map(|c| per(c.before.passes)), "copies_before": cost.map(|c| per(c.before.copies)),
+        "texels_before": cost.map(|c| c.before.texels / u64::from(a.volume)),
+        "prune": a.prune.on(), "band_limit": cost.and_then(|c| c.band_limit),
         "octaves": a.octaves, "beta": a.beta, "sum": Sum::from(a.sum).name(),
         "rms_lsb": rms, "max_lsb": max, "files": files,
         "ms": start.elapsed().as_secs_f64() * 1e3,

@@ -39,11 +39,6 @@ fn programs() -> Vec<(Program, Vec<Image>, Target)> {
         let t = turbulence::program(side, side, &TurbulenceOptions::default()).unwrap();
         out.push((t.program, inputs, Target::Texture(t.textures.sum)));
     }
-    for (p, _, t) in &mut out {
-        if let Target::Texture(id) = *t {
-            p.output(id);
-        }
-    }
     out
 }
 
@@ -105,18 +100,17 @@ fn main() {
     let a = Args::parse();
     let progs = programs();
     let n = progs.len();
-    let mut soft = SoftMachine::new();
-    let line = soak("soft", a.cpu_runs, n, |i| {
-        let (b, m) = on(&mut soft, &progs, i);
-        (b, m, 0)
-    });
-    println!("{line}");
-    let mut fused = FusedMachine::new();
-    let line = soak("fused8 cpu", a.cpu_runs, n, |i| {
-        let (b, m) = on(&mut fused, &progs, i);
-        (b, m, 0)
-    });
-    println!("{line}");
+    let cpu: [(&str, Box<dyn Machine>); 2] = [
+        ("soft", Box::new(SoftMachine::new())),
+        ("fused8 cpu", Box::new(FusedMachine::new())),
+    ];
+    for (name, mut m) in cpu {
+        let line = soak(name, a.cpu_runs, n, |i| {
+            let (b, memory) = on(m.as_mut(), &progs, i);
+            (b, memory, 0)
+        });
+        println!("{line}");
+    }
     let contexts = Context::all_headless().unwrap_or_else(|e| {
         eprintln!("no GPU adapter ({e}): the GPU machines are not soaked");
         Vec::new()

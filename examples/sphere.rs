@@ -4,61 +4,23 @@
 //! cargo run --release --example sphere -- --out DIR [--mesh sphere|torus|FILE.obj] [--size N]
 //! ```
 //!
-//! Builds the mesh and its atlas, rasterizes the solid coordinates into the atlas (on
-//! the GPU where one exists, else on the CPU), runs the noise program over the
-//! atlas's covered texels (the `Noise` builder, pruned unless `--prune off`), and
-//! renders the mesh textured with the result. Writes `figure13a.png` (the solid
-//! coordinates on the mesh, stretched to the full range), `figure13b.png` (its noise)
-//! and the two atlases, then one JSON line on stdout (the slices tool's fields).
-//! Bad arguments exit with status 2 and one line on stderr; nothing is written then.
+//! Builds the mesh, its atlas and its solid coordinates ([`Scene`]), and renders
+//! Figure 13 ([`Runner::render_scene`]) on the GPU where one exists, else on the CPU:
+//! `figure13a.png` (the solid coordinates on the mesh), `figure13b.png` (its noise) and
+//! the two atlases, then one JSON line on stdout (the slices tool's fields). Bad
+//! arguments exit with status 2 and one line on stderr; nothing is written then.
 
 #[path = "common/flags.rs"]
 mod flags;
 
-use clap::{Parser, ValueEnum};
+use clap::Parser;
 use flags::{OnOff, SumArg};
 use mpnoise::fb::Rules;
-use mpnoise::gpu::{Context, FusedGpu, GpuMachine};
-use mpnoise::machine::{FusedMachine, Machine, SoftMachine};
-use mpnoise::scene::{self, Atlas, Camera, Mesh};
-use mpnoise::{FixedPoint, Noise};
+use mpnoise::gpu::Context;
+use mpnoise::scene::{Mesh, Scene};
+use mpnoise::{Backend, FixedPoint, Noise, Runner};
 use serde_json::json;
 use std::path::PathBuf;
-use std::process::ExitCode;
-use std::time::Instant;
-
-/// `--mesh`: a built-in mesh or an OBJ file.
-#[derive(Debug, Clone, PartialEq, Eq)]
-enum MeshArg {
-    Sphere,
-    Torus,
-    Obj(PathBuf),
-}
-
-fn parse_mesh(s: &str) -> Result<MeshArg, String> {
-    match s {
-        "sphere" => Ok(MeshArg::Sphere),
-        "torus" => Ok(MeshArg::Torus),
-        f if f.to_ascii_lowercase().ends_with(".obj") => Ok(MeshArg::Obj(PathBuf::from(f))),
-        _ => Err(format!("{s:?} is not sphere, torus or a FILE.obj")),
-    }
-}
-
-impl MeshArg {
-    fn name(&self) -> String {
-        match self {
-            Self::Sphere => "sphere".into(),
-            Self::Torus => "torus".into(),
-            Self::Obj(p) => p.display().to_string(),
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Backend {
-    Gpu,
-    Soft,
-}
 
 /// Figure 13: a mesh with noise through a solid-texture atlas.
 #[derive(Debug, Parser)]
@@ -68,8 +30,8 @@ struct Args {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// The mesh: sphere, torus or FILE.obj.
-    #[arg(long, default_value = "sphere", value_parser = parse_mesh)]
-    mesh: MeshArg,
+    #[arg(long, default_value = "sphere", value_parser = |s: &str| (["sphere", "torus"].contains(&s) || s.to_ascii_lowercase().ends_with(".obj")).then(|| s.to_owned()).ok_or(format!("{s:?} is not sphere, torus or a FILE.obj")))]
+    mesh: String,
     /// Width and height of the renders in pixels.
     #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(16..=4096))]
     size: u32,
@@ -94,9 +56,9 @@ struct Args {
     /// Prune the program to the atlas's covered texels and what they need.
     #[arg(long, value_enum, default_value = "on")]
     prune: OnOff,
-    /// Where the programs run (default: the GPU, else the CPU).
-    #[arg(long, value_enum)]
-    backend: Option<Backend>,
+    /// Where the programs run: gpu or soft (default: the GPU, else the CPU).
+    #[arg(long, value_parser = |s: &str| match s { "gpu" => Ok(true), "soft" => Ok(false), _ => Err(format!("{s:?} is not gpu or soft")) })]
+    backend: Option<bool>,
     /// Run the noise program fused into one per-texel function.
     #[arg(long)]
     fused: bool,
@@ -105,28 +67,16 @@ struct Args {
     band_limit: bool,
 }
 
-/// What the arguments build, checked before anything is written.
-struct Prepared {
-    mesh: Mesh,
-    codes: Vec<[u8; 3]>,
-    atlas: Atlas,
-    noise: Noise,
-}
-
-fn prepare(a: &Args) -> Result<Prepared, String> {
+/// The scene and the noise the arguments build, checked before anything is written.
+fn prepare(a: &Args) -> Result<(Scene, Noise), String> {
     let e = |e: mpnoise::Error| e.to_string();
-    if !(a.beta.is_finite() && a.beta >= 0.0) {
-        return Err(format!("--beta {} is not a finite number >= 0", a.beta));
-    }
     let format = FixedPoint::new(a.frac_bits).map_err(e)?;
-    let mesh = match &a.mesh {
-        MeshArg::Sphere => Mesh::uv_sphere(16, 32),
-        MeshArg::Torus => Mesh::torus(32, 16, 1.0, 0.4),
-        MeshArg::Obj(path) => Mesh::load_obj(path),
-    }
-    .map_err(e)?;
-    let codes = scene::vertex_codes(&mesh, format, a.cells).map_err(e)?;
-    let atlas = Atlas::new(&mesh, a.cell).map_err(e)?;
+    let mesh = match a.mesh.as_str() {
+        "sphere" => Mesh::uv_sphere(16, 32),
+        "torus" => Mesh::torus(32, 16, 1.0, 0.4),
+        obj => Mesh::load_obj(obj.as_ref()),
+    };
+    let scene = Scene::new(mesh.map_err(e)?, format, a.cells, a.cell).map_err(e)?;
     let noise = Noise::sgi()
         .split(format)
         .octaves(a.octaves)
@@ -135,183 +85,66 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         .prune(a.prune.on())
         .band_limit(a.band_limit);
     noise.plan(1, 1, 0.0, None).map_err(e)?;
-    Ok(Prepared {
-        mesh,
-        codes,
-        atlas,
-        noise,
-    })
+    Ok((scene, noise))
 }
 
-fn run(a: &Args, p: Prepared) -> Result<String, String> {
+fn run(a: Args, (scene, noise): (Scene, Noise)) -> Result<String, String> {
     let e = |e: mpnoise::Error| e.to_string();
-    let start = Instant::now();
-    let Prepared {
-        mesh,
-        codes,
-        atlas,
-        noise,
-    } = p;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|err| format!("cannot create output folder {}: {err}", a.out.display()))?;
-    let ctx = match a.backend {
-        Some(Backend::Soft) => None,
-        Some(Backend::Gpu) => Some(Context::new_headless().map_err(e)?),
-        None => match Context::new_headless() {
-            Ok(c) => Some(c),
+    let start = std::time::Instant::now();
+    mpnoise::io::check_writable(&a.out).map_err(e)?;
+    let backend = match a.fused {
+        true => Backend::FusedGpu,
+        false => Backend::GPU,
+    };
+    let cpu = || Runner::cpu(backend.cpu_twin(), Rules::default()).map_err(e);
+    let mut runner = match a.backend {
+        Some(false) => cpu()?,
+        gpu => match Context::new_headless().and_then(|ctx| Runner::gpu(backend, &ctx)) {
+            Ok(runner) => runner,
+            Err(err) if gpu.is_some() => return Err(err.to_string()),
             Err(err) => {
                 eprintln!("notice: {err}; running on the CPU instead");
-                None
+                cpu()?
             }
         },
     };
-    let camera = Camera::framing(&mesh);
-    let (coords, backend, adapter, rules, result, renders) = match &ctx {
-        Some(ctx) => {
-            let coords =
-                mpnoise::gpu::scene::rasterize_gpu(ctx, &mesh, &atlas, &codes).map_err(e)?;
-            let rules = ctx.probe().map_err(e)?.rules;
-            let mut m: Box<dyn Machine> = if a.fused {
-                Box::new(FusedGpu::new(ctx).map_err(e)?)
-            } else {
-                Box::new(GpuMachine::new(ctx).map_err(e)?)
-            };
-            let result = noise
-                .render_atlas(m.as_mut(), rules.as_ref(), &coords)
-                .map_err(e)?;
-            let noise_rgba = grey_rgba(&result.noise);
-            let a13 = mpnoise::gpu::scene::render_gpu(
-                ctx,
-                &mesh,
-                &atlas,
-                &coords.figure(),
-                a.size,
-                &camera,
-            )
-            .map_err(e)?;
-            let b13 =
-                mpnoise::gpu::scene::render_gpu(ctx, &mesh, &atlas, &noise_rgba, a.size, &camera)
-                    .map_err(e)?;
-            (
-                coords,
-                "gpu",
-                ctx.adapter_name().to_owned(),
-                rules,
-                result,
-                (a13, b13),
-            )
-        }
-        None => {
-            let coords = scene::rasterize(&mesh, &atlas, &codes).map_err(e)?;
-            let rules = Rules::default();
-            let mut m: Box<dyn Machine> = if a.fused {
-                Box::new(FusedMachine::with_rules(rules))
-            } else {
-                Box::new(SoftMachine::with_rules(rules))
-            };
-            let result = noise
-                .render_atlas(m.as_mut(), Some(&rules), &coords)
-                .map_err(e)?;
-            let noise_rgba = grey_rgba(&result.noise);
-            let a13 = scene::render(&mesh, &atlas, &coords.figure(), a.size, &camera).map_err(e)?;
-            let b13 = scene::render(&mesh, &atlas, &noise_rgba, a.size, &camera).map_err(e)?;
-            let adapter = m.describe();
-            (coords, "soft", adapter, Some(rules), result, (a13, b13))
-        }
-    };
+    let out = runner.render_scene(&noise, &scene, a.size).map_err(e)?;
+    let grey: Vec<u8> = out.noise.noise.iter().flat_map(|&g| [g, g, g]).collect();
     let rgb = |rgba: &[u8]| -> Vec<u8> {
         rgba.chunks_exact(4)
             .flat_map(|t| [t[0], t[1], t[2]])
             .collect()
     };
+    let (aw, ah) = (scene.atlas.width, scene.atlas.height);
+    let images = [
+        ("figure13a.png", a.size, a.size, rgb(&out.solid)),
+        ("figure13b.png", a.size, a.size, rgb(&out.textured)),
+        ("atlas_coordinates.png", aw, ah, rgb(&out.coords.figure())),
+        ("atlas_noise.png", aw, ah, grey),
+    ];
     let mut files = Vec::new();
-    let mut write = |name: &str, w: u32, h: u32, rgba: &[u8]| -> Result<(), String> {
+    for (name, w, h, rgb) in images {
         let path = a.out.join(name);
-        mpnoise::io::write_png_rgb(&path, w, h, &rgb(rgba)).map_err(e)?;
+        mpnoise::io::write_png_rgb(&path, w, h, &rgb).map_err(e)?;
         files.push(path.display().to_string());
-        Ok(())
-    };
-    write("figure13a.png", a.size, a.size, &renders.0)?;
-    write("figure13b.png", a.size, a.size, &renders.1)?;
-    write(
-        "atlas_coordinates.png",
-        atlas.width,
-        atlas.height,
-        &coords.figure(),
-    )?;
-    write(
-        "atlas_noise.png",
-        atlas.width,
-        atlas.height,
-        &grey_rgba(&result.noise),
-    )?;
+    }
+    let (r, gpu) = (&out.noise, runner.backend().is_gpu());
     Ok(json!({
-        "method": "sgi",
-        "mesh": a.mesh.name(),
-        "backend": backend,
-        "adapter": adapter,
-        "rules": rules.map(|r| r.to_string()),
-        "triangles": mesh.triangles.len(),
-        "atlas_width": atlas.width,
-        "atlas_height": atlas.height,
-        "covered_texels": coords.covered(),
-        "width": a.size,
-        "height": a.size,
-        "frac_bits": a.frac_bits,
-        "octaves": a.octaves,
-        "beta": a.beta,
-        "sum": format!("{:?}", a.sum).to_lowercase(),
-        "fused": a.fused.then_some(8),
-        "prune": a.prune.on(),
-        "band_limit": result.band_limit,
-        "passes": result.after.passes,
-        "copies": result.after.copies,
-        "texels": result.after.texels,
-        "passes_before": result.before.passes,
-        "copies_before": result.before.copies,
-        "texels_before": result.before.texels,
-        "rms_lsb": result.error.rms,
-        "max_lsb": result.error.max,
-        "files": files,
-        "ms": start.elapsed().as_secs_f64() * 1e3,
+        "method": "sgi", "mesh": a.mesh, "backend": if gpu { "gpu" } else { "soft" },
+        "adapter": runner.adapter(), "rules": runner.rules().map(|r| r.to_string()),
+        "triangles": scene.mesh.triangles.len(), "atlas_width": aw, "atlas_height": ah,
+        "covered_texels": out.coords.covered(), "width": a.size, "height": a.size,
+        "frac_bits": a.frac_bits, "octaves": a.octaves, "beta": a.beta,
+        "sum": mpnoise::lattice::Sum::from(a.sum).name(), "fused": a.fused.then_some(8),
+        "prune": a.prune.on(), "band_limit": r.band_limit,
+        "passes": r.after.passes, "copies": r.after.copies, "texels": r.after.texels,
+        "passes_before": r.before.passes, "copies_before": r.before.copies,
+        "texels_before": r.before.texels, "rms_lsb": r.error.rms, "max_lsb": r.error.max,
+        "files": files, "ms": start.elapsed().as_secs_f64() * 1e3,
     })
     .to_string())
 }
 
-fn grey_rgba(grey: &[u8]) -> Vec<u8> {
-    grey.iter().flat_map(|&g| [g, g, g, 255]).collect()
-}
-
-fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(err) if !err.use_stderr() => {
-            print!("{err}");
-            return ExitCode::SUCCESS;
-        }
-        Err(err) => {
-            let text = err.to_string();
-            let first = text.lines().next().unwrap_or("error: bad arguments").trim();
-            let first = first.strip_prefix("error: ").unwrap_or(first);
-            eprintln!("error: {first}; see --help");
-            return ExitCode::from(2);
-        }
-    };
-    let prepared = match prepare(&args) {
-        Ok(p) => p,
-        Err(err) => {
-            eprintln!("error: {err}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(&args, prepared) {
-        Ok(line) => {
-            println!("{line}");
-            ExitCode::SUCCESS
-        }
-        Err(err) => {
-            eprintln!("error: {err}");
-            ExitCode::FAILURE
-        }
-    }
+fn main() -> std::process::ExitCode {
+    flags::main(prepare, run)
 }

@@ -94,9 +94,68 @@ impl LsbError {
     }
 }
 
+/// The error of a volume of slices, over all of it and slice by slice, and how many
+/// texels lie beyond a bound.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct VolumeError {
+    /// Over every texel of every slice.
+    pub all: LsbError,
+    /// Per slice, in the order added.
+    pub slices: Vec<LsbError>,
+    /// The bound of [`VolumeError::texels_beyond`], in LSB.
+    pub bound: f64,
+    /// Texels whose error exceeds `bound`.
+    pub texels_beyond: usize,
+}
+
+impl VolumeError {
+    /// An empty measurement counting the texels beyond `bound` LSB.
+    pub fn new(bound: f64) -> VolumeError {
+        VolumeError {
+            bound,
+            ..VolumeError::default()
+        }
+    }
+
+    /// Adds a slice: its bytes against the model's values in `[0, 1]`.
+    pub fn add(&mut self, bytes: &[u8], expected: &[f64]) -> Result<()> {
+        let e = LsbError::measure(bytes, expected)?;
+        self.all.merge(&e);
+        self.slices.push(e);
+        self.texels_beyond += bytes
+            .iter()
+            .zip(expected)
+            .filter(|&(&b, &x)| (f64::from(b) - 255.0 * x).abs() > self.bound)
+            .count();
+        Ok(())
+    }
+
+    /// The largest RMS of a slice.
+    pub fn worst_slice_rms(&self) -> f64 {
+        self.slices.iter().map(|e| e.rms).fold(0.0, f64::max)
+    }
+
+    /// The slices with a texel beyond the bound.
+    pub fn slices_beyond(&self) -> usize {
+        self.slices.iter().filter(|e| e.max > self.bound).count()
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::LsbError;
+    use super::{LsbError, VolumeError};
+
+    #[test]
+    fn a_volume_counts_its_slices_and_the_texels_beyond_its_bound() {
+        let mut v = VolumeError::new(4.0);
+        v.add(&[0, 10], &[0.0, 0.0]).unwrap();
+        v.add(&[255, 251], &[1.0, 1.0]).unwrap();
+        assert_eq!(v.slices.len(), 2);
+        assert_eq!((v.texels_beyond, v.slices_beyond()), (1, 1));
+        assert_eq!(v.all.count, 4);
+        assert_eq!(v.all.max, 10.0);
+        assert!((v.worst_slice_rms() - 50f64.sqrt()).abs() < 1e-12);
+    }
 
     /// `bytes` with errors `d` against them: expected `(b - d) / 255`.
     fn expected(bytes: &[u8], d: &[f64]) -> Vec<f64> {

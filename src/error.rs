@@ -158,6 +158,18 @@ pub enum ProgramError {
         /// The largest side the device (or format) allows.
         max: u32,
     },
+    /// A volume whose side is zero or above what the device allows, or with no slice.
+    #[error("volume {width}x{height}x{depth} is invalid: each side must be in 1..={max}")]
+    InvalidVolume {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// Requested depth (slices).
+        depth: u32,
+        /// The largest side allowed.
+        max: u32,
+    },
     /// A buffer of texel data whose length does not match the image size.
     #[error("{what} holds {got} elements but {width}x{height} needs {expected}; pass one element per channel of every texel")]
     DataLength {
@@ -325,8 +337,11 @@ pub enum ProgramError {
 #[non_exhaustive]
 pub enum GpuError {
     /// A texture [`Noise::render_into`](crate::Noise::render_into) cannot write.
-    #[error("cannot render noise into a {format} texture with usage {usage}: make a 2D Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
+    #[error("cannot render noise into a {format} texture with usage {usage}: make a {dimension} Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
     TargetTexture {
+        /// What the call writes: a `2D` texture (a slice, an atlas) or a `3D` one (a
+        /// volume).
+        dimension: &'static str,
         /// The texture's format (or what the settings would write).
         format: String,
         /// The texture's usage.

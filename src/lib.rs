@@ -59,4 +59,7 @@ pub use error::{Error, GpuError, IoError, ProgramError, Result, SceneError};
 pub use fixed::FixedPoint;
 #[cfg(feature = "gpu")]
 pub use noise::GpuTarget;
-pub use noise::{Backend, Noise, Planned, Rendered, RenderedAtlas, Runner, Timing};
+pub use noise::{
+    Backend, Noise, Planned, Rendered, RenderedAtlas, Runner, SceneRender, Timing, Volume,
+    VolumeCost,
+};

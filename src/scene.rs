@@ -532,6 +532,37 @@ impl Camera {
     }
 }
 
+/// A mesh made ready for solid noise: its atlas, each vertex's solid coordinate codes
+/// and a camera that frames it ([`Runner::render_scene`](crate::Runner::render_scene)
+/// draws it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// The mesh.
+    pub mesh: Mesh,
+    /// Its atlas.
+    pub atlas: Atlas,
+    /// Per vertex, its solid coordinate codes ([`vertex_codes`]).
+    pub codes: Vec<[u8; 3]>,
+    /// The camera ([`Camera::framing`]).
+    pub camera: Camera,
+}
+
+impl Scene {
+    /// `mesh` with an atlas of `cell` texels a triangle, its largest side `cells`
+    /// lattice cells at split `format`.
+    pub fn new(mesh: Mesh, format: FixedPoint, cells: f64, cell: u32) -> Result<Scene> {
+        let codes = vertex_codes(&mesh, format, cells)?;
+        let atlas = Atlas::new(&mesh, cell)?;
+        let camera = Camera::framing(&mesh);
+        Ok(Scene {
+            mesh,
+            atlas,
+            codes,
+            camera,
+        })
+    }
+}
+
 /// The CPU render of `mesh` textured with `texture` (the atlas's RGBA texels) into a
 /// `size` x `size` RGBA image on black: perspective-correct chart positions, a depth
 /// test, the nearest texel.

@@ -184,7 +184,6 @@ impl Settings {
     pub fn noise(&self) -> Result<Noise, String> {
         let split = FixedPoint::new(self.frac_bits).map_err(|e| e.to_string())?;
         Ok(Noise::of_method(self.method.method())
-            .map_err(|e| e.to_string())?
             .split(split)
             .interp(if self.cubic {
                 Interp::Cubic

@@ -391,6 +391,44 @@ impl Context {
         self.create_texture_as(label, width, height, FORMAT)
     }
 
+    /// A labelled 3D `Rgba8Unorm` texture of `depth` slices that can be sampled,
+    /// copied from and to: what [`Noise::render_volume_into`](crate::Noise::render_volume_into)
+    /// writes.
+    pub fn create_volume_texture(
+        &self,
+        label: &str,
+        (width, height, depth): (u32, u32, u32),
+    ) -> Result<wgpu::Texture> {
+        let max = self.device.limits().max_texture_dimension_3d;
+        if [width, height, depth].iter().any(|&n| n == 0 || n > max) {
+            return Err(ProgramError::InvalidVolume {
+                width,
+                height,
+                depth,
+                max,
+            }
+            .into());
+        }
+        self.scoped("create_volume_texture", || {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: depth,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D3,
+                format: FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            })
+        })
+    }
+
     /// As [`Context::create_texture`], of another colour format.
     pub fn create_texture_as(
         &self,
@@ -475,10 +513,109 @@ impl Context {
     }
 
     /// Reads a texture back: its texels (4 bytes each for [`FORMAT`]), rows top to
-    /// bottom, with the 256-byte row alignment of the copy removed. A texture larger
+    /// bottom (and a 3D texture's slices front to back, each drawn into a 2D texture
+    /// first: wgpu's OpenGL backend copies only slice 0 out of a 3D texture), with the
+    /// 256-byte row alignment of the copy removed. A texture larger
     /// than the device's `max_buffer_size` is read in bands of rows, each through a
     /// staging buffer the device allows.
     pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<Vec<u8>> {
+        if texture.dimension() != wgpu::TextureDimension::D3 {
+            return self.read_2d(texture);
+        }
+        let (width, height) = (texture.width(), texture.height());
+        let layer =
+            self.create_texture_as("mpnoise volume layer", width, height, texture.format())?;
+        let mut out = Vec::new();
+        for z in 0..texture.depth_or_array_layers() {
+            self.draw_layer(texture, z, &layer)?;
+            out.extend(self.read_2d(&layer)?);
+        }
+        Ok(out)
+    }
+
+    /// Layer `z` of the 3D `volume` drawn 1:1 into the 2D `target` of its size.
+    fn draw_layer(&self, volume: &wgpu::Texture, z: u32, target: &wgpu::Texture) -> Result<()> {
+        let label = Some("mpnoise volume layer");
+        self.scoped("reading a volume's layer", || {
+            let device = &self.device;
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label,
+                source: wgpu::ShaderSource::Wgsl(
+                    super::shaders::module_source(super::shaders::VOLUME).into(),
+                ),
+            });
+            let target_state = wgpu::ColorTargetState {
+                format: target.format(),
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            };
+            let pipeline = super::shaders::fullscreen_pipeline(
+                device,
+                "mpnoise volume layer",
+                None,
+                &module,
+                "fs_layer",
+                target_state,
+            );
+            let layer = device.create_buffer(&wgpu::BufferDescriptor {
+                label,
+                size: 16,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.queue
+                .write_buffer(&layer, 0, bytemuck::cast_slice(&[z, 0u32, 0, 0]));
+            let view = volume.create_view(&wgpu::TextureViewDescriptor {
+                label,
+                ..Default::default()
+            });
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label,
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::TextureView(&view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: layer.as_entire_binding(),
+                    },
+                ],
+            });
+            let target_view = target.create_view(&wgpu::TextureViewDescriptor {
+                label,
+                ..Default::default()
+            });
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label });
+            {
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label,
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &target_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                pass.draw(0..3, 0..1);
+            }
+            self.queue.submit([encoder.finish()]);
+        })
+    }
+
+    /// [`Context::read_texture`] of a 2D texture.
+    fn read_2d(&self, texture: &wgpu::Texture) -> Result<Vec<u8>> {
         let (width, height) = (texture.width(), texture.height());
         let texel = texture
             .format()
@@ -498,11 +635,10 @@ impl Context {
             }
             .into());
         }
+        let bytes = u64::from(row) * u64::from(height);
         let mut out = Vec::new();
-        out.try_reserve_exact(row as usize * height as usize)
-            .map_err(|_| ProgramError::OutOfMemory {
-                bytes: u64::from(row) * u64::from(height),
-            })?;
+        out.try_reserve_exact(usize::try_from(bytes).unwrap_or(usize::MAX))
+            .map_err(|_| ProgramError::OutOfMemory { bytes })?;
         let mut y = 0;
         while y < height {
             let rows = band.min(height - y);

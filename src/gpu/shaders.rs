@@ -39,6 +39,9 @@ pub const FLOAT32: &str = include_str!("../../shaders/float32.wgsl");
 /// (see [`scene`](crate::scene)).
 pub const SCENE: &str = include_str!("../../shaders/scene.wgsl");
 
+/// One layer of a 3D texture drawn into a 2D target, to read a volume back.
+pub const VOLUME: &str = include_str!("../../shaders/volume.wgsl");
+
 /// Every op shader as `(file name, fragment source)`, for validation and caching.
 pub const OPS: &[(&str, &str)] = &[
     ("transfer.wgsl", TRANSFER),
@@ -49,6 +52,7 @@ pub const OPS: &[(&str, &str)] = &[
     ("float32.wgsl", FLOAT32),
     ("probe.wgsl", PROBE),
     ("scene.wgsl", SCENE),
+    ("volume.wgsl", VOLUME),
 ];
 
 /// The complete module source of an op: the common part, then the op's own.

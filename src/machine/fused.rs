@@ -104,9 +104,39 @@ struct Tile<'a> {
     /// Registers: the plan's vars, then its uniforms, then one per instruction.
     regs: Vec<u8>,
     var_slot: Vec<usize>,
-    /// Per lookup table, its form this run; per instruction, whether it is needed.
+    /// Per lookup table, its form this run.
     forms: &'a [Form],
-    live: &'a [bool],
+}
+
+/// What a slot holds before a tile's instructions run: a row of values computed once
+/// (from the tile's first texel on), or one value.
+enum Fill<'a> {
+    Row(&'a [u8]),
+    Const(u8),
+}
+
+/// Along which axes of the image a value varies: bit 0 along x, bit 1 along y.
+type Axes = u8;
+const ALONG_X: Axes = 1;
+const ALONG_Y: Axes = 2;
+
+/// Along which axes input `rgba` (`width` texels a row) varies: not along x where each
+/// row is one texel repeated, not along y where every row is the first.
+fn axes_of(rgba: &[u8], width: usize) -> Axes {
+    let row = 4 * width;
+    let mut axes = 0;
+    let mut rows = rgba.chunks_exact(row);
+    let first = rows.next().unwrap_or_default();
+    if rows.any(|r| r != first) {
+        axes |= ALONG_Y;
+    }
+    if rgba
+        .chunks_exact(row)
+        .any(|r| r.chunks_exact(4).any(|t| t != &r[..4]))
+    {
+        axes |= ALONG_X;
+    }
+    axes
 }
 
 impl<'a> Tile<'a> {
@@ -136,7 +166,6 @@ impl<'a> Tile<'a> {
             regs,
             var_slot,
             forms: &prepared.forms,
-            live: &prepared.live,
         }
     }
 
@@ -149,10 +178,27 @@ impl<'a> Tile<'a> {
     }
 
     /// Runs texels `start..start + n` (n <= TILE) of `inputs` into `outputs` (each
-    /// the whole image's RGBA, offset by the caller).
-    fn run(&mut self, inputs: &[&[u8]], start: usize, n: usize, outputs: &mut [&mut [u8]]) {
+    /// the whole image's RGBA, offset by the caller): the vars `load` marks read from
+    /// the inputs, the slots of `prefill` set, then the instructions `live` marks.
+    fn run(
+        &mut self,
+        (inputs, start, n): (&[&[u8]], usize, usize),
+        (load, live): (&[bool], &[bool]),
+        prefill: &[(usize, Fill<'_>)],
+        outputs: &mut [&mut [u8]],
+    ) {
         let t = TILE;
+        for &(slot, ref fill) in prefill {
+            let r = &mut self.regs[slot * t..slot * t + n];
+            match *fill {
+                Fill::Row(row) => r.copy_from_slice(&row[..n]),
+                Fill::Const(c) => r.fill(c),
+            }
+        }
         for (i, &v) in self.plan.vars().iter().enumerate() {
+            if !load[i] {
+                continue;
+            }
             let (p, c) = (usize::from(v) / 4, usize::from(v) % 4);
             let src = &inputs[p][4 * start..4 * (start + n)];
             for (d, s) in self.regs[i * t..i * t + n]
@@ -164,7 +210,7 @@ impl<'a> Tile<'a> {
         }
         let first = self.plan.vars().len() + self.data.uniforms.len();
         for (k, inst) in self.plan.insts().iter().enumerate() {
-            if !self.live[k] {
+            if !live[k] {
                 continue;
             }
             let (before, after) = self.regs.split_at_mut((first + k) * t);
@@ -243,6 +289,157 @@ impl<'a> Tile<'a> {
             }
         }
     }
+}
+
+/// Runs `plan` over `inputs` of `width` x `height` into `outputs`, what depends on one
+/// axis once: each slot (var or instruction) varies along the axes of what it reads
+/// ([`axes_of`] the inputs); those that vary along x only are computed over the first
+/// row, those along y only over the first column, and each tile of a row (on
+/// `threads` threads, in bands of rows) computes only what varies along both, reading
+/// the others from those rows and columns. The same instructions on the same bytes:
+/// the bytes of a run tile by tile. Returns the bytes of registers the threads held.
+fn run_hoisted(
+    plan: &Plan,
+    data: &Prepared,
+    inputs: &[&[u8]],
+    (w, h): (usize, usize),
+    threads: usize,
+    outputs: &mut [(Option<TexId>, Vec<u8>)],
+) -> u64 {
+    let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
+    let slots = nv + nu + plan.insts().len();
+    let slot = |r: Ref| match r {
+        Ref::Var(v) => plan.vars().iter().position(|&x| x == v).unwrap_or(0),
+        Ref::Uniform(k) => nv + k as usize,
+        Ref::Inst(k) => nv + nu + k as usize,
+    };
+    // Along which axes each slot varies.
+    let mut axes: Vec<Axes> = vec![0; slots];
+    let image_axes: Vec<Axes> = inputs.iter().map(|i| axes_of(i, w)).collect();
+    for (i, &v) in plan.vars().iter().enumerate() {
+        axes[i] = image_axes[usize::from(v) / 4];
+    }
+    for (k, inst) in plan.insts().iter().enumerate() {
+        let reads: Vec<Ref> = match *inst {
+            Inst::Lookup { table, .. } if matches!(data.forms[table as usize], Form::Const(_)) => {
+                Vec::new()
+            }
+            ref inst => inst.args(),
+        };
+        axes[nv + nu + k] = reads.into_iter().fold(0, |a, r| a | axes[slot(r)]);
+    }
+    let inst_axes = |k: usize| axes[nv + nu + k];
+    let live = &data.live;
+    // Slots that vary along y only are Y; the rest that vary along both are XY;
+    // everything else (x only, or neither) is X.
+    let y_only = |a: Axes| a == ALONG_Y;
+    let both = ALONG_X | ALONG_Y;
+    let live_x: Vec<bool> = (0..live.len())
+        .map(|k| live[k] && inst_axes(k) & ALONG_Y == 0)
+        .collect();
+    let live_y: Vec<bool> = (0..live.len())
+        .map(|k| live[k] && inst_axes(k) & ALONG_X == 0)
+        .collect();
+    let live_xy: Vec<bool> = (0..live.len())
+        .map(|k| live[k] && inst_axes(k) == both)
+        .collect();
+    // The slots the XY pass reads (its instructions' arguments and the outputs) that
+    // it does not compute.
+    let mut read = vec![false; slots];
+    for (_, inst) in plan.insts().iter().enumerate().filter(|&(k, _)| live_xy[k]) {
+        for r in inst.args() {
+            read[slot(r)] = true;
+        }
+    }
+    for r in plan.outputs().iter().flatten() {
+        read[slot(*r)] = true;
+    }
+    let hoisted: Vec<usize> = (0..slots)
+        .filter(|&s| read[s] && (s < nv || s >= nv + nu) && axes[s] != both)
+        .collect();
+    // The X slots over the first row, the Y slots over the first column.
+    let mut xs: Vec<Vec<u8>> = vec![Vec::new(); slots];
+    let mut ys: Vec<Vec<u8>> = vec![Vec::new(); slots];
+    let column: Vec<Vec<u8>> = inputs
+        .iter()
+        .map(|i| {
+            (0..h)
+                .flat_map(|y| i[4 * y * w..4 * y * w + 4].to_vec())
+                .collect()
+        })
+        .collect();
+    let column: Vec<&[u8]> = column.iter().map(Vec::as_slice).collect();
+    let load_all = vec![true; nv];
+    let mut tile = Tile::new(plan, data);
+    for (along, len, live_pass, ins) in [
+        (false, w, &live_x, inputs.to_vec()),
+        (true, h, &live_y, column.clone()),
+    ] {
+        let mine: Vec<usize> = hoisted
+            .iter()
+            .copied()
+            .filter(|&s| y_only(axes[s]) == along)
+            .collect();
+        for &s in &mine {
+            let v = if along { &mut ys[s] } else { &mut xs[s] };
+            v.resize(len, 0);
+        }
+        let mut start = 0;
+        while start < len {
+            let n = TILE.min(len - start);
+            tile.run((&ins, start, n), (&load_all, live_pass), &[], &mut []);
+            for &s in &mine {
+                let v = if along { &mut ys[s] } else { &mut xs[s] };
+                v[start..start + n].copy_from_slice(&tile.regs[s * TILE..s * TILE + n]);
+            }
+            start += n;
+        }
+    }
+    let load_xy: Vec<bool> = (0..nv).map(|i| axes[i] == both).collect();
+    // Bands of whole rows per thread.
+    let band = h.div_ceil(threads.max(1)).max(1);
+    let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = outputs
+        .iter_mut()
+        .map(|(_, o)| o.chunks_mut(band * w * 4))
+        .collect();
+    let work: Vec<_> = (0..h)
+        .step_by(band)
+        .map(|y0| {
+            let outs: Vec<&mut [u8]> = parts
+                .iter_mut()
+                .map(|p| p.next().unwrap_or_default())
+                .collect();
+            (outs, y0, band.min(h - y0))
+        })
+        .collect();
+    let bands = work.len() as u64;
+    super::parallel(work, threads, |(mut outs, y0, rows)| {
+        let mut tile = Tile::new(plan, data);
+        let ins: Vec<&[u8]> = inputs
+            .iter()
+            .map(|i| &i[4 * y0 * w..4 * (y0 + rows) * w])
+            .collect();
+        let mut prefill = Vec::with_capacity(hoisted.len());
+        for y in 0..rows {
+            let mut x0 = 0;
+            while x0 < w {
+                let n = TILE.min(w - x0);
+                prefill.clear();
+                prefill.extend(hoisted.iter().map(|&s| match y_only(axes[s]) {
+                    true => (s, Fill::Const(ys[s][y0 + y])),
+                    false => (s, Fill::Row(&xs[s][x0..])),
+                }));
+                tile.run(
+                    (&ins, y * w + x0, n),
+                    (&load_xy, &live_xy),
+                    &prefill,
+                    &mut outs,
+                );
+                x0 += n;
+            }
+        }
+    });
+    (slots * TILE) as u64 * bands
 }
 
 /// Whether a fused machine must plan `program` afresh for inputs of `shape`, given
@@ -337,39 +534,14 @@ impl Machine for FusedMachine {
                 o.0 = *t;
             }
         }
-        // Whole tiles per thread.
-        let tiles = texels.div_ceil(TILE);
-        let per_thread = tiles.div_ceil(self.threads) * TILE;
-        let slots = plan.vars().len() + data.data.uniforms.len() + plan.insts().len();
-        let registers = (slots * TILE * texels.div_ceil(per_thread.max(1))) as u64;
-        let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = self
-            .outputs
-            .iter_mut()
-            .map(|(_, o)| o.chunks_mut(per_thread * 4))
-            .collect();
-        let work: Vec<_> = (0..texels)
-            .step_by(per_thread.max(1))
-            .map(|first| {
-                let outs: Vec<&mut [u8]> = parts
-                    .iter_mut()
-                    .map(|p| p.next().unwrap_or_default())
-                    .collect();
-                let inputs: Vec<&[u8]> = rgba
-                    .iter()
-                    .map(|i| &i[4 * first..4 * (first + per_thread).min(texels)])
-                    .collect();
-                (outs, inputs, per_thread.min(texels - first))
-            })
-            .collect();
-        super::parallel(work, self.threads, |(mut outs, inputs, n)| {
-            let mut tile = Tile::new(plan, data);
-            let mut start = 0;
-            while start < n {
-                let len = TILE.min(n - start);
-                tile.run(&inputs, start, len, &mut outs);
-                start += len;
-            }
-        });
+        let registers = run_hoisted(
+            plan,
+            data,
+            &rgba,
+            (w as usize, h as usize),
+            self.threads,
+            &mut self.outputs,
+        );
         self.ran = true;
         self.registers = registers;
         Ok(())

@@ -2,10 +2,11 @@
 //! [`Runner`] that holds it between renders (its pipelines, tables and plans) and
 //! times it.
 
-use super::{Noise, Rendered};
+use super::{Noise, Rendered, RenderedAtlas, Volume, VolumeCost};
 use crate::fb::{Precision, Rules};
 use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
 use crate::pass::optimize::Cost;
+use crate::scene::{Coordinates, Scene};
 use crate::slice;
 use crate::Result;
 use std::time::Instant;
@@ -119,6 +120,8 @@ enum Engine {
     Machine(Box<dyn Machine>),
     #[cfg(feature = "gpu")]
     Gpu(Box<GpuMachine>),
+    #[cfg(feature = "gpu")]
+    FusedGpu(Box<FusedGpu>),
     Float32Cpu(usize),
     #[cfg(feature = "gpu")]
     Float32Gpu(Box<Float32Gpu>),
@@ -131,6 +134,9 @@ pub struct Runner {
     engine: Engine,
     rules: Option<Rules>,
     adapter: String,
+    /// The device of a GPU backend (the scene's raster runs on it too).
+    #[cfg(feature = "gpu")]
+    ctx: Option<Context>,
 }
 
 impl std::fmt::Debug for Runner {
@@ -141,6 +147,40 @@ impl std::fmt::Debug for Runner {
             .field("adapter", &self.adapter)
             .finish()
     }
+}
+
+/// A [`Timing`] of the fastest run, `seconds`, over `width` x `height` samples.
+fn timing(
+    seconds: f64,
+    width: u32,
+    height: u32,
+    memory_bytes: u64,
+    texture_copies: Option<usize>,
+) -> Timing {
+    Timing {
+        seconds,
+        msamples_per_s: f64::from(width) * f64::from(height) / seconds / 1e6,
+        memory_bytes,
+        texture_copies,
+    }
+}
+
+/// Grey bytes as RGBA texels (alpha 255).
+pub(crate) fn grey_rgba(grey: &[u8]) -> Vec<u8> {
+    grey.iter().flat_map(|&g| [g, g, g, 255]).collect()
+}
+
+/// What [`Runner::render_scene`] made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneRender {
+    /// The atlas's solid coordinates.
+    pub coords: Coordinates,
+    /// The noise over the atlas.
+    pub noise: RenderedAtlas,
+    /// The mesh with its solid coordinates as colours (Figure 13a), RGBA.
+    pub solid: Vec<u8>,
+    /// The mesh textured with the noise (Figure 13b), RGBA.
+    pub textured: Vec<u8>,
 }
 
 /// What [`Runner::time`] measured.
@@ -180,6 +220,8 @@ impl Runner {
             engine,
             rules: Some(rules),
             adapter: "cpu".into(),
+            #[cfg(feature = "gpu")]
+            ctx: None,
         })
     }
 
@@ -201,7 +243,7 @@ impl Runner {
                     ..GpuOptions::default()
                 },
             )?)),
-            Backend::FusedGpu => Engine::Machine(Box::new(FusedGpu::new(ctx)?)),
+            Backend::FusedGpu => Engine::FusedGpu(Box::new(FusedGpu::new(ctx)?)),
             Backend::Float32Gpu => Engine::Float32Gpu(Box::new(Float32Gpu::new(ctx)?)),
             cpu => {
                 let rules = rules.ok_or_else(|| crate::GpuError::RulesUnknown {
@@ -215,6 +257,7 @@ impl Runner {
             engine,
             rules,
             adapter: format!("{} ({})", ctx.adapter_name(), ctx.backend()),
+            ctx: Some(ctx.clone()),
         })
     }
 
@@ -234,11 +277,24 @@ impl Runner {
     }
 
     /// Renders `noise`'s slice: pruned for the rules where pruning is on and the
-    /// rules are known; an f32 backend's values judged against the model.
+    /// rules are known; an f32 backend's values judged against the model; a
+    /// reference method sampled on the CPU, whatever the backend.
     pub fn render(&mut self, noise: &Noise, width: u32, height: u32, r: f64) -> Result<Rendered> {
+        if !noise.method.is_program() {
+            // A reference: sampled on the CPU, no program, no error of its own.
+            return Ok(Rendered {
+                slice: slice::render(&noise.spec(width, height, r))?,
+                before: Cost::default(),
+                after: Cost::default(),
+                band_limit: None,
+                error: crate::accuracy::LsbError::default(),
+            });
+        }
         let rules = self.rules;
         match &mut self.engine {
             Engine::Machine(m) => noise.render_on(m.as_mut(), rules.as_ref(), width, height, r),
+            #[cfg(feature = "gpu")]
+            Engine::FusedGpu(m) => noise.render_on(m.as_mut(), rules.as_ref(), width, height, r),
             #[cfg(feature = "gpu")]
             Engine::Gpu(m) if !self.backend.is_float() => {
                 noise.render_on(m.as_mut(), rules.as_ref(), width, height, r)
@@ -276,6 +332,117 @@ impl Runner {
         }
     }
 
+    /// Renders `noise` over an atlas's solid coordinates ([`Noise::render_atlas`]); an
+    /// f32 backend has no atlas ([`ProgramError::NoFloat32`](crate::ProgramError::NoFloat32)).
+    pub fn render_atlas(&mut self, noise: &Noise, coords: &Coordinates) -> Result<RenderedAtlas> {
+        let rules = self.rules;
+        match &mut self.engine {
+            Engine::Machine(m) => noise.render_atlas(m.as_mut(), rules.as_ref(), coords),
+            #[cfg(feature = "gpu")]
+            Engine::FusedGpu(m) => noise.render_atlas(m.as_mut(), rules.as_ref(), coords),
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(m) if !self.backend.is_float() => {
+                noise.render_atlas(m.as_mut(), rules.as_ref(), coords)
+            }
+            _ => Err(crate::ProgramError::NoFloat32 { method: "an atlas" }.into()),
+        }
+    }
+
+    /// Figure 13: `scene`'s atlas rasterized, the noise rendered over it, and the mesh
+    /// drawn `size` x `size` with its solid coordinates and with the noise, on the
+    /// runner's GPU where it has one (else the CPU raster).
+    pub fn render_scene(&mut self, noise: &Noise, scene: &Scene, size: u32) -> Result<SceneRender> {
+        let (mesh, atlas, camera) = (&scene.mesh, &scene.atlas, &scene.camera);
+        #[cfg(feature = "gpu")]
+        if let Some(ctx) = self.ctx.clone() {
+            use crate::gpu::scene::{rasterize_gpu, render_gpu};
+            let coords = rasterize_gpu(&ctx, mesh, atlas, &scene.codes)?;
+            let noise = self.render_atlas(noise, &coords)?;
+            let grey = grey_rgba(&noise.noise);
+            return Ok(SceneRender {
+                solid: render_gpu(&ctx, mesh, atlas, &coords.figure(), size, camera)?,
+                textured: render_gpu(&ctx, mesh, atlas, &grey, size, camera)?,
+                coords,
+                noise,
+            });
+        }
+        let coords = crate::scene::rasterize(mesh, atlas, &scene.codes)?;
+        let noise = self.render_atlas(noise, &coords)?;
+        let grey = grey_rgba(&noise.noise);
+        Ok(SceneRender {
+            solid: crate::scene::render(mesh, atlas, &coords.figure(), size, camera)?,
+            textured: crate::scene::render(mesh, atlas, &grey, size, camera)?,
+            coords,
+            noise,
+        })
+    }
+
+    /// Renders `depth` slices of `width` x `height` from `r0`, one lattice code
+    /// (`2^-b_f`) apart, each planned (and pruned) for its own `r`, on this runner's
+    /// machine (its pipelines and tables made once); `on_slice(k)` after slice `k`.
+    /// The same bytes as rendering each slice alone.
+    pub fn render_volume(
+        &mut self,
+        noise: &Noise,
+        (width, height, depth): (u32, u32, u32),
+        r0: f64,
+        on_slice: &mut dyn FnMut(u32),
+    ) -> Result<Volume> {
+        if depth == 0 || depth > super::MAX_DEPTH {
+            return Err(crate::ProgramError::InvalidVolume {
+                width,
+                height,
+                depth,
+                max: super::MAX_DEPTH,
+            }
+            .into());
+        }
+        // Each texel's f32 value and grey byte, kept for every slice.
+        let texels = u64::from(width) * u64::from(height) * u64::from(depth);
+        crate::limits::check_bytes(texels.checked_mul(5))?;
+        let mut volume = Volume {
+            slices: Vec::new(),
+            cost: VolumeCost::default(),
+            error: crate::accuracy::LsbError::default(),
+        };
+        for k in 0..depth {
+            let out = self.render(noise, width, height, noise.slice_r(r0, k))?;
+            volume
+                .cost
+                .add_costs(&out.before, &out.after, out.band_limit);
+            volume.error.merge(&out.error);
+            volume.slices.push(out.slice);
+            on_slice(k);
+        }
+        Ok(volume)
+    }
+
+    /// Renders the volume the size of `texture` into it, on this runner's GPU machine
+    /// ([`Noise::render_volume_into`]: a 3D `Rgba8Unorm` texture on the runner's
+    /// device, no readback); [`GpuError::NeedsGpu`](crate::GpuError::NeedsGpu) for a
+    /// CPU or f32 backend.
+    #[cfg(feature = "gpu")]
+    pub fn render_volume_into(
+        &mut self,
+        noise: &Noise,
+        texture: &wgpu::Texture,
+        r0: f64,
+    ) -> Result<VolumeCost> {
+        let ctx = self.ctx.clone();
+        match (&mut self.engine, ctx) {
+            (Engine::Gpu(m), Some(ctx)) => {
+                noise.render_volume_into_on(m.as_mut(), &ctx, texture, r0)
+            }
+            (Engine::FusedGpu(m), Some(ctx)) => {
+                noise.render_volume_into_on(m.as_mut(), &ctx, texture, r0)
+            }
+            _ => Err(crate::GpuError::NeedsGpu {
+                backend: self.backend.name(),
+            }
+            .into()),
+        }
+    }
+
     /// The fastest of `runs` renders of `noise`'s slice after one warm-up render
     /// (which makes the pipelines and tables), each its run and readback alone: the
     /// program is planned (and pruned) once, before.
@@ -297,15 +464,18 @@ impl Runner {
             Ok(())
         };
         let rules = self.rules;
+        let mut on = |m: &mut dyn Machine| -> Result<(u64, Option<usize>)> {
+            let sp = noise.plan(width, height, r, rules.as_ref())?.slice;
+            timed(&mut || {
+                m.run(&sp.program, &sp.input_refs())?;
+                m.read(Target::Texture(sp.noise)).map(drop)
+            })?;
+            Ok((m.memory_bytes(), None))
+        };
         let (memory_bytes, texture_copies) = match &mut self.engine {
-            Engine::Machine(m) => {
-                let sp = noise.plan(width, height, r, rules.as_ref())?.slice;
-                timed(&mut || {
-                    m.run(&sp.program, &sp.input_refs())?;
-                    m.read(Target::Texture(sp.noise)).map(drop)
-                })?;
-                (m.memory_bytes(), None)
-            }
+            Engine::Machine(m) => on(m.as_mut())?,
+            #[cfg(feature = "gpu")]
+            Engine::FusedGpu(m) => on(m.as_mut())?,
             #[cfg(feature = "gpu")]
             Engine::Gpu(m) => {
                 let float = self.backend.is_float();
@@ -337,11 +507,6 @@ impl Runner {
                 (g.memory_bytes(), None)
             }
         };
-        Ok(Timing {
-            seconds: fastest,
-            msamples_per_s: f64::from(width) * f64::from(height) / fastest / 1e6,
-            memory_bytes,
-            texture_copies,
-        })
+        Ok(timing(fastest, width, height, memory_bytes, texture_copies))
     }
 }

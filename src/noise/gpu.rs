@@ -1,7 +1,7 @@
 //! The GPU half of [`Noise`] (the `gpu` feature): slices read back, rendered into the
 //! application's texture, and atlases written into its texture.
 
-use super::{Backend, Noise, Planned, Rendered, RenderedAtlas};
+use super::{Backend, Noise, Planned, Rendered, RenderedAtlas, VolumeCost};
 use crate::fb::Precision;
 use crate::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
 use crate::machine::{Machine, Target};
@@ -61,7 +61,58 @@ impl Noise {
         texture: &wgpu::Texture,
         r: f64,
     ) -> Result<Planned> {
-        check_target(texture, self.precision)?;
+        check_target(texture, self.precision, wgpu::TextureDimension::D2)?;
+        let plan = self.slice_into(machine, ctx, texture, r, 0)?;
+        ctx.wait()?;
+        Ok(plan)
+    }
+
+    /// Renders the volume the size of `texture` into it, on `ctx`'s device: slice `k`
+    /// (at `r0 + k 2^-b_f`, as [`Noise::render_volume`] steps) into its layer `k`.
+    /// `texture` is a 3D `Rgba8Unorm` texture with `COPY_DST` usage on the device `ctx`
+    /// lends ([`Context::create_volume_texture`] makes one). Nothing is read back: one
+    /// machine (its pipelines and tables) serves every slice, and each slice runs the
+    /// plan pruned for it.
+    pub fn render_volume_into(
+        &self,
+        ctx: &Context,
+        texture: &wgpu::Texture,
+        r0: f64,
+    ) -> Result<VolumeCost> {
+        let mut machine = self.gpu_machine(ctx)?;
+        self.render_volume_into_on(machine.as_mut(), ctx, texture, r0)
+    }
+
+    /// [`Noise::render_volume_into`] on a machine made by [`Noise::gpu_machine`] on
+    /// `ctx`.
+    pub fn render_volume_into_on(
+        &self,
+        machine: &mut dyn GpuTarget,
+        ctx: &Context,
+        texture: &wgpu::Texture,
+        r0: f64,
+    ) -> Result<VolumeCost> {
+        check_target(texture, self.precision, wgpu::TextureDimension::D3)?;
+        let mut cost = VolumeCost::default();
+        for z in 0..texture.depth_or_array_layers() {
+            let plan = self.slice_into(machine, ctx, texture, self.slice_r(r0, z), z)?;
+            cost.add(&plan);
+        }
+        ctx.wait()?;
+        Ok(cost)
+    }
+
+    /// Runs the slice at `r` on `machine` and copies its noise into layer `z` of
+    /// `texture` (submitted, not waited for: the queue keeps the copy before the next
+    /// run's writes).
+    fn slice_into(
+        &self,
+        machine: &mut dyn GpuTarget,
+        ctx: &Context,
+        texture: &wgpu::Texture,
+        r: f64,
+        z: u32,
+    ) -> Result<Planned> {
         let (width, height) = (texture.width(), texture.height());
         let rules = ctx.probe()?.rules;
         let plan = self.plan(width, height, r, rules.as_ref())?;
@@ -79,7 +130,12 @@ impl Noise {
                     });
             encoder.copy_texture_to_texture(
                 source.as_image_copy(),
-                texture.as_image_copy(),
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: 0, y: 0, z },
+                    aspect: wgpu::TextureAspect::All,
+                },
                 wgpu::Extent3d {
                     width,
                     height,
@@ -88,26 +144,35 @@ impl Noise {
             );
             ctx.queue().submit([encoder.finish()]);
         })?;
-        ctx.wait()?;
         Ok(plan)
     }
 }
 
 /// Checks that `texture` is one [`Noise::render_into`] and
 /// [`Noise::render_atlas_into`] can write.
-fn check_target(texture: &wgpu::Texture, precision: Precision) -> Result<()> {
+fn check_target(
+    texture: &wgpu::Texture,
+    precision: Precision,
+    dimension: wgpu::TextureDimension,
+) -> Result<()> {
+    let name = match dimension {
+        wgpu::TextureDimension::D3 => "3D",
+        _ => "2D",
+    };
     if texture.format() != crate::gpu::FORMAT
         || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
-        || texture.dimension() != wgpu::TextureDimension::D2
+        || texture.dimension() != dimension
     {
         return Err(GpuError::TargetTexture {
-            format: format!("{:?}", texture.format()),
+            dimension: name,
+            format: format!("{:?} {:?}", texture.dimension(), texture.format()),
             usage: format!("{:?}", texture.usage()),
         }
         .into());
     }
     if precision != Precision::Unorm8 {
         return Err(GpuError::TargetTexture {
+            dimension: name,
             format: format!(
                 "{:?} framebuffers",
                 crate::gpu::machine::precision_format(precision)
@@ -130,7 +195,7 @@ impl Noise {
         coords: &Coordinates,
         texture: &wgpu::Texture,
     ) -> Result<RenderedAtlas> {
-        check_target(texture, self.precision)?;
+        check_target(texture, self.precision, wgpu::TextureDimension::D2)?;
         if (texture.width(), texture.height()) != (coords.width, coords.height) {
             return Err(ProgramError::SizeMismatch {
                 a_width: texture.width(),

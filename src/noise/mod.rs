@@ -16,7 +16,10 @@ use crate::Result;
 mod backend;
 #[cfg(feature = "gpu")]
 mod gpu;
-pub use backend::{Backend, Runner, Timing};
+pub use backend::{Backend, Runner, SceneRender, Timing};
+
+/// The most slices a CPU volume takes ([`Noise::render_volume`]).
+pub const MAX_DEPTH: u32 = 4096;
 #[cfg(feature = "gpu")]
 pub use gpu::GpuTarget;
 
@@ -87,7 +90,74 @@ pub struct Rendered {
     pub error: LsbError,
 }
 
+/// A volume of slices ([`Noise::render_volume`], [`Runner::render_volume`]): slice `k`
+/// at `r0 + k 2^-b_f`, one lattice code apart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Volume {
+    /// The slices, front to back.
+    pub slices: Vec<Slice>,
+    /// What they cost.
+    pub cost: VolumeCost,
+    /// The error over every slice against the f64 model, in LSB.
+    pub error: LsbError,
+}
+
+/// What the slices of a volume cost, summed ([`Noise::render_volume`] and the GPU's
+/// `render_volume_into`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct VolumeCost {
+    /// How many slices.
+    pub slices: u32,
+    /// The programs as built.
+    pub before: Cost,
+    /// The programs that ran (each pruned for its slice, where asked).
+    pub after: Cost,
+    /// The first octave band-limited, if any.
+    pub band_limit: Option<u32>,
+}
+
+impl VolumeCost {
+    fn add_costs(&mut self, before: &Cost, after: &Cost, band_limit: Option<u32>) {
+        let sum = |a: &mut Cost, b: &Cost| {
+            a.passes += b.passes;
+            a.copies += b.copies;
+            a.texels += b.texels;
+        };
+        sum(&mut self.before, before);
+        sum(&mut self.after, after);
+        self.slices += 1;
+        self.band_limit = band_limit;
+    }
+
+    /// Adds a planned slice.
+    #[cfg(feature = "gpu")]
+    pub(crate) fn add(&mut self, plan: &Planned) {
+        self.add_costs(&plan.before, &plan.after, plan.band_limit);
+    }
+}
+
 impl Noise {
+    /// The `r` of slice `k` of a volume from `r0`: one lattice code (`2^-b_f`) apart.
+    pub(crate) fn slice_r(&self, r0: f64, k: u32) -> f64 {
+        r0 + f64::from(k) / f64::from(self.format.shift())
+    }
+
+    /// Renders `depth` slices of `width` x `height` from `r0` on the CPU (the soft
+    /// machine, exact rules, or fused on all threads): the same bytes as rendering
+    /// each slice alone.
+    pub fn render_volume(&self, width: u32, height: u32, depth: u32, r0: f64) -> Result<Volume> {
+        let backend = match self.fused {
+            true => Backend::FusedCpu { threads: 0 },
+            false => Backend::Soft,
+        };
+        Runner::cpu(backend, Rules::default())?.render_volume(
+            self,
+            (width, height, depth),
+            r0,
+            &mut |_| {},
+        )
+    }
+
     fn of(method: Method) -> Self {
         Self {
             method,
@@ -100,16 +170,11 @@ impl Noise {
         }
     }
 
-    /// A pass-program method by its [`Method`]; [`ProgramError::NotAProgram`] for a
-    /// reference.
-    pub fn of_method(method: Method) -> Result<Self> {
-        if !method.is_program() {
-            return Err(ProgramError::NotAProgram {
-                method: method.name(),
-            }
-            .into());
-        }
-        Ok(Self::of(method))
+    /// Any method by its [`Method`]: a pass program, or a reference (Rayshade, value
+    /// noise, the paper's model), which a [`Runner`] samples directly and which has
+    /// no program to plan ([`ProgramError::NotAProgram`] from [`Noise::plan`]).
+    pub fn of_method(method: Method) -> Self {
+        Self::of(method)
     }
 
     /// The SGI PixelTransfer/PixelMap program (section 4).

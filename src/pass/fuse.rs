@@ -187,6 +187,17 @@ pub enum Inst {
     },
 }
 
+impl Inst {
+    /// The operands the instruction reads.
+    pub(crate) fn args(&self) -> Vec<Ref> {
+        match *self {
+            Inst::Lookup { x, .. } => vec![x],
+            Inst::Blend { s, d, .. } | Inst::Table2 { s, d, .. } => vec![s, d],
+            Inst::Combine { inputs, .. } => inputs.to_vec(),
+        }
+    }
+}
+
 /// What one run's uniform values make of a [`Plan`]: the per-run constants and the
 /// lookup tables.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -442,9 +453,7 @@ impl Plan {
                 {
                     Vec::new()
                 }
-                Inst::Lookup { x, .. } => vec![x],
-                Inst::Blend { s, d, .. } | Inst::Table2 { s, d, .. } => vec![s, d],
-                Inst::Combine { inputs, .. } => inputs.to_vec(),
+                ref inst => inst.args(),
             };
             stack.extend(reads.into_iter().filter_map(|r| match r {
                 Ref::Inst(i) => Some(i),

@@ -116,9 +116,10 @@ pub struct CombinerProgram {
 }
 
 impl CombinerProgram {
-    /// The op count at a mark, if the program has it.
-    pub fn mark(&self, name: &str) -> Option<usize> {
-        self.marks.iter().find(|(n, _)| n == name).map(|&(_, i)| i)
+    /// The op count at a mark ([`ProgramError::UnknownMark`]
+    /// names the marks where the program has no `name`).
+    pub fn mark(&self, name: &str) -> Result<usize> {
+        super::find_mark(&self.marks, name)
     }
 }
 

@@ -105,6 +105,22 @@ pub(crate) fn lattice_mean(
     total / count as f64
 }
 
+/// The op count at the mark `name` of `marks`.
+pub(crate) fn find_mark(marks: &[(String, usize)], name: &str) -> Result<usize> {
+    marks
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|&(_, i)| i)
+        .ok_or_else(|| {
+            let known: Vec<&str> = marks.iter().map(|(n, _)| n.as_str()).collect();
+            crate::ProgramError::UnknownMark {
+                name: name.to_owned(),
+                known: known.join(", "),
+            }
+            .into()
+        })
+}
+
 /// How a program takes its coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Inputs {

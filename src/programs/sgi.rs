@@ -137,9 +137,10 @@ pub struct SgiProgram {
 }
 
 impl SgiProgram {
-    /// The op count at a mark, if the program has it.
-    pub fn mark(&self, name: &str) -> Option<usize> {
-        self.marks.iter().find(|(n, _)| n == name).map(|&(_, i)| i)
+    /// The op count at a mark ([`ProgramError::UnknownMark`](crate::ProgramError::UnknownMark)
+    /// names the marks where the program has no `name`).
+    pub fn mark(&self, name: &str) -> Result<usize> {
+        super::find_mark(&self.marks, name)
     }
 }
 
@@ -164,6 +165,20 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
         textures,
         marks,
     })
+}
+
+/// The integer part the program's shift (section 4.2) computes for each of the 256
+/// codes on the soft machine under `rules`: [`FixedPoint::int_part`] of each where the
+/// shift is exact, another where its bias rounds a tie the wrong way (the paper's
+/// `-0.5/255`, [`ShiftRounding::Paper`]).
+pub fn integer_parts(options: &SgiOptions, rules: crate::fb::Rules) -> Result<Vec<u8>> {
+    use crate::machine::{Machine, SoftMachine, Target};
+    let codes: Vec<u8> = (0..=255).collect();
+    let img = crate::pass::Image::luminance(256, 1, &codes)?;
+    let p = program(256, 1, options)?;
+    let mut soft = SoftMachine::with_rules(rules);
+    soft.run(&p.program, &[&img, &img, &img])?;
+    soft.read(Target::Texture(p.textures.int[0]))?.channel(0)
 }
 
 /// Declares the textures of one noise evaluation over `coords` in `p`.

@@ -35,11 +35,22 @@ fn the_builder_renders_the_hand_assembled_program() {
         assert!(pruned.after.passes < pruned.before.passes);
         assert_eq!(pruned.error, unpruned.error);
     }
+    // A reference has no program to plan; a runner samples it.
     for m in [Method::Rayshade, Method::Model] {
         assert!(matches!(
-            Noise::of_method(m),
+            Noise::of_method(m).plan(8, 8, 0.0, None),
             Err(Error::Program(ProgramError::NotAProgram { .. }))
         ));
+        let spec = mpnoise::slice::SliceSpec {
+            method: m,
+            width: 16,
+            height: 8,
+            r: 0.25,
+            format: mpnoise::FixedPoint::default(),
+        };
+        let want = mpnoise::slice::render(&spec).unwrap();
+        let got = Noise::of_method(m).render(16, 8, 0.25).unwrap();
+        assert_eq!((got.slice.grey, got.slice.values), (want.grey, want.values));
     }
 }
 
@@ -174,5 +185,64 @@ fn every_backend_runs_through_one_runner() {
             assert_eq!(runner.rules(), Some(rules), "{}", common::name(&ctx));
             check(&mut runner, rules);
         }
+    }
+}
+
+/// A volume is its slices rendered alone: on the CPU (`Noise::render_volume`) and into
+/// an application's 3D texture on every adapter (`render_volume_into`, read back here
+/// only to check it), multipass and fused.
+#[test]
+fn a_volume_is_its_slices_rendered_alone() {
+    let (w, h, d, r0) = (24, 12, 5, 0.375);
+    let step = 1.0 / 16.0;
+    let noise = Noise::sgi().octaves(2);
+    let vol = noise.render_volume(w, h, d, r0).unwrap();
+    assert_eq!((vol.slices.len(), vol.cost.slices), (d as usize, d));
+    let mut error = mpnoise::accuracy::LsbError::default();
+    for (k, s) in vol.slices.iter().enumerate() {
+        let alone = noise.render(w, h, r0 + k as f64 * step).unwrap();
+        assert_eq!(s.grey, alone.slice.grey, "slice {k}");
+        error.merge(&alone.error);
+    }
+    assert_eq!(vol.error, error);
+    let fused = noise
+        .clone()
+        .fused(true)
+        .render_volume(w, h, d, r0)
+        .unwrap();
+    assert_eq!(fused.slices, vol.slices);
+    assert!(matches!(
+        noise.render_volume(w, h, 0, r0),
+        Err(Error::Program(ProgramError::InvalidVolume { depth: 0, .. }))
+    ));
+    for ctx in common::gpus() {
+        let mut twin = common::twin(&ctx);
+        let rules = ctx.probe().unwrap().rules.unwrap();
+        let texture = ctx.create_volume_texture("test volume", (w, h, d)).unwrap();
+        for noise in [Noise::combiner(), Noise::sgi().fused(true), Noise::plane()] {
+            let cost = noise.render_volume_into(&ctx, &texture, r0).unwrap();
+            assert_eq!(cost.slices, d);
+            let bytes = ctx.read_texture(&texture).unwrap();
+            assert_eq!(bytes.len(), (4 * w * h * d) as usize);
+            for k in 0..d {
+                let r = r0 + f64::from(k) * step;
+                let alone = noise.render_on(&mut twin, Some(&rules), w, h, r).unwrap();
+                let layer = &bytes[(4 * w * h * k) as usize..(4 * w * h * (k + 1)) as usize];
+                let red: Vec<u8> = layer.chunks_exact(4).map(|t| t[0]).collect();
+                assert_eq!(red, alone.slice.grey, "{} slice {k}", common::name(&ctx));
+            }
+        }
+        let flat = ctx.create_texture("test flat", w, h).unwrap();
+        assert!(matches!(
+            Noise::sgi().render_volume_into(&ctx, &flat, r0),
+            Err(Error::Gpu(GpuError::TargetTexture {
+                dimension: "3D",
+                ..
+            }))
+        ));
+        assert!(matches!(
+            ctx.create_volume_texture("test empty", (w, h, 0)),
+            Err(Error::Program(ProgramError::InvalidVolume { .. }))
+        ));
     }
 }

@@ -61,7 +61,7 @@ fn marks_show_what_they_name() {
         for stage in ["sum", "random", "weighted_st", "weighted"] {
             let at = p
                 .mark(&format!("corner{k}/{stage}"))
-                .unwrap_or_else(|| panic!("corner{k}/{stage}"));
+                .unwrap_or_else(|e| panic!("corner{k}/{stage}: {e}"));
             assert!(at > last, "marks in program order");
             last = at;
         }

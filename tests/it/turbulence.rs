@@ -319,6 +319,11 @@ fn octave_sums_of_every_program_are_the_same_bytes_on_each_gpu_and_near_their_mo
             // The 8-bit sum against the octaves of the program's own model: within
             // the rounding of three octaves (turbulence doubles the noise's error).
             let bound = if sum == Sum::Fbm { 1.6 } else { 3.2 };
+            let e = &soft.error;
+            eprintln!(
+                "{name} {sum:?}, 3 octaves: {:.3} LSB RMS, max {:.2}",
+                e.rms, e.max
+            );
             assert!(
                 soft.error.rms < bound,
                 "{name} {sum:?}: {} LSB RMS",

@@ -1,0 +1,97 @@
+//! The report's page: the rows, this run's ratios and the scaling tables, as markdown.
+
+use super::{Row, R};
+use serde_json::json;
+use std::fmt::Write;
+
+/// What the page says of its run.
+pub struct Head<'a> {
+    pub quick: bool,
+    pub adapter: &'a str,
+    pub rules: &'a str,
+    pub threads: usize,
+    pub sizes: &'a [u32],
+}
+
+/// The page, its ratios printed as JSON lines.
+pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row]) -> String {
+    let (adapter, rules, threads, sizes) = (h.adapter, h.rules, h.threads, h.sizes);
+    let find = |p: &str, b: &str, size: u32| {
+        rows.iter()
+            .find(|r| r.program == p && r.backend == b && r.size == size)
+            .map(|r| r.msamples)
+    };
+    let (sgi, one, all) = (
+        "sgi as written",
+        "fused8 cpu (1 thread)".to_string(),
+        format!("fused8 cpu ({threads} threads)"),
+    );
+    let pairs = [
+        (
+            "fused8 cpu, 1 thread / simdnoise gradient_3d, 1 thread",
+            (sgi, one.as_str()),
+            ("simdnoise gradient_3d", "cpu (1 thread)"),
+        ),
+        (
+            "fused8 cpu, 1 thread / fastnoise-lite, 1 thread",
+            (sgi, one.as_str()),
+            ("fastnoise-lite Value 3D", "cpu (1 thread)"),
+        ),
+        (
+            "fused8 cpu, all threads / 1 thread",
+            (sgi, all.as_str()),
+            (sgi, one.as_str()),
+        ),
+        (
+            "fused8 gpu / multipass gpu",
+            (sgi, "fused8 gpu"),
+            (sgi, "gpu multipass"),
+        ),
+        (
+            "fused8 gpu / fastnoise-lite, 1 thread",
+            (sgi, "fused8 gpu"),
+            ("fastnoise-lite Value 3D", "cpu (1 thread)"),
+        ),
+    ];
+    let mut md = String::new();
+    let _ = writeln!(md, "# Speed against error\n\nWritten by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {threads} CPU threads, in one run. Every row is timed at `r = {R}` (the general case: all eight corners weigh something) and at `r = 0` (an integer: the planner drops four corners); its error is at `r = {R}`, in LSB of the 8-bit noise against the f64 model of the same program (the paper's; the combiner program's own; for packed24 the weights as the bytes it stores). Speeds are the best of a few runs of the render and the readback after a warm-up run. The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n\n![speed against error](speed-vs-error.svg)\n", if h.quick { " -- --quick" } else { "" });
+    let _ = writeln!(md, "| program | backend | size | M samples/s, r = {R} | M samples/s, r = 0 | passes/s | copies/frame | memory MiB | RMS LSB | max LSB |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let opt = |v: Option<f64>, p: usize| v.map_or(String::new(), |v| format!("{v:.p$}"));
+    let table = |md: &mut String, rows: &[Row]| {
+        for r in rows {
+            let fps = r.msamples * 1e6 / f64::from(r.size * r.size);
+            let passes = opt(r.passes.map(|p| p as f64 * fps), 0);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.2} | {} | {passes} | {} | {} | {} | {} |",
+                r.program,
+                r.backend,
+                r.size,
+                r.msamples,
+                opt(r.msamples_int, 2),
+                r.copies.map_or(String::new(), |c| c.to_string()),
+                opt(r.memory.map(|b| b as f64 / f64::from(1 << 20)), 2),
+                opt(r.rms, 2),
+                opt(r.max, 1)
+            );
+        }
+    };
+    table(&mut md, rows);
+    let _ = writeln!(
+        md,
+        "\n## Ratios of this run\n\n| ratio | size | value |\n|---|---:|---:|"
+    );
+    for size in sizes {
+        for (what, of, to) in &pairs {
+            if let (Some(x), Some(y)) = (find(of.0, of.1, *size), find(to.0, to.1, *size)) {
+                println!("{}", json!({"ratio": what, "size": size, "value": x / y}));
+                let _ = writeln!(md, "| {what} | {size} | {:.2}x |", x / y);
+            }
+        }
+    }
+    if !scaling.is_empty() {
+        let _ = writeln!(md, "\n## Scaling: the SGI program over size (64² to 4096²) and over octaves (1 to 8, at 256²), `r = {R}`\n\n| program | backend | size | M samples/s | | passes/s | copies/frame | memory MiB | RMS LSB | max LSB |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        table(&mut md, scaling);
+    }
+    md
+}
