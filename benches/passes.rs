@@ -5,7 +5,9 @@
 //!
 //! The planner's gain (`pruning`): the SGI program at an integer and a fractional r,
 //! and the sphere scene's atlas, pruned and not. Volumes (`volumes`): samples per
-//! second of a volume of slices on every 8-bit backend.
+//! second of a volume of slices on every 8-bit backend. Lanes (`lanes`): the fused CPU
+//! machine on each SIMD lane width the CPU has. By hand (`bare_sgi`): the fused GPU
+//! machine against the SGI program written as one WGSL shader by hand.
 //!
 //! The GPU benches run when an adapter exists (set `MPNOISE_REQUIRE_GPU=1` to fail
 //! instead of skipping them). Each GPU iteration runs the program and waits for it.
@@ -18,6 +20,9 @@ use mpnoise::programs::combiner::{self, CombinerOptions};
 use mpnoise::programs::general::{self, GeneralOptions};
 use mpnoise::programs::sgi::{self, SgiOptions};
 use std::time::Duration;
+
+#[path = "common/bare_sgi.rs"]
+mod bare_sgi;
 
 /// Ops per program in the per-kind benches.
 const REPEAT: usize = 32;
@@ -610,12 +615,69 @@ fn volumes(c: &mut Criterion) {
     g.finish();
 }
 
+/// The fused CPU machine on each lane width the CPU has (the lower ones forced), on
+/// one thread and on every core: the SGI slice of 1024x1024 at `r = 0.5`, pruned.
+fn lanes(c: &mut Criterion) {
+    use mpnoise::machine::{FusedMachine, Lanes, Target};
+    let rules = mpnoise::fb::Rules::LAVAPIPE;
+    let side = 1024;
+    let plan = mpnoise::Noise::sgi()
+        .plan(side, side, 0.5, Some(&rules))
+        .unwrap();
+    let sp = &plan.slice;
+    let mut g = c.benchmark_group("fused8 cpu lanes 1024x1024 r=0.5");
+    g.throughput(Throughput::Elements(u64::from(side * side)));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for lanes in Lanes::available() {
+        for threads in [1, cores] {
+            let mut m = FusedMachine::with_rules(rules)
+                .threads(threads)
+                .lanes(lanes);
+            g.bench_function(format!("{}/{threads} threads", lanes.name()), |b| {
+                b.iter(|| {
+                    m.run(&sp.program, &sp.input_refs()).unwrap();
+                    m.read(Target::Texture(sp.noise)).unwrap()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// The fused GPU machine against the SGI program written by hand (`bare_sgi.rs`), one
+/// 256x256 and one 1024x1024 slice at `r = 0.5`, each a draw and its readback.
+fn bare_sgi(c: &mut Criterion) {
+    use mpnoise::gpu::FusedGpu;
+    use mpnoise::machine::Target;
+    let Some(ctx) = gpu() else { return };
+    let mut g = c.benchmark_group("sgi by hand r=0.5");
+    for side in [256u32, 1024] {
+        g.throughput(Throughput::Elements(u64::from(side * side)));
+        let bare = bare_sgi::BareSgi::new(&ctx, &SgiOptions::default().tables, side, side, 8);
+        g.bench_function(BenchmarkId::new("bare wgsl", side), |b| {
+            b.iter(|| bare.frame())
+        });
+        let mut m = FusedGpu::new(&ctx).unwrap();
+        let plan = mpnoise::Noise::sgi()
+            .plan(side, side, 0.5, Some(m.rules()))
+            .unwrap();
+        let sp = &plan.slice;
+        g.bench_function(BenchmarkId::new("fused8 gpu", side), |b| {
+            b.iter(|| {
+                m.run(&sp.program, &sp.input_refs()).unwrap();
+                m.read(Target::Texture(sp.noise)).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning, volumes
+    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning, volumes, lanes, bare_sgi
 }
 criterion_main!(benches);

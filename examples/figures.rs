@@ -1,15 +1,7 @@
-//! Regenerates the paper's Figures 4, 6, 7, 8 and 9 from the SGI program's real
-//! intermediate textures, Figures 11 and 12 from the register-combiner program's, and
-//! histograms of both noises (the combiner's also equalized), read back from the
-//! machine, into `docs/figures/`.
-//!
-//! ```text
-//! cargo run --release --example figures [-- OUT_DIR]
-//! ```
-//!
-//! Runs on the GPU when there is one, else on the soft machine (they give the same
-//! bytes). An intermediate framebuffer is read by running the program up to a named
-//! mark ([`SgiProgram::mark`](mpnoise::programs::sgi::SgiProgram::mark)).
+//! The paper's Figures 4, 6 to 9 (the SGI program's own textures, each read after the
+//! program runs up to a named mark), 11 and 12 (the combiner program's) and histograms
+//! of both noises, from the GPU where there is one (else the soft machine, the same
+//! bytes), into `docs/figures/`: `cargo run --release --example figures [-- OUT_DIR]`.
 
 #[path = "common/plot.rs"]
 mod plot;

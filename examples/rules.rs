@@ -1,15 +1,8 @@
-//! Probes the 8-bit rules of every adapter there is, then runs the SGI program under
-//! every known rule set on the soft machine and says what the rule sets change.
-//!
-//! ```text
-//! GALLIUM_DRIVER=softpipe cargo run --release --example rules -- [--slices K] [--out docs]
-//! ```
-//!
-//! `MPNOISE_ADAPTER=<part of a name>` limits the probes to the adapters that match;
-//! `--slices K` runs K of the 256 slices `r` (default all 256). Prints one JSON line per
-//! adapter and per rule set (each set's error against `PaperModel`, slice by slice),
-//! then the integer parts the paper's shift bias gets wrong at each split, and the
-//! bytes whose two `read` rules differ. Writes the same as `rules.md` into `--out`.
+//! Probes every adapter's 8-bit rules, runs the SGI program under every known rule set
+//! on the soft machine and writes what they change into `--out`/rules.md, one JSON
+//! line per finding on stdout:
+//! `GALLIUM_DRIVER=softpipe cargo run --release --example rules -- [--slices K] [--out docs]`
+//! (`MPNOISE_ADAPTER` limits the probes; `--slices K` runs K of the 256 slices).
 
 use clap::Parser;
 use mpnoise::accuracy::VolumeError;
@@ -38,22 +31,15 @@ fn main() -> Result<(), mpnoise::Error> {
     let a = Args::parse();
     let step = 256 / usize::from(a.slices);
     let mut md = String::new();
-    let quick = if step == 1 {
-        String::new()
-    } else {
-        format!(" -- --slices {}", a.slices)
-    };
+    let quick = (step > 1).then(|| format!(" -- --slices {}", a.slices));
+    let quick = quick.unwrap_or_default();
     let _ = writeln!(md, "# The 8-bit rules, and what they change\n\nWritten by `cargo run --release --example rules{quick}`, with `GALLIUM_DRIVER=softpipe` for the OpenGL adapter. The probes are this machine's; everything below them is the soft machine's, the same on any machine. What each rule part means: [accuracy.md](accuracy.md).\n\n## The adapters, probed\n\n| adapter | backend | probed rules | probe |\n| --- | --- | --- | --- |");
     for ctx in mpnoise::gpu::Context::all_headless().unwrap_or_default() {
         let probe = ctx.probe()?;
         eprintln!("{}", probe.summary());
         let line = json!({"adapter": probe.adapter, "backend": probe.backend, "rules": probe.rules.map(|r| r.to_string()), "differences": probe.differences, "probe_ms": probe.millis});
         println!("{line}");
-        let rules = match (probe.known(), &probe.rules) {
-            (Some(name), Some(r)) => format!("`{name}`: {}", r.describe()),
-            (None, Some(r)) => format!("no known set: {}", r.describe()),
-            (_, None) => format!("incomplete: {}", probe.differences.join("; ")),
-        };
+        let rules = probe.rules_described();
         let _ = writeln!(
             md,
             "| `{}` | {} | {rules} | {:.2} s |",

@@ -237,6 +237,9 @@ impl Context {
                 supported.max_storage_buffers_per_shader_stage.min(4);
             limits.max_storage_buffer_binding_size = supported.max_storage_buffer_binding_size;
         }
+        // The fused shaders' tables in a uniform buffer, as large as the adapter allows
+        // (WebGL 2's 16 KiB holds few programs' tables).
+        limits.max_uniform_buffer_binding_size = supported.max_uniform_buffer_binding_size;
         // Blending into Rgba32Float targets (the precision sweep), where there is.
         let features = adapter.features() & wgpu::Features::FLOAT32_BLENDABLE;
         let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {

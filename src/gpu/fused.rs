@@ -4,20 +4,54 @@ use super::context::{extent, Context, FORMAT};
 use super::shaders;
 use crate::fb::Rules;
 use crate::machine::{check_run, Machine, Target};
-use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ref, Shape};
+use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ramp, Ref, Shape};
 use crate::pass::{Image, Program, TexId};
 use crate::Result;
 use crate::{GpuError, ProgramError};
 use std::fmt::Write;
 
+/// Where a [`FusedGpu`] keeps its tables. The bytes are the same in each; the speed is
+/// not: on llvmpipe a fragment shader's loads at per-texel indices run about six times
+/// faster from a uniform buffer than from a storage buffer (the hand-written SGI
+/// shader of `benches/common/bare_sgi.rs`, 1024x1024, 14 ms against 82 ms), while on a
+/// GPU a uniform buffer read at indices that differ across a warp is serialized by
+/// its constant cache, so a storage buffer serves there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TableMemory {
+    /// One `R8Uint` texture, a table a row: every adapter has it.
+    Texture,
+    /// One storage buffer, four bytes a word, the lookups that share an index in one
+    /// word.
+    Storage,
+    /// The storage buffer's words in one uniform buffer, where they fit its limit.
+    Uniform,
+}
+
+impl TableMemory {
+    /// The default for an adapter: a uniform buffer on a CPU adapter, a storage buffer
+    /// on a GPU.
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> TableMemory {
+        match info.device_type {
+            wgpu::DeviceType::Cpu => TableMemory::Uniform,
+            _ => TableMemory::Storage,
+        }
+    }
+
+    /// Whether the tables are words in a buffer (storage or uniform).
+    fn words(self) -> bool {
+        self != TableMemory::Texture
+    }
+}
+
 /// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
-/// after `common.wgsl`, for a program of `inputs` inputs, every lookup a table read.
-pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
+/// after `common.wgsl`, for a program of `inputs` inputs, every lookup a table read,
+/// its tables in `memory`.
+pub fn fused_source(plan: &Plan, inputs: usize, memory: TableMemory) -> String {
     specialized_source(
         plan,
         inputs,
-        storage,
-        &vec![Form::Table; plan.lookup_count()],
+        memory,
+        (&vec![Form::Table; plan.lookup_count()], &[]),
     )
 }
 
@@ -25,14 +59,16 @@ pub fn fused_source(plan: &Plan, inputs: usize, storage: bool) -> String {
 /// lookup table: [`Data::forms`]): an identity is its operand, a constant a literal
 /// (so the shader compiler drops what only it fed, such as a corner of weight 0), a
 /// multiply by a constant byte the rules' multiply by a value read once per texel
-/// from the table's row (which the upload fills with the constant). With `storage`,
-/// the lookups that share an index share one word read: up to four tables
-/// interleaved, a byte each ([`word_groups`]).
+/// from the table's row (which the upload fills with the constant). With the tables
+/// in a buffer, the lookups that share an index share one word read: up to four
+/// tables interleaved, a byte each ([`word_groups`]). Each var with a ramp (`ramps`,
+/// one per [`Plan::vars`], or none) is computed from the fragment's position instead
+/// of read from its input: a slice's `tex_s` and `tex_t`.
 pub(crate) fn specialized_source(
     plan: &Plan,
     inputs: usize,
-    storage: bool,
-    forms: &[Form],
+    memory: TableMemory,
+    (forms, ramps): (&[Form], &[Option<Ramp>]),
 ) -> String {
     let (uniform_row, table2_row) = rows(plan);
     let groups = word_groups(plan);
@@ -57,7 +93,15 @@ pub(crate) fn specialized_source(
     let mut combiners: Vec<u16> = Vec::new();
     let mut body = String::new();
     let mut loaded = vec![false; inputs];
-    for &v in plan.vars() {
+    for (i, &v) in plan.vars().iter().enumerate() {
+        if let Some(ramp) = ramps.get(i).copied().flatten() {
+            let (axis, k) = match ramp {
+                Ramp::X(k) => ("x", k),
+                Ramp::Y(k) => ("y", k),
+            };
+            let _ = writeln!(body, "    let v{v} = (u32(p.{axis}) + {k}u) & 255u;");
+            continue;
+        }
         let p = usize::from(v) / 4;
         if !std::mem::replace(&mut loaded[p], true) {
             let tex = if p == 0 {
@@ -89,7 +133,7 @@ pub(crate) fn specialized_source(
                     Form::Identity => operand(x),
                     Form::Const(c) => format!("{c}u"),
                     Form::Modulate(_) => format!("mul255({}, lut({table}u, 0u))", operand(x)),
-                    Form::Table if storage => {
+                    Form::Table if memory.words() => {
                         let (g, j) = groups
                             .iter()
                             .enumerate()
@@ -98,7 +142,7 @@ pub(crate) fn specialized_source(
                         if !std::mem::replace(&mut word_loaded[g], true) {
                             let _ = writeln!(
                                 body,
-                                "    let w{g} = tables[{}u + {}];",
+                                "    let w{g} = word({}u + {});",
                                 word_base + 256 * g as u32,
                                 operand(x)
                             );
@@ -179,20 +223,62 @@ pub(crate) fn specialized_source(
         );
     }
     let mut source = shaders::replace_region(shaders::FUSED, "DECLARATIONS", &decl);
-    if storage {
-        source = shaders::replace_region(&source, "TABLES", STORAGE_TABLES);
+    match memory {
+        TableMemory::Texture => {}
+        TableMemory::Storage => {
+            source = shaders::replace_region(
+                &source,
+                "TABLES",
+                &format!("{STORAGE_TABLES}{WORD_TABLES}"),
+            );
+        }
+        TableMemory::Uniform => {
+            let vectors = table_words(plan) / 4;
+            source = shaders::replace_region(
+                &source,
+                "TABLES",
+                &format!("{}{WORD_TABLES}", uniform_tables(vectors)),
+            );
+        }
     }
     shaders::module_source(&shaders::replace_region(&source, "BODY", &body))
 }
 
-/// The tables as a storage buffer: the texture's bytes, row by row, four a word.
+/// The tables as a storage buffer: the texture's bytes, row by row, four a word, then
+/// the word groups.
 const STORAGE_TABLES: &str = "@group(0) @binding(1) var<storage, read> tables: array<u32>;
 
-fn lut(row: u32, x: u32) -> u32 {
-    let i = row * 256u + x;
-    return (tables[i >> 2u] >> ((i & 3u) * 8u)) & 255u;
+fn word(i: u32) -> u32 {
+    return tables[i];
 }
 ";
+
+/// The same words in a uniform buffer of `vectors` vectors (a uniform array's stride
+/// is 16 bytes, so four words a vector).
+fn uniform_tables(vectors: u32) -> String {
+    format!(
+        "@group(0) @binding(1) var<uniform> tables: array<vec4<u32>, {vectors}>;
+
+fn word(i: u32) -> u32 {{
+    return tables[i >> 2u][i & 3u];
+}}
+"
+    )
+}
+
+/// A byte of the table rows, from the words.
+const WORD_TABLES: &str = "
+fn lut(row: u32, x: u32) -> u32 {
+    let i = row * 256u + x;
+    return (word(i >> 2u) >> ((i & 3u) * 8u)) & 255u;
+}
+";
+
+/// The words of a plan's tables in a buffer: the byte rows, four a word, then 256
+/// words per word group.
+fn table_words(plan: &Plan) -> u32 {
+    64 * table_rows(plan) + 256 * word_groups(plan).len() as u32
+}
 
 /// Where the tables live.
 #[derive(Debug)]
@@ -278,11 +364,12 @@ pub fn validate_wgsl(source: &str) -> Result<()> {
 struct Compiled {
     program: Program,
     plan: Plan,
-    data: Option<Vec<Option<u8>>>,
-    storage: bool,
+    /// The uniform values and the vars' ramps the tables and pipeline were made for.
+    data: Option<PreparedFor>,
+    memory: TableMemory,
     pipeline_layout: wgpu::PipelineLayout,
-    /// The pipeline and the [`Form::key`]s it was generated for.
-    pipeline: Option<(Vec<Form>, wgpu::RenderPipeline)>,
+    /// The pipeline and the [`Form::key`]s and ramps it was generated for.
+    pipeline: Option<(PipelineKey, wgpu::RenderPipeline)>,
     bind_group: wgpu::BindGroup,
     inputs: Vec<wgpu::Texture>,
     tables: Tables,
@@ -294,16 +381,26 @@ struct Compiled {
     uploaded: Vec<Vec<u8>>,
 }
 
+/// The uniform values and vars' ramps a run's tables and pipeline were made for.
+type PreparedFor = (Vec<Option<u8>>, Vec<Option<Ramp>>);
+
+/// What a specialized shader is generated for: its tables' forms' keys and its vars'
+/// ramps.
+type PipelineKey = (Vec<Form>, Vec<Option<Ramp>>);
+
 /// The most shader pipelines a [`FusedGpu`] keeps between programs (the oldest goes
 /// first).
 pub const PIPELINE_CACHE: usize = 64;
 
 /// What a [`FusedGpu`] keeps between programs: bind group layouts by (inputs,
-/// storage), and pipelines by (source, outputs, inputs, storage).
+/// table memory), and pipelines by (source, outputs, inputs, table memory).
 #[derive(Debug, Default)]
 struct Cache {
-    layouts: Vec<((usize, bool), (wgpu::BindGroupLayout, wgpu::PipelineLayout))>,
-    pipelines: Vec<((String, usize, usize, bool), wgpu::RenderPipeline)>,
+    layouts: Vec<(
+        (usize, TableMemory),
+        (wgpu::BindGroupLayout, wgpu::PipelineLayout),
+    )>,
+    pipelines: Vec<((String, usize, usize, TableMemory), wgpu::RenderPipeline)>,
 }
 
 /// Runs pass programs fused into one draw on a GPU: a whole program as one WGSL fragment shader, byte for byte the
@@ -311,9 +408,9 @@ struct Cache {
 ///
 /// The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)) and the plan
 /// written as straight-line WGSL from the template `shaders/fused.wgsl`: one `let`
-/// per instruction, all in `u32` arithmetic on bytes, the tables in one storage
-/// buffer (where the adapter has storage buffers) or one `R8Uint` texture, filled
-/// per run. One draw computes every output (a colour target each,
+/// per instruction, all in `u32` arithmetic on bytes, the tables in one buffer or
+/// texture ([`TableMemory`]: by default a uniform buffer on a CPU adapter, a storage
+/// buffer on a GPU, a texture where neither serves), filled per run. One draw computes every output (a colour target each,
 /// written as exactly `n / 255`); nothing else is stored. The generated source is
 /// validated by naga before a pipeline is made ([`GpuError::FusedShader`] quotes the
 /// offending line).
@@ -325,7 +422,7 @@ struct Cache {
 pub struct FusedGpu {
     ctx: Context,
     rules: Rules,
-    storage: bool,
+    memory: TableMemory,
     compiled: Option<Compiled>,
     cache: std::sync::Mutex<Cache>,
     ran: bool,
@@ -356,27 +453,25 @@ impl FusedGpu {
         Self {
             ctx: ctx.clone(),
             rules,
-            storage: true,
+            memory: TableMemory::for_adapter(&ctx.device().adapter_info()),
             compiled: None,
             cache: Default::default(),
             ran: false,
         }
     }
 
-    /// The same machine reading its tables from a texture even where the adapter has
-    /// storage buffers (`false`), or from a storage buffer where it has them (`true`,
-    /// the default: faster). The bytes are the same.
-    pub fn storage_tables(mut self, on: bool) -> Self {
-        self.storage = on;
+    /// The same machine keeping its tables in `memory` where the adapter allows it: a
+    /// uniform buffer where the tables fit its binding limit, else a storage buffer
+    /// where the adapter has them, else a texture. The bytes are the same.
+    pub fn tables(mut self, memory: TableMemory) -> Self {
+        self.memory = memory;
         self.compiled = None;
         self
     }
 
-    /// Whether the last run read its tables from a storage buffer.
-    pub fn uses_storage(&self) -> bool {
-        self.compiled
-            .as_ref()
-            .is_some_and(|c| matches!(c.tables, Tables::Buffer(_)))
+    /// Where the last run's tables were (`None` before a run).
+    pub fn table_memory(&self) -> Option<TableMemory> {
+        self.compiled.as_ref().map(|c| c.memory)
     }
 
     /// The rules it computes.
@@ -425,16 +520,22 @@ impl FusedGpu {
             }.into());
         }
         let table_rows = table_rows(&plan);
-        let storage = self.storage && limits.max_storage_buffers_per_shader_stage > 0;
-        let words = if storage {
-            word_groups(&plan).len() as u64 * 1024
-        } else {
-            0
+        let word_bytes = 4 * u64::from(table_words(&plan));
+        let has_storage = limits.max_storage_buffers_per_shader_stage > 0
+            && word_bytes <= limits.max_storage_buffer_binding_size;
+        let memory = match self.memory {
+            TableMemory::Uniform if word_bytes <= limits.max_uniform_buffer_binding_size => {
+                TableMemory::Uniform
+            }
+            TableMemory::Uniform | TableMemory::Storage if has_storage => TableMemory::Storage,
+            _ => TableMemory::Texture,
         };
-        let table_bytes = u64::from(table_rows) * 256 + words;
-        if storage && table_bytes > limits.max_storage_buffer_binding_size
-            || !storage && table_rows > limits.max_texture_dimension_2d
-        {
+        let table_bytes = if memory.words() {
+            word_bytes
+        } else {
+            u64::from(table_rows) * 256
+        };
+        if !memory.words() && table_rows > limits.max_texture_dimension_2d {
             return Err(ProgramError::FusedTooLarge {
                 what: format!(
                     "{table_rows} table rows (the adapter allows {})",
@@ -459,19 +560,24 @@ impl FusedGpu {
                 .map(|binding| wgpu::BindGroupLayoutEntry {
                     binding,
                     visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: match binding {
-                        1 if storage => wgpu::BindingType::Buffer {
+                    ty: match (binding, memory) {
+                        (1, TableMemory::Storage) => wgpu::BindingType::Buffer {
                             ty: wgpu::BufferBindingType::Storage { read_only: true },
                             has_dynamic_offset: false,
                             min_binding_size: None,
                         },
-                        1 => uint,
+                        (1, TableMemory::Uniform) => wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        (1, _) => uint,
                         _ => float,
                     },
                     count: None,
                 })
                 .collect();
-            let key = (inputs, storage);
+            let key = (inputs, memory);
             let mut cache = self.cache();
             let (layout, pipeline_layout) = match cache.layouts.iter().find(|(k, _)| *k == key) {
                 Some((_, l)) => l.clone(),
@@ -505,11 +611,15 @@ impl FusedGpu {
                     ctx.create_texture(&format!("mpnoise fused input {name}"), tw, th)
                 })
                 .collect::<Result<Vec<_>>>()?;
-            let tables = if storage {
+            let tables = if memory.words() {
+                let usage = match memory {
+                    TableMemory::Uniform => wgpu::BufferUsages::UNIFORM,
+                    _ => wgpu::BufferUsages::STORAGE,
+                };
                 Tables::Buffer(device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("mpnoise fused tables"),
                     size: table_bytes,
-                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                    usage: usage | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 }))
             } else {
@@ -562,7 +672,7 @@ impl FusedGpu {
                 program: program.clone(),
                 data: None,
                 plan,
-                storage,
+                memory,
                 pipeline_layout,
                 pipeline: None,
                 bind_group,
@@ -582,9 +692,15 @@ impl FusedGpu {
     /// The pipeline of the shader specialized for `forms` ([`specialized_source`]).
     /// Kept between programs, bounded by [`PIPELINE_CACHE`]: a machine that alternates
     /// between programs makes each shader once.
-    fn pipeline(&self, c: &Compiled, forms: &[Form]) -> Result<wgpu::RenderPipeline> {
-        let source = specialized_source(&c.plan, c.program.inputs().len(), c.storage, forms);
-        let key = (source, c.outputs.len(), c.program.inputs().len(), c.storage);
+    fn pipeline(
+        &self,
+        c: &Compiled,
+        forms: &[Form],
+        ramps: &[Option<Ramp>],
+    ) -> Result<wgpu::RenderPipeline> {
+        let source =
+            specialized_source(&c.plan, c.program.inputs().len(), c.memory, (forms, ramps));
+        let key = (source, c.outputs.len(), c.program.inputs().len(), c.memory);
         if let Some((_, p)) = self.cache().pipelines.iter().find(|(k, _)| *k == key) {
             return Ok(p.clone());
         }
@@ -641,7 +757,7 @@ impl FusedGpu {
     fn upload_tables(&self, c: &Compiled, data: &Data, forms: &[Form]) -> Result<()> {
         let (uniform_row, table2_row) = rows(&c.plan);
         let rows_total = c.table_rows as usize;
-        let groups = if c.storage {
+        let groups = if c.memory.words() {
             word_groups(&c.plan)
         } else {
             Vec::new()
@@ -709,8 +825,7 @@ impl Machine for FusedGpu {
         self.ran = false;
         check_run(program, inputs)?;
         self.ctx.check_size(program.width(), program.height())?;
-        let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
-        let shape = Shape::of(&rgba);
+        let shape = Shape::of_images(inputs);
         let compiled = self.compiled.as_ref().map(|c| (&c.program, &c.plan));
         if crate::machine::fused::stale(compiled, program, &shape) {
             self.compiled = None;
@@ -718,26 +833,34 @@ impl Machine for FusedGpu {
         }
         let c = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
         let values = shape.values();
-        if c.data.as_ref() != Some(&values) {
+        let ramps: Vec<Option<Ramp>> = c
+            .plan
+            .vars()
+            .iter()
+            .map(|&v| shape.ramp(usize::from(v)))
+            .collect();
+        if c.data.as_ref().map(|(v, r)| (v, r)) != Some((&values, &ramps)) {
             let data = c.plan.prepare(&shape);
             let forms = data.forms(&self.rules);
-            let keys: Vec<Form> = forms.iter().map(|f| f.key()).collect();
+            let keys: PipelineKey = (forms.iter().map(|f| f.key()).collect(), ramps.clone());
             let pipeline = match &c.pipeline {
                 Some((k, _)) if *k == keys => None,
-                _ => Some(self.pipeline(c, &forms)?),
+                _ => Some(self.pipeline(c, &forms, &ramps)?),
             };
             self.upload_tables(c, &data, &forms)?;
             if let Some(c) = self.compiled.as_mut() {
-                c.data = Some(values);
+                c.data = Some((values, ramps.clone()));
                 if let Some(p) = pipeline {
                     c.pipeline = Some((keys, p));
                 }
             }
         }
         let c = self.compiled.as_mut().ok_or(ProgramError::NotRun)?;
-        // Only inputs the shader reads, and only when they changed.
+        // Only inputs the shader reads (not those it computes), and only when they
+        // changed.
         for (p, (tex, image)) in c.inputs.iter().zip(inputs).enumerate() {
-            let read = c.plan.vars().iter().any(|&v| usize::from(v) / 4 == p);
+            let read = (c.plan.vars().iter().zip(&ramps))
+                .any(|(&v, r)| usize::from(v) / 4 == p && r.is_none());
             if read
                 && c.uploaded
                     .get(p)
@@ -844,17 +967,49 @@ mod tests {
                 want_modulate,
                 "r {r}"
             );
-            let generic = fused_source(&plan, 3, true);
-            let special = specialized_source(&plan, 3, true, &forms);
+            let generic = fused_source(&plan, 3, TableMemory::Storage);
+            let special = specialized_source(&plan, 3, TableMemory::Storage, (&forms, &[]));
             validate_wgsl(&special).unwrap();
+            // The uniform buffer holds the same words: the same reads.
+            let uniform = specialized_source(&plan, 3, TableMemory::Uniform, (&forms, &[]));
+            validate_wgsl(&uniform).unwrap();
+            assert_eq!(reads(&uniform), reads(&special), "r {r}");
             // 6 indices shared by the corners, and each corner's weighted product.
             assert_eq!(reads(&generic), 14, "r {r}");
             assert_eq!(reads(&special), 6, "r {r}");
             // The texture path: one lut() per table lookup left, plus the template's.
-            let textured = specialized_source(&plan, 3, false, &forms);
+            let textured = specialized_source(&plan, 3, TableMemory::Texture, (&forms, &[]));
             let tables = count(|f| *f == Form::Table);
             assert_eq!(tables, 22 - want_identity - want_const - want_modulate);
-            assert!(lut_calls(&textured) < lut_calls(&fused_source(&plan, 3, false)) || r != 0);
+            assert!(
+                lut_calls(&textured) < lut_calls(&fused_source(&plan, 3, TableMemory::Texture))
+                    || r != 0
+            );
         }
+    }
+
+    /// A var that is a ramp is computed from the fragment's position: a slice's
+    /// shader reads no input texture.
+    #[test]
+    fn ramps_replace_the_input_reads() {
+        let p = sgi::program(64, 64, &SgiOptions::default()).unwrap();
+        let inputs = sgi::slice_inputs(64, 64, 8).unwrap();
+        let shape = Shape::of_images(&[&inputs[0], &inputs[1], &inputs[2]]);
+        let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
+        let forms = plan.prepare(&shape).forms(&Rules::LAVAPIPE);
+        let ramps: Vec<Option<Ramp>> = plan
+            .vars()
+            .iter()
+            .map(|&v| shape.ramp(usize::from(v)))
+            .collect();
+        assert!(ramps.iter().all(Option::is_some), "{ramps:?}");
+        let memory = TableMemory::Uniform;
+        let with = specialized_source(&plan, 3, memory, (&forms, &ramps));
+        let without = specialized_source(&plan, 3, memory, (&forms, &[]));
+        validate_wgsl(&with).unwrap();
+        assert_eq!(with.matches("textureLoad(").count(), 0);
+        assert!(with.contains("(u32(p.x) + 0u) & 255u"), "{with}");
+        assert!(with.contains("(u32(p.y) + 0u) & 255u"), "{with}");
+        assert_eq!(without.matches("textureLoad(").count(), 2);
     }
 }

@@ -16,7 +16,7 @@ pub use context::{
     f16_value, Context, ADAPTER_VAR, BACKENDS, DEFAULT_TIMEOUT, FORMAT, TEXEL_BYTES,
 };
 pub use float32::Float32Gpu;
-pub use fused::{fused_source, validate_wgsl, FusedGpu, PIPELINE_CACHE};
+pub use fused::{fused_source, validate_wgsl, FusedGpu, TableMemory, PIPELINE_CACHE};
 pub use machine::{GpuMachine, GpuOptions, PassGrouping, CACHE_LIMIT};
 pub use probe::modulate_chain;
 pub use probed::{Probe, ProbePart};

@@ -73,6 +73,16 @@ impl Probe {
         self.rules.and_then(|r| r.known_name())
     }
 
+    /// The rules in words: the known set's name and what it does, the parts of a set
+    /// no known one has, or what the probe could not settle.
+    pub fn rules_described(&self) -> String {
+        match (self.known(), &self.rules) {
+            (Some(name), Some(r)) => format!("`{name}`: {}", r.describe()),
+            (None, Some(r)) => format!("no known set: {}", r.describe()),
+            (_, None) => format!("incomplete: {}", self.differences.join("; ")),
+        }
+    }
+
     /// One line: the adapter, the rule set (or what differs) and the cost.
     pub fn summary(&self) -> String {
         let cases: usize = self.parts.iter().map(|p| p.cases).sum();

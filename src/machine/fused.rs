@@ -1,8 +1,9 @@
 //! The fused CPU machine: see [`FusedMachine`].
 
+use super::lanes::{Kernel, LaneOp, Lanes};
 use super::{check_run, Machine, Target};
 use crate::fb::{ByteLoop, Rules};
-use crate::pass::fuse::{Data, Form, Inst, Plan, Ref, Shape};
+use crate::pass::fuse::{Axes, Data, Form, Inst, Plan, Ref, Shape, ALONG_X, ALONG_Y};
 use crate::pass::Blend;
 use crate::pass::{Image, Program, TexId};
 use crate::ProgramError;
@@ -44,6 +45,7 @@ struct Prepared {
 pub struct FusedMachine {
     rules: Rules,
     threads: usize,
+    lanes: Lanes,
     compiled: Option<Compiled>,
     outputs: Vec<(Option<TexId>, Vec<u8>)>,
     size: (u32, u32),
@@ -69,6 +71,7 @@ impl FusedMachine {
         Self {
             rules,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            lanes: Lanes::best(),
             compiled: None,
             outputs: Vec::new(),
             size: (0, 0),
@@ -83,6 +86,19 @@ impl FusedMachine {
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads.clamp(1, super::MAX_THREADS);
         self
+    }
+
+    /// The same machine on `lanes` where the CPU has them, else the widest below
+    /// ([`Lanes::or_below`]); every lane width gives the same bytes. The default is
+    /// [`Lanes::best`].
+    pub fn lanes(mut self, lanes: Lanes) -> Self {
+        self.lanes = lanes.or_below();
+        self
+    }
+
+    /// The lanes this machine runs on.
+    pub fn lanes_used(&self) -> Lanes {
+        self.lanes
     }
 
     /// The rules this machine follows.
@@ -106,41 +122,25 @@ struct Tile<'a> {
     var_slot: Vec<usize>,
     /// Per lookup table, its form this run.
     forms: &'a [Form],
+    /// The lanes' lookups.
+    kernel: Kernel,
 }
 
 /// What a slot holds before a tile's instructions run: a row of values computed once
 /// (from the tile's first texel on), or one value.
 enum Fill<'a> {
+    /// A row segment, from the tile's first texel.
     Row(&'a [u8]),
+    /// One value.
     Const(u8),
-}
-
-/// Along which axes of the image a value varies: bit 0 along x, bit 1 along y.
-type Axes = u8;
-const ALONG_X: Axes = 1;
-const ALONG_Y: Axes = 2;
-
-/// Along which axes input `rgba` (`width` texels a row) varies: not along x where each
-/// row is one texel repeated, not along y where every row is the first.
-fn axes_of(rgba: &[u8], width: usize) -> Axes {
-    let row = 4 * width;
-    let mut axes = 0;
-    let mut rows = rgba.chunks_exact(row);
-    let first = rows.next().unwrap_or_default();
-    if rows.any(|r| r != first) {
-        axes |= ALONG_Y;
-    }
-    if rgba
-        .chunks_exact(row)
-        .any(|r| r.chunks_exact(4).any(|t| t != &r[..4]))
-    {
-        axes |= ALONG_X;
-    }
-    axes
+    /// A whole row of the image, once for each of the tile's rows.
+    Rows(&'a [u8]),
+    /// One value per row of the tile, each over a row of `usize` texels.
+    Column(&'a [u8], usize),
 }
 
 impl<'a> Tile<'a> {
-    fn new(plan: &'a Plan, prepared: &'a Prepared) -> Self {
+    fn new(plan: &'a Plan, prepared: &'a Prepared, kernel: Kernel) -> Self {
         let data = &prepared.data;
         let mut var_slot = vec![
             usize::MAX;
@@ -166,6 +166,7 @@ impl<'a> Tile<'a> {
             regs,
             var_slot,
             forms: &prepared.forms,
+            kernel,
         }
     }
 
@@ -180,6 +181,8 @@ impl<'a> Tile<'a> {
     /// Runs texels `start..start + n` (n <= TILE) of `inputs` into `outputs` (each
     /// the whole image's RGBA, offset by the caller): the vars `load` marks read from
     /// the inputs, the slots of `prefill` set, then the instructions `live` marks.
+    /// Inlined into [`Lanes::run`]'s closure, so its loops are compiled for the lanes.
+    #[inline(always)]
     fn run(
         &mut self,
         (inputs, start, n): (&[&[u8]], usize, usize),
@@ -193,6 +196,16 @@ impl<'a> Tile<'a> {
             match *fill {
                 Fill::Row(row) => r.copy_from_slice(&row[..n]),
                 Fill::Const(c) => r.fill(c),
+                Fill::Rows(row) => {
+                    for seg in r.chunks_mut(row.len().max(1)) {
+                        seg.copy_from_slice(&row[..seg.len()]);
+                    }
+                }
+                Fill::Column(values, w) => {
+                    for (seg, &v) in r.chunks_mut(w.max(1)).zip(values) {
+                        seg.fill(v);
+                    }
+                }
             }
         }
         for (i, &v) in self.plan.vars().iter().enumerate() {
@@ -236,10 +249,8 @@ impl<'a> Tile<'a> {
                         },
                     ),
                     Form::Table => {
-                        let lut = &self.data.lookups[table as usize];
-                        for (o, &x) in out.iter_mut().zip(arg(x)) {
-                            *o = lut[usize::from(x)];
-                        }
+                        self.kernel
+                            .lookup(&self.data.lookups[table as usize], arg(x), out)
                     }
                 },
                 Inst::Blend { op, s, d } => {
@@ -293,7 +304,7 @@ impl<'a> Tile<'a> {
 
 /// Runs `plan` over `inputs` of `width` x `height` into `outputs`, what depends on one
 /// axis once: each slot (var or instruction) varies along the axes of what it reads
-/// ([`axes_of`] the inputs); those that vary along x only are computed over the first
+/// (the inputs' as [`Shape::of_images`] measured them); those that vary along x only are computed over the first
 /// row, those along y only over the first column, and each tile of a row (on
 /// `threads` threads, in bands of rows) computes only what varies along both, reading
 /// the others from those rows and columns. The same instructions on the same bytes:
@@ -301,9 +312,9 @@ impl<'a> Tile<'a> {
 fn run_hoisted(
     plan: &Plan,
     data: &Prepared,
-    inputs: &[&[u8]],
+    (inputs, shape): (&[&[u8]], &Shape),
     (w, h): (usize, usize),
-    threads: usize,
+    (threads, lanes): (usize, Lanes),
     outputs: &mut [(Option<TexId>, Vec<u8>)],
 ) -> u64 {
     let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
@@ -315,9 +326,8 @@ fn run_hoisted(
     };
     // Along which axes each slot varies.
     let mut axes: Vec<Axes> = vec![0; slots];
-    let image_axes: Vec<Axes> = inputs.iter().map(|i| axes_of(i, w)).collect();
     for (i, &v) in plan.vars().iter().enumerate() {
-        axes[i] = image_axes[usize::from(v) / 4];
+        axes[i] = shape.axes(usize::from(v) / 4);
     }
     for (k, inst) in plan.insts().iter().enumerate() {
         let reads: Vec<Ref> = match *inst {
@@ -370,7 +380,7 @@ fn run_hoisted(
         .collect();
     let column: Vec<&[u8]> = column.iter().map(Vec::as_slice).collect();
     let load_all = vec![true; nv];
-    let mut tile = Tile::new(plan, data);
+    let mut tile = Tile::new(plan, data, Kernel::Scalar);
     for (along, len, live_pass, ins) in [
         (false, w, &live_x, inputs.to_vec()),
         (true, h, &live_y, column.clone()),
@@ -414,32 +424,95 @@ fn run_hoisted(
         .collect();
     let bands = work.len() as u64;
     super::parallel(work, threads, |(mut outs, y0, rows)| {
-        let mut tile = Tile::new(plan, data);
-        let ins: Vec<&[u8]> = inputs
-            .iter()
-            .map(|i| &i[4 * y0 * w..4 * (y0 + rows) * w])
-            .collect();
-        let mut prefill = Vec::with_capacity(hoisted.len());
-        for y in 0..rows {
-            let mut x0 = 0;
-            while x0 < w {
-                let n = TILE.min(w - x0);
-                prefill.clear();
-                prefill.extend(hoisted.iter().map(|&s| match y_only(axes[s]) {
-                    true => (s, Fill::Const(ys[s][y0 + y])),
-                    false => (s, Fill::Row(&xs[s][x0..])),
-                }));
-                tile.run(
-                    (&ins, y * w + x0, n),
-                    (&load_xy, &live_xy),
-                    &prefill,
-                    &mut outs,
-                );
-                x0 += n;
-            }
-        }
+        lanes.run(XyBand {
+            plan,
+            data,
+            hoisted: (&hoisted, &axes, &xs, &ys),
+            rows: (inputs, w, y0, rows),
+            masks: (&load_xy, &live_xy),
+            outs: &mut outs,
+        })
     });
     (slots * TILE) as u64 * bands
+}
+
+/// The XY pass over rows `y0 .. y0 + rows` (of `w` texels) into `outs`, the hoisted
+/// slots read from their rows and columns, as one [`LaneOp`].
+#[allow(clippy::type_complexity)]
+struct XyBand<'a, 'o> {
+    plan: &'a Plan,
+    data: &'a Prepared,
+    hoisted: (&'a [usize], &'a [Axes], &'a [Vec<u8>], &'a [Vec<u8>]),
+    rows: (&'a [&'a [u8]], usize, usize, usize),
+    masks: (&'a [bool], &'a [bool]),
+    outs: &'a mut [&'o mut [u8]],
+}
+
+impl LaneOp for XyBand<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self, kernel: Kernel) {
+        xy_band(
+            self.plan,
+            self.data,
+            kernel,
+            self.hoisted,
+            self.rows,
+            self.masks,
+            self.outs,
+        )
+    }
+}
+
+/// [`XyBand`]'s work.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn xy_band(
+    plan: &Plan,
+    data: &Prepared,
+    kernel: Kernel,
+    (hoisted, axes, xs, ys): (&[usize], &[Axes], &[Vec<u8>], &[Vec<u8>]),
+    (inputs, w, y0, rows): (&[&[u8]], usize, usize, usize),
+    (load_xy, live_xy): (&[bool], &[bool]),
+    outs: &mut [&mut [u8]],
+) {
+    let y_only = |a: Axes| a == ALONG_Y;
+    let mut tile = Tile::new(plan, data, kernel);
+    let ins: Vec<&[u8]> = inputs
+        .iter()
+        .map(|i| &i[4 * y0 * w..4 * (y0 + rows) * w])
+        .collect();
+    let mut prefill = Vec::with_capacity(hoisted.len());
+    if w < TILE {
+        // Rows narrower than a tile: whole rows per tile.
+        let per = TILE / w.max(1);
+        let mut y = 0;
+        while y < rows {
+            let k = per.min(rows - y);
+            prefill.clear();
+            prefill.extend(hoisted.iter().map(|&s| match y_only(axes[s]) {
+                true => (s, Fill::Column(&ys[s][y0 + y..y0 + y + k], w)),
+                false => (s, Fill::Rows(&xs[s][..w])),
+            }));
+            tile.run((&ins, y * w, k * w), (load_xy, live_xy), &prefill, outs);
+            y += k;
+        }
+        return;
+    }
+    for y in 0..rows {
+        let mut x0 = 0;
+        while x0 < w {
+            let n = TILE.min(w - x0);
+            prefill.clear();
+            prefill.extend(hoisted.iter().map(|&s| match y_only(axes[s]) {
+                true => (s, Fill::Const(ys[s][y0 + y])),
+                false => (s, Fill::Row(&xs[s][x0..])),
+            }));
+            tile.run((&ins, y * w + x0, n), (load_xy, live_xy), &prefill, outs);
+            x0 += n;
+        }
+    }
 }
 
 /// Whether a fused machine must plan `program` afresh for inputs of `shape`, given
@@ -456,7 +529,7 @@ struct BlendTile<'a> {
 }
 
 impl ByteLoop for BlendTile<'_> {
-    #[inline]
+    #[inline(always)]
     fn run<F: Fn(u8, u8) -> u8 + Copy>(self, f: F) {
         for ((o, &s), &d) in self.out.iter_mut().zip(self.s).zip(self.d) {
             *o = f(s, d);
@@ -489,7 +562,7 @@ impl Machine for FusedMachine {
         self.ran = false;
         check_run(program, inputs)?;
         let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
-        let shape = Shape::of(&rgba);
+        let shape = Shape::of_images(inputs);
         if stale(
             self.compiled.as_ref().map(|c| (&c.program, &c.plan)),
             program,
@@ -537,9 +610,9 @@ impl Machine for FusedMachine {
         let registers = run_hoisted(
             plan,
             data,
-            &rgba,
+            (&rgba, &shape),
             (w as usize, h as usize),
-            self.threads,
+            (self.threads, self.lanes),
             &mut self.outputs,
         );
         self.ran = true;

@@ -27,9 +27,11 @@
 //! wgpu texture to bind in the application's own passes, with no readback.
 
 pub(crate) mod fused;
+mod lanes;
 pub(crate) mod soft;
 
 pub use fused::FusedMachine;
+pub use lanes::Lanes;
 pub use soft::{run_bytes, SoftMachine};
 
 use crate::pass::{Image, Program, TexId};

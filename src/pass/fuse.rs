@@ -30,7 +30,26 @@ use super::program::Program;
 use crate::fb::Rules;
 use std::collections::HashMap;
 
-/// Which input channels are the same at every texel, and which equal another.
+/// Along which axes of the image a value varies: bit 0 along x, bit 1 along y.
+pub(crate) type Axes = u8;
+/// Varies along x.
+pub(crate) const ALONG_X: Axes = 1;
+/// Varies along y.
+pub(crate) const ALONG_Y: Axes = 2;
+
+/// An input channel that is a coordinate: the same in every row (column) and
+/// `(x + k) mod 256` along it (`(y + k) mod 256`), as a slice's `tex_s` and `tex_t` are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum Ramp {
+    /// `(x + k) mod 256`.
+    X(u8),
+    /// `(y + k) mod 256`.
+    Y(u8),
+}
+
+/// Which input channels are the same at every texel, and which equal another; with
+/// the images' sizes ([`Shape::of_images`]), along which axes each input varies and
+/// which channels are coordinate ramps.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Shape {
     /// Per input channel: `None` where it varies, `Some(v)` where it is uniform
@@ -39,6 +58,10 @@ pub struct Shape {
     /// Per input channel: the channel it equals at every texel (itself if none
     /// earlier of its input does).
     alias: Vec<u16>,
+    /// Per input: the axes it varies along (both where not measured).
+    axes: Vec<Axes>,
+    /// Per input channel: a ramp, where it is one (none where not measured).
+    ramps: Vec<Option<Ramp>>,
 }
 
 impl Shape {
@@ -70,41 +93,50 @@ impl Shape {
     /// Measures the inputs of one run: uniform channels and G or B equal to R. One
     /// pass over each input's texel words with no early exit, so it vectorizes: the
     /// bits where any texel differs from the first, and where G or B differs from R.
+    /// Without the images' width it measures no axes or ramps ([`Shape::of_images`]).
     pub fn of(inputs: &[&[u8]]) -> Shape {
-        let mut uniform = Vec::with_capacity(inputs.len() * 4);
-        let mut alias = Vec::with_capacity(inputs.len() * 4);
-        for (p, rgba) in inputs.iter().enumerate() {
-            let first: [u8; 4] = std::array::from_fn(|c| rgba.get(c).copied().unwrap_or(0));
-            let f = u32::from_le_bytes(first);
-            let fold = |acc: (u32, u32, u32), w: u32| {
-                (
-                    acc.0 | (w ^ f),
-                    acc.1 | (w ^ (w >> 8)),
-                    acc.2 | (w ^ (w >> 16)),
-                )
-            };
-            // As words where the bytes are aligned (as allocations are), so the fold
-            // vectorizes; byte by byte otherwise.
-            let (diff, g_r, b_r) = match bytemuck::try_cast_slice::<u8, u32>(rgba) {
-                Ok(words) => words.iter().map(|&w| u32::from_le(w)).fold((0, 0, 0), fold),
-                Err(_) => rgba
-                    .chunks_exact(4)
-                    .map(|t| u32::from_le_bytes([t[0], t[1], t[2], t[3]]))
-                    .fold((0, 0, 0), fold),
-            };
-            for (c, &value) in first.iter().enumerate() {
-                let same = diff >> (8 * c) & 0xFF == 0;
-                uniform.push(same.then_some(value));
-                let v = (4 * p + c) as u16;
-                let equal_r = match c {
-                    1 => g_r & 0xFF == 0,
-                    2 => b_r & 0xFF == 0,
-                    _ => false,
-                };
-                alias.push(if equal_r { v - c as u16 } else { v });
-            }
+        let mut shape = Shape::of_images(&[]);
+        for rgba in inputs {
+            shape.push(&Measured::of(rgba, None));
         }
-        Shape { uniform, alias }
+        shape
+    }
+
+    /// [`Shape::of`] the images, with their layout: along which axes each varies, and
+    /// which channels are coordinate ramps. Still one pass over the texels, row by row
+    /// (each row also compared with the first), once per image: an image keeps what
+    /// it measured, so a machine that runs the same inputs again reads none of them.
+    pub fn of_images(inputs: &[&super::Image]) -> Shape {
+        let mut shape = Shape {
+            uniform: Vec::with_capacity(inputs.len() * 4),
+            alias: Vec::with_capacity(inputs.len() * 4),
+            axes: Vec::with_capacity(inputs.len()),
+            ramps: Vec::with_capacity(inputs.len() * 4),
+        };
+        for image in inputs {
+            shape.push(&image.measured());
+        }
+        shape
+    }
+
+    /// Appends one input's measures.
+    fn push(&mut self, m: &Measured) {
+        let p = self.axes.len() as u16;
+        self.axes.push(m.axes);
+        self.uniform.extend(m.uniform);
+        self.alias.extend(m.alias.map(|c| 4 * p + u16::from(c)));
+        self.ramps.extend(m.ramps);
+    }
+
+    /// Along which axes input `p` varies (both where the layout was not measured).
+    pub(crate) fn axes(&self, p: usize) -> Axes {
+        self.axes.get(p).copied().unwrap_or(ALONG_X | ALONG_Y)
+    }
+
+    /// The ramp input channel `var` is, if any.
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+    pub(crate) fn ramp(&self, var: usize) -> Option<Ramp> {
+        self.ramps.get(var).copied().flatten()
     }
 
     /// The shape without the values: what decides the plan's structure.
@@ -112,6 +144,8 @@ impl Shape {
         Shape {
             uniform: self.uniform.iter().map(|u| u.map(|_| 0)).collect(),
             alias: self.alias.clone(),
+            axes: Vec::new(),
+            ramps: Vec::new(),
         }
     }
 
@@ -134,6 +168,92 @@ impl Shape {
     /// The uniform values, per input channel.
     pub fn values(&self) -> Vec<Option<u8>> {
         self.uniform.clone()
+    }
+}
+
+/// What one input image measures (its part of a [`Shape`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) struct Measured {
+    /// Per channel: its value where uniform.
+    uniform: [Option<u8>; 4],
+    /// Per channel: the channel of the same image it equals (itself if none earlier).
+    alias: [u8; 4],
+    /// The axes the image varies along.
+    axes: Axes,
+    /// Per channel: its ramp, if it is one.
+    ramps: [Option<Ramp>; 4],
+}
+
+impl Measured {
+    /// Measures RGBA bytes of rows of `width` texels, or with no layout (every texel
+    /// one row: both axes, no ramps).
+    pub(crate) fn of(rgba: &[u8], width: Option<usize>) -> Measured {
+        let first: [u8; 4] = std::array::from_fn(|c| rgba.get(c).copied().unwrap_or(0));
+        let f = u32::from_le_bytes(first);
+        let row_bytes = 4 * width.unwrap_or(rgba.len() / 4).max(1);
+        let first_row = &rgba[..row_bytes.min(rgba.len())];
+        // The bits where a texel differs from the first, G from R and B from R, and a
+        // texel from its row's first; whether a row differs from the first row.
+        let (mut diff, mut g_r, mut b_r, mut in_row) = (0u32, 0u32, 0u32, 0u32);
+        let mut along_y = false;
+        for row in rgba.chunks(row_bytes) {
+            along_y |= row != first_row;
+            let fold = |acc: (u32, u32, u32, u32), w: u32, r0: u32| {
+                (
+                    acc.0 | (w ^ f),
+                    acc.1 | (w ^ (w >> 8)),
+                    acc.2 | (w ^ (w >> 16)),
+                    acc.3 | (w ^ r0),
+                )
+            };
+            let acc = (diff, g_r, b_r, in_row);
+            // As words where the bytes are aligned (as allocations are), so the fold
+            // vectorizes; byte by byte otherwise.
+            (diff, g_r, b_r, in_row) = match bytemuck::try_cast_slice::<u8, u32>(row) {
+                Ok(words) => {
+                    let r0 = words.first().map_or(0, |&w| u32::from_le(w));
+                    words.iter().fold(acc, |a, &w| fold(a, u32::from_le(w), r0))
+                }
+                Err(_) => {
+                    let word = |t: &[u8]| u32::from_le_bytes([t[0], t[1], t[2], t[3]]);
+                    let r0 = row.get(..4).map_or(0, word);
+                    row.chunks_exact(4).fold(acc, |a, t| fold(a, word(t), r0))
+                }
+            };
+        }
+        let axes = match width {
+            Some(_) => {
+                (if in_row != 0 { ALONG_X } else { 0 }) | (if along_y { ALONG_Y } else { 0 })
+            }
+            None => ALONG_X | ALONG_Y,
+        };
+        let uniform: [Option<u8>; 4] =
+            std::array::from_fn(|c| (diff >> (8 * c) & 0xFF == 0).then_some(first[c]));
+        let alias: [u8; 4] = std::array::from_fn(|c| match c {
+            1 if g_r & 0xFF == 0 => 0,
+            2 if b_r & 0xFF == 0 => 0,
+            c => c as u8,
+        });
+        // A ramp shows in the first row (column), where the input varies along x (y)
+        // only.
+        let ramps = std::array::from_fn(|c| {
+            let value = first[c];
+            let ramp_along = |step: usize, n: usize| {
+                (0..n).all(|i| rgba.get(step * i + c) == Some(&value.wrapping_add(i as u8)))
+            };
+            match axes {
+                _ if uniform[c].is_some() || width.is_none() => None,
+                ALONG_X if ramp_along(4, row_bytes / 4) => Some(Ramp::X(value)),
+                ALONG_Y if ramp_along(row_bytes, rgba.len() / row_bytes) => Some(Ramp::Y(value)),
+                _ => None,
+            }
+        });
+        Measured {
+            uniform,
+            alias,
+            axes,
+            ramps,
+        }
     }
 }
 
@@ -593,5 +713,52 @@ pub fn output_targets(program: &Program) -> Vec<Option<TexId>> {
         vec![None]
     } else {
         program.outputs().iter().copied().map(Some).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pass::Image;
+
+    /// A slice's inputs measure as the planner needs them: `tex_s` a ramp along x
+    /// (wrapping at 256), `tex_t` one along y, `tex_r` uniform; an offset ramp keeps
+    /// its offset; one texel off the ramp, or a row that differs, makes none.
+    #[test]
+    fn slice_inputs_measure_as_ramps_along_their_axes() {
+        let (w, h) = (300u32, 5u32);
+        let [s, t, r] = crate::programs::sgi::slice_inputs(w, h, 9).unwrap();
+        let shape = Shape::of_images(&[&s, &t, &r]);
+        assert_eq!(shape.axes(0), ALONG_X);
+        assert_eq!(shape.axes(1), ALONG_Y);
+        assert_eq!(shape.axes(2), 0);
+        for c in 0..3 {
+            assert_eq!(shape.ramp(c), Some(Ramp::X(0)));
+            assert_eq!(shape.ramp(4 + c), Some(Ramp::Y(0)));
+            assert_eq!(shape.ramp(8 + c), None);
+            assert_eq!(shape.uniform(8 + c), Some(9));
+        }
+        // Alpha is uniform (255), never a ramp.
+        assert_eq!(shape.ramp(3), None);
+        // The same bytes without the layout: no axes or ramps, the same uniforms.
+        let flat = Shape::of(&[s.rgba(), t.rgba(), r.rgba()]);
+        assert_eq!(flat.axes(0), ALONG_X | ALONG_Y);
+        assert_eq!(flat.ramp(0), None);
+        assert_eq!(flat.values(), shape.values());
+        let image = |f: &dyn Fn(u32, u32) -> u8| {
+            let l: Vec<u8> = (0..w * h).map(|i| f(i % w, i / w)).collect();
+            Image::luminance(w, h, &l).unwrap()
+        };
+        let offset = image(&|x, _| (x + 37) as u8);
+        let off_ramp = image(&|x, y| if (x, y) == (299, 4) { 0 } else { x as u8 });
+        let row_differs = image(&|x, y| (x + u32::from(y == 3)) as u8);
+        let column = image(&|_, y| (2 * y) as u8);
+        let shape = Shape::of_images(&[&offset, &off_ramp, &row_differs, &column]);
+        assert_eq!(shape.ramp(0), Some(Ramp::X(37)));
+        assert_eq!(shape.ramp(4), None);
+        assert_eq!(shape.axes(1), ALONG_X | ALONG_Y);
+        assert_eq!(shape.ramp(8), None);
+        assert_eq!(shape.axes(3), ALONG_Y);
+        assert_eq!(shape.ramp(12), None, "a step of 2 is no ramp");
     }
 }

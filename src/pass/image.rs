@@ -8,11 +8,28 @@ use crate::Result;
 ///
 /// The fields are private so that every `Image` holds exactly `4 * width * height`
 /// bytes: the constructors check it, and the machines rely on it.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone)]
 pub struct Image {
     width: u32,
     height: u32,
     rgba: Vec<u8>,
+    /// What the fused machines measure of it ([`Shape::of_images`](super::fuse::Shape::of_images)),
+    /// once: the bytes never change.
+    measured: std::sync::OnceLock<super::fuse::Measured>,
+}
+
+impl PartialEq for Image {
+    fn eq(&self, other: &Self) -> bool {
+        (self.width, self.height, &self.rgba) == (other.width, other.height, &other.rgba)
+    }
+}
+
+impl Eq for Image {}
+
+impl std::hash::Hash for Image {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        (self.width, self.height, &self.rgba).hash(state);
+    }
 }
 
 impl Image {
@@ -23,6 +40,7 @@ impl Image {
             width,
             height,
             rgba,
+            measured: Default::default(),
         })
     }
 
@@ -33,6 +51,7 @@ impl Image {
             width,
             height,
             rgba: l.iter().flat_map(|&v| [v, v, v, 255]).collect(),
+            measured: Default::default(),
         })
     }
 
@@ -50,6 +69,7 @@ impl Image {
             width,
             height,
             rgba,
+            measured: Default::default(),
         })
     }
 
@@ -79,5 +99,12 @@ impl Image {
             return Err(ProgramError::Channel { channel: c }.into());
         }
         Ok(self.rgba.iter().skip(c).step_by(4).copied().collect())
+    }
+
+    /// What the fused machines measure of the image, measured on the first call.
+    pub(crate) fn measured(&self) -> super::fuse::Measured {
+        *self
+            .measured
+            .get_or_init(|| super::fuse::Measured::of(&self.rgba, Some(self.width as usize)))
     }
 }

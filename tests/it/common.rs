@@ -432,3 +432,31 @@ pub fn slices_png(dir: &std::path::Path, args: &[&str]) -> (u32, u32, Vec<u8>, s
     let grey = image::open(png).unwrap().to_luma8();
     (grey.width(), grey.height(), grey.into_raw(), line)
 }
+
+/// The SGI program's noise (its R channel) run on the soft machine under `rules`.
+pub fn soft_sgi_noise(
+    p: &mpnoise::programs::sgi::SgiProgram,
+    inputs: &[mpnoise::pass::Image],
+    rules: mpnoise::fb::Rules,
+) -> Vec<u8> {
+    use mpnoise::machine::{Machine, SoftMachine, Target};
+    let mut soft = SoftMachine::with_rules(rules);
+    soft.run(&p.program, &inputs.iter().collect::<Vec<_>>())
+        .unwrap();
+    soft.read(Target::Texture(p.textures.noise))
+        .unwrap()
+        .channel(0)
+        .unwrap()
+}
+
+/// Three `width` x `height` inputs that are neither grey nor uniform anywhere (every
+/// channel runs through all bytes, each image rotated from the others): nothing folds.
+pub fn noisy_inputs(width: u32, height: u32) -> Vec<mpnoise::pass::Image> {
+    (0..3)
+        .map(|k| {
+            let mut rgba = all_bytes(width, height);
+            rgba.rotate_left(4 * 37 * k);
+            mpnoise::pass::Image::new(width, height, rgba).unwrap()
+        })
+        .collect()
+}

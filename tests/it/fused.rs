@@ -46,6 +46,50 @@ fn cpu_fused_equals_the_multipass_run_for_every_program_and_split() {
     }
 }
 
+/// Every lane width the CPU has, the lower ones forced, gives the multipass run's
+/// bytes: slices (whose inputs vary along one axis each, so the machine computes those
+/// once a row or a column), images that vary along both axes everywhere, and a slice
+/// one texel high and one wide.
+#[test]
+fn every_lane_width_gives_the_multipass_bytes() {
+    use mpnoise::machine::Lanes;
+    let lanes = Lanes::available();
+    assert_eq!(lanes[0], Lanes::Scalar);
+    let rules = Rules::LAVAPIPE;
+    let mut soft = SoftMachine::with_rules(rules);
+    let (w, h) = (67u32, 9u32);
+    let noisy = common::noisy_inputs(w, h);
+    for &l in &lanes {
+        let mut fused = FusedMachine::with_rules(rules).threads(2).lanes(l);
+        assert_eq!(fused.lanes_used(), l);
+        for (cw, ch) in [(w, h), (1, 5), (40, 1)] {
+            for case in cases(cw, ch, 77) {
+                assert_same(
+                    &mut soft,
+                    &mut fused,
+                    &case,
+                    &format!("lanes {l:?}, {cw}x{ch}"),
+                );
+            }
+        }
+        for case in cases(w, h, 0)
+            .into_iter()
+            .filter(|c| c.name.contains("b_f=4 "))
+        {
+            let inputs: Vec<&Image> = noisy.iter().take(case.inputs.len()).collect();
+            soft.run(&case.program, &inputs).unwrap();
+            fused.run(&case.program, &inputs).unwrap();
+            let want = output(&mut soft, &case.program);
+            assert_eq!(
+                output(&mut fused, &case.program),
+                want,
+                "{} lanes {l:?}",
+                case.name
+            );
+        }
+    }
+}
+
 /// On every adapter: the GPU's fused bytes are the CPU's fused bytes under the
 /// adapter's probed rules, which the test above shows are the multipass run's. Every
 /// split of the SGI and general programs; the combiner program (whose shaders take
@@ -70,26 +114,48 @@ fn gpu_fused_equals_the_multipass_twin_for_every_program_and_split() {
 }
 
 /// The fused GPU run against the multipass GPU run itself, on every adapter, with
-/// the tables in a storage buffer (where the adapter has one: lavapipe, not GL 3.3)
-/// and in a texture.
+/// the tables in each memory: a uniform buffer, a storage buffer (where the adapter
+/// has one: lavapipe, not GL 3.3) and a texture.
 #[test]
 fn gpu_fused_equals_the_gpu_multipass_run() {
+    use mpnoise::gpu::TableMemory;
     for ctx in common::gpus() {
         let mut multipass = mpnoise::gpu::GpuMachine::new(&ctx).unwrap();
         let has_storage = ctx.device().limits().max_storage_buffers_per_shader_stage > 0;
         if ctx.backend().to_lowercase().contains("vulkan") {
             assert!(has_storage, "{}", common::name(&ctx));
         }
-        for storage in [true, false] {
-            let mut fused = FusedGpu::new(&ctx).unwrap().storage_tables(storage);
+        let mut used = Vec::new();
+        for memory in [
+            TableMemory::Uniform,
+            TableMemory::Storage,
+            TableMemory::Texture,
+        ] {
+            let mut fused = FusedGpu::new(&ctx).unwrap().tables(memory);
             for case in cases(64, 64, 77)
                 .into_iter()
                 .filter(|c| c.name.contains("b_f=4 "))
             {
-                let on = format!("{} (storage tables {storage})", common::name(&ctx));
+                let on = format!("{} (tables in {memory:?})", common::name(&ctx));
                 assert_same(&mut multipass, &mut fused, &case, &on);
-                assert_eq!(fused.uses_storage(), storage && has_storage, "{on}");
+                let got = fused.table_memory().unwrap();
+                used.push(got);
+                match memory {
+                    TableMemory::Uniform => {}
+                    TableMemory::Storage if !has_storage => {
+                        assert_eq!(got, TableMemory::Texture, "{on}")
+                    }
+                    m => assert_eq!(got, m, "{on}"),
+                }
             }
+        }
+        // Every case's tables fit a uniform buffer on Vulkan's 64 KiB.
+        if has_storage {
+            assert!(
+                used.contains(&TableMemory::Uniform),
+                "{}",
+                common::name(&ctx)
+            );
         }
     }
 }
@@ -100,13 +166,7 @@ fn gpu_fused_equals_the_gpu_multipass_run() {
 #[test]
 fn fused_equals_multipass_on_inputs_that_fold_nothing() {
     let (w, h) = (64u32, 64u32);
-    let images: Vec<Image> = (0..3)
-        .map(|k| {
-            let mut rgba = common::all_bytes(w, h);
-            rgba.rotate_left(4 * 37 * k);
-            Image::new(w, h, rgba).unwrap()
-        })
-        .collect();
+    let images = common::noisy_inputs(w, h);
     let mut soft = SoftMachine::with_rules(Rules::LAVAPIPE);
     let mut fused = FusedMachine::with_rules(Rules::LAVAPIPE);
     let gpus = common::gpus();
@@ -307,6 +367,43 @@ fn gpu_fused_shader_is_specialized_per_run() {
                 inputs: inputs.to_vec(),
             };
             assert_same(&mut cpu, &mut gpu, &case, &common::name(&ctx));
+        }
+    }
+}
+
+/// Coordinates the shader computes from the fragment's position instead of reading
+/// them: ramps with offsets, wrapping inside the image, give the soft twin's bytes on
+/// every adapter, and so do the same images with one texel off the ramp (read).
+#[test]
+fn gpu_fused_computes_coordinate_ramps_exactly() {
+    let (w, h) = (300u32, 270u32);
+    let p = sgi::program(w, h, &SgiOptions::default()).unwrap();
+    let image = |f: &dyn Fn(u32, u32) -> u8| {
+        let l: Vec<u8> = (0..w * h).map(|i| f(i % w, i / w)).collect();
+        Image::luminance(w, h, &l).unwrap()
+    };
+    let s = image(&|x, _| (x + 37) as u8);
+    let t = image(&|_, y| (y + 200) as u8);
+    let r = image(&|_, _| 77);
+    let s_off = image(&|x, y| {
+        if (x, y) == (5, 260) {
+            0
+        } else {
+            (x + 37) as u8
+        }
+    });
+    for ctx in common::gpus() {
+        let mut twin = common::twin(&ctx);
+        let mut fused = FusedGpu::new(&ctx).unwrap();
+        for inputs in [[&s, &t, &r], [&s_off, &t, &r]] {
+            twin.run(&p.program, &inputs).unwrap();
+            fused.run(&p.program, &inputs).unwrap();
+            let (a, b) = (
+                output(&mut twin, &p.program),
+                output(&mut fused, &p.program),
+            );
+            let first = a.iter().zip(&b).position(|(x, y)| x != y);
+            assert!(first.is_none(), "{}: byte {first:?}", common::name(&ctx));
         }
     }
 }

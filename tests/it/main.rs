@@ -4,6 +4,7 @@
 
 mod common;
 
+mod bare;
 mod combiner;
 mod combiner_program;
 mod copies;

@@ -6,7 +6,7 @@ use mpnoise::{GpuError, ProgramError};
 
 use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
-use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::machine::SoftMachine;
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::slice::Method;
 use mpnoise::{Error, Noise};
@@ -17,14 +17,7 @@ fn the_builder_renders_the_hand_assembled_program() {
     for (r, code) in [(0.0, 0u8), (0.3125, 5)] {
         let p = sgi::program(w, h, &SgiOptions::default()).unwrap();
         let inputs = sgi::slice_inputs(w, h, code).unwrap();
-        let mut soft = SoftMachine::new();
-        soft.run(&p.program, &inputs.iter().collect::<Vec<_>>())
-            .unwrap();
-        let want = soft
-            .read(Target::Texture(p.textures.noise))
-            .unwrap()
-            .channel(0)
-            .unwrap();
+        let want = common::soft_sgi_noise(&p, &inputs, Rules::default());
         let unpruned = Noise::sgi().prune(false).render(w, h, r).unwrap();
         let pruned = Noise::sgi().render(w, h, r).unwrap();
         let fused = Noise::sgi().fused(true).render(w, h, r).unwrap();
