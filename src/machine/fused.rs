@@ -240,13 +240,13 @@ impl<'a> Tile<'a> {
                 Inst::Lookup { table, x } => match self.forms[table as usize] {
                     Form::Identity => out.copy_from_slice(arg(x)),
                     Form::Const(c) => out.fill(c),
-                    Form::Modulate(c) => self.rules.dispatch_blend(
+                    Form::Modulate(c) => blend(
+                        self.kernel,
+                        &self.rules,
                         Blend::Modulate,
-                        BlendTile {
-                            out,
-                            s: arg(x),
-                            d: &[c; TILE][..n],
-                        },
+                        arg(x),
+                        &[c; TILE][..n],
+                        out,
                     ),
                     Form::Table => {
                         self.kernel
@@ -254,8 +254,7 @@ impl<'a> Tile<'a> {
                     }
                 },
                 Inst::Blend { op, s, d } => {
-                    let (s, d) = (arg(s), arg(d));
-                    self.rules.dispatch_blend(op, BlendTile { out, s, d })
+                    blend(self.kernel, &self.rules, op, arg(s), arg(d), out)
                 }
                 Inst::Table2 { table, s, d } => {
                     let lut = self.plan.table2(table);
@@ -291,12 +290,13 @@ impl<'a> Tile<'a> {
         }
         for (o, refs) in outputs.iter_mut().zip(self.plan.outputs()) {
             let dst = &mut o[4 * start..4 * (start + n)];
-            for (c, &r) in refs.iter().enumerate() {
+            let [r, g, b, a] = refs.map(|r| {
                 let s = self.slot(r);
-                let src = &self.regs[s * t..s * t + n];
-                for (d, &v) in dst.chunks_exact_mut(4).zip(src) {
-                    d[c] = v;
-                }
+                &self.regs[s * t..s * t + n]
+            });
+            // One pass, a texel's four bytes at once.
+            for ((((d, &r), &g), &b), &a) in dst.chunks_exact_mut(4).zip(r).zip(g).zip(b).zip(a) {
+                d.copy_from_slice(&[r, g, b, a]);
             }
         }
     }
@@ -519,6 +519,23 @@ fn xy_band(
 /// the program and plan it holds.
 pub(crate) fn stale(held: Option<(&Program, &Plan)>, program: &Program, shape: &Shape) -> bool {
     held.is_none_or(|(p, plan)| p != program || !plan.fits(shape))
+}
+
+/// The blend `op` of `s` onto `d` into `out` under `rules`: on the kernel's lanes,
+/// the rest (a remainder, or all where the lanes have no form of it) by the rule.
+#[inline(always)]
+fn blend(kernel: Kernel, rules: &Rules, op: Blend, s: &[u8], d: &[u8], out: &mut [u8]) {
+    let done = kernel.blend((op, rules.multiply()), s, d, out);
+    if done < out.len() {
+        rules.dispatch_blend(
+            op,
+            BlendTile {
+                out: &mut out[done..],
+                s: &s[done..],
+                d: &d[done..],
+            },
+        );
+    }
 }
 
 /// One blend over a tile, as a [`ByteLoop`].
