@@ -334,6 +334,18 @@ pub fn slice_program_for(
     programs: &ProgramOptions,
     machine_bytes: &MachineBytes<'_>,
 ) -> Result<Option<SliceProgram>> {
+    slice_program_judged(spec, programs, machine_bytes, true)
+}
+
+/// [`slice_program_for`], with the model's expected values where `judged` (none, an
+/// empty `expected`, where the caller measures no error: a volume drawn into a GPU
+/// texture).
+pub(crate) fn slice_program_judged(
+    spec: &SliceSpec,
+    programs: &ProgramOptions,
+    machine_bytes: &MachineBytes<'_>,
+    judged: bool,
+) -> Result<Option<SliceProgram>> {
     spec.validate()?;
     if !spec.method.is_program() {
         return Ok(None);
@@ -346,7 +358,7 @@ pub fn slice_program_for(
         spec.format,
         programs,
         (spec.width, spec.height),
-        (&codes, machine_bytes),
+        (&codes, machine_bytes, judged),
     )
     .map(Some)
 }
@@ -377,7 +389,7 @@ pub fn program_over(
         format,
         programs,
         (width, height),
-        (&|i| codes[i], &|_| Some(0)),
+        (&|i| codes[i], &|_| Some(0), true),
     )
 }
 
@@ -390,7 +402,7 @@ fn program_with(
     format: FixedPoint,
     programs: &ProgramOptions,
     (width, height): (u32, u32),
-    (codes, machine_bytes): (&dyn Fn(usize) -> [u8; 3], &MachineBytes<'_>),
+    (codes, machine_bytes, judged): (&dyn Fn(usize) -> [u8; 3], &MachineBytes<'_>, bool),
 ) -> Result<SliceProgram> {
     if !method.is_program() {
         return Err(ProgramError::NotAProgram {
@@ -414,7 +426,10 @@ fn program_with(
         .and_then(|b| b.checked_add(8 * n as u64));
     crate::limits::check_bytes(machine.zip(rest).and_then(|(a, b)| a.checked_add(b)))?;
     let model = noise_program.model();
-    let expected = (0..n).map(|i| model(codes(i))).collect();
+    let expected = match judged {
+        true => expected_values(&*model, codes, n),
+        false => Vec::new(),
+    };
     let inputs = inputs_kind.images(width, height, codes)?;
     Ok(SliceProgram {
         program,
@@ -423,6 +438,27 @@ fn program_with(
         expected,
         packed,
     })
+}
+
+/// The model's value at the codes of each of `n` texels. Where every texel has one r
+/// code (a slice) there are at most 65 536 distinct codes, each evaluated once: a
+/// 1024² slice repeats each 16 times.
+fn expected_values(
+    model: &dyn Fn([u8; 3]) -> f64,
+    codes: &dyn Fn(usize) -> [u8; 3],
+    n: usize,
+) -> Vec<f64> {
+    let r = codes(0)[2];
+    if n <= 1 << 16 || (0..n).any(|i| codes(i)[2] != r) {
+        return (0..n).map(|i| model(codes(i))).collect();
+    }
+    let mut seen: Vec<Option<f64>> = vec![None; 1 << 16];
+    (0..n)
+        .map(|i| {
+            let [s, t, r] = codes(i);
+            *seen[usize::from(s) << 8 | usize::from(t)].get_or_insert_with(|| model([s, t, r]))
+        })
+        .collect()
 }
 
 impl Method {

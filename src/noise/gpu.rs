@@ -62,7 +62,7 @@ impl Noise {
         r: f64,
     ) -> Result<Planned> {
         check_target(texture, self.precision, wgpu::TextureDimension::D2)?;
-        let plan = self.slice_into(machine, ctx, texture, r, 0)?;
+        let plan = self.slice_into(machine, ctx, texture, (r, 0), true)?;
         ctx.wait()?;
         Ok(plan)
     }
@@ -95,7 +95,7 @@ impl Noise {
         check_target(texture, self.precision, wgpu::TextureDimension::D3)?;
         let mut cost = VolumeCost::default();
         for z in 0..texture.depth_or_array_layers() {
-            let plan = self.slice_into(machine, ctx, texture, self.slice_r(r0, z), z)?;
+            let plan = self.slice_into(machine, ctx, texture, (self.slice_r(r0, z), z), false)?;
             cost.add(&plan);
         }
         ctx.wait()?;
@@ -104,18 +104,19 @@ impl Noise {
 
     /// Runs the slice at `r` on `machine` and copies its noise into layer `z` of
     /// `texture` (submitted, not waited for: the queue keeps the copy before the next
-    /// run's writes).
+    /// run's writes). The plan holds the model's expected values where `judged` (the
+    /// caller may measure the error: `render_into_on`); a volume's slices are not.
     fn slice_into(
         &self,
         machine: &mut dyn GpuTarget,
         ctx: &Context,
         texture: &wgpu::Texture,
-        r: f64,
-        z: u32,
+        (r, z): (f64, u32),
+        judged: bool,
     ) -> Result<Planned> {
         let (width, height) = (texture.width(), texture.height());
         let rules = ctx.probe()?.rules;
-        let plan = self.plan(width, height, r, rules.as_ref())?;
+        let plan = self.plan_for((width, height, r), rules.as_ref(), &|_| Some(0), judged)?;
         let sp = &plan.slice;
         machine.run(&sp.program, &sp.input_refs())?;
         let target = Target::Texture(sp.noise);

@@ -319,7 +319,7 @@ impl Noise {
     /// Builds the slice's program and, where pruning is on, prunes it for a machine
     /// that follows `rules` (`None`: not pruned), reading the noise's red channel.
     pub fn plan(&self, width: u32, height: u32, r: f64, rules: Option<&Rules>) -> Result<Planned> {
-        self.plan_for((width, height, r), rules, &|_| Some(0))
+        self.plan_for((width, height, r), rules, &|_| Some(0), true)
     }
 
     /// [`Noise::plan`] for a machine taking `machine_bytes` of host memory
@@ -330,10 +330,11 @@ impl Noise {
         (width, height, r): (u32, u32, f64),
         rules: Option<&Rules>,
         machine_bytes: &slice::MachineBytes<'_>,
+        judged: bool,
     ) -> Result<Planned> {
         let spec = self.spec(width, height, r);
         let programs = self.programs_for(1.0);
-        let mut sp = slice::slice_program_for(&spec, &programs, machine_bytes)?.ok_or(
+        let mut sp = slice::slice_program_judged(&spec, &programs, machine_bytes, judged)?.ok_or(
             ProgramError::NotAProgram {
                 method: spec.method.name(),
             },
@@ -341,11 +342,11 @@ impl Noise {
         let before = Cost::of(&sp.program);
         let mut after = before;
         if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
-            let rgba: Vec<&[u8]> = sp.inputs.iter().map(|i| i.rgba()).collect();
+            // Measured once: the machine that runs the inputs reads the same measure.
             let pruned = prune(
                 &sp.program,
                 rules,
-                &Shape::of(&rgba),
+                &Shape::of_images(&sp.input_refs()),
                 &[(sp.noise, sp.noise_channels())],
             )?;
             after = pruned.after;
@@ -369,7 +370,7 @@ impl Noise {
         height: u32,
         r: f64,
     ) -> Result<Rendered> {
-        let plan = self.plan_for((width, height, r), rules, &|p| machine.host_bytes(p))?;
+        let plan = self.plan_for((width, height, r), rules, &|p| machine.host_bytes(p), true)?;
         let (slice, error) = plan.slice.run_on(machine)?;
         Ok(Rendered {
             slice,
@@ -448,11 +449,10 @@ impl Noise {
             };
             let mut after = built;
             if let Some(rules) = rules {
-                let rgba: Vec<&[u8]> = sp.inputs.iter().map(|i| i.rgba()).collect();
                 let pruned = prune(
                     &sp.program,
                     rules,
-                    &Shape::of(&rgba),
+                    &Shape::of_images(&sp.input_refs()),
                     &[(sp.noise, sp.noise_channels())],
                 )?;
                 after = pruned.after;

@@ -136,17 +136,30 @@ impl PaperModel {
     /// The random value (in [0, 1]) and the weight of corner `k` (bit 0: s, bit 1: t,
     /// bit 2: r at the successor) of the point with codes `codes`.
     pub fn corner(&self, k: u32, codes: [u8; 3]) -> (f64, f64) {
-        let d = codes.map(|c| self.decompose(c));
-        let mut idx = [0u8; 3];
-        let mut w = 1.0;
-        for a in 0..3 {
-            let hi = k >> a & 1 == 1;
-            idx[a] = if hi { d[a].succ } else { d[a].int };
-            let mut u = self.interp.weight(d[a].weight);
+        self.corner_of(k, &self.axes(codes))
+    }
+
+    /// Per axis of `codes`: its integer part and successor, and its weight as the
+    /// corners use it.
+    fn axes(&self, codes: [u8; 3]) -> [(Decomposition, f64); 3] {
+        codes.map(|c| {
+            let d = self.decompose(c);
+            let mut u = self.interp.weight(d.weight);
             if self.byte_weights {
                 u = (255.0 * u + 0.5).floor() / 255.0;
             }
-            w *= if hi { u } else { 1.0 - u };
+            (d, u)
+        })
+    }
+
+    /// [`PaperModel::corner`] of the decomposed axes.
+    fn corner_of(&self, k: u32, axes: &[(Decomposition, f64); 3]) -> (f64, f64) {
+        let mut idx = [0u8; 3];
+        let mut w = 1.0;
+        for (a, (d, u)) in axes.iter().enumerate() {
+            let hi = k >> a & 1 == 1;
+            idx[a] = if hi { d.succ } else { d.int };
+            w *= if hi { *u } else { 1.0 - u };
         }
         let code = self
             .tables
@@ -155,11 +168,13 @@ impl PaperModel {
         (v, w)
     }
 
-    /// The noise (in [0, 1]) at the point whose s, t, r codes are `codes`.
+    /// The noise (in [0, 1]) at the point whose s, t, r codes are `codes` (each axis
+    /// decomposed once for the eight corners).
     pub fn eval_codes(&self, codes: [u8; 3]) -> f64 {
+        let axes = self.axes(codes);
         (0..8)
             .map(|k| {
-                let (v, w) = self.corner(k, codes);
+                let (v, w) = self.corner_of(k, &axes);
                 v * w
             })
             .sum()
