@@ -467,17 +467,8 @@ mod tests {
     fn every_lane_width_blends_every_pair_as_the_rule() {
         let s: Vec<u8> = (0..65536u32).map(|i| (i >> 8) as u8).collect();
         let d: Vec<u8> = (0..65536u32).map(|i| i as u8).collect();
-        let ops = [
-            Blend::Replace,
-            Blend::Add,
-            Blend::Subtract,
-            Blend::ReverseSubtract,
-            Blend::Modulate,
-            Blend::ModulateInverse,
-            Blend::Xor,
-        ];
         for m in [Modulate::Llvmpipe, Modulate::Nearest, Modulate::Floor] {
-            for op in ops {
+            for op in Blend::ALL.into_iter().chain([Blend::Xor]) {
                 let want: Vec<u8> = s
                     .iter()
                     .zip(&d)
