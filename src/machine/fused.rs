@@ -1,6 +1,6 @@
 //! The fused CPU machine: see [`FusedMachine`].
 
-use super::lanes::{Kernel, LaneOp, Lanes};
+use super::lanes::{ChainStep, Kernel, LaneOp, LaneTable, Lanes, StepArg};
 use super::{check_run, Machine, Target};
 use crate::fb::{ByteLoop, Rules};
 use crate::pass::fuse::{Axes, Data, Form, Inst, Plan, Ref, Shape, ALONG_X, ALONG_Y};
@@ -8,9 +8,15 @@ use crate::pass::Blend;
 use crate::pass::{Image, Program, TexId};
 use crate::ProgramError;
 use crate::Result;
+use std::sync::Arc;
 
 /// Texels per tile.
-const TILE: usize = 512;
+const TILE: usize = 2048;
+
+/// Bytes from one register to the next: a tile and a cache line, so that registers
+/// that an instruction reads and writes at the same texel do not lie a multiple of
+/// 4 KiB apart (where a load waits on an unrelated store).
+const STRIDE: usize = TILE + 64;
 
 #[derive(Debug)]
 struct Compiled {
@@ -28,6 +34,186 @@ struct Prepared {
     data: Data,
     forms: Vec<Form>,
     live: Vec<bool>,
+    /// Per instruction, the lanes' table of a [`Form::Table`] lookup, for the indices
+    /// it can be given ([`ranges`]).
+    tables: Vec<Option<LaneTable>>,
+}
+
+impl Prepared {
+    fn new(plan: &Plan, data: Data) -> Prepared {
+        let forms = data.forms(plan.rules());
+        let live = plan.live(&forms);
+        let ranges = ranges(plan, &data, &forms);
+        let tables = plan
+            .insts()
+            .iter()
+            .zip(&ranges)
+            .map(|(inst, &(_, index))| match *inst {
+                Inst::Lookup { table, .. } if forms[table as usize] == Form::Table => {
+                    Some(LaneTable::new(&data.lookups[table as usize], index))
+                }
+                _ => None,
+            })
+            .collect();
+        Prepared {
+            data,
+            forms,
+            live,
+            tables,
+        }
+    }
+}
+
+/// The least and the greatest byte a value may be.
+type Range = (u8, u8);
+
+/// Per instruction, the range of the bytes it gives and of the index it looks up (the
+/// whole range where it looks up none), from this run's tables and uniforms: a var
+/// may be any byte, a lookup gives the least to the greatest entry over its index's
+/// range, and a blend, which is monotone in each argument (all but the exclusive-or,
+/// which may be any byte), the least to the greatest of its four corners.
+fn ranges(plan: &Plan, data: &Data, forms: &[Form]) -> Vec<(Range, Range)> {
+    let full: Range = (0, 255);
+    let modulate = plan.rules().multiply();
+    let mut out: Vec<(Range, Range)> = Vec::with_capacity(plan.insts().len());
+    for inst in plan.insts() {
+        let of = |r: Ref, out: &[(Range, Range)]| match r {
+            Ref::Var(_) => full,
+            Ref::Uniform(k) => {
+                let u = data.uniforms[k as usize];
+                (u, u)
+            }
+            Ref::Inst(i) => out[i as usize].0,
+        };
+        let range = match *inst {
+            Inst::Lookup { table, x } => {
+                let (lo, hi) = of(x, &out);
+                let t = &data.lookups[table as usize][usize::from(lo)..=usize::from(hi)];
+                let given = match forms[table as usize] {
+                    Form::Const(c) => (c, c),
+                    _ => (
+                        t.iter().copied().min().unwrap_or(0),
+                        t.iter().copied().max().unwrap_or(255),
+                    ),
+                };
+                (given, (lo, hi))
+            }
+            Inst::Blend { op: Blend::Xor, .. } => (full, full),
+            Inst::Blend { op, s, d } => {
+                let (s, d) = (of(s, &out), of(d, &out));
+                let corners = [(s.0, d.0), (s.0, d.1), (s.1, d.0), (s.1, d.1)]
+                    .map(|(a, b)| crate::fb::blend_bytes(op, modulate, a, b));
+                let lo = corners.iter().copied().min().unwrap_or(0);
+                let hi = corners.iter().copied().max().unwrap_or(255);
+                ((lo, hi), full)
+            }
+            Inst::Table2 { .. } | Inst::Combine { .. } => (full, full),
+        };
+        out.push(range);
+    }
+    out
+}
+
+/// The most steps a [`Chain`] takes.
+const MAX_STEPS: usize = 8;
+
+/// A chain of products that the XY pass runs as one instruction: `start` multiplied by
+/// each step's operand in turn (by 255 minus it where the step is inverse), the
+/// products kept in 16-bit lanes between the steps ([`Kernel::chain`]).
+#[derive(Debug, Clone)]
+struct Chain {
+    start: Ref,
+    steps: Vec<(Operand, bool)>,
+}
+
+/// A [`Chain`] step's operand: a register, or a constant (a lookup whose table is a
+/// product, [`Form::Modulate`]).
+#[derive(Debug, Clone, Copy)]
+enum Operand {
+    Reg(Ref),
+    Const(u8),
+}
+
+/// The chains of products among the instructions `live` marks: a product (a
+/// modulate blend, an inverse one, or a lookup of [`Form::Modulate`]) of a product
+/// that nothing else reads (no other live instruction, no output) continues its chain,
+/// and the product it continues is no longer run on its own (`live` is cleared for
+/// it). Per instruction, the chain it ends, where the chain has two steps or more.
+fn chains(plan: &Plan, data: &Prepared, live: &mut [bool]) -> Vec<Option<Chain>> {
+    let insts = plan.insts();
+    let mut uses = vec![0usize; insts.len()];
+    let reads = insts
+        .iter()
+        .enumerate()
+        .filter(|&(k, _)| live[k])
+        .flat_map(|(_, inst)| inst.args())
+        .chain(plan.outputs().iter().flatten().flat_map(|&r| [r, r]));
+    for r in reads {
+        if let Ref::Inst(j) = r {
+            uses[j as usize] += 1;
+        }
+    }
+    let mut chains: Vec<Option<Chain>> = vec![None; insts.len()];
+    for (k, inst) in insts.iter().enumerate() {
+        if !live[k] {
+            continue;
+        }
+        let continues = |r: Ref, chains: &[Option<Chain>]| match r {
+            Ref::Inst(j) => {
+                let j = j as usize;
+                live[j]
+                    && uses[j] == 1
+                    && chains[j]
+                        .as_ref()
+                        .is_some_and(|c| c.steps.len() < MAX_STEPS)
+            }
+            _ => false,
+        };
+        // The product's running value, and the step that multiplies it.
+        let (prev, operand, inverse) = match *inst {
+            Inst::Blend {
+                op: Blend::Modulate,
+                s,
+                d,
+            } if !continues(d, &chains) && continues(s, &chains) => (s, Operand::Reg(d), false),
+            Inst::Blend {
+                op: Blend::Modulate,
+                s,
+                d,
+            } => (d, Operand::Reg(s), false),
+            Inst::Blend {
+                op: Blend::ModulateInverse,
+                s,
+                d,
+            } => (d, Operand::Reg(s), true),
+            Inst::Lookup { table, x } => match data.forms[table as usize] {
+                Form::Modulate(c) => (x, Operand::Const(c), false),
+                _ => continue,
+            },
+            _ => continue,
+        };
+        let mut chain = Chain {
+            start: prev,
+            steps: Vec::new(),
+        };
+        if continues(prev, &chains) {
+            if let Ref::Inst(j) = prev {
+                if let Some(c) = chains[j as usize].take() {
+                    live[j as usize] = false;
+                    chain = c;
+                }
+            }
+        }
+        chain.steps.push((operand, inverse));
+        chains[k] = Some(chain);
+    }
+    // A chain of one step is the instruction itself.
+    for c in &mut chains {
+        if c.as_ref().is_some_and(|c| c.steps.len() < 2) {
+            *c = None;
+        }
+    }
+    chains
 }
 
 /// Runs pass programs fused on the CPU.
@@ -47,7 +233,9 @@ pub struct FusedMachine {
     threads: usize,
     lanes: Lanes,
     compiled: Option<Compiled>,
-    outputs: Vec<(Option<TexId>, Vec<u8>)>,
+    /// The outputs' bytes, shared with the images [`Machine::read`] gave: a run writes
+    /// them again where no image holds them, else into new bytes.
+    outputs: Vec<(Option<TexId>, Arc<Vec<u8>>)>,
     size: (u32, u32),
     ran: bool,
     /// The registers the last run's threads held.
@@ -117,11 +305,18 @@ struct Tile<'a> {
     plan: &'a Plan,
     data: &'a Data,
     rules: Rules,
-    /// Registers: the plan's vars, then its uniforms, then one per instruction.
+    /// Registers: the plan's vars, then its uniforms, then one per instruction, each
+    /// [`STRIDE`] bytes from the last, from `base` (a cache line's boundary: no
+    /// vector load splits a line).
     regs: Vec<u8>,
+    base: usize,
     var_slot: Vec<usize>,
     /// Per lookup table, its form this run.
     forms: &'a [Form],
+    /// Per instruction, its lanes' table.
+    tables: &'a [Option<LaneTable>],
+    /// Per instruction, the chain of products it ends, run in its place ([`chains`]).
+    chains: &'a [Option<Chain>],
     /// The lanes' lookups.
     kernel: Kernel,
 }
@@ -129,18 +324,21 @@ struct Tile<'a> {
 /// What a slot holds before a tile's instructions run: a row of values computed once
 /// (from the tile's first texel on), or one value.
 enum Fill<'a> {
-    /// A row segment, from the tile's first texel.
+    /// The tile's values, from its first texel.
     Row(&'a [u8]),
     /// One value.
     Const(u8),
-    /// A whole row of the image, once for each of the tile's rows.
-    Rows(&'a [u8]),
     /// One value per row of the tile, each over a row of `usize` texels.
     Column(&'a [u8], usize),
 }
 
 impl<'a> Tile<'a> {
-    fn new(plan: &'a Plan, prepared: &'a Prepared, kernel: Kernel) -> Self {
+    fn new(
+        plan: &'a Plan,
+        prepared: &'a Prepared,
+        chains: &'a [Option<Chain>],
+        kernel: Kernel,
+    ) -> Self {
         let data = &prepared.data;
         let mut var_slot = vec![
             usize::MAX;
@@ -154,20 +352,31 @@ impl<'a> Tile<'a> {
             var_slot[usize::from(v)] = i;
         }
         let slots = plan.vars().len() + data.uniforms.len() + plan.insts().len();
-        let mut regs = vec![0u8; slots * TILE];
-        let base = plan.vars().len();
+        let mut regs = vec![0u8; slots * STRIDE + 64];
+        let base = regs.as_ptr().align_offset(64).min(64);
+        let first = plan.vars().len();
         for (k, &u) in data.uniforms.iter().enumerate() {
-            regs[(base + k) * TILE..(base + k + 1) * TILE].fill(u);
+            let at = base + (first + k) * STRIDE;
+            regs[at..at + TILE].fill(u);
         }
         Tile {
             plan,
             data,
             rules: *plan.rules(),
             regs,
+            base,
             var_slot,
             forms: &prepared.forms,
+            tables: &prepared.tables,
+            chains,
             kernel,
         }
+    }
+
+    /// The first `n` bytes of register `slot`.
+    fn reg(&self, slot: usize, n: usize) -> &[u8] {
+        let at = self.base + slot * STRIDE;
+        &self.regs[at..at + n]
     }
 
     fn slot(&self, r: Ref) -> usize {
@@ -190,17 +399,13 @@ impl<'a> Tile<'a> {
         prefill: &[(usize, Fill<'_>)],
         outputs: &mut [&mut [u8]],
     ) {
-        let t = TILE;
+        let t = STRIDE;
+        let regs = &mut self.regs[self.base..];
         for &(slot, ref fill) in prefill {
-            let r = &mut self.regs[slot * t..slot * t + n];
+            let r = &mut regs[slot * t..slot * t + n];
             match *fill {
                 Fill::Row(row) => r.copy_from_slice(&row[..n]),
                 Fill::Const(c) => r.fill(c),
-                Fill::Rows(row) => {
-                    for seg in r.chunks_mut(row.len().max(1)) {
-                        seg.copy_from_slice(&row[..seg.len()]);
-                    }
-                }
                 Fill::Column(values, w) => {
                     for (seg, &v) in r.chunks_mut(w.max(1)).zip(values) {
                         seg.fill(v);
@@ -214,10 +419,7 @@ impl<'a> Tile<'a> {
             }
             let (p, c) = (usize::from(v) / 4, usize::from(v) % 4);
             let src = &inputs[p][4 * start..4 * (start + n)];
-            for (d, s) in self.regs[i * t..i * t + n]
-                .iter_mut()
-                .zip(src.chunks_exact(4))
-            {
+            for (d, s) in regs[i * t..i * t + n].iter_mut().zip(src.chunks_exact(4)) {
                 *d = s[c];
             }
         }
@@ -226,16 +428,27 @@ impl<'a> Tile<'a> {
             if !live[k] {
                 continue;
             }
-            let (before, after) = self.regs.split_at_mut((first + k) * t);
+            let (before, after) = regs.split_at_mut((first + k) * t);
             let out = &mut after[..n];
-            let arg = |r: Ref| -> &[u8] {
-                let s = match r {
-                    Ref::Var(v) => self.var_slot[usize::from(v)],
-                    Ref::Uniform(u) => self.plan.vars().len() + u as usize,
-                    Ref::Inst(i) => first + i as usize,
-                };
-                &before[s * t..s * t + n]
-            };
+            let (var_slot, nv) = (&self.var_slot[..], self.plan.vars().len());
+            let arg = |r: Ref| -> &[u8] { register(before, (var_slot, nv, first), r, n) };
+            if let Some(chain) = self.chains.get(k).and_then(Option::as_ref) {
+                let mut steps = [ChainStep {
+                    arg: StepArg::Const(0),
+                    inverse: false,
+                }; MAX_STEPS];
+                for (st, &(operand, inverse)) in steps.iter_mut().zip(&chain.steps) {
+                    let arg = match operand {
+                        Operand::Reg(r) => StepArg::Bytes(arg(r)),
+                        Operand::Const(c) => StepArg::Const(c),
+                    };
+                    *st = ChainStep { arg, inverse };
+                }
+                let steps = &steps[..chain.steps.len().min(MAX_STEPS)];
+                self.kernel
+                    .chain(self.rules.multiply(), arg(chain.start), steps, out);
+                continue;
+            }
             match *inst {
                 Inst::Lookup { table, x } => match self.forms[table as usize] {
                     Form::Identity => out.copy_from_slice(arg(x)),
@@ -248,10 +461,15 @@ impl<'a> Tile<'a> {
                         &[c; TILE][..n],
                         out,
                     ),
-                    Form::Table => {
-                        self.kernel
-                            .lookup(&self.data.lookups[table as usize], arg(x), out)
-                    }
+                    Form::Table => match &self.tables[k] {
+                        Some(t) => self.kernel.lookup(t, arg(x), out),
+                        None => {
+                            let lut = &self.data.lookups[table as usize];
+                            for (o, &i) in out.iter_mut().zip(arg(x)) {
+                                *o = lut[usize::from(i)];
+                            }
+                        }
+                    },
                 },
                 Inst::Blend { op, s, d } => {
                     blend(self.kernel, &self.rules, op, arg(s), arg(d), out)
@@ -290,16 +508,31 @@ impl<'a> Tile<'a> {
         }
         for (o, refs) in outputs.iter_mut().zip(self.plan.outputs()) {
             let dst = &mut o[4 * start..4 * (start + n)];
-            let [r, g, b, a] = refs.map(|r| {
-                let s = self.slot(r);
-                &self.regs[s * t..s * t + n]
-            });
+            let [r, g, b, a] = refs.map(|r| self.reg(self.slot(r), n));
             // One pass, a texel's four bytes at once.
             for ((((d, &r), &g), &b), &a) in dst.chunks_exact_mut(4).zip(r).zip(g).zip(b).zip(a) {
                 d.copy_from_slice(&[r, g, b, a]);
             }
         }
     }
+}
+
+/// The first `n` bytes of the register of `r` in `regs` (registers [`STRIDE`] bytes
+/// apart): vars by `var_slot`, then from `nv` the uniforms, from `first` the
+/// instructions. A function, not a closure, so that it is inlined.
+#[inline(always)]
+fn register<'r>(
+    regs: &'r [u8],
+    (var_slot, nv, first): (&[usize], usize, usize),
+    r: Ref,
+    n: usize,
+) -> &'r [u8] {
+    let s = match r {
+        Ref::Var(v) => var_slot[usize::from(v)],
+        Ref::Uniform(u) => nv + u as usize,
+        Ref::Inst(i) => first + i as usize,
+    };
+    &regs[s * STRIDE..s * STRIDE + n]
 }
 
 /// Runs `plan` over `inputs` of `width` x `height` into `outputs`, what depends on one
@@ -315,7 +548,7 @@ fn run_hoisted(
     (inputs, shape): (&[&[u8]], &Shape),
     (w, h): (usize, usize),
     (threads, lanes): (usize, Lanes),
-    outputs: &mut [(Option<TexId>, Vec<u8>)],
+    outputs: &mut [&mut [u8]],
 ) -> u64 {
     let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
     let slots = nv + nu + plan.insts().len();
@@ -373,14 +606,16 @@ fn run_hoisted(
     let column: Vec<Vec<u8>> = inputs
         .iter()
         .map(|i| {
-            (0..h)
-                .flat_map(|y| i[4 * y * w..4 * y * w + 4].to_vec())
-                .collect()
+            let mut c = Vec::with_capacity(4 * h);
+            for y in 0..h {
+                c.extend_from_slice(&i[4 * y * w..4 * y * w + 4]);
+            }
+            c
         })
         .collect();
     let column: Vec<&[u8]> = column.iter().map(Vec::as_slice).collect();
     let load_all = vec![true; nv];
-    let mut tile = Tile::new(plan, data, Kernel::Scalar);
+    let mut tile = Tile::new(plan, data, &[], Kernel::Scalar);
     for (along, len, live_pass, ins) in [
         (false, w, &live_x, inputs.to_vec()),
         (true, h, &live_y, column.clone()),
@@ -400,17 +635,32 @@ fn run_hoisted(
             tile.run((&ins, start, n), (&load_all, live_pass), &[], &mut []);
             for &s in &mine {
                 let v = if along { &mut ys[s] } else { &mut xs[s] };
-                v[start..start + n].copy_from_slice(&tile.regs[s * TILE..s * TILE + n]);
+                v[start..start + n].copy_from_slice(tile.reg(s, n));
             }
             start += n;
         }
     }
+    if w < TILE {
+        // A tile of whole rows reads each X slot's row once per row.
+        for x in xs.iter_mut().filter(|x| !x.is_empty()) {
+            *x = x.repeat(TILE / w.max(1));
+        }
+    }
     let load_xy: Vec<bool> = (0..nv).map(|i| axes[i] == both).collect();
-    // Bands of whole rows per thread.
-    let band = h.div_ceil(threads.max(1)).max(1);
+    let mut live_xy = live_xy;
+    let chains = chains(plan, data, &mut live_xy);
+    // Bands of whole rows, four per thread where there are several (a thread that
+    // starts late, or is slowed, leaves its bands to the others), and no more threads
+    // than there are four tiles for each: starting one costs more than a few tiles.
+    let threads = threads.min((w * h / (4 * TILE)).max(1));
+    let bands = match threads {
+        0 | 1 => 1,
+        t => 4 * t,
+    };
+    let band = h.div_ceil(bands).max(1);
     let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = outputs
         .iter_mut()
-        .map(|(_, o)| o.chunks_mut(band * w * 4))
+        .map(|o| o.chunks_mut(band * w * 4))
         .collect();
     let work: Vec<_> = (0..h)
         .step_by(band)
@@ -423,69 +673,84 @@ fn run_hoisted(
         })
         .collect();
     let bands = work.len() as u64;
-    super::parallel(work, threads, |(mut outs, y0, rows)| {
-        lanes.run(XyBand {
+    let workers = threads.clamp(1, work.len().max(1));
+    // Each worker holds one tile's registers and takes the next band until none is
+    // left.
+    let queue = std::sync::Mutex::new(work.into_iter());
+    super::parallel((0..workers).collect(), workers, |_| {
+        lanes.run(XyBands {
             plan,
             data,
             hoisted: (&hoisted, &axes, &xs, &ys),
-            rows: (inputs, w, y0, rows),
+            rows: (inputs, w),
             masks: (&load_xy, &live_xy),
-            outs: &mut outs,
+            chains: &chains,
+            queue: &queue,
         })
     });
-    (slots * TILE) as u64 * bands
+    (slots * STRIDE) as u64 * bands.min(workers as u64)
 }
 
-/// The XY pass over rows `y0 .. y0 + rows` (of `w` texels) into `outs`, the hoisted
-/// slots read from their rows and columns, as one [`LaneOp`].
+/// Bands of rows, `(outputs, y0, rows)`, for the workers to take.
+type Bands<'o> = std::sync::Mutex<std::vec::IntoIter<(Vec<&'o mut [u8]>, usize, usize)>>;
+
+/// The XY pass over the bands of rows (of `w` texels) that a worker takes from the
+/// queue, the hoisted slots read from their rows and columns, as one [`LaneOp`].
 #[allow(clippy::type_complexity)]
-struct XyBand<'a, 'o> {
+struct XyBands<'a, 'o> {
     plan: &'a Plan,
     data: &'a Prepared,
     hoisted: (&'a [usize], &'a [Axes], &'a [Vec<u8>], &'a [Vec<u8>]),
-    rows: (&'a [&'a [u8]], usize, usize, usize),
+    rows: (&'a [&'a [u8]], usize),
     masks: (&'a [bool], &'a [bool]),
-    outs: &'a mut [&'o mut [u8]],
+    chains: &'a [Option<Chain>],
+    queue: &'a Bands<'o>,
 }
 
-impl LaneOp for XyBand<'_, '_> {
+impl LaneOp for XyBands<'_, '_> {
     type Output = ();
 
     #[inline(always)]
     fn run(self, kernel: Kernel) {
-        xy_band(
-            self.plan,
-            self.data,
-            kernel,
-            self.hoisted,
-            self.rows,
-            self.masks,
-            self.outs,
-        )
+        let mut tile = Tile::new(self.plan, self.data, self.chains, kernel);
+        let next = || {
+            self.queue
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .next()
+        };
+        while let Some((mut outs, y0, rows)) = next() {
+            let (inputs, w) = self.rows;
+            xy_band(
+                &mut tile,
+                self.hoisted,
+                (inputs, w, y0, rows),
+                self.masks,
+                &mut outs,
+            )
+        }
     }
 }
 
-/// [`XyBand`]'s work.
+/// One band's work for [`XyBands`], on the worker's tile.
 #[inline(always)]
 #[allow(clippy::type_complexity)]
 fn xy_band(
-    plan: &Plan,
-    data: &Prepared,
-    kernel: Kernel,
+    tile: &mut Tile<'_>,
     (hoisted, axes, xs, ys): (&[usize], &[Axes], &[Vec<u8>], &[Vec<u8>]),
     (inputs, w, y0, rows): (&[&[u8]], usize, usize, usize),
     (load_xy, live_xy): (&[bool], &[bool]),
     outs: &mut [&mut [u8]],
 ) {
     let y_only = |a: Axes| a == ALONG_Y;
-    let mut tile = Tile::new(plan, data, kernel);
     let ins: Vec<&[u8]> = inputs
         .iter()
         .map(|i| &i[4 * y0 * w..4 * (y0 + rows) * w])
         .collect();
     let mut prefill = Vec::with_capacity(hoisted.len());
     if w < TILE {
-        // Rows narrower than a tile: whole rows per tile.
+        // Rows narrower than a tile: whole rows per tile (the X rows repeated as many
+        // times by the caller).
         let per = TILE / w.max(1);
         let mut y = 0;
         while y < rows {
@@ -493,7 +758,7 @@ fn xy_band(
             prefill.clear();
             prefill.extend(hoisted.iter().map(|&s| match y_only(axes[s]) {
                 true => (s, Fill::Column(&ys[s][y0 + y..y0 + y + k], w)),
-                false => (s, Fill::Rows(&xs[s][..w])),
+                false => (s, Fill::Row(&xs[s][..])),
             }));
             tile.run((&ins, y * w, k * w), (load_xy, live_xy), &prefill, outs);
             y += k;
@@ -595,9 +860,7 @@ impl Machine for FusedMachine {
         let values = shape.values();
         if compiled.data.as_ref().map(|(v, _)| v) != Some(&values) {
             let data = compiled.plan.prepare(&shape);
-            let forms = data.forms(compiled.plan.rules());
-            let live = compiled.plan.live(&forms);
-            compiled.data = Some((values, Prepared { data, forms, live }));
+            compiled.data = Some((values, Prepared::new(&compiled.plan, data)));
         }
         let compiled = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
         let (plan, data) = (
@@ -607,30 +870,39 @@ impl Machine for FusedMachine {
         let (w, h) = (program.width(), program.height());
         let texels = w as usize * h as usize;
         let targets = crate::pass::fuse::output_targets(program);
+        let bytes = texels as u64 * 4;
+        let fresh = || -> Result<Arc<Vec<u8>>> {
+            let mut v = Vec::new();
+            v.try_reserve_exact(texels * 4)
+                .map_err(|_| ProgramError::OutOfMemory { bytes })?;
+            v.resize(texels * 4, 0);
+            Ok(Arc::new(v))
+        };
         if self.size != (w, h) || self.outputs.len() != targets.len() {
-            let bytes = texels as u64 * 4 * targets.len() as u64;
-            let mut outs = Vec::new();
-            for _ in &targets {
-                let mut v = Vec::new();
-                v.try_reserve_exact(texels * 4)
-                    .map_err(|_| ProgramError::OutOfMemory { bytes })?;
-                v.resize(texels * 4, 0);
-                outs.push(v);
+            self.outputs.clear();
+            for &t in &targets {
+                self.outputs.push((t, fresh()?));
             }
-            self.outputs = targets.iter().copied().zip(outs).collect();
             self.size = (w, h);
-        } else {
-            for (o, t) in self.outputs.iter_mut().zip(&targets) {
-                o.0 = *t;
+        }
+        for (o, t) in self.outputs.iter_mut().zip(&targets) {
+            o.0 = *t;
+            if Arc::get_mut(&mut o.1).is_none() {
+                o.1 = fresh()?;
             }
         }
+        let mut outs: Vec<&mut [u8]> = self
+            .outputs
+            .iter_mut()
+            .map(|(_, o)| Arc::get_mut(o).map_or(&mut [][..], |v| v.as_mut_slice()))
+            .collect();
         let registers = run_hoisted(
             plan,
             data,
             (&rgba, &shape),
             (w as usize, h as usize),
             (self.threads, self.lanes),
-            &mut self.outputs,
+            &mut outs,
         );
         self.ran = true;
         self.registers = registers;
@@ -651,7 +923,7 @@ impl Machine for FusedMachine {
         };
         let (w, h) = self.size;
         match self.outputs.iter().find(|(t, _)| *t == want) {
-            Some((_, bytes)) => Image::new(w, h, bytes.clone()),
+            Some((_, bytes)) => Image::shared(w, h, Arc::clone(bytes)),
             None => Err(super::not_an_output(target)),
         }
     }

@@ -5,12 +5,10 @@
 //! which it cannot: a gather is one load per texel. [`Lanes::run`] runs a closure
 //! compiled for the lanes asked for (through `pulp`, safe code on a token that proves
 //! the CPU has them), and [`Kernel::lookup`] looks up 32 bytes at once (16 on SSE)
-//! with no gather: the table is cut into 16 rows of 16 bytes, and for row `j` a
-//! `pshufb` picks by the index's low four bits from lanes whose index lies in row `j`
-//! (the index minus `16 j`, saturating-added to `0x70`, keeps its low bits there and
-//! has its high bit set everywhere else, where `pshufb` gives 0). Every path gives
-//! the same bytes: a lookup is exact on each, and the blends are the same integer
-//! arithmetic.
+//! with no gather ([`LaneTable`]): the table is cut into 16 rows of 16 bytes, each
+//! `pshufb` picks by the index's low four bits, and only the rows that the index's
+//! range reaches are read. Every path gives the same bytes: a lookup is exact on
+//! each, and the blends are the same integer arithmetic.
 
 use crate::fb::Modulate;
 use crate::pass::Blend;
@@ -144,18 +142,145 @@ impl Kernel {
         }
     }
 
-    /// `out[i] = lut[x[i]]` for every `i` of the shorter of `x` and `out`.
+    /// `out[i] = table[x[i]]` for every `i` of the shorter of `x` and `out`, where
+    /// every `x[i]` lies in the table's range ([`LaneTable::new`]).
     #[inline(always)]
-    pub(crate) fn lookup(self, lut: &[u8; 256], x: &[u8], out: &mut [u8]) {
+    pub(crate) fn lookup(self, table: &LaneTable, x: &[u8], out: &mut [u8]) {
         let done = match self {
             Kernel::Scalar => 0,
             #[cfg(target_arch = "x86_64")]
-            Kernel::Sse(simd) => lookup_sse(simd, lut, x, out),
+            Kernel::Sse(simd) => lookup_sse(simd, table, x, out),
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2(simd) => lookup_avx2(simd, lut, x, out),
+            Kernel::Avx2(simd) => lookup_avx2(simd, table, x, out),
         };
         for (o, &i) in out[done..].iter_mut().zip(&x[done..]) {
-            *o = lut[usize::from(i)];
+            *o = table.lut[usize::from(i)];
+        }
+    }
+
+    /// A chain of products: `out[i]` is `start[i]` multiplied by each step's operand in
+    /// turn (`255 - ` it where the step is inverse), each product rounded by
+    /// `modulate` as the blend unit rounds it, the products kept in 16-bit lanes between
+    /// the steps (each is a byte, so the lanes hold it exactly). Gives the bytes of the
+    /// blends one after the other, without packing and unpacking between them.
+    #[inline(always)]
+    pub(crate) fn chain(
+        self,
+        modulate: Modulate,
+        start: &[u8],
+        steps: &[ChainStep<'_>],
+        out: &mut [u8],
+    ) {
+        let rule = match modulate {
+            Modulate::Llvmpipe => RULE_LLVMPIPE,
+            Modulate::Nearest => RULE_NEAREST,
+            Modulate::Floor => RULE_FLOOR,
+        };
+        let io = (start, steps, &mut *out);
+        let done = match (self, rule) {
+            (Kernel::Scalar, _) => 0,
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx2(simd), RULE_NEAREST) => chain_avx2::<RULE_NEAREST>(simd, io),
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx2(simd), RULE_FLOOR) => chain_avx2::<RULE_FLOOR>(simd, io),
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Avx2(simd), _) => chain_avx2::<RULE_LLVMPIPE>(simd, io),
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Sse(simd), RULE_NEAREST) => chain_sse::<RULE_NEAREST>(simd, io),
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Sse(simd), RULE_FLOOR) => chain_sse::<RULE_FLOOR>(simd, io),
+            #[cfg(target_arch = "x86_64")]
+            (Kernel::Sse(simd), _) => chain_sse::<RULE_LLVMPIPE>(simd, io),
+        };
+        let n = out.len().min(start.len());
+        for (i, o) in out.iter_mut().enumerate().take(n).skip(done) {
+            let mut v = start[i];
+            for st in steps {
+                let x = st.byte(i);
+                v = modulate.mul255(if st.inverse { 255 - x } else { x }, v);
+            }
+            *o = v;
+        }
+    }
+}
+
+/// A 256-entry table of bytes cut into rows for the lanes' lookup of indices that lie
+/// in a known range.
+///
+/// Row `k` holds entries `16 k .. 16 k + 16`; for an index `x`, `pshufb` of a row by
+/// `x - 16 k` (wrapping) gives the row's entry at `x`'s low four bits where
+/// `0 <= x - 16 k < 128`, and 0 where that byte has its high bit set. For `x < 128`
+/// that holds for exactly the rows `k <= x / 16` of the lower half (rows 0 to 7), and
+/// for `x >= 128` for the rows `8 <= k <= x / 16` of the upper half. Each half's rows
+/// are stored chained, each the exclusive-or of its row and the row before (the first
+/// row of the range as it is), so that the exclusive-or of the picks of a half's rows
+/// is the entry at `x`; the index's high bit then chooses the half (`pblendvb`). Rows
+/// outside the range are not read: 8 to 16 shuffles instead of 16, and no shuffle of a
+/// half that no index of the range lies in.
+#[derive(Debug, Clone)]
+pub(crate) struct LaneTable {
+    lut: [u8; 256],
+    rows: [[u8; 16]; 16],
+    /// The chained rows of the lower half used, `lower.0 .. lower.1` (0 to 8).
+    lower: (usize, usize),
+    /// Those of the upper half, `upper.0 .. upper.1` (8 to 16).
+    upper: (usize, usize),
+}
+
+impl LaneTable {
+    /// `lut` for indices in `lo..=hi` (an index outside it gives some byte of the
+    /// table's rows, not necessarily its entry).
+    pub(crate) fn new(lut: &[u8; 256], (lo, hi): (u8, u8)) -> LaneTable {
+        let (lo, hi) = (usize::from(lo), usize::from(hi.max(lo)));
+        let lower = match lo < 128 {
+            true => (lo / 16, hi.min(127) / 16 + 1),
+            false => (0, 0),
+        };
+        let upper = match hi >= 128 {
+            true => (lo.max(128) / 16, hi / 16 + 1),
+            false => (8, 8),
+        };
+        let row = |k: usize| -> [u8; 16] { std::array::from_fn(|i| lut[16 * k + i]) };
+        let mut rows = [[0u8; 16]; 16];
+        for (a, b) in [lower, upper] {
+            for (k, chained) in rows.iter_mut().enumerate().take(b).skip(a) {
+                let prev = if k > a { row(k - 1) } else { [0; 16] };
+                *chained = std::array::from_fn(|i| row(k)[i] ^ prev[i]);
+            }
+        }
+        LaneTable {
+            lut: *lut,
+            rows,
+            lower,
+            upper,
+        }
+    }
+}
+
+/// One step of a [`Kernel::chain`]: multiply by `arg` (by `255 - arg` where
+/// `inverse`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ChainStep<'a> {
+    pub(crate) arg: StepArg<'a>,
+    pub(crate) inverse: bool,
+}
+
+/// A [`ChainStep`]'s operand.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum StepArg<'a> {
+    /// One byte per texel (at least as many as the chain's).
+    Bytes(&'a [u8]),
+    /// The same byte for every texel.
+    Const(u8),
+}
+
+impl ChainStep<'_> {
+    /// The operand of texel `i`.
+    #[inline(always)]
+    fn byte(&self, i: usize) -> u8 {
+        match self.arg {
+            StepArg::Bytes(b) => b[i],
+            StepArg::Const(c) => c,
         }
     }
 }
@@ -170,29 +295,24 @@ enum ByteOp {
     Subtract,
     /// `d - s`, saturating.
     ReverseSubtract,
-    /// `mul255(s, d)`, or with `255 - s` (`inverse`).
+    /// `mul255(s, d)` by the rule [`RULE_LLVMPIPE`], [`RULE_NEAREST`] or
+    /// [`RULE_FLOOR`], or with `255 - s` (`inverse`).
     Mul {
-        nearest: bool,
+        rule: u8,
         inverse: bool,
     },
     Xor,
 }
 
 impl ByteOp {
-    /// The lanes' form of a blend, where they have one (`Modulate::Floor`'s divide
-    /// has none: it stays scalar).
+    /// The lanes' form of a blend.
     fn of(op: Blend, modulate: Modulate) -> Option<ByteOp> {
-        let mul = |inverse| match modulate {
-            Modulate::Llvmpipe => Some(ByteOp::Mul {
-                nearest: false,
-                inverse,
-            }),
-            Modulate::Nearest => Some(ByteOp::Mul {
-                nearest: true,
-                inverse,
-            }),
-            Modulate::Floor => None,
+        let rule = match modulate {
+            Modulate::Llvmpipe => RULE_LLVMPIPE,
+            Modulate::Nearest => RULE_NEAREST,
+            Modulate::Floor => RULE_FLOOR,
         };
+        let mul = |inverse| Some(ByteOp::Mul { rule, inverse });
         match op {
             Blend::Replace => Some(ByteOp::Replace),
             Blend::Add => Some(ByteOp::Add),
@@ -205,6 +325,15 @@ impl ByteOp {
     }
 }
 
+/// The `N` bytes of `v` from `i` (which the caller keeps within `v`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn chunk<const N: usize>(v: &[u8], i: usize) -> [u8; N] {
+    let mut a = [0u8; N];
+    a.copy_from_slice(&v[i..i + N]);
+    a
+}
+
 /// The loop of a lane blend: `$body` of the vectors `$x` and `$y` (of type `$ty`,
 /// `$n` bytes) of `s` and `d` into `out`, chunk by chunk; gives how many bytes it did.
 /// A macro, not a closure: a closure is compiled without the lanes' target features,
@@ -214,40 +343,56 @@ macro_rules! each_chunk {
     ($ty:ty, $n:literal, $io:expr, |$x:ident, $y:ident| $body:expr) => {{
         let (s, d, out): (&[u8], &[u8], &mut [u8]) = $io;
         let n = s.len().min(d.len()).min(out.len()) / $n * $n;
-        for ((sc, dc), oc) in s[..n]
-            .chunks_exact($n)
-            .zip(d[..n].chunks_exact($n))
-            .zip(out[..n].chunks_exact_mut($n))
-        {
-            let (mut xa, mut ya) = ([0u8; $n], [0u8; $n]);
-            xa.copy_from_slice(sc);
-            ya.copy_from_slice(dc);
+        // Index steps, not zipped chunks: zipping chunks divides by their length
+        // where the zip is not inlined.
+        for i in (0..n).step_by($n) {
+            let (xa, ya): ([u8; $n], [u8; $n]) = (chunk(s, i), chunk(d, i));
             let ($x, $y): ($ty, $ty) = (pulp::cast(xa), pulp::cast(ya));
             let r: $ty = $body;
-            oc.copy_from_slice(&pulp::cast::<$ty, [u8; $n]>(r));
+            out[i..i + $n].copy_from_slice(&pulp::cast::<$ty, [u8; $n]>(r));
         }
         n
     }};
 }
 
-/// `a * b / 255` on 16-bit lanes of bytes: llvmpipe's `(ab + (ab >> 8) + 128) >> 8`
-/// or the nearest, `t = ab + 128; (t + (t >> 8)) >> 8` (at most 65 407: no wrap).
+/// [`Modulate::Llvmpipe`]'s product as a [`ByteOp::Mul`] rule.
+const RULE_LLVMPIPE: u8 = 0;
+/// [`Modulate::Nearest`]'s.
+const RULE_NEAREST: u8 = 1;
+/// [`Modulate::Floor`]'s.
+const RULE_FLOOR: u8 = 2;
+
+/// `a * b / 255` on 16-bit lanes of bytes by `RULE`: llvmpipe's
+/// `(ab + (ab >> 8) + 128) >> 8`; the nearest, `t = ab + 128; (t + (t >> 8)) >> 8`,
+/// which is `(257 t) >> 16` (with `t = 256 q + r`, both are `(257 q + r) >> 8` unless
+/// `r / 256` carries, and it cannot: `257 q + r` is an integer); the floor, `ab / 255`,
+/// which is `((32897 ab) >> 16) >> 7` for every `ab < 65536`. A unit test checks each
+/// on every pair of bytes.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn mul16_avx2<const NEAREST: bool>(
+fn mul16_avx2<const RULE: u8>(
     simd: pulp::x86::V3,
     (x, y): (core::arch::x86_64::__m256i, core::arch::x86_64::__m256i),
-    half: core::arch::x86_64::__m256i,
+    (half, m): (core::arch::x86_64::__m256i, core::arch::x86_64::__m256i),
 ) -> core::arch::x86_64::__m256i {
     let a = simd.avx2;
     let ab = a._mm256_mullo_epi16(x, y);
-    let t = if NEAREST {
-        let t = a._mm256_add_epi16(ab, half);
-        a._mm256_add_epi16(t, a._mm256_srli_epi16::<8>(t))
-    } else {
-        a._mm256_add_epi16(a._mm256_add_epi16(ab, a._mm256_srli_epi16::<8>(ab)), half)
-    };
-    a._mm256_srli_epi16::<8>(t)
+    match RULE {
+        RULE_NEAREST => a._mm256_mulhi_epu16(a._mm256_add_epi16(ab, half), m),
+        RULE_FLOOR => a._mm256_srli_epi16::<7>(a._mm256_mulhi_epu16(ab, m)),
+        _ => a._mm256_srli_epi16::<8>(
+            a._mm256_add_epi16(a._mm256_add_epi16(ab, a._mm256_srli_epi16::<8>(ab)), half),
+        ),
+    }
+}
+
+/// The multiplier of [`mul16_avx2`]'s rule.
+const fn rule_multiplier(rule: u8) -> i16 {
+    match rule {
+        RULE_NEAREST => 257,
+        RULE_FLOOR => 0x8081u16 as i16,
+        _ => 0,
+    }
 }
 
 /// The byte products of [`mul16_avx2`] over `s` and `d` (of `255 - s` where
@@ -255,7 +400,7 @@ fn mul16_avx2<const NEAREST: bool>(
 /// fixed outside the loop.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn mul_avx2<const NEAREST: bool, const INVERSE: bool>(
+fn mul_avx2<const RULE: u8, const INVERSE: bool>(
     simd: pulp::x86::V3,
     io: (&[u8], &[u8], &mut [u8]),
 ) -> usize {
@@ -266,6 +411,7 @@ fn mul_avx2<const NEAREST: bool, const INVERSE: bool>(
         simd.avx._mm256_set1_epi16(128),
         simd.avx._mm256_set1_epi8(-1),
     );
+    let m = simd.avx._mm256_set1_epi16(rule_multiplier(RULE));
     each_chunk!(__m256i, 32, io, |x, y| {
         let x = if INVERSE {
             a._mm256_xor_si256(x, ones)
@@ -282,8 +428,8 @@ fn mul_avx2<const NEAREST: bool, const INVERSE: bool>(
             a._mm256_unpackhi_epi8(y, zero),
         );
         a._mm256_packus_epi16(
-            mul16_avx2::<NEAREST>(simd, lo, half),
-            mul16_avx2::<NEAREST>(simd, hi, half),
+            mul16_avx2::<RULE>(simd, lo, (half, m)),
+            mul16_avx2::<RULE>(simd, hi, (half, m)),
         )
     })
 }
@@ -304,11 +450,13 @@ fn blend_avx2(simd: pulp::x86::V3, op: ByteOp, s: &[u8], d: &[u8], out: &mut [u8
             each_chunk!(__m256i, 32, io, |x, y| a._mm256_subs_epu8(y, x))
         }
         ByteOp::Xor => each_chunk!(__m256i, 32, io, |x, y| a._mm256_xor_si256(x, y)),
-        ByteOp::Mul { nearest, inverse } => match (nearest, inverse) {
-            (false, false) => mul_avx2::<false, false>(simd, io),
-            (false, true) => mul_avx2::<false, true>(simd, io),
-            (true, false) => mul_avx2::<true, false>(simd, io),
-            (true, true) => mul_avx2::<true, true>(simd, io),
+        ByteOp::Mul { rule, inverse } => match (rule, inverse) {
+            (RULE_NEAREST, false) => mul_avx2::<RULE_NEAREST, false>(simd, io),
+            (RULE_NEAREST, true) => mul_avx2::<RULE_NEAREST, true>(simd, io),
+            (RULE_FLOOR, false) => mul_avx2::<RULE_FLOOR, false>(simd, io),
+            (RULE_FLOOR, true) => mul_avx2::<RULE_FLOOR, true>(simd, io),
+            (_, false) => mul_avx2::<RULE_LLVMPIPE, false>(simd, io),
+            (_, true) => mul_avx2::<RULE_LLVMPIPE, true>(simd, io),
         },
     }
 }
@@ -316,26 +464,26 @@ fn blend_avx2(simd: pulp::x86::V3, op: ByteOp, s: &[u8], d: &[u8], out: &mut [u8
 /// [`mul16_avx2`] on SSE's 8 lanes.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn mul16_sse<const NEAREST: bool>(
+fn mul16_sse<const RULE: u8>(
     simd: pulp::x86::V2,
     (x, y): (core::arch::x86_64::__m128i, core::arch::x86_64::__m128i),
-    half: core::arch::x86_64::__m128i,
+    (half, m): (core::arch::x86_64::__m128i, core::arch::x86_64::__m128i),
 ) -> core::arch::x86_64::__m128i {
     let a = simd.sse2;
     let ab = a._mm_mullo_epi16(x, y);
-    let t = if NEAREST {
-        let t = a._mm_add_epi16(ab, half);
-        a._mm_add_epi16(t, a._mm_srli_epi16::<8>(t))
-    } else {
-        a._mm_add_epi16(a._mm_add_epi16(ab, a._mm_srli_epi16::<8>(ab)), half)
-    };
-    a._mm_srli_epi16::<8>(t)
+    match RULE {
+        RULE_NEAREST => a._mm_mulhi_epu16(a._mm_add_epi16(ab, half), m),
+        RULE_FLOOR => a._mm_srli_epi16::<7>(a._mm_mulhi_epu16(ab, m)),
+        _ => a._mm_srli_epi16::<8>(
+            a._mm_add_epi16(a._mm_add_epi16(ab, a._mm_srli_epi16::<8>(ab)), half),
+        ),
+    }
 }
 
 /// [`mul_avx2`] on SSE's 16 bytes.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn mul_sse<const NEAREST: bool, const INVERSE: bool>(
+fn mul_sse<const RULE: u8, const INVERSE: bool>(
     simd: pulp::x86::V2,
     io: (&[u8], &[u8], &mut [u8]),
 ) -> usize {
@@ -343,13 +491,14 @@ fn mul_sse<const NEAREST: bool, const INVERSE: bool>(
     let a = simd.sse2;
     let zero = a._mm_setzero_si128();
     let (half, ones) = (a._mm_set1_epi16(128), a._mm_set1_epi8(-1));
+    let m = a._mm_set1_epi16(rule_multiplier(RULE));
     each_chunk!(__m128i, 16, io, |x, y| {
         let x = if INVERSE { a._mm_xor_si128(x, ones) } else { x };
         let lo = (a._mm_unpacklo_epi8(x, zero), a._mm_unpacklo_epi8(y, zero));
         let hi = (a._mm_unpackhi_epi8(x, zero), a._mm_unpackhi_epi8(y, zero));
         a._mm_packus_epi16(
-            mul16_sse::<NEAREST>(simd, lo, half),
-            mul16_sse::<NEAREST>(simd, hi, half),
+            mul16_sse::<RULE>(simd, lo, (half, m)),
+            mul16_sse::<RULE>(simd, hi, (half, m)),
         )
     })
 }
@@ -367,81 +516,212 @@ fn blend_sse(simd: pulp::x86::V2, op: ByteOp, s: &[u8], d: &[u8], out: &mut [u8]
         ByteOp::Subtract => each_chunk!(__m128i, 16, io, |x, y| a._mm_subs_epu8(x, y)),
         ByteOp::ReverseSubtract => each_chunk!(__m128i, 16, io, |x, y| a._mm_subs_epu8(y, x)),
         ByteOp::Xor => each_chunk!(__m128i, 16, io, |x, y| a._mm_xor_si128(x, y)),
-        ByteOp::Mul { nearest, inverse } => match (nearest, inverse) {
-            (false, false) => mul_sse::<false, false>(simd, io),
-            (false, true) => mul_sse::<false, true>(simd, io),
-            (true, false) => mul_sse::<true, false>(simd, io),
-            (true, true) => mul_sse::<true, true>(simd, io),
+        ByteOp::Mul { rule, inverse } => match (rule, inverse) {
+            (RULE_NEAREST, false) => mul_sse::<RULE_NEAREST, false>(simd, io),
+            (RULE_NEAREST, true) => mul_sse::<RULE_NEAREST, true>(simd, io),
+            (RULE_FLOOR, false) => mul_sse::<RULE_FLOOR, false>(simd, io),
+            (RULE_FLOOR, true) => mul_sse::<RULE_FLOOR, true>(simd, io),
+            (_, false) => mul_sse::<RULE_LLVMPIPE, false>(simd, io),
+            (_, true) => mul_sse::<RULE_LLVMPIPE, true>(simd, io),
         },
     }
 }
 
-/// The lookup 32 lanes at a time; returns how many bytes it did.
+/// The bytes a [`Kernel::chain`] of `start` into `out` can do `n` lanes at a time: as
+/// many whole vectors as every operand has.
 #[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn lookup_avx2(simd: pulp::x86::V3, lut: &[u8; 256], x: &[u8], out: &mut [u8]) -> usize {
-    use core::arch::x86_64::__m256i;
-    let rows: [__m256i; 16] = std::array::from_fn(|j| {
-        let row: [u8; 16] = std::array::from_fn(|i| lut[16 * j + i]);
-        pulp::cast([row, row])
-    });
-    let (sixteen, bias) = (
-        simd.avx._mm256_set1_epi8(16),
-        simd.avx._mm256_set1_epi8(0x70),
-    );
-    let n = x.len().min(out.len()) / 32 * 32;
-    for (xs, os) in x[..n].chunks_exact(32).zip(out[..n].chunks_exact_mut(32)) {
-        let mut bytes = [0u8; 32];
-        bytes.copy_from_slice(xs);
-        let mut index: __m256i = pulp::cast(bytes);
-        let mut acc = simd.avx._mm256_setzero_si256();
-        for row in &rows {
-            let pick = simd.avx2._mm256_adds_epu8(index, bias);
-            acc = simd
-                .avx2
-                ._mm256_or_si256(acc, simd.avx2._mm256_shuffle_epi8(*row, pick));
-            index = simd.avx2._mm256_sub_epi8(index, sixteen);
-        }
-        os.copy_from_slice(&pulp::cast::<__m256i, [u8; 32]>(acc));
-    }
-    n
+fn chain_len(start: &[u8], steps: &[ChainStep<'_>], out: &[u8], n: usize) -> usize {
+    let len = steps
+        .iter()
+        .fold(start.len().min(out.len()), |len, st| match st.arg {
+            StepArg::Bytes(b) => len.min(b.len()),
+            StepArg::Const(_) => len,
+        });
+    len / n * n
 }
 
-/// The lookup 16 lanes at a time; returns how many bytes it did.
+/// Defines `$chain`, [`Kernel::chain`] `$n` lanes at a time by `RULE` on the token
+/// `$simd` (giving how many bytes it did): vectors of `$ty`, the products by `$mul16`,
+/// and the methods named unpack the low and high bytes to 16-bit lanes, take the
+/// exclusive-or and pack with unsigned saturation (unpacking and packing both work
+/// within 128-bit halves, so the order holds). A macro for the reason
+/// `lookup_lanes` is one.
 #[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn lookup_sse(simd: pulp::x86::V2, lut: &[u8; 256], x: &[u8], out: &mut [u8]) -> usize {
-    use core::arch::x86_64::__m128i;
-    let rows: [__m128i; 16] = std::array::from_fn(|j| {
-        let row: [u8; 16] = std::array::from_fn(|i| lut[16 * j + i]);
-        pulp::cast(row)
-    });
-    let (sixteen, bias) = (simd.sse2._mm_set1_epi8(16), simd.sse2._mm_set1_epi8(0x70));
-    let n = x.len().min(out.len()) / 16 * 16;
-    for (xs, os) in x[..n].chunks_exact(16).zip(out[..n].chunks_exact_mut(16)) {
-        let mut bytes = [0u8; 16];
-        bytes.copy_from_slice(xs);
-        let mut index: __m128i = pulp::cast(bytes);
-        let mut acc = simd.sse2._mm_setzero_si128();
-        for row in &rows {
-            let pick = simd.sse2._mm_adds_epu8(index, bias);
-            acc = simd
-                .sse2
-                ._mm_or_si128(acc, simd.ssse3._mm_shuffle_epi8(*row, pick));
-            index = simd.sse2._mm_sub_epi8(index, sixteen);
+macro_rules! chain_lanes {
+    ($chain:ident, $simd:ty, $ty:ty, $n:literal, $mul16:ident, |$t:ident| $a:expr,
+     $lo:ident, $hi:ident, $xor:ident, $pack:ident) => {
+        #[inline(always)]
+        fn $chain<const RULE: u8>(
+            simd: $simd,
+            (start, steps, out): (&[u8], &[ChainStep<'_>], &mut [u8]),
+        ) -> usize {
+            let $t = simd;
+            let a = $a;
+            let zero: $ty = pulp::cast([0u8; $n]);
+            let ones: $ty = pulp::cast([255u8; $n]);
+            let half: $ty = pulp::cast([128u16; $n / 2]);
+            let m: $ty = pulp::cast([rule_multiplier(RULE); $n / 2]);
+            let n = chain_len(start, steps, out, $n);
+            for i in (0..n).step_by($n) {
+                let v: $ty = pulp::cast(chunk::<$n>(start, i));
+                let (mut lo, mut hi) = (a.$lo(v, zero), a.$hi(v, zero));
+                for st in steps {
+                    let x: $ty = match st.arg {
+                        StepArg::Bytes(b) => pulp::cast(chunk::<$n>(b, i)),
+                        StepArg::Const(c) => pulp::cast([c; $n]),
+                    };
+                    let x = if st.inverse { a.$xor(x, ones) } else { x };
+                    lo = $mul16::<RULE>(simd, (lo, a.$lo(x, zero)), (half, m));
+                    hi = $mul16::<RULE>(simd, (hi, a.$hi(x, zero)), (half, m));
+                }
+                out[i..i + $n].copy_from_slice(&pulp::cast::<$ty, [u8; $n]>(a.$pack(lo, hi)));
+            }
+            n
         }
-        os.copy_from_slice(&pulp::cast::<__m128i, [u8; 16]>(acc));
-    }
-    n
+    };
 }
+
+#[cfg(target_arch = "x86_64")]
+chain_lanes!(
+    chain_avx2,
+    pulp::x86::V3,
+    core::arch::x86_64::__m256i,
+    32,
+    mul16_avx2,
+    |s| s.avx2,
+    _mm256_unpacklo_epi8,
+    _mm256_unpackhi_epi8,
+    _mm256_xor_si256,
+    _mm256_packus_epi16
+);
+
+#[cfg(target_arch = "x86_64")]
+chain_lanes!(
+    chain_sse,
+    pulp::x86::V2,
+    core::arch::x86_64::__m128i,
+    16,
+    mul16_sse,
+    |s| s.sse2,
+    _mm_unpacklo_epi8,
+    _mm_unpackhi_epi8,
+    _mm_xor_si128,
+    _mm_packus_epi16
+);
+
+/// Defines `$lookup`, the lookup `$n` lanes at a time on the token `$simd` (giving
+/// how many bytes it did), and `$half`, its pass over one half's rows: vectors of
+/// `$ty`, `$row` one of a row (a cast: no intrinsic in a closure), and the methods
+/// named subtract bytes (wrapping), shuffle, take the exclusive-or and blend by the
+/// high bits. A half's rows are a constant count (`N`, 1 to 8) so that their loop
+/// unrolls; the second half of a range across both blends into what the first wrote.
+/// A macro, not generic code: the intrinsics differ by name and token.
+#[cfg(target_arch = "x86_64")]
+macro_rules! lookup_lanes {
+    ($lookup:ident, $half:ident, $simd:ty, $ty:ty, $n:literal, |$t:ident| $tokens:expr,
+     $row:expr, $so:ident.$sub:ident, $ho:ident.$shuffle:ident, $xo:ident.$xor:ident,
+     $bo:ident.$blend:ident) => {
+        /// One half's rows `k0 .. k0 + N` of `rows` over `x` into `out` (blended into
+        /// it by the index's high bit where `BLEND`).
+        #[inline(always)]
+        fn $half<const N: usize, const BLEND: bool>(
+            simd: $simd,
+            (rows, k0): (&[[u8; 16]; 16], usize),
+            x: &[u8],
+            out: &mut [u8],
+        ) {
+            let $t = simd;
+            let ($so, $ho, $xo, $bo) = $tokens;
+            let rows = &rows[k0..k0 + N];
+            let first: $ty = pulp::cast([(16 * k0) as u8; $n]);
+            let sixteen: $ty = pulp::cast([16u8; $n]);
+            for i in (0..x.len().min(out.len()) / $n * $n).step_by($n) {
+                let index: $ty = pulp::cast(chunk::<$n>(x, i));
+                let mut pick = $so.$sub(index, first);
+                let mut acc = $ho.$shuffle($row(&rows[0]), pick);
+                for r in &rows[1..] {
+                    pick = $so.$sub(pick, sixteen);
+                    acc = $xo.$xor(acc, $ho.$shuffle($row(r), pick));
+                }
+                if BLEND {
+                    acc = $bo.$blend(pulp::cast(chunk::<$n>(out, i)), acc, index);
+                }
+                out[i..i + $n].copy_from_slice(&pulp::cast::<$ty, [u8; $n]>(acc));
+            }
+        }
+
+        /// The lookup of `x` in `t` into `out`, `$n` lanes at a time; returns how
+        /// many bytes it did.
+        #[inline(always)]
+        fn $lookup(simd: $simd, t: &LaneTable, x: &[u8], out: &mut [u8]) -> usize {
+            let n = x.len().min(out.len()) / $n * $n;
+            let (x, out) = (&x[..n], &mut out[..n]);
+            let halves = [t.lower, t.upper];
+            let used = halves.iter().filter(|(a, b)| b > a);
+            for (i, &(a, b)) in used.enumerate() {
+                let rows = (&t.rows, a);
+                let blend = i > 0;
+                match (b - a, blend) {
+                    (1, false) => $half::<1, false>(simd, rows, x, out),
+                    (2, false) => $half::<2, false>(simd, rows, x, out),
+                    (3, false) => $half::<3, false>(simd, rows, x, out),
+                    (4, false) => $half::<4, false>(simd, rows, x, out),
+                    (5, false) => $half::<5, false>(simd, rows, x, out),
+                    (6, false) => $half::<6, false>(simd, rows, x, out),
+                    (7, false) => $half::<7, false>(simd, rows, x, out),
+                    (_, false) => $half::<8, false>(simd, rows, x, out),
+                    (1, true) => $half::<1, true>(simd, rows, x, out),
+                    (2, true) => $half::<2, true>(simd, rows, x, out),
+                    (3, true) => $half::<3, true>(simd, rows, x, out),
+                    (4, true) => $half::<4, true>(simd, rows, x, out),
+                    (5, true) => $half::<5, true>(simd, rows, x, out),
+                    (6, true) => $half::<6, true>(simd, rows, x, out),
+                    (7, true) => $half::<7, true>(simd, rows, x, out),
+                    (_, true) => $half::<8, true>(simd, rows, x, out),
+                }
+            }
+            n
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+lookup_lanes!(
+    lookup_avx2,
+    half_avx2,
+    pulp::x86::V3,
+    core::arch::x86_64::__m256i,
+    32,
+    |s| (s.avx2, s.avx2, s.avx2, s.avx2),
+    |r: &[u8; 16]| -> core::arch::x86_64::__m256i { pulp::cast([*r, *r]) },
+    a._mm256_sub_epi8,
+    h._mm256_shuffle_epi8,
+    x._mm256_xor_si256,
+    b._mm256_blendv_epi8
+);
+
+#[cfg(target_arch = "x86_64")]
+lookup_lanes!(
+    lookup_sse,
+    half_sse,
+    pulp::x86::V2,
+    core::arch::x86_64::__m128i,
+    16,
+    |s| (s.sse2, s.ssse3, s.sse2, s.sse4_1),
+    |r: &[u8; 16]| -> core::arch::x86_64::__m128i { pulp::cast(*r) },
+    a._mm_sub_epi8,
+    h._mm_shuffle_epi8,
+    x._mm_xor_si128,
+    b._mm_blendv_epi8
+);
 
 #[cfg(test)]
 mod tests {
-    use super::{Kernel, LaneOp, Lanes};
+    use super::{ChainStep, Kernel, LaneOp, LaneTable, Lanes, StepArg};
     use crate::fb::Modulate;
     use crate::pass::Blend;
 
-    struct Lookup<'a>(&'a [u8; 256], &'a [u8], &'a mut [u8]);
+    struct Lookup<'a>(&'a LaneTable, &'a [u8], &'a mut [u8]);
 
     impl LaneOp for Lookup<'_> {
         type Output = ();
@@ -462,7 +742,7 @@ mod tests {
     }
 
     /// Every blend under every multiply rule, on every pair of bytes, gives the scalar
-    /// rule's byte on every lane width (a prefix on the lanes; `Floor` none).
+    /// rule's byte on every lane width (the prefix the lanes do).
     #[test]
     fn every_lane_width_blends_every_pair_as_the_rule() {
         let s: Vec<u8> = (0..65536u32).map(|i| (i >> 8) as u8).collect();
@@ -483,13 +763,7 @@ mod tests {
                             Lanes::Sse => 16,
                             Lanes::Avx2 => 32,
                         };
-                        let expect = if m == Modulate::Floor
-                            && matches!(op, Blend::Modulate | Blend::ModulateInverse)
-                        {
-                            0
-                        } else {
-                            len / width.max(1) * width
-                        };
+                        let expect = len / width.max(1) * width;
                         assert_eq!(done, expect, "{lanes:?} {op:?} {m:?} at {len}");
                         assert_eq!(out[..done], want[..done], "{lanes:?} {op:?} {m:?}");
                     }
@@ -498,20 +772,96 @@ mod tests {
         }
     }
 
+    struct Chain<'a>(Modulate, &'a [u8], &'a [ChainStep<'a>], &'a mut [u8]);
+
+    impl LaneOp for Chain<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run(self, kernel: Kernel) {
+            kernel.chain(self.0, self.1, self.2, self.3)
+        }
+    }
+
+    /// A chain of products gives, on every lane width and under every multiply rule,
+    /// the bytes of its blends run one after the other by the rule: every start byte
+    /// against every operand byte, inverse or not, with a constant step after.
+    #[test]
+    fn every_lane_width_chains_products_as_the_blends() {
+        let start: Vec<u8> = (0..65536u32).map(|i| (i >> 8) as u8).collect();
+        let a: Vec<u8> = (0..65536u32).map(|i| i as u8).collect();
+        let b: Vec<u8> = (0..65536u32).map(|i| (i * 7 + 3) as u8).collect();
+        for m in [Modulate::Llvmpipe, Modulate::Nearest, Modulate::Floor] {
+            for (ia, ib, c) in [(false, true, 119), (true, false, 255), (true, true, 0)] {
+                let steps = [
+                    ChainStep {
+                        arg: StepArg::Bytes(&a),
+                        inverse: ia,
+                    },
+                    ChainStep {
+                        arg: StepArg::Bytes(&b),
+                        inverse: ib,
+                    },
+                    ChainStep {
+                        arg: StepArg::Const(c),
+                        inverse: false,
+                    },
+                ];
+                let op = |inverse| match inverse {
+                    true => Blend::ModulateInverse,
+                    false => Blend::Modulate,
+                };
+                let want: Vec<u8> = (0..start.len())
+                    .map(|i| {
+                        let v = crate::fb::blend_bytes(op(ia), m, a[i], start[i]);
+                        let v = crate::fb::blend_bytes(op(ib), m, b[i], v);
+                        crate::fb::blend_bytes(Blend::Modulate, m, c, v)
+                    })
+                    .collect();
+                for lanes in Lanes::available() {
+                    for len in [65536, 65535, 33, 17, 0] {
+                        let mut out = vec![0u8; len];
+                        lanes.run(Chain(m, &start[..len], &steps, &mut out));
+                        assert_eq!(out, want[..len], "{lanes:?} {m:?} {ia} {ib} {c} at {len}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Every lane width looks up every index of a range of the table's rows as the
+    /// table: ranges in either half, across both, within one row, of one index.
     #[test]
     fn every_lane_width_looks_up_every_byte_of_every_table() {
-        // A table that is a permutation, and one with equal entries; every index, in
-        // an order that crosses the 16-byte rows, at lengths that leave remainders.
+        // A table that is a permutation, and one with equal entries; every index of
+        // the range, in an order that crosses the 16-byte rows, at lengths that leave
+        // remainders.
         let perm: [u8; 256] = std::array::from_fn(|i| (i as u8).wrapping_mul(167).wrapping_add(13));
         let flat: [u8; 256] = std::array::from_fn(|i| (i / 7) as u8);
-        let x: Vec<u8> = (0..1000u32).map(|i| (i * 97 % 256) as u8).collect();
-        for lut in [perm, flat] {
-            let want: Vec<u8> = x.iter().map(|&i| lut[usize::from(i)]).collect();
-            for lanes in Lanes::available() {
-                for len in [0, 1, 15, 16, 17, 31, 32, 33, 999, 1000] {
-                    let mut out = vec![0u8; len];
-                    lanes.run(Lookup(&lut, &x[..len], &mut out));
-                    assert_eq!(out, want[..len], "{lanes:?} at {len}");
+        let ranges = [
+            (0, 255),
+            (11, 169),
+            (0, 127),
+            (128, 255),
+            (5, 60),
+            (130, 200),
+            (127, 128),
+            (33, 40),
+            (77, 77),
+            (255, 255),
+        ];
+        for (lo, hi) in ranges {
+            let x: Vec<u8> = (0..1000u32)
+                .map(|i| (u32::from(lo) + i * 97 % (u32::from(hi - lo) + 1)) as u8)
+                .collect();
+            for lut in [perm, flat] {
+                let table = LaneTable::new(&lut, (lo, hi));
+                let want: Vec<u8> = x.iter().map(|&i| lut[usize::from(i)]).collect();
+                for lanes in Lanes::available() {
+                    for len in [0, 1, 15, 16, 17, 31, 32, 33, 999, 1000] {
+                        let mut out = vec![0u8; len];
+                        lanes.run(Lookup(&table, &x[..len], &mut out));
+                        assert_eq!(out, want[..len], "{lanes:?} at {len}, range {lo}..={hi}");
+                    }
                 }
             }
         }

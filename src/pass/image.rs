@@ -3,16 +3,18 @@
 use crate::error::check_data_len;
 use crate::ProgramError;
 use crate::Result;
+use std::sync::Arc;
 
 /// An RGBA8 image, rows top to bottom.
 ///
 /// The fields are private so that every `Image` holds exactly `4 * width * height`
-/// bytes: the constructors check it, and the machines rely on it.
+/// bytes: the constructors check it, and the machines rely on it. The bytes never
+/// change, and clones share them.
 #[derive(Debug, Clone)]
 pub struct Image {
     width: u32,
     height: u32,
-    rgba: Vec<u8>,
+    rgba: Arc<Vec<u8>>,
     /// What the fused machines measure of it ([`Shape::of_images`](super::fuse::Shape::of_images)),
     /// once: the bytes never change.
     measured: std::sync::OnceLock<super::fuse::Measured>,
@@ -35,6 +37,12 @@ impl std::hash::Hash for Image {
 impl Image {
     /// An image from RGBA bytes; [`ProgramError::DataLength`] unless there are 4 per texel.
     pub fn new(width: u32, height: u32, rgba: Vec<u8>) -> Result<Self> {
+        Self::shared(width, height, Arc::new(rgba))
+    }
+
+    /// An image of shared bytes (a machine's output it may write again once no image
+    /// holds them: [`Arc::get_mut`]).
+    pub(crate) fn shared(width: u32, height: u32, rgba: Arc<Vec<u8>>) -> Result<Self> {
         check_data_len("image", rgba.len(), width, height, 4)?;
         Ok(Self {
             width,
@@ -50,7 +58,7 @@ impl Image {
         Ok(Self {
             width,
             height,
-            rgba: l.iter().flat_map(|&v| [v, v, v, 255]).collect(),
+            rgba: Arc::new(l.iter().flat_map(|&v| [v, v, v, 255]).collect()),
             measured: Default::default(),
         })
     }
@@ -68,7 +76,7 @@ impl Image {
         Ok(Self {
             width,
             height,
-            rgba,
+            rgba: Arc::new(rgba),
             measured: Default::default(),
         })
     }
@@ -88,9 +96,9 @@ impl Image {
         &self.rgba
     }
 
-    /// The bytes, taken out of the image.
+    /// The bytes, taken out of the image (copied where a clone shares them).
     pub fn into_rgba(self) -> Vec<u8> {
-        self.rgba
+        Arc::try_unwrap(self.rgba).unwrap_or_else(|shared| shared.as_ref().clone())
     }
 
     /// One channel's bytes (0 = R .. 3 = A); [`ProgramError::Channel`] for `c >= 4`.
