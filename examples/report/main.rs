@@ -9,8 +9,8 @@
 //! ```
 //!
 //! Writes `speed-vs-error.md` and `speed-vs-error.svg` into `--out` and prints one
-//! JSON line per row. Each speed is the best of a few runs of the render and readback
-//! after a warm-up run ([`Runner::time`]). `--quick` measures 64 and 256 only, fewer
+//! JSON line per row. Each speed is the best of 3 to 15 runs of the render and
+//! readback (as many as fit in about a second) after a warm-up run ([`Runner::time`]). `--quick` measures 64 and 256 only, fewer
 //! programs and no scaling tables.
 
 #[path = "../common/plot.rs"]
@@ -60,13 +60,11 @@ pub struct Row {
 /// The fractional slice of every row, and the integer one beside it.
 pub const R: f64 = 0.5;
 
-/// Timed runs after the warm-up: more where a run takes milliseconds.
-pub fn repeats(size: u32) -> usize {
-    match size {
-        0..=256 => 8,
-        257..=1024 => 5,
-        _ => 2,
-    }
+/// Timed runs after the warm-up, from how long one run took: as many as fit in about
+/// a second, at least 3 and at most 15 (the speed of this kind of machine drifts
+/// between runs; the best of more runs is steadier). Rows and peers alike.
+pub fn repeats(seconds_per_run: f64) -> usize {
+    ((1.0 / seconds_per_run.max(1e-6)) as usize).clamp(3, 15)
 }
 
 /// The programs, and whether their f32 algorithm gets its own rows.
@@ -143,6 +141,13 @@ fn run(a: &Args) -> Result<(), String> {
             scaling.push(measure(&ctx, &name, &noise, b, size, false)?);
         }
     }
+    // simdnoise against the fused CPU machine in alternating runs.
+    let mut duel = Vec::new();
+    for &size in sizes.iter().filter(|&&s| s >= 256) {
+        for row in peers::head_to_head(&rules, size, threads, 15)? {
+            emit(row, &mut duel);
+        }
+    }
     let head = page::Head {
         quick: a.quick,
         adapter: &adapter,
@@ -150,7 +155,7 @@ fn run(a: &Args) -> Result<(), String> {
         threads,
         sizes,
     };
-    let md = page::markdown(&head, &rows, &scaling);
+    let md = page::markdown(&head, &rows, &scaling, &duel);
     std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
     mpnoise::io::write_atomic(&a.out.join("speed-vs-error.md"), |w| {
         w.write_all(md.as_bytes())

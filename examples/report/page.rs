@@ -14,7 +14,7 @@ pub struct Head<'a> {
 }
 
 /// The page, its ratios printed as JSON lines.
-pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row]) -> String {
+pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row], duel: &[Row]) -> String {
     let (adapter, rules, threads, sizes) = (h.adapter, h.rules, h.threads, h.sizes);
     let find = |p: &str, b: &str, size: u32| {
         rows.iter()
@@ -54,7 +54,7 @@ pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row]) -> String {
         ),
     ];
     let mut md = String::new();
-    let _ = writeln!(md, "# Speed against error\n\nWritten by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {threads} CPU threads, in one run. Every row is timed at `r = {R}` (the general case: all eight corners weigh something) and at `r = 0` (an integer: the planner drops four corners); its error is at `r = {R}`, in LSB of the 8-bit noise against the f64 model of the same program (the paper's; the combiner program's own; for packed24 the weights as the bytes it stores). Speeds are the best of a few runs of the render and the readback after a warm-up run. The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n\n![speed against error](speed-vs-error.svg)\n", if h.quick { " -- --quick" } else { "" });
+    let _ = writeln!(md, "# Speed against error\n\nWritten by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {threads} CPU threads, in one run. Every row is timed at `r = {R}` (the general case: all eight corners weigh something) and at `r = 0` (an integer: the planner drops four corners); its error is at `r = {R}`, in LSB of the 8-bit noise against the f64 model of the same program (the paper's; the combiner program's own; for packed24 the weights as the bytes it stores). Speeds are the best of 3 to 15 runs of the render and the readback (as many as fit in about a second, the peers' likewise) after a warm-up run. The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n\n![speed against error](speed-vs-error.svg)\n", if h.quick { " -- --quick" } else { "" });
     let _ = writeln!(md, "| program | backend | size | M samples/s, r = {R} | M samples/s, r = 0 | passes/s | copies/frame | memory MiB | RMS LSB | max LSB |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     let opt = |v: Option<f64>, p: usize| v.map_or(String::new(), |v| format!("{v:.p$}"));
     let table = |md: &mut String, rows: &[Row]| {
@@ -86,6 +86,34 @@ pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row]) -> String {
             if let (Some(x), Some(y)) = (find(of.0, of.1, *size), find(to.0, to.1, *size)) {
                 println!("{}", json!({"ratio": what, "size": size, "value": x / y}));
                 let _ = writeln!(md, "| {what} | {size} | {:.2}x |", x / y);
+            }
+        }
+    }
+    if !duel.is_empty() {
+        let _ = writeln!(md, "\n## Head to head: the fused CPU machine and simdnoise in alternating runs\n\nThe SGI slice at `r = {R}` on the fused CPU machine and simdnoise `gradient_3d` on the same grid, each on one thread and on all: 15 rounds after a warm-up round, each round running all four once, so that they share the minutes of a machine whose speed drifts; each speed is the best of the rounds, a run including the readback.\n\n| size | threads | fused8 cpu M samples/s | simdnoise M samples/s | fused8 / simdnoise |\n|---:|---|---:|---:|---:|");
+        for pair in duel.chunks(2) {
+            if let [f, s] = pair {
+                let ratio = f.msamples / s.msamples;
+                println!(
+                    "{}",
+                    json!({"ratio": format!("head to head, {}: fused8 / simdnoise", f.backend), "size": f.size, "value": ratio})
+                );
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.1} | {:.1} | {ratio:.2}x |",
+                    f.size, f.backend, f.msamples, s.msamples
+                );
+            }
+        }
+        for pair in duel.chunks(4) {
+            if let [f1, s1, fa, sa] = pair {
+                let _ = writeln!(
+                    md,
+                    "\nAt {}², all threads over one: fused8 cpu {:.2}x, simdnoise {:.2}x.",
+                    f1.size,
+                    fa.msamples / f1.msamples,
+                    sa.msamples / s1.msamples
+                );
             }
         }
     }

@@ -82,13 +82,19 @@ pub fn measure(
     let mut runner = Runner::gpu(b, ctx).map_err(e)?;
     let noise = noise.clone().prune(prune);
     let out = runner.render(&noise, size, size, R).map_err(e)?;
-    let t = runner
-        .time(&noise, (size, size, R), repeats(size))
-        .map_err(e)?;
-    let t_int = int
-        .then(|| runner.time(&noise, (size, size, 0.0), repeats(size)))
-        .transpose()
-        .map_err(e)?;
+    // One timed run (after its warm-up) to size the timed runs by.
+    let mut timed = |r: f64| {
+        let once = runner.time(&noise, (size, size, r), 1)?;
+        let seconds = f64::from(size) * f64::from(size) / (once.msamples_per_s * 1e6);
+        let more = runner.time(&noise, (size, size, r), repeats(seconds))?;
+        // The best of all the timed runs, the sizing one too (as for the peers).
+        Ok::<_, mpnoise::Error>(match more.msamples_per_s >= once.msamples_per_s {
+            true => more,
+            false => once,
+        })
+    };
+    let t = timed(R).map_err(e)?;
+    let t_int = int.then(|| timed(0.0)).transpose().map_err(e)?;
     let multipass = matches!(b, Backend::Soft | Backend::Gpu { .. });
     let pruned = if prune && multipass { ", pruned" } else { "" };
     Ok(Row {

@@ -240,6 +240,9 @@ pub struct FusedMachine {
     ran: bool,
     /// The registers the last run's threads held.
     registers: u64,
+    /// The workers' registers, kept between runs (a tile's registers are more than a
+    /// hundred KiB: allocated afresh, each run would fault their pages in again).
+    pool: Pool,
 }
 
 impl Default for FusedMachine {
@@ -265,6 +268,7 @@ impl FusedMachine {
             size: (0, 0),
             ran: false,
             registers: 0,
+            pool: Pool::default(),
         }
     }
 
@@ -336,7 +340,7 @@ impl<'a> Tile<'a> {
     fn new(
         plan: &'a Plan,
         prepared: &'a Prepared,
-        chains: &'a [Option<Chain>],
+        (chains, regs): (&'a [Option<Chain>], Vec<u8>),
         kernel: Kernel,
     ) -> Self {
         let data = &prepared.data;
@@ -352,7 +356,8 @@ impl<'a> Tile<'a> {
             var_slot[usize::from(v)] = i;
         }
         let slots = plan.vars().len() + data.uniforms.len() + plan.insts().len();
-        let mut regs = vec![0u8; slots * STRIDE + 64];
+        let mut regs = regs;
+        regs.resize(slots * STRIDE + 64, 0);
         let base = regs.as_ptr().align_offset(64).min(64);
         let first = plan.vars().len();
         for (k, &u) in data.uniforms.iter().enumerate() {
@@ -547,7 +552,7 @@ fn run_hoisted(
     data: &Prepared,
     (inputs, shape): (&[&[u8]], &Shape),
     (w, h): (usize, usize),
-    (threads, lanes): (usize, Lanes),
+    (threads, lanes, pool): (usize, Lanes, &Pool),
     outputs: &mut [&mut [u8]],
 ) -> u64 {
     let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
@@ -615,7 +620,7 @@ fn run_hoisted(
         .collect();
     let column: Vec<&[u8]> = column.iter().map(Vec::as_slice).collect();
     let load_all = vec![true; nv];
-    let mut tile = Tile::new(plan, data, &[], Kernel::Scalar);
+    let mut tile = Tile::new(plan, data, (&[], pool.take()), Kernel::Scalar);
     for (along, len, live_pass, ins) in [
         (false, w, &live_x, inputs.to_vec()),
         (true, h, &live_y, column.clone()),
@@ -640,6 +645,7 @@ fn run_hoisted(
             start += n;
         }
     }
+    pool.give(tile.regs);
     if w < TILE {
         // A tile of whole rows reads each X slot's row once per row.
         for x in xs.iter_mut().filter(|x| !x.is_empty()) {
@@ -648,7 +654,12 @@ fn run_hoisted(
     }
     let load_xy: Vec<bool> = (0..nv).map(|i| axes[i] == both).collect();
     let mut live_xy = live_xy;
-    let chains = chains(plan, data, &mut live_xy);
+    // Chains run on the lanes; without them each product is its own loop, which the
+    // compiler vectorizes.
+    let chains = match lanes.or_below() {
+        Lanes::Scalar => Vec::new(),
+        _ => chains(plan, data, &mut live_xy),
+    };
     // Bands of whole rows, four per thread where there are several (a thread that
     // starts late, or is slowed, leaves its bands to the others), and no more threads
     // than there are four tiles for each: starting one costs more than a few tiles.
@@ -686,9 +697,34 @@ fn run_hoisted(
             masks: (&load_xy, &live_xy),
             chains: &chains,
             queue: &queue,
+            pool,
         })
     });
     (slots * STRIDE) as u64 * bands.min(workers as u64)
+}
+
+/// Register files kept for the next run's tiles.
+#[derive(Debug, Default)]
+struct Pool(std::sync::Mutex<Vec<Vec<u8>>>);
+
+impl Pool {
+    /// A register file (empty where none is kept).
+    fn take(&self) -> Vec<u8> {
+        let mut kept = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        kept.pop().unwrap_or_default()
+    }
+
+    /// Keeps `regs` for a later tile.
+    fn give(&self, regs: Vec<u8>) {
+        let mut kept = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        kept.push(regs);
+    }
 }
 
 /// Bands of rows, `(outputs, y0, rows)`, for the workers to take.
@@ -705,6 +741,7 @@ struct XyBands<'a, 'o> {
     masks: (&'a [bool], &'a [bool]),
     chains: &'a [Option<Chain>],
     queue: &'a Bands<'o>,
+    pool: &'a Pool,
 }
 
 impl LaneOp for XyBands<'_, '_> {
@@ -712,7 +749,8 @@ impl LaneOp for XyBands<'_, '_> {
 
     #[inline(always)]
     fn run(self, kernel: Kernel) {
-        let mut tile = Tile::new(self.plan, self.data, self.chains, kernel);
+        let regs = self.pool.take();
+        let mut tile = Tile::new(self.plan, self.data, (self.chains, regs), kernel);
         let next = || {
             self.queue
                 .lock()
@@ -729,6 +767,7 @@ impl LaneOp for XyBands<'_, '_> {
                 &mut outs,
             )
         }
+        self.pool.give(tile.regs);
     }
 }
 
@@ -901,7 +940,7 @@ impl Machine for FusedMachine {
             data,
             (&rgba, &shape),
             (w as usize, h as usize),
-            (self.threads, self.lanes),
+            (self.threads, self.lanes, &self.pool),
             &mut outs,
         );
         self.ran = true;
