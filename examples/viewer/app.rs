@@ -536,6 +536,26 @@ impl eframe::App for App {
                 );
             }
         }
+        // Everything the viewer writes is written: end the process here, before the
+        // window's teardown. Closing the X display while Mesa's Vulkan present thread
+        // still uses it aborts a process now and then at exit (a double free or a
+        // segfault: gfx-rs/wgpu#515), which a window test under Xvfb met.
+        let code = match self.outcome.failure() {
+            Some(e) => {
+                eprintln!("viewer: {e}");
+                1
+            }
+            None => 0,
+        };
+        let _ = std::io::Write::flush(&mut std::io::stdout());
+        let _ = std::io::Write::flush(&mut std::io::stderr());
+        #[cfg(unix)]
+        // SAFETY: `_exit` ends the process at once; nothing runs after it.
+        unsafe {
+            libc::_exit(code)
+        }
+        #[cfg(not(unix))]
+        std::process::exit(code)
     }
 }
 
