@@ -385,11 +385,8 @@ impl<'a> Tile<'a> {
     }
 
     fn slot(&self, r: Ref) -> usize {
-        match r {
-            Ref::Var(v) => self.var_slot[usize::from(v)],
-            Ref::Uniform(k) => self.plan.vars().len() + k as usize,
-            Ref::Inst(k) => self.plan.vars().len() + self.data.uniforms.len() + k as usize,
-        }
+        let nv = self.plan.vars().len();
+        slot_of((&self.var_slot, nv, nv + self.data.uniforms.len()), r)
     }
 
     /// Runs texels `start..start + n` (n <= TILE) of `inputs` into `outputs` (each
@@ -522,9 +519,8 @@ impl<'a> Tile<'a> {
     }
 }
 
-/// The first `n` bytes of the register of `r` in `regs` (registers [`STRIDE`] bytes
-/// apart): vars by `var_slot`, then from `nv` the uniforms, from `first` the
-/// instructions. A function, not a closure, so that it is inlined.
+/// The first `n` bytes of the register of `r` ([`slot_of`]) in `regs` (registers
+/// [`STRIDE`] bytes apart). A function, not a closure, so that it is inlined.
 #[inline(always)]
 fn register<'r>(
     regs: &'r [u8],
@@ -532,12 +528,19 @@ fn register<'r>(
     r: Ref,
     n: usize,
 ) -> &'r [u8] {
-    let s = match r {
+    let s = slot_of((var_slot, nv, first), r);
+    &regs[s * STRIDE..s * STRIDE + n]
+}
+
+/// The register of `r`: vars by `var_slot`, then from `nv` the uniforms, from `first`
+/// the instructions.
+#[inline(always)]
+fn slot_of((var_slot, nv, first): (&[usize], usize, usize), r: Ref) -> usize {
+    match r {
         Ref::Var(v) => var_slot[usize::from(v)],
         Ref::Uniform(u) => nv + u as usize,
         Ref::Inst(i) => first + i as usize,
-    };
-    &regs[s * STRIDE..s * STRIDE + n]
+    }
 }
 
 /// Runs `plan` over `inputs` of `width` x `height` into `outputs`, what depends on one
