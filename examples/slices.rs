@@ -226,12 +226,16 @@ fn run(a: Args, (format, backend, fallback): Checked) -> Result<String, String> 
     let timing = program.then(|| runner.time(&noise, (a.size, a.size, a.r), TIMED_RUNS));
     let timing = timing.transpose().map_err(e)?;
     // Fused32 runs no pass program; the references have no error but the model's 0.
-    // Per slice (a volume's mean); Fused32 runs no pass program.
+    // Passes and copies per program run (a CPU machine runs a stack of a volume's
+    // slices as one), texels per slice; Fused32 runs no pass program.
     let float = matches!(backend, Backend::Float32Cpu { .. } | Backend::Float32Gpu);
     let cost = Some(v.cost).filter(|_| program && !float);
-    let per = |n: usize| n as u64 / u64::from(a.volume);
+    let per = |n: usize| n as u64 / u64::from(v.cost.runs.max(1));
     let (rms, max) = match a.method {
-        _ if program => (Some(v.error.rms), Some(v.error.max)),
+        _ if program => {
+            let error = noise.volume_error(&v, a.r).map_err(e)?;
+            (Some(error.rms), Some(error.max))
+        }
         Method::Model => (Some(0.0), Some(0.0)),
         _ => (None, None),
     };

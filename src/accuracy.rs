@@ -53,13 +53,23 @@ impl LsbError {
         }
         let mut out = LsbError::default();
         let (mut sum, mut sum2) = (0.0, 0.0);
+        // Whole-LSB errors within ±NEAR are counted in an array, the rest in the map.
+        const NEAR: i32 = 512;
+        let mut near = vec![0usize; 2 * NEAR as usize + 1];
         for (b, &e) in got.zip(expected) {
             let d = b - 255.0 * e;
             sum += d;
             sum2 += d * d;
             out.max = out.max.max(d.abs());
-            *out.histogram.entry(d.round() as i32).or_default() += 1;
+            let k = d.round() as i32;
+            match usize::try_from(k + NEAR).ok().and_then(|i| near.get_mut(i)) {
+                Some(n) => *n += 1,
+                None => *out.histogram.entry(k).or_default() += 1,
+            }
             out.count += 1;
+        }
+        for (k, &n) in (-NEAR..).zip(&near).filter(|&(_, &n)| n > 0) {
+            *out.histogram.entry(k).or_default() += n;
         }
         if out.count > 0 {
             out.rms = (sum2 / out.count as f64).sqrt();
@@ -164,6 +174,15 @@ mod tests {
             .zip(d)
             .map(|(&b, &d)| (f64::from(b) - d) / 255.0)
             .collect()
+    }
+
+    #[test]
+    fn errors_of_any_size_are_counted_in_the_histogram() {
+        // 255 * 3 = 765 LSB above the byte, 0.5 LSB, and 1020 LSB below it.
+        let e = LsbError::measure(&[0, 0, 255], &[3.0, 0.5 / 255.0, -3.0]).unwrap();
+        let histogram: Vec<(i32, usize)> = e.histogram.iter().map(|(&k, &v)| (k, v)).collect();
+        assert_eq!(histogram, [(-765, 1), (-1, 1), (1020, 1)]);
+        assert_eq!(e.max, 1020.0);
     }
 
     #[test]

@@ -18,7 +18,7 @@ use crate::programs::general::GeneralOptions;
 use crate::programs::plane::PlaneOptions;
 use crate::programs::sgi::SgiOptions;
 use crate::programs::turbulence::OctaveSum;
-use crate::programs::{Accumulate, Built, NoiseProgram};
+use crate::programs::{Accumulate, Built, NoiseProgram, RowCodes};
 use crate::reference::rayshade::Rayshade;
 use crate::reference::{PaperModel, ValueNoise};
 use crate::ProgramError;
@@ -292,28 +292,41 @@ impl SliceProgram {
     /// The noise of the program's last run on `machine`, as [`SliceProgram::run_on`]
     /// reads it, without running it again.
     pub fn read_from(&self, machine: &mut dyn Machine) -> Result<(Slice, LsbError)> {
+        let image = machine.read(Target::Texture(self.noise))?;
+        let error = match self.packed {
+            true => LsbError::measure_packed(&image, &self.expected)?,
+            false => LsbError::measure(&image.channel(0)?, &self.expected)?,
+        };
+        Ok((self.slice_of(&image)?, error))
+    }
+
+    /// The noise of the program's last run on `machine`, unjudged (a program built
+    /// without expected values).
+    pub(crate) fn read_unjudged(&self, machine: &mut dyn Machine) -> Result<Slice> {
+        self.slice_of(&machine.read(Target::Texture(self.noise))?)
+    }
+
+    /// The slice of the noise texture's bytes `image`: its grey (red) channel, or its
+    /// packed 16.8 codes.
+    fn slice_of(&self, image: &crate::pass::Image) -> Result<Slice> {
+        let (width, height) = (self.program.width(), self.program.height());
         if self.packed {
-            let image = machine.read(Target::Texture(self.noise))?;
-            let error = LsbError::measure_packed(&image, &self.expected)?;
             let codes: Vec<f64> = crate::pass::combiner::packed_codes(image.rgba()).collect();
-            let slice = Slice {
-                width: self.program.width(),
-                height: self.program.height(),
+            return Ok(Slice {
+                width,
+                height,
                 values: codes.iter().map(|&c| (c / 255.0) as f32).collect(),
                 grey: codes.iter().map(|&c| c.round().min(255.0) as u8).collect(),
-            };
-            return Ok((slice, error));
+            });
         }
-        let grey = machine.read(Target::Texture(self.noise))?.channel(0)?;
-        let error = LsbError::measure(&grey, &self.expected)?;
+        let grey = image.channel(0)?;
         let values = grey.iter().map(|&b| f32::from(b) / 255.0).collect();
-        let slice = Slice {
-            width: self.program.width(),
-            height: self.program.height(),
+        Ok(Slice {
+            width,
+            height,
             values,
             grey,
-        };
-        Ok((slice, error))
+        })
     }
 }
 
@@ -350,17 +363,75 @@ pub(crate) fn slice_program_judged(
     if !spec.method.is_program() {
         return Ok(None);
     }
-    let r = spec.format.encode_wrapping(spec.r)?;
-    let w = spec.width as usize;
-    let codes = move |i: usize| [(i % w) as u8, (i / w) as u8, r];
-    program_with(
+    let r = [spec.format.encode_wrapping(spec.r)?];
+    let rows = slice_rows(&r, spec.height);
+    let program = program_with(
         spec.method,
         spec.format,
         programs,
         (spec.width, spec.height),
-        (&codes, machine_bytes, judged),
-    )
-    .map(Some)
+        (&rows, machine_bytes, judged),
+    )?;
+    Ok(Some(program))
+}
+
+/// The codes of a stack of slices `height` rows tall, slice `k` at the r code `rs[k]`:
+/// texel `(x, y)` of slice `k` holds `(x, y, rs[k])`, each wrapping at 256.
+fn slice_rows(rs: &[u8], height: u32) -> impl Fn(usize, &mut [[u8; 3]]) + '_ {
+    let h = height as usize;
+    move |y, row| {
+        let (t, r) = ((y % h) as u8, rs[y / h]);
+        for (x, c) in row.iter_mut().enumerate() {
+            *c = [x as u8, t, r];
+        }
+    }
+}
+
+/// The pass program of a stack of slices of `spec`'s method, format and size, one
+/// at each r of `rs` (`spec.r` is not read), without expected values: slice `k` is
+/// rows `k h` to `(k + 1) h` of a program `h` times `rs.len()` rows tall. Each texel of
+/// a program reads only its own inputs, so a slice of the stack has the bytes it has
+/// rendered alone; `None` for a reference method.
+pub(crate) fn stack_program(
+    spec: &SliceSpec,
+    rs: &[f64],
+    programs: &ProgramOptions,
+    machine_bytes: &MachineBytes<'_>,
+) -> Result<Option<SliceProgram>> {
+    spec.validate()?;
+    if !spec.method.is_program() {
+        return Ok(None);
+    }
+    let codes: Vec<u8> = rs
+        .iter()
+        .map(|&r| {
+            SliceSpec { r, ..*spec }.validate()?;
+            spec.format.encode_wrapping(r)
+        })
+        .collect::<Result<_>>()?;
+    // Too tall a stack is refused as too tall a program is, by its side.
+    let height = u32::try_from(spec.height as usize * rs.len()).unwrap_or(u32::MAX);
+    let rows = slice_rows(&codes, spec.height);
+    let program = program_with(
+        spec.method,
+        spec.format,
+        programs,
+        (spec.width, height),
+        (&rows, machine_bytes, false),
+    )?;
+    Ok(Some(program))
+}
+
+/// The model's value at each texel of `spec`'s slice, as a slice program built with
+/// `programs` expects it.
+pub(crate) fn expected_of(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Vec<f64>> {
+    spec.validate()?;
+    let r = spec.format.encode_wrapping(spec.r)?;
+    let program = spec.method.program(spec.format, programs)?;
+    let model = program.model();
+    let r = [r];
+    let rows = slice_rows(&r, spec.height);
+    Ok(expected_values(&*model, &rows, (spec.width, spec.height)))
 }
 
 /// The pass program of `method` over any solid coordinates: texel `i` of the
@@ -389,7 +460,11 @@ pub fn program_over(
         format,
         programs,
         (width, height),
-        (&|i| codes[i], &|_| Some(0), true),
+        (
+            &|y, row| row.copy_from_slice(&codes[y * row.len()..(y + 1) * row.len()]),
+            &|_| Some(0),
+            true,
+        ),
     )
 }
 
@@ -402,7 +477,7 @@ fn program_with(
     format: FixedPoint,
     programs: &ProgramOptions,
     (width, height): (u32, u32),
-    (codes, machine_bytes, judged): (&dyn Fn(usize) -> [u8; 3], &MachineBytes<'_>, bool),
+    (rows, machine_bytes, judged): (&RowCodes<'_>, &MachineBytes<'_>, bool),
 ) -> Result<SliceProgram> {
     if !method.is_program() {
         return Err(ProgramError::NotAProgram {
@@ -427,10 +502,10 @@ fn program_with(
     crate::limits::check_bytes(machine.zip(rest).and_then(|(a, b)| a.checked_add(b)))?;
     let model = noise_program.model();
     let expected = match judged {
-        true => expected_values(&*model, codes, n),
+        true => expected_values(&*model, rows, (width, height)),
         false => Vec::new(),
     };
-    let inputs = inputs_kind.images(width, height, codes)?;
+    let inputs = inputs_kind.images_by_row(width, height, rows)?;
     Ok(SliceProgram {
         program,
         inputs,
@@ -440,22 +515,27 @@ fn program_with(
     })
 }
 
-/// The model's value at the codes of each of `n` texels. Where every texel has one r
-/// code (a slice) there are at most 65 536 distinct codes, each evaluated once: a
-/// 1024² slice repeats each 16 times.
+/// The model's value at each texel of `width` x `height` whose row `y` has the codes
+/// `rows(y)`. Where every texel has one r code (a slice) there are at most 65 536
+/// distinct codes, each evaluated once: a 1024² slice repeats each 16 times.
 fn expected_values(
     model: &dyn Fn([u8; 3]) -> f64,
-    codes: &dyn Fn(usize) -> [u8; 3],
-    n: usize,
+    rows: &RowCodes<'_>,
+    (width, height): (u32, u32),
 ) -> Vec<f64> {
-    let r = codes(0)[2];
-    if n <= 1 << 16 || (0..n).any(|i| codes(i)[2] != r) {
-        return (0..n).map(|i| model(codes(i))).collect();
+    let (w, h) = (width as usize, height as usize);
+    let mut codes = vec![[0u8; 3]; w * h];
+    for (y, row) in codes.chunks_exact_mut(w.max(1)).enumerate() {
+        rows(y, row);
+    }
+    let r = codes.first().map_or(0, |c| c[2]);
+    if codes.len() <= 1 << 16 || codes.iter().any(|c| c[2] != r) {
+        return codes.into_iter().map(model).collect();
     }
     let mut seen: Vec<Option<f64>> = vec![None; 1 << 16];
-    (0..n)
-        .map(|i| {
-            let [s, t, r] = codes(i);
+    codes
+        .into_iter()
+        .map(|[s, t, r]| {
             *seen[usize::from(s) << 8 | usize::from(t)].get_or_insert_with(|| model([s, t, r]))
         })
         .collect()

@@ -8,6 +8,7 @@ use crate::pass::Blend;
 use crate::pass::{Image, Program, TexId};
 use crate::ProgramError;
 use crate::Result;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Texels per tile.
@@ -37,13 +38,17 @@ struct Prepared {
     /// Per instruction, the lanes' table of a [`Form::Table`] lookup, for the indices
     /// it can be given ([`ranges`]).
     tables: Vec<Option<LaneTable>>,
+    /// Per instruction, the table of a combiner channel of two registers.
+    combines: Vec<Option<CombineTable>>,
 }
 
 impl Prepared {
-    fn new(plan: &Plan, data: Data) -> Prepared {
+    /// The plan's tables for `data`, for runs of `texels` texels.
+    fn new(plan: &Plan, data: Data, texels: usize) -> Prepared {
         let forms = data.forms(plan.rules());
         let live = plan.live(&forms);
-        let ranges = ranges(plan, &data, &forms);
+        let mut combines = CombineTables::new(plan, texels >= COMBINE_TABLE_TEXELS);
+        let ranges = ranges(plan, &data, &forms, &mut combines);
         let tables = plan
             .insts()
             .iter()
@@ -60,7 +65,138 @@ impl Prepared {
             forms,
             live,
             tables,
+            combines: combines.per_inst,
         }
+    }
+}
+
+/// The fewest texels of a run whose combiner channels of two registers are tabled
+/// ([`CombineTable`]): a table costs up to 65 536 evaluations of the combiners, one
+/// per texel of such a run, where a texel costs one each (less its cache's hits).
+const COMBINE_TABLE_TEXELS: usize = 1 << 16;
+
+/// A combiner channel ([`Inst::Combine`]) whose inputs are uniforms and at most two
+/// registers `s` and `d`, as a table: the channel is `table[s << 8 | d]` (`s` and `d`
+/// one register where it reads one). Filled only where the registers' ranges reach.
+#[derive(Debug, Clone)]
+struct CombineTable {
+    table: Table2,
+    s: Ref,
+    d: Ref,
+}
+
+/// A table of two bytes, indexed `s << 8 | d`.
+type Table2 = Arc<[u8; 1 << 16]>;
+
+/// Which of a combiner's eight inputs is which: a uniform's byte, or register 0 or 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum CombineInput {
+    Byte(u8),
+    Reg(u8),
+}
+
+/// The combiner tables of a run's instructions, made as [`ranges`] reaches them
+/// (where `build`): one evaluation of the combiners gives all four channels, so the
+/// channels of one combiner on the same inputs share their evaluations.
+struct CombineTables<'p> {
+    plan: &'p Plan,
+    build: bool,
+    /// Per combiner, inputs and ranges: each channel's table.
+    made: HashMap<(u16, [CombineInput; 8], [Range; 2]), [Table2; 4]>,
+    per_inst: Vec<Option<CombineTable>>,
+}
+
+impl<'p> CombineTables<'p> {
+    fn new(plan: &'p Plan, build: bool) -> Self {
+        CombineTables {
+            plan,
+            build,
+            made: HashMap::new(),
+            per_inst: vec![None; plan.insts().len()],
+        }
+    }
+
+    /// Instruction `k`, channel `channel` of `combiner` on `inputs` (a uniform's value
+    /// and a register's range from `of`): tabled where it reads at most two registers,
+    /// with the range of the bytes it gives; `None` (any byte) otherwise.
+    fn add(
+        &mut self,
+        k: usize,
+        (combiner, channel, inputs): (u16, u8, [Ref; 8]),
+        of: impl Fn(Ref) -> Range,
+    ) -> Option<Range> {
+        if !self.build {
+            return None;
+        }
+        let mut regs: Vec<Ref> = Vec::with_capacity(2);
+        let mut pattern = [CombineInput::Byte(0); 8];
+        for (p, &r) in pattern.iter_mut().zip(&inputs) {
+            *p = match r {
+                Ref::Uniform(_) => CombineInput::Byte(of(r).0),
+                reg => {
+                    let at = regs.iter().position(|&x| x == reg).unwrap_or(regs.len());
+                    if at == regs.len() {
+                        regs.push(reg);
+                    }
+                    CombineInput::Reg(at as u8)
+                }
+            };
+        }
+        if regs.len() > 2 {
+            return None;
+        }
+        let (s, d) = match regs[..] {
+            [] => (inputs[0], inputs[0]),
+            [s] => (s, s),
+            [s, d] => (s, d),
+            _ => return None,
+        };
+        let ranges = [of(s), of(d)];
+        let one = regs.len() < 2;
+        let c = self.plan.combiner(combiner);
+        let tables = self
+            .made
+            .entry((combiner, pattern, ranges))
+            .or_insert_with(|| {
+                let mut t: [Box<[u8; 1 << 16]>; 4] =
+                    std::array::from_fn(|_| Box::new([0u8; 1 << 16]));
+                let [(s0, s1), (d0, d1)] = ranges;
+                for a in s0..=s1 {
+                    let bs = match one {
+                        true => a..=a,
+                        false => d0..=d1,
+                    };
+                    for b in bs {
+                        let v: [u8; 8] = pattern.map(|p| match p {
+                            CombineInput::Byte(u) => u,
+                            CombineInput::Reg(0) => a,
+                            CombineInput::Reg(_) => b,
+                        });
+                        let out = c.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]]);
+                        let at = usize::from(a) << 8 | usize::from(b);
+                        for (t, o) in t.iter_mut().zip(out) {
+                            t[at] = o;
+                        }
+                    }
+                }
+                t.map(Arc::from)
+            });
+        let table = Arc::clone(&tables[usize::from(channel) % 4]);
+        // The bytes it gives: the least to the greatest entry it was filled with.
+        let [(s0, s1), (d0, d1)] = ranges;
+        let (mut lo, mut hi) = (255u8, 0u8);
+        for a in s0..=s1 {
+            let row = &table[usize::from(a) << 8..];
+            let (b0, b1) = match one {
+                true => (a, a),
+                false => (d0, d1),
+            };
+            for &v in &row[usize::from(b0)..=usize::from(b1)] {
+                (lo, hi) = (lo.min(v), hi.max(v));
+            }
+        }
+        self.per_inst[k] = Some(CombineTable { table, s, d });
+        Some((lo, hi))
     }
 }
 
@@ -72,11 +208,16 @@ type Range = (u8, u8);
 /// may be any byte, a lookup gives the least to the greatest entry over its index's
 /// range, and a blend, which is monotone in each argument (all but the exclusive-or,
 /// which may be any byte), the least to the greatest of its four corners.
-fn ranges(plan: &Plan, data: &Data, forms: &[Form]) -> Vec<(Range, Range)> {
+fn ranges(
+    plan: &Plan,
+    data: &Data,
+    forms: &[Form],
+    combines: &mut CombineTables<'_>,
+) -> Vec<(Range, Range)> {
     let full: Range = (0, 255);
     let modulate = plan.rules().multiply();
     let mut out: Vec<(Range, Range)> = Vec::with_capacity(plan.insts().len());
-    for inst in plan.insts() {
+    for (k, inst) in plan.insts().iter().enumerate() {
         let of = |r: Ref, out: &[(Range, Range)]| match r {
             Ref::Var(_) => full,
             Ref::Uniform(k) => {
@@ -107,7 +248,15 @@ fn ranges(plan: &Plan, data: &Data, forms: &[Form]) -> Vec<(Range, Range)> {
                 let hi = corners.iter().copied().max().unwrap_or(255);
                 ((lo, hi), full)
             }
-            Inst::Table2 { .. } | Inst::Combine { .. } => (full, full),
+            Inst::Combine {
+                combiner,
+                channel,
+                inputs,
+            } => {
+                let given = combines.add(k, (combiner, channel, inputs), |r| of(r, &out));
+                (given.unwrap_or(full), full)
+            }
+            Inst::Table2 { .. } => (full, full),
         };
         out.push(range);
     }
@@ -319,6 +468,8 @@ struct Tile<'a> {
     forms: &'a [Form],
     /// Per instruction, its lanes' table.
     tables: &'a [Option<LaneTable>],
+    /// Per instruction, its combiner table.
+    combines: &'a [Option<CombineTable>],
     /// Per instruction, the chain of products it ends, run in its place ([`chains`]).
     chains: &'a [Option<Chain>],
     /// The lanes' lookups.
@@ -373,6 +524,7 @@ impl<'a> Tile<'a> {
             var_slot,
             forms: &prepared.forms,
             tables: &prepared.tables,
+            combines: &prepared.combines,
             chains,
             kernel,
         }
@@ -477,9 +629,11 @@ impl<'a> Tile<'a> {
                     blend(self.kernel, &self.rules, op, arg(s), arg(d), out)
                 }
                 Inst::Table2 { table, s, d } => {
-                    let lut = self.plan.table2(table);
-                    for ((o, &s), &d) in out.iter_mut().zip(arg(s)).zip(arg(d)) {
-                        *o = lut[usize::from(s) << 8 | usize::from(d)];
+                    look_up2(self.plan.table2(table), arg(s), arg(d), out);
+                }
+                Inst::Combine { .. } if self.combines[k].is_some() => {
+                    if let Some(ct) = &self.combines[k] {
+                        look_up2(&ct.table, arg(ct.s), arg(ct.d), out);
                     }
                 }
                 Inst::Combine {
@@ -516,6 +670,15 @@ impl<'a> Tile<'a> {
                 d.copy_from_slice(&[r, g, b, a]);
             }
         }
+    }
+}
+
+/// `out[i] = table[s[i] << 8 | d[i]]`: a two-byte table's lookups (the index is a
+/// `u16`, so none is checked).
+#[inline(always)]
+fn look_up2(table: &[u8; 1 << 16], s: &[u8], d: &[u8], out: &mut [u8]) {
+    for ((o, &s), &d) in out.iter_mut().zip(s).zip(d) {
+        *o = table[usize::from(u16::from_be_bytes([s, d]))];
     }
 }
 
@@ -902,7 +1065,8 @@ impl Machine for FusedMachine {
         let values = shape.values();
         if compiled.data.as_ref().map(|(v, _)| v) != Some(&values) {
             let data = compiled.plan.prepare(&shape);
-            compiled.data = Some((values, Prepared::new(&compiled.plan, data)));
+            let texels = program.width() as usize * program.height() as usize;
+            compiled.data = Some((values, Prepared::new(&compiled.plan, data, texels)));
         }
         let compiled = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;
         let (plan, data) = (

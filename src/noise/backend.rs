@@ -378,9 +378,11 @@ impl Runner {
     }
 
     /// Renders `depth` slices of `width` x `height` from `r0`, one lattice code
-    /// (`2^-b_f`) apart, each planned (and pruned) for its own `r`, on this runner's
-    /// machine (its pipelines and tables made once); `on_slice(k)` after slice `k`.
-    /// The same bytes as rendering each slice alone.
+    /// (`2^-b_f`) apart, on this runner's machine (its pipelines and tables made once);
+    /// `on_slice(k)` after slice `k`. A CPU machine renders stacks of slices, each one
+    /// program planned (and pruned) for its slices' `r`s; a GPU one plans each slice
+    /// for its own. The same bytes as rendering each slice alone; not judged
+    /// ([`Noise::volume_error`] measures the error).
     pub fn render_volume(
         &mut self,
         noise: &Noise,
@@ -403,16 +405,34 @@ impl Runner {
         let mut volume = Volume {
             slices: Vec::new(),
             cost: VolumeCost::default(),
-            error: crate::accuracy::LsbError::default(),
         };
-        for k in 0..depth {
-            let out = self.render(noise, width, height, noise.slice_r(r0, k))?;
-            volume
-                .cost
-                .add_costs(&out.before, &out.after, out.band_limit);
-            volume.error.merge(&out.error);
-            volume.slices.push(out.slice);
-            on_slice(k);
+        let rules = self.rules;
+        match &mut self.engine {
+            // A CPU machine: stacks of slices, each stack one program.
+            Engine::Machine(m) if noise.method.is_program() => {
+                let per = super::stack_depth(width, height, crate::limits::MAX_SIDE);
+                let mut k = 0;
+                while k < depth {
+                    let n = per.min(depth - k);
+                    let rs: Vec<f64> = (k..k + n).map(|j| noise.slice_r(r0, j)).collect();
+                    let (slices, plan) =
+                        noise.render_stack_on(m.as_mut(), rules.as_ref(), (width, height), &rs)?;
+                    volume.cost.add(n, &plan);
+                    volume.slices.extend(slices);
+                    (k..k + n).for_each(&mut *on_slice);
+                    k += n;
+                }
+            }
+            _ => {
+                for k in 0..depth {
+                    let out = self.render(noise, width, height, noise.slice_r(r0, k))?;
+                    volume
+                        .cost
+                        .add_costs(1, (&out.before, &out.after), out.band_limit);
+                    volume.slices.push(out.slice);
+                    on_slice(k);
+                }
+            }
         }
         Ok(volume)
     }

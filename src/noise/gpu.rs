@@ -96,7 +96,7 @@ impl Noise {
         let mut cost = VolumeCost::default();
         for z in 0..texture.depth_or_array_layers() {
             let plan = self.slice_into(machine, ctx, texture, (self.slice_r(r0, z), z), false)?;
-            cost.add(&plan);
+            cost.add(1, &plan);
         }
         ctx.wait()?;
         Ok(cost)

@@ -98,26 +98,38 @@ pub struct Volume {
     pub slices: Vec<Slice>,
     /// What they cost.
     pub cost: VolumeCost,
-    /// The error over every slice against the f64 model, in LSB.
-    pub error: LsbError,
 }
 
-/// What the slices of a volume cost, summed ([`Noise::render_volume`] and the GPU's
-/// `render_volume_into`).
+/// What the programs that rendered a volume cost, summed ([`Noise::render_volume`]
+/// and the GPU's `render_volume_into`). A CPU machine renders a stack of slices as
+/// one program (as tall as they are together), a GPU one slice at a time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct VolumeCost {
     /// How many slices.
     pub slices: u32,
+    /// How many programs ran.
+    pub runs: u32,
     /// The programs as built.
     pub before: Cost,
-    /// The programs that ran (each pruned for its slice, where asked).
+    /// The programs that ran (each pruned for its slices, where asked).
     pub after: Cost,
     /// The first octave band-limited, if any.
     pub band_limit: Option<u32>,
 }
 
+/// How many slices of `width` x `height` a machine renders as one program: as many
+/// as make at most 2^20 texels (at least one), in at most `max_rows` rows. A run's
+/// planning (its inputs, pruning and the machine's own plan) is then paid once for
+/// them all, and a run's images stay at 4 MiB each.
+pub(crate) fn stack_depth(width: u32, height: u32, max_rows: u32) -> u32 {
+    let by_texels = (1u64 << 20) / (u64::from(width) * u64::from(height)).max(1);
+    let by_rows = max_rows / height.max(1);
+    (by_texels.min(u64::from(by_rows)) as u32).max(1)
+}
+
 impl VolumeCost {
-    fn add_costs(&mut self, before: &Cost, after: &Cost, band_limit: Option<u32>) {
+    /// Adds a program that rendered `slices` slices.
+    fn add_costs(&mut self, slices: u32, (before, after): (&Cost, &Cost), band_limit: Option<u32>) {
         let sum = |a: &mut Cost, b: &Cost| {
             a.passes += b.passes;
             a.copies += b.copies;
@@ -125,14 +137,14 @@ impl VolumeCost {
         };
         sum(&mut self.before, before);
         sum(&mut self.after, after);
-        self.slices += 1;
+        self.slices += slices;
+        self.runs += 1;
         self.band_limit = band_limit;
     }
 
-    /// Adds a planned slice.
-    #[cfg(feature = "gpu")]
-    pub(crate) fn add(&mut self, plan: &Planned) {
-        self.add_costs(&plan.before, &plan.after, plan.band_limit);
+    /// Adds a planned program that rendered `slices` slices.
+    pub(crate) fn add(&mut self, slices: u32, plan: &Planned) {
+        self.add_costs(slices, (&plan.before, &plan.after), plan.band_limit);
     }
 }
 
@@ -143,8 +155,8 @@ impl Noise {
     }
 
     /// Renders `depth` slices of `width` x `height` from `r0` on the CPU (the soft
-    /// machine, exact rules, or fused on all threads): the same bytes as rendering
-    /// each slice alone.
+    /// machine, exact rules, or fused on all threads), in stacks of slices
+    /// ([`Runner::render_volume`]): the same bytes as rendering each slice alone.
     pub fn render_volume(&self, width: u32, height: u32, depth: u32, r0: f64) -> Result<Volume> {
         let backend = match self.fused {
             true => Backend::FusedCpu { threads: 0 },
@@ -334,11 +346,21 @@ impl Noise {
     ) -> Result<Planned> {
         let spec = self.spec(width, height, r);
         let programs = self.programs_for(1.0);
-        let mut sp = slice::slice_program_judged(&spec, &programs, machine_bytes, judged)?.ok_or(
-            ProgramError::NotAProgram {
-                method: spec.method.name(),
-            },
-        )?;
+        let sp = slice::slice_program_judged(&spec, &programs, machine_bytes, judged)?;
+        self.pruned(sp, programs.band_limit, rules)
+    }
+
+    /// The slice program `sp` (`None`: this noise has none) pruned, where pruning is on,
+    /// for a machine that follows `rules`.
+    fn pruned(
+        &self,
+        sp: Option<slice::SliceProgram>,
+        band_limit: Option<u32>,
+        rules: Option<&Rules>,
+    ) -> Result<Planned> {
+        let mut sp = sp.ok_or(ProgramError::NotAProgram {
+            method: self.method.name(),
+        })?;
         let before = Cost::of(&sp.program);
         let mut after = before;
         if let (true, Some(rules), Precision::Unorm8) = (self.prune, rules, self.precision) {
@@ -356,8 +378,68 @@ impl Noise {
             slice: sp,
             before,
             after,
-            band_limit: programs.band_limit,
+            band_limit,
         })
+    }
+
+    /// Plans a stack of slices of `width` x `height`, one at each r of `rs`, as one
+    /// program ([`slice::stack_program`]), unjudged, pruned where pruning is on for a
+    /// machine that follows `rules` and takes `machine_bytes` of host memory.
+    pub(crate) fn plan_stack(
+        &self,
+        (width, height): (u32, u32),
+        rs: &[f64],
+        rules: Option<&Rules>,
+        machine_bytes: &slice::MachineBytes<'_>,
+    ) -> Result<Planned> {
+        let spec = self.spec(width, height, rs.first().copied().unwrap_or(0.0));
+        let programs = self.programs_for(1.0);
+        let sp = slice::stack_program(&spec, rs, &programs, machine_bytes)?;
+        self.pruned(sp, programs.band_limit, rules)
+    }
+
+    /// Renders a stack of slices of `width` x `height`, one at each r of `rs`, as one
+    /// program on `machine` ([`slice::stack_program`]), unjudged: the slices, and the
+    /// plan's costs and band limit.
+    pub(crate) fn render_stack_on(
+        &self,
+        machine: &mut dyn Machine,
+        rules: Option<&Rules>,
+        (width, height): (u32, u32),
+        rs: &[f64],
+    ) -> Result<(Vec<Slice>, Planned)> {
+        let bytes = |p: &crate::pass::Program| machine.host_bytes(p);
+        let plan = self.plan_stack((width, height), rs, rules, &bytes)?;
+        machine.run(&plan.slice.program, &plan.slice.input_refs())?;
+        let stack = plan.slice.read_unjudged(machine)?;
+        let n = width as usize * height as usize;
+        let slices = (0..rs.len())
+            .map(|k| Slice {
+                width,
+                height,
+                values: stack.values[k * n..(k + 1) * n].to_vec(),
+                grey: stack.grey[k * n..(k + 1) * n].to_vec(),
+            })
+            .collect();
+        Ok((slices, plan))
+    }
+
+    /// The error of `volume` (as [`Noise::render_volume`] renders it from `r0`) against
+    /// the f64 model, over every texel of every slice, in LSB of its values.
+    /// A reference method has no error of its own (an empty measure), as a slice of it
+    /// has none.
+    pub fn volume_error(&self, volume: &Volume, r0: f64) -> Result<LsbError> {
+        if !self.method.is_program() {
+            return Ok(LsbError::default());
+        }
+        let programs = self.programs_for(1.0);
+        let mut error = LsbError::default();
+        for (k, s) in (0u32..).zip(&volume.slices) {
+            let spec = self.spec(s.width, s.height, self.slice_r(r0, k));
+            let expected = slice::expected_of(&spec, &programs)?;
+            error.merge(&LsbError::measure_values(&s.values, &expected)?);
+        }
+        Ok(error)
     }
 
     /// Renders a slice on `machine`, which follows `rules` (`None` where they are not

@@ -77,7 +77,7 @@ pub struct Graph {
     table_index: HashMap<Box<[u8; 256]>, u32>,
     binaries: Vec<Binary>,
     /// The binaries as 65 536-entry tables, where [`Graph::build`] made them.
-    pub(crate) tables2: Vec<Box<[u8]>>,
+    pub(crate) tables2: Vec<Box<[u8; 1 << 16]>>,
     maps: Vec<PixelMap>,
     pub(crate) combiners: Vec<Combiner>,
     pub(crate) rules: Rules,
@@ -107,9 +107,11 @@ impl Graph {
         let mut g = ev.graph;
         g.tables2 = (0..g.binaries.len())
             .map(|b| {
-                (0..65536usize)
-                    .map(|i| g.binary(b as u32, (i >> 8) as u8, i as u8))
-                    .collect()
+                let mut t = Box::new([0u8; 1 << 16]);
+                for (i, e) in t.iter_mut().enumerate() {
+                    *e = g.binary(b as u32, (i >> 8) as u8, i as u8);
+                }
+                t
             })
             .collect();
         g

@@ -609,7 +609,7 @@ impl Plan {
     }
 
     /// A two-byte table of [`Inst::Table2`], indexed `s << 8 | d`.
-    pub fn table2(&self, table: u32) -> &[u8] {
+    pub fn table2(&self, table: u32) -> &[u8; 1 << 16] {
         &self.graph.tables2[table as usize]
     }
 

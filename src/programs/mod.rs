@@ -121,6 +121,9 @@ pub(crate) fn find_mark(marks: &[(String, usize)], name: &str) -> Result<usize> 
         })
 }
 
+/// Writes the s, t, r codes of row `y` of an image, one per texel (`row(y, codes)`).
+pub type RowCodes<'a> = dyn Fn(usize, &mut [[u8; 3]]) + 'a;
+
 /// How a program takes its coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Inputs {
@@ -138,24 +141,40 @@ impl Inputs {
         height: u32,
         codes: &dyn Fn(usize) -> [u8; 3],
     ) -> Result<Vec<Image>> {
-        let n = width as usize * height as usize;
-        match self {
-            Inputs::Rgb => {
-                let rgba = (0..n)
-                    .flat_map(|i| {
-                        let [s, t, r] = codes(i);
-                        [s, t, r, 255]
-                    })
-                    .collect();
-                Ok(vec![Image::new(width, height, rgba)?])
+        let w = width as usize;
+        self.images_by_row(width, height, &|y, row| {
+            for (x, c) in row.iter_mut().enumerate() {
+                *c = codes(y * w + x);
             }
-            Inputs::Axes(axes) => (0..axes)
-                .map(|a| {
-                    let l: Vec<u8> = (0..n).map(|i| codes(i)[a]).collect();
-                    Image::luminance(width, height, &l)
-                })
-                .collect(),
+        })
+    }
+
+    /// The input images of `width` x `height` texels, `row(y, codes)` writing the
+    /// codes of row `y`.
+    pub fn images_by_row(self, width: u32, height: u32, row: &RowCodes<'_>) -> Result<Vec<Image>> {
+        let (w, h) = (width as usize, height as usize);
+        let count = self.count() as usize;
+        let mut rgba: Vec<Vec<u8>> = (0..count).map(|_| vec![255; 4 * w * h]).collect();
+        let mut codes = vec![[0u8; 3]; w];
+        for y in 0..h {
+            row(y, &mut codes);
+            for (a, image) in rgba.iter_mut().enumerate() {
+                let texels = image[4 * y * w..4 * (y + 1) * w].chunks_exact_mut(4);
+                match self {
+                    // s, t, r in R, G, B; A stays 255.
+                    Inputs::Rgb => texels
+                        .zip(&codes)
+                        .for_each(|(t, c)| t[..3].copy_from_slice(c)),
+                    // Luminance: the axis's code in R, G and B.
+                    Inputs::Axes(_) => texels.zip(&codes).for_each(|(t, c)| {
+                        t[..3].copy_from_slice(&[c[a]; 3]);
+                    }),
+                }
+            }
         }
+        rgba.into_iter()
+            .map(|b| Image::new(width, height, b))
+            .collect()
     }
 
     /// How many images.

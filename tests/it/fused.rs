@@ -22,8 +22,20 @@ fn output(m: &mut dyn Machine, p: &Program) -> Vec<u8> {
 
 /// Runs `case` on both machines and asserts the same output bytes.
 fn assert_same(a: &mut dyn Machine, b: &mut dyn Machine, case: &Case, on: &str) {
-    a.run(&case.program, &refs(&case.inputs)).unwrap();
-    b.run(&case.program, &refs(&case.inputs)).unwrap();
+    assert_same_on(a, b, case, &refs(&case.inputs), on);
+}
+
+/// Runs `case`'s program over `inputs` on both machines and asserts the same output
+/// bytes.
+fn assert_same_on(
+    a: &mut dyn Machine,
+    b: &mut dyn Machine,
+    case: &Case,
+    inputs: &[&Image],
+    on: &str,
+) {
+    a.run(&case.program, inputs).unwrap();
+    b.run(&case.program, inputs).unwrap();
     let (x, y) = (output(a, &case.program), output(b, &case.program));
     let first = x.iter().zip(&y).position(|(p, q)| p != q);
     assert!(
@@ -31,6 +43,20 @@ fn assert_same(a: &mut dyn Machine, b: &mut dyn Machine, case: &Case, on: &str) 
         "{} on {on}: byte {first:?} differs",
         case.name
     );
+}
+
+/// [`assert_same_on`] each of `cases` over `noisy` inputs (as many as it takes).
+fn assert_same_on_noisy(
+    a: &mut dyn Machine,
+    b: &mut dyn Machine,
+    cases: impl IntoIterator<Item = Case>,
+    noisy: &[Image],
+    on: &str,
+) {
+    for case in cases {
+        let inputs: Vec<&Image> = noisy.iter().take(case.inputs.len()).collect();
+        assert_same_on(a, b, &case, &inputs, on);
+    }
 }
 
 #[test]
@@ -43,6 +69,33 @@ fn cpu_fused_equals_the_multipass_run_for_every_program_and_split() {
                 assert_same(&mut soft, &mut fused, &case, &format!("the CPU ({rules})"));
             }
         }
+    }
+}
+
+/// A run of 65 536 texels or more tables each combiner channel that reads two
+/// registers (one evaluation of the combiners per pair of bytes their ranges reach):
+/// the general and combiner programs at every split, on slices and (general) on inputs
+/// that vary everywhere, give the multipass bytes there too.
+#[test]
+fn cpu_fused_tables_of_combiners_give_the_multipass_bytes() {
+    let (w, h) = (256u32, 256u32);
+    let noisy = common::noisy_inputs(w, h);
+    for rules in [Rules::LAVAPIPE, Rules::SOFTPIPE] {
+        let mut soft = SoftMachine::with_rules(rules);
+        let mut fused = FusedMachine::with_rules(rules);
+        for r in [0u8, 200] {
+            for case in cases(w, h, r)
+                .into_iter()
+                .filter(|c| !c.name.starts_with("sgi"))
+            {
+                assert_same(&mut soft, &mut fused, &case, &format!("the CPU ({rules})"));
+            }
+        }
+        let general = cases(w, h, 0)
+            .into_iter()
+            .filter(|c| c.name.starts_with("general b_f=4"));
+        let on = format!("noisy inputs ({rules})");
+        assert_same_on_noisy(&mut soft, &mut fused, general, &noisy, &on);
     }
 }
 
@@ -72,21 +125,11 @@ fn every_lane_width_gives_the_multipass_bytes() {
                 );
             }
         }
-        for case in cases(w, h, 0)
+        let b_f4 = cases(w, h, 0)
             .into_iter()
-            .filter(|c| c.name.contains("b_f=4 "))
-        {
-            let inputs: Vec<&Image> = noisy.iter().take(case.inputs.len()).collect();
-            soft.run(&case.program, &inputs).unwrap();
-            fused.run(&case.program, &inputs).unwrap();
-            let want = output(&mut soft, &case.program);
-            assert_eq!(
-                output(&mut fused, &case.program),
-                want,
-                "{} lanes {l:?}",
-                case.name
-            );
-        }
+            .filter(|c| c.name.contains("b_f=4 "));
+        let on = format!("noisy inputs, lanes {l:?}");
+        assert_same_on_noisy(&mut soft, &mut fused, b_f4, &noisy, &on);
     }
 }
 

@@ -9,7 +9,7 @@ use mpnoise::gpu::Context;
 use mpnoise::machine::SoftMachine;
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::slice::Method;
-use mpnoise::{Error, Noise};
+use mpnoise::{Backend, Error, Noise, Runner};
 
 #[test]
 fn the_builder_renders_the_hand_assembled_program() {
@@ -181,6 +181,33 @@ fn every_backend_runs_through_one_runner() {
     }
 }
 
+/// A CPU volume taller than one run is rendered in stacks of slices: each slice is
+/// still the slice rendered alone, at the stacks' edges, where its rows wrap the t
+/// code and where the r codes wrap past 255, multipass and fused.
+#[test]
+fn a_volume_in_several_stacks_is_its_slices_rendered_alone() {
+    // 8192 rows a slice: two slices a run (16384 rows at most), three runs for five.
+    let (w, h, d) = (1, 8192, 5);
+    // r codes 254, 255, 0, 1, 2 at 4 fraction bits.
+    let r0 = 15.875;
+    let fused = Backend::FusedCpu { threads: 2 };
+    for (noise, backend) in [(Noise::sgi(), Backend::Soft), (Noise::general(), fused)] {
+        let vol = Runner::cpu(backend, Rules::LAVAPIPE)
+            .unwrap()
+            .render_volume(&noise, (w, h, d), r0, &mut |_| {})
+            .unwrap();
+        assert_eq!((vol.cost.slices, vol.cost.runs), (d, 3));
+        let mut soft = SoftMachine::with_rules(Rules::LAVAPIPE);
+        for (k, s) in (0..).zip(&vol.slices) {
+            let r = r0 + f64::from(k) / 16.0;
+            let alone = noise
+                .render_on(&mut soft, Some(&Rules::LAVAPIPE), w, h, r)
+                .unwrap();
+            assert_eq!(s.grey, alone.slice.grey, "slice {k}");
+        }
+    }
+}
+
 /// A volume is its slices rendered alone: on the CPU (`Noise::render_volume`) and into
 /// an application's 3D texture on every adapter (`render_volume_into`, read back here
 /// only to check it), multipass and fused.
@@ -190,14 +217,30 @@ fn a_volume_is_its_slices_rendered_alone() {
     let step = 1.0 / 16.0;
     let noise = Noise::sgi().octaves(2);
     let vol = noise.render_volume(w, h, d, r0).unwrap();
+    // The CPU renders the five slices as one program, five slices tall.
     assert_eq!((vol.slices.len(), vol.cost.slices), (d as usize, d));
+    assert_eq!(vol.cost.runs, 1);
     let mut error = mpnoise::accuracy::LsbError::default();
     for (k, s) in vol.slices.iter().enumerate() {
         let alone = noise.render(w, h, r0 + k as f64 * step).unwrap();
         assert_eq!(s.grey, alone.slice.grey, "slice {k}");
+        assert_eq!((s.width, s.height), (w, h));
         error.merge(&alone.error);
     }
-    assert_eq!(vol.error, error);
+    // The volume's error is its slices' (measured on their f32 values, so within f32's
+    // rounding of each byte / 255).
+    let judged = noise.volume_error(&vol, r0).unwrap();
+    assert_eq!(
+        (judged.count, &judged.histogram),
+        (error.count, &error.histogram)
+    );
+    for (a, b) in [
+        (judged.rms, error.rms),
+        (judged.max, error.max),
+        (judged.mean, error.mean),
+    ] {
+        assert!((a - b).abs() < 1e-4, "{a} against {b}");
+    }
     let fused = noise
         .clone()
         .fused(true)
