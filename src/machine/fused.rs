@@ -40,6 +40,19 @@ struct Prepared {
     tables: Vec<Option<LaneTable>>,
     /// Per instruction, the table of a combiner channel of two registers.
     combines: Vec<Option<CombineTable>>,
+    /// Per instruction, its part in one evaluation of a combiner for several channels.
+    shared: Vec<Option<Shared>>,
+    /// How many evaluations are shared ([`Shared`]).
+    shared_count: usize,
+}
+
+/// The part of a live combiner channel that is evaluated per texel (not tabled) and
+/// reads the same combiner on the same inputs as another: the first evaluates all
+/// four channels into shared buffer `q`, the others read theirs from it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shared {
+    First(usize),
+    Then(usize),
 }
 
 impl Prepared {
@@ -60,12 +73,37 @@ impl Prepared {
                 _ => None,
             })
             .collect();
+        // Channels evaluated per texel that share a combiner and inputs.
+        let mut by_inputs: HashMap<(u16, [Ref; 8]), Vec<usize>> = HashMap::new();
+        for (k, inst) in plan.insts().iter().enumerate() {
+            if let (
+                Inst::Combine {
+                    combiner, inputs, ..
+                },
+                true,
+                None,
+            ) = (inst, live[k], &combines.per_inst[k])
+            {
+                by_inputs.entry((*combiner, *inputs)).or_default().push(k);
+            }
+        }
+        let mut shared = vec![None; plan.insts().len()];
+        let mut shared_count = 0;
+        for ks in by_inputs.values().filter(|ks| ks.len() > 1) {
+            shared[ks[0]] = Some(Shared::First(shared_count));
+            for &k in &ks[1..] {
+                shared[k] = Some(Shared::Then(shared_count));
+            }
+            shared_count += 1;
+        }
         Prepared {
             data,
             forms,
             live,
             tables,
             combines: combines.per_inst,
+            shared,
+            shared_count,
         }
     }
 }
@@ -128,10 +166,15 @@ impl<'p> CombineTables<'p> {
         if !self.build {
             return None;
         }
+        let c = self.plan.combiner(combiner);
+        // The inputs the channel reads ([`Combiner::dependencies`]); the others are 0,
+        // as the soft machine's tables set them.
+        let reads = c.dependencies()[usize::from(channel) % 4];
         let mut regs: Vec<Ref> = Vec::with_capacity(2);
         let mut pattern = [CombineInput::Byte(0); 8];
-        for (p, &r) in pattern.iter_mut().zip(&inputs) {
+        for (b, (p, &r)) in pattern.iter_mut().zip(&inputs).enumerate() {
             *p = match r {
+                _ if reads >> b & 1 == 0 => CombineInput::Byte(0),
                 Ref::Uniform(_) => CombineInput::Byte(of(r).0),
                 reg => {
                     let at = regs.iter().position(|&x| x == reg).unwrap_or(regs.len());
@@ -153,7 +196,6 @@ impl<'p> CombineTables<'p> {
         };
         let ranges = [of(s), of(d)];
         let one = regs.len() < 2;
-        let c = self.plan.combiner(combiner);
         let tables = self
             .made
             .entry((combiner, pattern, ranges))
@@ -470,6 +512,9 @@ struct Tile<'a> {
     tables: &'a [Option<LaneTable>],
     /// Per instruction, its combiner table.
     combines: &'a [Option<CombineTable>],
+    /// Per instruction, its part in a shared evaluation, and the four channels of
+    /// each shared evaluation over the tile.
+    shared: (&'a [Option<Shared>], Vec<Vec<[u8; 4]>>),
     /// Per instruction, the chain of products it ends, run in its place ([`chains`]).
     chains: &'a [Option<Chain>],
     /// The lanes' lookups.
@@ -525,6 +570,10 @@ impl<'a> Tile<'a> {
             forms: &prepared.forms,
             tables: &prepared.tables,
             combines: &prepared.combines,
+            shared: (
+                &prepared.shared,
+                vec![vec![[0; 4]; TILE]; prepared.shared_count],
+            ),
             chains,
             kernel,
         }
@@ -641,23 +690,39 @@ impl<'a> Tile<'a> {
                     channel,
                     inputs,
                 } => {
-                    let c = self.plan.combiner(combiner);
+                    let c = usize::from(channel) % 4;
+                    let (roles, quads) = &mut self.shared;
+                    if let Some(Shared::Then(q)) = roles[k] {
+                        for (o, quad) in out.iter_mut().zip(&quads[q]) {
+                            *o = quad[c];
+                        }
+                        continue;
+                    }
+                    let setup = self.plan.combiner(combiner);
                     let ins = inputs.map(arg);
+                    let mut quad = match roles[k] {
+                        Some(Shared::First(q)) => Some(&mut quads[q][..n]),
+                        _ => None,
+                    };
                     // `None` marks an empty slot: every u64 is some key.
-                    let mut cache: [Option<(u64, u8)>; 256] = [None; 256];
+                    let mut cache: [Option<(u64, [u8; 4])>; 256] = [None; 256];
                     for (i, o) in out.iter_mut().enumerate() {
                         let v: [u8; 8] = std::array::from_fn(|k| ins[k][i]);
                         let key = u64::from_le_bytes(v);
                         let h = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize;
-                        *o = match cache[h] {
+                        let all = match cache[h] {
                             Some((k, r)) if k == key => r,
                             _ => {
-                                let r = c.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]])
-                                    [usize::from(channel)];
+                                let r =
+                                    setup.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]]);
                                 cache[h] = Some((key, r));
                                 r
                             }
                         };
+                        if let Some(q) = quad.as_deref_mut() {
+                            q[i] = all;
+                        }
+                        *o = all[c];
                     }
                 }
             }
