@@ -163,12 +163,16 @@ fn random_programs_give_the_same_bytes_on_every_cpu_machine() {
 
 #[test]
 fn random_larger_programs_on_the_cpu_machines() {
-    // Sizes that leave partial tiles of the soft (1024) and fused (512) machines.
+    // Sizes that leave partial tiles of the soft (1024) and fused (2048) machines, and
+    // runs of 65 536 texels or more, where the fused machine tables combiner channels.
     let mut runner = proptest::test_runner::TestRunner::new(config(12));
-    let sizes = (
-        prop_oneof![Just(33u32), Just(64u32), 500u32..=700],
-        1u32..=3,
-    );
+    let sizes = prop_oneof![
+        (
+            prop_oneof![Just(33u32), Just(64u32), 500u32..=700],
+            1u32..=3
+        ),
+        (Just(256u32), 256u32..=258),
+    ];
     runner
         .run(&(gen::spec(4, 24), sizes), |(mut spec, (w, h))| {
             spec.width = w;
