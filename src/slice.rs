@@ -359,20 +359,7 @@ pub(crate) fn slice_program_judged(
     machine_bytes: &MachineBytes<'_>,
     judged: bool,
 ) -> Result<Option<SliceProgram>> {
-    spec.validate()?;
-    if !spec.method.is_program() {
-        return Ok(None);
-    }
-    let r = [spec.format.encode_wrapping(spec.r)?];
-    let rows = slice_rows(&r, spec.height);
-    let program = program_with(
-        spec.method,
-        spec.format,
-        programs,
-        (spec.width, spec.height),
-        (&rows, machine_bytes, judged),
-    )?;
-    Ok(Some(program))
+    stack_program(spec, &[spec.r], programs, machine_bytes, judged)
 }
 
 /// The codes of a stack of slices `height` rows tall, slice `k` at the r code `rs[k]`:
@@ -388,7 +375,8 @@ fn slice_rows(rs: &[u8], height: u32) -> impl Fn(usize, &mut [[u8; 3]]) + '_ {
 }
 
 /// The pass program of a stack of slices of `spec`'s method, format and size, one
-/// at each r of `rs` (`spec.r` is not read), without expected values: slice `k` is
+/// at each r of `rs` (`spec.r` is not read), with the model's expected values where
+/// `judged`: slice `k` is
 /// rows `k h` to `(k + 1) h` of a program `h` times `rs.len()` rows tall. Each texel of
 /// a program reads only its own inputs, so a slice of the stack has the bytes it has
 /// rendered alone; `None` for a reference method.
@@ -397,6 +385,7 @@ pub(crate) fn stack_program(
     rs: &[f64],
     programs: &ProgramOptions,
     machine_bytes: &MachineBytes<'_>,
+    judged: bool,
 ) -> Result<Option<SliceProgram>> {
     spec.validate()?;
     if !spec.method.is_program() {
@@ -417,7 +406,7 @@ pub(crate) fn stack_program(
         spec.format,
         programs,
         (spec.width, height),
-        (&rows, machine_bytes, false),
+        (&rows, machine_bytes, judged),
     )?;
     Ok(Some(program))
 }

@@ -410,7 +410,7 @@ impl Runner {
         match &mut self.engine {
             // A CPU machine: stacks of slices, each stack one program.
             Engine::Machine(m) if noise.method.is_program() => {
-                let per = super::stack_depth(width, height, crate::limits::MAX_SIDE);
+                let per = super::stack_depth(width, height);
                 let mut k = 0;
                 while k < depth {
                     let n = per.min(depth - k);

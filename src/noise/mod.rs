@@ -117,13 +117,14 @@ pub struct VolumeCost {
     pub band_limit: Option<u32>,
 }
 
-/// How many slices of `width` x `height` a machine renders as one program: as many
-/// as make at most 2^20 texels (at least one), in at most `max_rows` rows. A run's
-/// planning (its inputs, pruning and the machine's own plan) is then paid once for
-/// them all, and a run's images stay at 4 MiB each.
-pub(crate) fn stack_depth(width: u32, height: u32, max_rows: u32) -> u32 {
+/// How many slices of `width` x `height` a CPU machine renders as one program: as
+/// many as make at most 2^20 texels (at least one), in at most
+/// [`MAX_SIDE`](crate::limits::MAX_SIDE) rows. A run's planning (its inputs, pruning
+/// and the machine's own plan) is then paid once for them all, and a run's images stay
+/// at 4 MiB each.
+pub(crate) fn stack_depth(width: u32, height: u32) -> u32 {
     let by_texels = (1u64 << 20) / (u64::from(width) * u64::from(height)).max(1);
-    let by_rows = max_rows / height.max(1);
+    let by_rows = crate::limits::MAX_SIDE / height.max(1);
     (by_texels.min(u64::from(by_rows)) as u32).max(1)
 }
 
@@ -382,22 +383,6 @@ impl Noise {
         })
     }
 
-    /// Plans a stack of slices of `width` x `height`, one at each r of `rs`, as one
-    /// program ([`slice::stack_program`]), unjudged, pruned where pruning is on for a
-    /// machine that follows `rules` and takes `machine_bytes` of host memory.
-    pub(crate) fn plan_stack(
-        &self,
-        (width, height): (u32, u32),
-        rs: &[f64],
-        rules: Option<&Rules>,
-        machine_bytes: &slice::MachineBytes<'_>,
-    ) -> Result<Planned> {
-        let spec = self.spec(width, height, rs.first().copied().unwrap_or(0.0));
-        let programs = self.programs_for(1.0);
-        let sp = slice::stack_program(&spec, rs, &programs, machine_bytes)?;
-        self.pruned(sp, programs.band_limit, rules)
-    }
-
     /// Renders a stack of slices of `width` x `height`, one at each r of `rs`, as one
     /// program on `machine` ([`slice::stack_program`]), unjudged: the slices, and the
     /// plan's costs and band limit.
@@ -408,8 +393,11 @@ impl Noise {
         (width, height): (u32, u32),
         rs: &[f64],
     ) -> Result<(Vec<Slice>, Planned)> {
+        let spec = self.spec(width, height, rs.first().copied().unwrap_or(0.0));
+        let programs = self.programs_for(1.0);
         let bytes = |p: &crate::pass::Program| machine.host_bytes(p);
-        let plan = self.plan_stack((width, height), rs, rules, &bytes)?;
+        let sp = slice::stack_program(&spec, rs, &programs, &bytes, false)?;
+        let plan = self.pruned(sp, programs.band_limit, rules)?;
         machine.run(&plan.slice.program, &plan.slice.input_refs())?;
         let stack = plan.slice.read_unjudged(machine)?;
         let n = width as usize * height as usize;
