@@ -7,7 +7,8 @@
 //! With no `--method` it runs the SGI pass program on the GPU, falling back to the soft
 //! machine (with a notice on stderr) where no adapter exists. `--adapter NAME` picks
 //! the adapter by a part of its name (as `MPNOISE_ADAPTER` does); `--rules NAME` the
-//! CPU machines' rule set (default `exact`), or `probed` for the adapter's. Ends by
+//! rule set of the CPU machines and the fused GPU machine (default `exact` on the CPU,
+//! the adapter's own on the GPU), or `probed` for the adapter's. Ends by
 //! printing one JSON line on stdout. Bad arguments exit with status 2 and one line on
 //! stderr; nothing is written then.
 
@@ -146,7 +147,9 @@ fn runner(a: &Args, backend: Backend, fallback: bool) -> Result<Runner, String> 
         Some(name) => Context::named(name),
         None => Context::new_headless(),
     };
-    match ctx.and_then(|ctx| Runner::gpu(backend, &ctx)) {
+    // The fused GPU machine computes any rule set; the multipass one the adapter's.
+    let rules = a.rules.0.filter(|_| backend == Backend::FusedGpu);
+    match ctx.and_then(|ctx| Runner::gpu_with(backend, &ctx, rules, false)) {
         Ok(r) => Ok(r),
         Err(e) if fallback && backend.is_gpu() => {
             eprintln!("notice: {e}; running on the CPU instead");

@@ -27,3 +27,14 @@ fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         params.entries[index(v.w)].w,
     );
 }
+
+// The probe of the map index (`Rules::probe`, src/gpu/probe.rs): chosen f32 bit
+// patterns read from an `Rgba32Uint` texture, and the `index` of each written into an
+// `Rgba32Uint` target, so that the probe measures the very rounding the lookups use.
+@group(0) @binding(2) var index_values: texture_2d<u32>;
+
+@fragment
+fn fs_index(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<u32> {
+    let v = bitcast<vec4<f32>>(textureLoad(index_values, vec2<i32>(pos.xy), 0));
+    return vec4<u32>(index(v.x), index(v.y), index(v.z), index(v.w));
+}

@@ -453,10 +453,37 @@ pub enum GpuError {
         /// The adapter.
         adapter: String,
     },
-    /// An adapter whose probe matched no complete rule set, so no soft machine is its
-    /// exact twin.
-    #[error("the rules of adapter {adapter} match no known candidate ({differences}); choose a rule set by name, or compare within a tolerance")]
+    /// An adapter whose probe found no complete rule set (a part that neither matched
+    /// a candidate nor could be measured), so no soft machine is its exact twin.
+    #[error("the probe of adapter {adapter} found no complete rule set ({differences}); run the fused machine under a named rule set (`Noise::rules`, `FusedGpu::with_rules`), whose bytes do not depend on the adapter's arithmetic")]
     UnmatchedRules {
+        /// The adapter.
+        adapter: String,
+        /// What differed.
+        differences: String,
+    },
+    /// A rule set named for the multipass GPU machine that is not the adapter's own.
+    #[error("the multipass GPU machine computes adapter {adapter}'s own rules ({probed}), not {named}; run the fused machine (`Noise::fused(true)`), which computes any rule set on any adapter")]
+    MultipassRules {
+        /// The adapter.
+        adapter: String,
+        /// Its probed rules.
+        probed: String,
+        /// The rules named.
+        named: String,
+    },
+    /// The fused GPU machine on an adapter whose reads or stores of exact bytes are
+    /// not exact, so that its integer arithmetic would not give the CPU's bytes.
+    #[error("adapter {adapter} does not read or store every byte exactly ({why}); the fused GPU machine needs both: run on the CPU (`Noise::render`)")]
+    InexactBytes {
+        /// The adapter.
+        adapter: String,
+        /// What was not exact.
+        why: String,
+    },
+    /// A multipass 8-bit run on an adapter whose bytes no soft twin vouches for.
+    #[error("adapter {adapter} has no soft twin ({differences}), so the multipass machine's bytes would be unverified; use the fused machine (`Noise::fused(true)`), which gives the CPU's bytes on any adapter, optionally under a named rule set (`Noise::rules`), or opt in to unverified bytes (`GpuOptions::unverified`, `Noise::unverified(true)`)")]
+    Unverified {
         /// The adapter.
         adapter: String,
         /// What differed.

@@ -25,6 +25,8 @@ pub struct Context {
     queue: wgpu::Queue,
     adapter_name: String,
     backend: String,
+    /// The adapter's own limits, on the crate's own device.
+    adapter_limits: Option<wgpu::Limits>,
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
     uncaptured: Option<Arc<Mutex<Vec<wgpu::Error>>>>,
@@ -167,6 +169,43 @@ fn wanted_adapter() -> Option<String> {
     std::env::var(ADAPTER_VAR).ok().filter(|v| !v.is_empty())
 }
 
+/// What the crate asks of an adapter: WebGL 2's limits, raised to the adapter's own
+/// for everything the crate uses (texture sizes, colour targets for the fused
+/// outputs, buffer size for readbacks, textures and buffers per shader), so that
+/// [`ProgramError::FusedTooLarge`] and the size errors come only beyond the adapter's
+/// own limits.
+fn requested_limits(adapter: &wgpu::Adapter, supported: &wgpu::Limits) -> wgpu::Limits {
+    let mut limits = wgpu::Limits {
+        max_texture_dimension_1d: supported.max_texture_dimension_1d,
+        max_texture_dimension_2d: supported.max_texture_dimension_2d,
+        max_texture_dimension_3d: supported.max_texture_dimension_3d,
+        max_texture_array_layers: supported.max_texture_array_layers,
+        max_color_attachments: supported.max_color_attachments,
+        max_color_attachment_bytes_per_sample: supported.max_color_attachment_bytes_per_sample,
+        max_buffer_size: supported.max_buffer_size,
+        max_sampled_textures_per_shader_stage: supported.max_sampled_textures_per_shader_stage,
+        max_bindings_per_bind_group: supported.max_bindings_per_bind_group,
+        max_uniform_buffers_per_shader_stage: supported.max_uniform_buffers_per_shader_stage,
+        ..wgpu::Limits::downlevel_webgl2_defaults().using_alignment(supported.clone())
+    };
+    // Read-only storage buffers where the adapter has them (the fused shaders'
+    // tables). OpenGL has them only with its compute shaders (GLSL 4.30); an
+    // adapter without those gets none, whatever limit it reports.
+    let compute = adapter
+        .get_downlevel_capabilities()
+        .flags
+        .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS);
+    if compute {
+        limits.max_storage_buffers_per_shader_stage =
+            supported.max_storage_buffers_per_shader_stage.min(4);
+        limits.max_storage_buffer_binding_size = supported.max_storage_buffer_binding_size;
+    }
+    // The fused shaders' tables in a uniform buffer, as large as the adapter allows
+    // (WebGL 2's 16 KiB holds few programs' tables).
+    limits.max_uniform_buffer_binding_size = supported.max_uniform_buffer_binding_size;
+    limits
+}
+
 impl Context {
     /// A headless device on the adapter `MPNOISE_ADAPTER` names (a part of its name,
     /// e.g. `llvmpipe`, `softpipe` or `gl:`), else on the best adapter there is: a
@@ -222,24 +261,7 @@ impl Context {
     fn on(adapter: wgpu::Adapter) -> Result<Self> {
         let info = adapter.get_info();
         let supported = adapter.limits();
-        let mut limits = wgpu::Limits::downlevel_webgl2_defaults()
-            .using_resolution(supported.clone())
-            .using_alignment(supported.clone());
-        // Read-only storage buffers where the adapter has them (the fused shaders'
-        // tables). OpenGL has them only with its compute shaders (GLSL 4.30); an
-        // adapter without those gets none, whatever limit it reports.
-        let compute = adapter
-            .get_downlevel_capabilities()
-            .flags
-            .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS);
-        if compute {
-            limits.max_storage_buffers_per_shader_stage =
-                supported.max_storage_buffers_per_shader_stage.min(4);
-            limits.max_storage_buffer_binding_size = supported.max_storage_buffer_binding_size;
-        }
-        // The fused shaders' tables in a uniform buffer, as large as the adapter allows
-        // (WebGL 2's 16 KiB holds few programs' tables).
-        limits.max_uniform_buffer_binding_size = supported.max_uniform_buffer_binding_size;
+        let limits = requested_limits(&adapter, &supported);
         // Blending into Rgba32Float targets (the precision sweep), where there is.
         let features = adapter.features() & wgpu::Features::FLOAT32_BLENDABLE;
         let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -271,6 +293,7 @@ impl Context {
             queue,
             adapter_name: info.name,
             backend: info.backend.to_string(),
+            adapter_limits: Some(supported),
             uncaptured: Some(sink),
             probe: Arc::default(),
             readback: Arc::default(),
@@ -293,6 +316,7 @@ impl Context {
             queue: queue.clone(),
             adapter_name: adapter_name.to_owned(),
             backend: "external".to_owned(),
+            adapter_limits: None,
             uncaptured: None,
             probe: Arc::default(),
             readback: Arc::default(),
@@ -300,6 +324,13 @@ impl Context {
             lost: Arc::default(),
             serial: serial_for(device.adapter_info().backend),
         }
+    }
+
+    /// The adapter's own limits, on a device the crate made (whose limits are these
+    /// for everything the crate uses); `None` on an application's device, whose limits
+    /// are the application's choice ([`wgpu::Device::limits`]).
+    pub fn adapter_limits(&self) -> Option<&wgpu::Limits> {
+        self.adapter_limits.as_ref()
     }
 
     /// The crate's turn on the device (see `serial`), held until dropped.

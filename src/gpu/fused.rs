@@ -89,7 +89,9 @@ pub(crate) fn specialized_source(
     let _ = writeln!(decl, "}}");
     // The rules' byte arithmetic, as the soft machine runs it (`fb`).
     decl.push_str(crate::fb::BLEND_BYTES_WGSL);
-    decl.push_str(plan.rules().modulate.mul255_wgsl());
+    if let Some(mul255) = plan.rules().multiply().mul255_wgsl() {
+        decl.push_str(mul255);
+    }
     let mut combiners: Vec<u16> = Vec::new();
     let mut body = String::new();
     let mut loaded = vec![false; inputs];
@@ -433,7 +435,20 @@ impl FusedGpu {
     /// the multipass [`GpuMachine`](super::GpuMachine)'s on the same adapter.
     /// [`GpuError::SecondTexture`] where the adapter reads every texture through the
     /// first binding (a fused shader reads at least two).
+    ///
+    /// The probe's rules may be named or measured. Where it found none,
+    /// [`GpuError::UnmatchedRules`] says so: name a rule set ([`FusedGpu::checked`]).
     pub fn new(ctx: &Context) -> Result<Self> {
+        let rules = ctx.probe()?.rules()?;
+        Self::checked(ctx, rules)
+    }
+
+    /// A fused machine on `ctx` computing what an adapter with `rules` would, on any
+    /// adapter: its integer arithmetic uses none of the hardware's blending, and it
+    /// needs only that the adapter reads and stores exact bytes exactly (the probe
+    /// checks every byte: [`GpuError::InexactBytes`] otherwise) and binds a second
+    /// texture ([`GpuError::SecondTexture`]).
+    pub fn checked(ctx: &Context, rules: Rules) -> Result<Self> {
         let probe = ctx.probe()?;
         if !probe.second_texture {
             return Err(GpuError::SecondTexture {
@@ -441,14 +456,18 @@ impl FusedGpu {
             }
             .into());
         }
-        let rules = probe.rules.ok_or_else(|| GpuError::UnmatchedRules {
-            adapter: probe.adapter.clone(),
-            differences: probe.differences.join("; "),
-        })?;
+        if !probe.inexact_bytes.is_empty() {
+            return Err(GpuError::InexactBytes {
+                adapter: probe.adapter.clone(),
+                why: probe.inexact_bytes.join("; "),
+            }
+            .into());
+        }
         Ok(Self::with_rules(ctx, rules))
     }
 
-    /// A fused machine on `ctx` computing what an adapter with `rules` would.
+    /// A fused machine on `ctx` computing what an adapter with `rules` would, unchecked
+    /// ([`FusedGpu::checked`] checks the adapter first).
     pub fn with_rules(ctx: &Context, rules: Rules) -> Self {
         Self {
             ctx: ctx.clone(),

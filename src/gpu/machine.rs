@@ -92,6 +92,10 @@ pub struct GpuOptions {
     /// default), or the precision sweep's floats. Float runs are judged by their error
     /// against the model ([`GpuMachine::read_values`]), not by bytes.
     pub precision: Precision,
+    /// Run on 8-bit framebuffers even where the probe found no rule set for the
+    /// adapter, so that no soft twin vouches for the bytes (off by default:
+    /// [`GpuError::Unverified`] then names the choices).
+    pub unverified: bool,
 }
 
 /// Where a [`GpuMachine`] learns what it needs of its adapter.

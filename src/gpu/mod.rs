@@ -18,5 +18,5 @@ pub use context::{
 pub use float32::Float32Gpu;
 pub use fused::{fused_source, validate_wgsl, FusedGpu, TableMemory, PIPELINE_CACHE};
 pub use machine::{GpuMachine, GpuOptions, PassGrouping, CACHE_LIMIT};
-pub use probe::modulate_chain;
+pub use probe::{blends_program, modulate_chain, probe_target, ProbeTarget};
 pub use probed::{Probe, ProbePart};

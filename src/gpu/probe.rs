@@ -4,7 +4,9 @@ use super::context::{extent, Context, FORMAT};
 use super::machine::{begin_pass, FactsFrom, GpuMachine, GpuOptions, PassGrouping};
 use super::probed::{Facts, Probe, ProbePart};
 use super::shaders;
-use crate::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
+use crate::fb::{
+    BlendSource, Modulate, ModulateTable, Read, ReadTable, Round, Rules, Store, Thresholds,
+};
 use crate::machine::{Machine, Target};
 use crate::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, TexId, Transfer};
 use crate::GpuError;
@@ -43,9 +45,51 @@ pub(crate) fn byte_pairs() -> (Image, Image) {
 struct Matcher {
     parts: Vec<ProbePart>,
     differences: Vec<String>,
+    /// Whether candidates are tried at all (with `false`, every part that has a
+    /// measured form is measured).
+    candidates: bool,
 }
 
 impl Matcher {
+    /// [`Matcher::part`], but where no candidate agrees (or candidates are off) the
+    /// part's `measure` gives the rule, recorded as measured; a measurement that is no
+    /// function of its inputs is a difference.
+    fn part_or_measured<T: Copy>(
+        &mut self,
+        name: &'static str,
+        cases: usize,
+        candidates: &[(&'static str, T)],
+        wrong: impl Fn(T) -> (usize, String),
+        measure: impl FnOnce() -> Result<std::result::Result<T, String>>,
+    ) -> Result<Option<T>> {
+        let tried = match self.candidates {
+            true => candidates,
+            false => &[],
+        };
+        let differences = self.differences.len();
+        if let Some(found) = self.part(name, cases, tried, wrong) {
+            return Ok(Some(found));
+        }
+        // Where a measured rule serves, the candidates' misses are no difference.
+        self.differences.truncate(differences);
+        let part = self.parts.last_mut().expect("pushed");
+        match measure()? {
+            Ok(rule) => {
+                part.rule = "measured";
+                part.measured = true;
+                Ok(Some(rule))
+            }
+            Err(why) => {
+                part.rule = "none";
+                self.differences
+                    .push(format!("{name}: not a function of its inputs: {why}"));
+                Ok(None)
+            }
+        }
+    }
+
+    /// The first candidate that agrees with every case, recorded as the part's rule
+    /// (`none` where none does, with the closest one's misses as a difference).
     fn part<T: Copy>(
         &mut self,
         name: &'static str,
@@ -62,7 +106,9 @@ impl Matcher {
         self.parts.push(ProbePart {
             name,
             cases,
-            matched: matched.clone(),
+            rule: matched.first().copied().unwrap_or("none"),
+            matched,
+            measured: false,
         });
         if let Some(r) = results.iter().find(|r| r.2 .0 == 0) {
             return Some(r.1);
@@ -84,9 +130,111 @@ const MEASURING: Facts = Facts {
     second_texture: true,
 };
 
+/// What the probe asks of an adapter, one measurement a call: [`Context`] answers on
+/// its device, through the multipass machine and `shaders/probe.wgsl`; a test can
+/// answer as a hypothetical adapter would, to see what rules [`probe_target`] builds.
+pub trait ProbeTarget {
+    /// The adapter's name and its backend.
+    fn adapter(&self) -> (String, String);
+    /// The bits of the f32 that each byte of `row` reads as, channel by channel.
+    fn read_bits(&mut self, row: &Image) -> Result<Vec<u32>>;
+    /// The byte stored for each value output by a fragment shader.
+    fn store(&mut self, values: &[f32]) -> Result<Vec<u8>>;
+    /// The PixelMap index that the lookup shader computes for each value.
+    fn map_index(&mut self, values: &[f32]) -> Result<Vec<u8>>;
+    /// `row` drawn through each transfer (and `map`, if any), each saved: the bytes.
+    fn transfers(
+        &mut self,
+        row: &Image,
+        transfers: &[Transfer],
+        map: Option<&PixelMap>,
+    ) -> Result<Vec<Image>>;
+    /// `dst` drawn plainly, then `src` blended onto it, once per blend: the bytes.
+    fn blends(&mut self, src: &Image, dst: &Image, blends: &[Blend]) -> Result<Vec<Image>>;
+    /// `row` modulated twice onto a framebuffer cleared to `under`, both draws in one
+    /// render pass, or each in a pass of its own (`apart`).
+    fn modulate_chain(&mut self, row: &Image, under: u8, apart: bool) -> Result<Image>;
+    /// `row` through `transfer`, blended by `blend` onto a framebuffer cleared to
+    /// `under` (in a pass of its own where `apart`).
+    fn blend_over(
+        &mut self,
+        row: &Image,
+        draw: (Transfer, Blend),
+        under: [u8; 4],
+        apart: bool,
+    ) -> Result<Image>;
+    /// A 1x1 framebuffer cleared to each colour: the bytes stored.
+    fn clears(&mut self, colors: &[[u8; 4]]) -> Result<Vec<[u8; 4]>>;
+    /// Whether a pipeline reads its second texture through its own binding.
+    fn second_texture(&mut self) -> Result<bool>;
+}
+
+/// The probe's questions answered on a device.
+struct OnDevice<'a> {
+    ctx: &'a Context,
+    merged: GpuMachine,
+    apart: GpuMachine,
+}
+
+impl OnDevice<'_> {
+    fn machine(&mut self, apart: bool) -> &mut GpuMachine {
+        match apart {
+            true => &mut self.apart,
+            false => &mut self.merged,
+        }
+    }
+}
+
+impl ProbeTarget for OnDevice<'_> {
+    fn adapter(&self) -> (String, String) {
+        (
+            self.ctx.adapter_name().to_owned(),
+            self.ctx.backend().to_owned(),
+        )
+    }
+    fn read_bits(&mut self, row: &Image) -> Result<Vec<u32>> {
+        read_bits(self.ctx, row)
+    }
+    fn store(&mut self, values: &[f32]) -> Result<Vec<u8>> {
+        store_bytes(self.ctx, values, "fs_store")
+    }
+    fn map_index(&mut self, values: &[f32]) -> Result<Vec<u8>> {
+        store_bytes(self.ctx, values, "fs_index")
+    }
+    fn transfers(
+        &mut self,
+        row: &Image,
+        transfers: &[Transfer],
+        map: Option<&PixelMap>,
+    ) -> Result<Vec<Image>> {
+        run_transfers(&mut self.merged, row, transfers, map.cloned())
+    }
+    fn blends(&mut self, src: &Image, dst: &Image, blends: &[Blend]) -> Result<Vec<Image>> {
+        run_blends(&mut self.merged, src, dst, blends)
+    }
+    fn modulate_chain(&mut self, row: &Image, under: u8, apart: bool) -> Result<Image> {
+        run_modulate_chain(self.machine(apart), row, under)
+    }
+    fn blend_over(
+        &mut self,
+        row: &Image,
+        (transfer, blend): (Transfer, Blend),
+        under: [u8; 4],
+        apart: bool,
+    ) -> Result<Image> {
+        run_blend_over(self.machine(apart), row, transfer, blend, under)
+    }
+    fn clears(&mut self, colors: &[[u8; 4]]) -> Result<Vec<[u8; 4]>> {
+        run_clears(&mut self.merged, colors)
+    }
+    fn second_texture(&mut self) -> Result<bool> {
+        second_texture(&mut self.merged)
+    }
+}
+
 impl Context {
     /// The rules of this adapter, measured by [`Rules::probe`](crate::fb::Rules::probe)
-    /// on the first call and kept.
+    /// on the first call and kept (or those given to [`Context::use_probe`]).
     pub fn probe(&self) -> Result<Probe> {
         self.check_device()?;
         // Held while probing: threads that ask at once wait for the one probe.
@@ -102,20 +250,25 @@ impl Context {
         Ok(p)
     }
 
+    /// Takes `probe` as this adapter's probe from now on, instead of measuring: a
+    /// probe kept from an earlier run of the same adapter and driver (it costs a few
+    /// dozen draws at start-up), or a test's stand-in.
+    pub fn use_probe(&self, probe: Probe) {
+        let mut cached = self
+            .probe
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        cached.0 = Some(probe);
+    }
+
     /// The soft machine that is this adapter's twin: the rules
-    /// [`Rules::probe`](crate::fb::Rules::probe) measures on it (probed once per
-    /// context). [`GpuError::UnmatchedRules`] if some part matched no candidate, with what
+    /// [`Rules::probe`](crate::fb::Rules::probe) matched or measured on it (probed once
+    /// per context). [`GpuError::UnmatchedRules`] if some part has neither, with what
     /// differed.
     pub fn twin(&self) -> Result<crate::machine::SoftMachine> {
-        let probe = self.probe()?;
-        probe
-            .rules
-            .map(crate::machine::SoftMachine::with_rules)
-            .ok_or_else(|| GpuError::UnmatchedRules {
-                adapter: probe.adapter.clone(),
-                differences: probe.differences.join("; "),
-            })
-            .map_err(Into::into)
+        Ok(crate::machine::SoftMachine::with_rules(
+            self.probe()?.rules()?,
+        ))
     }
 
     /// How many times this context (and its clones) ran the probe: 1 once probed,
@@ -134,7 +287,22 @@ impl GpuMachine {
     /// A machine with the given options. What it needs to know of the adapter
     /// (whether draws share a pass, whether a second texture binds) it takes from
     /// [`Context::probe`] when a run first needs it.
+    ///
+    /// On 8-bit framebuffers the machine's bytes are the adapter's own arithmetic, so
+    /// the crate vouches for them only where the probe found the adapter's rules (a
+    /// soft twin computes the same bytes): where it did not,
+    /// [`GpuError::Unverified`] unless [`GpuOptions::unverified`] opts in.
     pub fn with_options(ctx: &Context, options: GpuOptions) -> Result<Self> {
+        if options.precision == crate::fb::Precision::Unorm8 && !options.unverified {
+            let probe = ctx.probe()?;
+            if probe.rules.is_none() {
+                return Err(GpuError::Unverified {
+                    adapter: probe.adapter.clone(),
+                    differences: probe.differences.join("; "),
+                }
+                .into());
+            }
+        }
         Self::with_facts(
             ctx,
             options,
@@ -144,26 +312,154 @@ impl GpuMachine {
 }
 
 impl Rules {
-    /// Measures the rules of `ctx`'s adapter (see [`Probe`]); a few dozen small draws and readbacks.
+    /// Measures the rules of `ctx`'s adapter (see [`Probe`]); a few dozen small draws
+    /// and readbacks.
     pub fn probe(ctx: &Context) -> Result<Probe> {
-        let start = Instant::now();
-        let mut m = Matcher {
-            parts: Vec::new(),
-            differences: Vec::new(),
-        };
-        let merged = GpuOptions {
-            grouping: PassGrouping::Merged,
+        probe_target(&mut on_device(ctx)?, true)
+    }
+
+    /// [`Rules::probe`] with the candidates ignored: every part that has a measured
+    /// form (read, store, map index, modulate) is measured, as on an adapter that
+    /// matches no named set. On an adapter that does, these rules give the named
+    /// set's bytes.
+    pub fn probe_measured(ctx: &Context) -> Result<Probe> {
+        probe_target(&mut on_device(ctx)?, false)
+    }
+}
+
+fn on_device(ctx: &Context) -> Result<OnDevice<'_>> {
+    let machine = |grouping| {
+        let options = GpuOptions {
+            grouping,
+            unverified: true,
             ..GpuOptions::default()
         };
-        let mut gpu = GpuMachine::with_facts(ctx, merged, FactsFrom::Known(MEASURING))?;
+        GpuMachine::with_facts(ctx, options, FactsFrom::Known(MEASURING))
+    };
+    Ok(OnDevice {
+        ctx,
+        merged: machine(PassGrouping::Merged)?,
+        apart: machine(PassGrouping::OnePerOp)?,
+    })
+}
 
-        // 1. Reads.
-        let row = byte_row();
-        let seen = read_bits(ctx, &row)?;
-        let read = m.part(
+/// The probe of [`Rules::probe`] on any [`ProbeTarget`]: each part matched against
+/// its candidates (where `candidates`), else measured where it has a measured form.
+pub fn probe_target(target: &mut dyn ProbeTarget, candidates: bool) -> Result<Probe> {
+    let start = Instant::now();
+    let mut p = Probing {
+        target,
+        m: Matcher {
+            parts: Vec::new(),
+            differences: Vec::new(),
+            candidates,
+        },
+        row: byte_row(),
+        inexact: Vec::new(),
+    };
+    let read = p.read()?;
+    let store = p.store()?;
+    let base = Rules {
+        read: read.unwrap_or(Read::Exact),
+        store: store.unwrap_or(Store::HalfEven),
+        ..Rules::EXACT
+    };
+    let fused = p.fused(&base)?;
+    let base = Rules {
+        fused: fused.unwrap_or(false),
+        ..base
+    };
+    let map_index = p.map_index(&base)?;
+    let modulate = p.blends(&base)?;
+    let base = Rules {
+        map_index: map_index.unwrap_or(Round::HalfEven),
+        modulate: modulate.unwrap_or(Modulate::Nearest),
+        ..base
+    };
+    let merge_draws = p.merge_draws(&base)?;
+    let blend_source = p.blend_source(&base, merge_draws == Some(false))?;
+    p.clears()?;
+    let rules = match (
+        read,
+        store,
+        fused,
+        map_index,
+        modulate,
+        blend_source,
+        merge_draws,
+    ) {
+        (
+            Some(read),
+            Some(store),
+            Some(fused),
+            Some(map_index),
+            Some(modulate),
+            Some(blend_source),
+            Some(merge_draws),
+        ) if p.m.differences.is_empty() => Some(Rules {
+            read,
+            store,
+            map_index,
+            blend_source,
+            modulate,
+            fused,
+            merge_draws,
+        }),
+        _ => None,
+    };
+    let second_texture = p.target.second_texture()?;
+    let (adapter, backend) = p.target.adapter();
+    Ok(Probe {
+        adapter,
+        backend,
+        second_texture,
+        inexact_bytes: p.inexact,
+        rules,
+        parts: p.m.parts,
+        differences: p.m.differences,
+        millis: start.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// A probe under way: the target, what the parts found, the byte row they draw.
+struct Probing<'a> {
+    target: &'a mut dyn ProbeTarget,
+    m: Matcher,
+    row: Image,
+    /// What the fused GPU machine would not compute exactly ([`Probe::inexact_bytes`]).
+    inexact: Vec<String>,
+}
+
+/// Where two measurements of the same cases differ: the first few, described.
+fn repeat_differs<T: PartialEq + std::fmt::Debug>(what: &str, a: &[T], b: &[T]) -> Option<String> {
+    let cases: Vec<String> = a
+        .iter()
+        .zip(b)
+        .enumerate()
+        .filter(|(_, (x, y))| x != y)
+        .take(4)
+        .map(|(i, (x, y))| format!("{what} case {i}: {x:?}, then {y:?}"))
+        .collect();
+    (!cases.is_empty() || a.len() != b.len()).then(|| cases.join("; "))
+}
+
+impl Probing<'_> {
+    /// Part 1: Reads: every byte in every channel, twice.
+    fn read(&mut self) -> Result<Option<Read>> {
+        let row = &self.row;
+        let seen = self.target.read_bits(row)?;
+        let again = self.target.read_bits(row)?;
+        for (&c, &bits) in row.rgba().iter().zip(&seen).take(256) {
+            let v = f32::from_bits(bits);
+            if !((v * 255.0).round() == f32::from(c)) && self.inexact.len() < 4 {
+                self.inexact.push(format!("byte {c} reads as {v:e}"));
+            }
+        }
+        let candidates = [("reciprocal", Read::Reciprocal), ("exact", Read::Exact)];
+        self.m.part_or_measured(
             "read",
             seen.len(),
-            &[("reciprocal", Read::Reciprocal), ("exact", Read::Exact)],
+            &candidates,
             |read| {
                 let r = Rules {
                     read,
@@ -174,19 +470,57 @@ impl Rules {
                         .then(|| format!("byte {c} read as {}", f32::from_bits(bits)))
                 })
             },
-        );
+            || {
+                if let Some(why) = repeat_differs("read", &seen, &again) {
+                    return Ok(Err(why));
+                }
+                let mut bits = [None; 256];
+                for (&c, &b) in row.rgba().iter().zip(&seen) {
+                    match bits[usize::from(c)].replace(b) {
+                        Some(before) if before != b => {
+                            return Ok(Err(format!(
+                                "byte {c} read as {} in one channel and {} in another",
+                                f32::from_bits(before),
+                                f32::from_bits(b)
+                            )))
+                        }
+                        _ => {}
+                    }
+                }
+                Ok(Ok(Read::Measured(ReadTable::measured(
+                    bits.map(|b| b.unwrap_or(0)),
+                ))))
+            },
+        )
+    }
 
-        // 2. Stores.
+    /// Part 2: Stores: the chosen values, twice; measured as the least value of each byte,
+    /// by bisection on the adapter, checked against the chosen values.
+    fn store(&mut self) -> Result<Option<Store>> {
         let values = store_values();
-        let stored = store_bytes(ctx, &values)?;
-        let store = m.part(
+        let stored = self.target.store(&values)?;
+        let again = self.target.store(&values)?;
+        for (&v, &b) in values.iter().zip(&stored) {
+            // `n / 255` (either rounding of it), which the fused shader outputs.
+            let n = (v * 255.0).round();
+            if (0.0..=1.0).contains(&v)
+                && (f64::from(v) * 255.0 - f64::from(n)).abs() < 1e-4
+                && f32::from(b) != n
+                && self.inexact.len() < 8
+            {
+                self.inexact.push(format!("{v:e} = {n} / 255 stores {b}"));
+            }
+        }
+        let candidates = [
+            ("half-even", Store::HalfEven),
+            ("half-up", Store::HalfUp),
+            ("fp16-toward-zero", Store::Fp16TowardZero),
+        ];
+        let target = &mut *self.target;
+        self.m.part_or_measured(
             "store",
             values.len(),
-            &[
-                ("half-even", Store::HalfEven),
-                ("half-up", Store::HalfUp),
-                ("fp16-toward-zero", Store::Fp16TowardZero),
-            ],
+            &candidates,
             |store| {
                 let r = Rules {
                     store,
@@ -196,24 +530,42 @@ impl Rules {
                     (r.store(v) != b).then(|| format!("{v:e} = {} LSB stored {b}", v * 255.0))
                 })
             },
-        );
-        let base = Rules {
-            read: read.unwrap_or(Read::Exact),
-            store: store.unwrap_or(Store::HalfEven),
-            ..Rules::EXACT
-        };
+            || {
+                if let Some(why) = repeat_differs("store", &stored, &again) {
+                    return Ok(Err(why));
+                }
+                let t = Thresholds::measured(bisect(|v| target.store(v))?);
+                let r = Rules {
+                    store: Store::Measured(t),
+                    ..Rules::EXACT
+                };
+                Ok(
+                    match first_wrong(values.iter().zip(&stored), |(&v, &b)| {
+                        (r.store(v) != b).then(|| format!("{v:e} stored {b}, not {}", r.store(v)))
+                    }) {
+                        (0, _) => Ok(Store::Measured(t)),
+                        (n, first) => Err(format!(
+                            "{n} values stored against the order of their bytes (first: {first})"
+                        )),
+                    },
+                )
+            },
+        )
+    }
 
-        // 3. Fusion of the transfer's multiply and add.
-        let transfers = fusion_cases(&base);
-        let drawn = run_transfers(&mut gpu, &row, &transfers, None)?;
-        let fused = m.part(
+    /// Part 3: Fusion of the transfer's multiply and add.
+    fn fused(&mut self, base: &Rules) -> Result<Option<bool>> {
+        let transfers = fusion_cases(base);
+        let row = &self.row;
+        let drawn = self.target.transfers(row, &transfers, None)?;
+        Ok(self.m.part(
             "fused",
             drawn.len() * row.rgba().len(),
             &[("unfused", false), ("fused", true)],
             |fused| {
-                let r = Rules { fused, ..base };
+                let r = Rules { fused, ..*base };
                 first_wrong(
-                    transfer_cases(&row, &transfers, &drawn),
+                    transfer_cases(row, &transfers, &drawn),
                     |(c, t, ch, got)| {
                         let want = r.transfer(c, t.scale[ch], t.bias[ch]);
                         (want != got).then(|| {
@@ -225,39 +577,56 @@ impl Rules {
                     },
                 )
             },
-        );
-        let base = Rules {
-            fused: fused.unwrap_or(false),
-            ..base
-        };
+        ))
+    }
 
-        // 4. The PixelMap index, through an identity table.
+    /// Part 4: The PixelMap index, through an identity table; measured as the least value
+    /// of each index, by bisection of the lookup shader's index on the adapter,
+    /// checked against the lookups.
+    fn map_index(&mut self, base: &Rules) -> Result<Option<Round>> {
         let transfers = tie_transfers();
         let identity: Vec<u8> = (0..=255).collect();
         let map = PixelMap::luminance(&identity)?;
-        let looked = run_transfers(&mut gpu, &row, &transfers, Some(map))?;
-        let map_index = m.part(
+        let row = &self.row;
+        let looked = self.target.transfers(row, &transfers, Some(&map))?;
+        let wrong = |map_index| {
+            let r = Rules { map_index, ..*base };
+            first_wrong(
+                transfer_cases(row, &transfers, &looked),
+                |(c, t, ch, got)| {
+                    let want = r.map_index(r.transfer_value(c, t.scale[ch], t.bias[ch]));
+                    (want != got).then(|| {
+                        format!(
+                            "byte {c} * {:e} + {:e} indexed {got}, not {want}",
+                            t.scale[ch], t.bias[ch]
+                        )
+                    })
+                },
+            )
+        };
+        let target = &mut *self.target;
+        self.m.part_or_measured(
             "map index",
             looked.len() * row.rgba().len(),
             &[("half-even", Round::HalfEven), ("half-up", Round::HalfUp)],
-            |map_index| {
-                let r = Rules { map_index, ..base };
-                first_wrong(
-                    transfer_cases(&row, &transfers, &looked),
-                    |(c, t, ch, got)| {
-                        let want = r.map_index(r.transfer_value(c, t.scale[ch], t.bias[ch]));
-                        (want != got).then(|| {
-                            format!(
-                                "byte {c} * {:e} + {:e} indexed {got}, not {want}",
-                                t.scale[ch], t.bias[ch]
-                            )
-                        })
-                    },
-                )
+            wrong,
+            || {
+                let measured =
+                    Round::Measured(Thresholds::measured(bisect(|v| target.map_index(v))?));
+                Ok(match wrong(measured) {
+                    (0, _) => Ok(measured),
+                    (n, first) => Err(format!(
+                        "{n} lookups differ from the index of their value (first: {first})"
+                    )),
+                })
             },
-        );
+        )
+    }
 
-        // 5. Blends on every byte pair.
+    /// Part 5: Blends on every byte pair: each pair four times (once a channel, at other
+    /// texels), then the modulates again in a program of their own, in the other
+    /// order. The modulate is measured as its tables where no formula matches.
+    fn blends(&mut self, base: &Rules) -> Result<Option<Modulate>> {
         let (src, dst) = byte_pairs();
         let blends = [
             Blend::Add,
@@ -266,7 +635,11 @@ impl Rules {
             Blend::Modulate,
             Blend::ModulateInverse,
         ];
-        let blended = run_blends(&mut gpu, &src, &dst, &blends)?;
+        let blended = self.target.blends(&src, &dst, &blends)?;
+        let mut again =
+            self.target
+                .blends(&src, &dst, &[Blend::ModulateInverse, Blend::Modulate])?;
+        again.reverse();
         let pairs = |range: std::ops::Range<usize>| {
             let blended = &blended;
             let (src, dst) = (&src, &dst);
@@ -279,38 +652,80 @@ impl Rules {
             })
         };
         let cases = src.rgba().len();
-        m.part("add and subtract", 3 * cases, &[("saturating", ())], |()| {
-            first_wrong(pairs(0..3), |(b, s, d, o)| {
-                let want = Rules::EXACT.blend(b, s, d);
-                (want != o).then(|| format!("{b:?} of {s} onto {d} gave {o}, not {want}"))
-            })
-        });
-        let modulate = m.part(
+        self.m
+            .part("add and subtract", 3 * cases, &[("saturating", ())], |()| {
+                first_wrong(pairs(0..3), |(b, s, d, o)| {
+                    let want = Rules::EXACT.blend(b, s, d);
+                    (want != o).then(|| format!("{b:?} of {s} onto {d} gave {o}, not {want}"))
+                })
+            });
+        let candidates = [
+            ("llvmpipe", Modulate::Llvmpipe),
+            ("nearest", Modulate::Nearest),
+            ("floor", Modulate::Floor),
+        ];
+        self.m.part_or_measured(
             "modulate",
             2 * cases,
-            &[
-                ("llvmpipe", Modulate::Llvmpipe),
-                ("nearest", Modulate::Nearest),
-                ("floor", Modulate::Floor),
-            ],
+            &candidates,
             |modulate| {
-                let r = Rules { modulate, ..base };
+                let r = Rules { modulate, ..*base };
                 first_wrong(pairs(3..5), |(b, s, d, o)| {
                     let want = r.blend(b, s, d);
                     (want != o).then(|| format!("{b:?} of {s} onto {d} gave {o}, not {want}"))
                 })
             },
-        );
+            || {
+                let (a, b) = (&blended[3..5], &again[..]);
+                let (a, b): (Vec<&[u8]>, Vec<&[u8]>) = (
+                    a.iter().map(Image::rgba).collect(),
+                    b.iter().map(Image::rgba).collect(),
+                );
+                if let Some(why) = repeat_differs("modulate", &a.concat(), &b.concat()) {
+                    return Ok(Err(format!("a second program gave other bytes: {why}")));
+                }
+                let mut tables = [vec![None; 1 << 16], vec![None; 1 << 16]];
+                for (_, s, d, o) in pairs(3..4) {
+                    tables[0][usize::from(s) << 8 | usize::from(d)].get_or_insert(o);
+                }
+                for (_, s, d, o) in pairs(4..5) {
+                    tables[1][usize::from(s) << 8 | usize::from(d)].get_or_insert(o);
+                }
+                let t = ModulateTable::of(
+                    |s, d| tables[0][usize::from(s) << 8 | usize::from(d)].unwrap_or(0),
+                    |s, d| tables[1][usize::from(s) << 8 | usize::from(d)].unwrap_or(0),
+                );
+                let r = Rules {
+                    modulate: Modulate::Measured(t),
+                    ..*base
+                };
+                Ok(
+                    match first_wrong(pairs(3..5), |(b, s, d, o)| {
+                        let want = r.blend(b, s, d);
+                        (want != o).then(|| {
+                            format!(
+                                "{b:?} of {s} onto {d} gave {o} at one texel and {want} at another"
+                            )
+                        })
+                    }) {
+                        (0, _) => Ok(Modulate::Measured(t)),
+                        (_, first) => Err(first),
+                    },
+                )
+            },
+        )
+    }
 
-        // 6. Whether draws in one render pass meet an 8-bit framebuffer: two modulates
-        // of every byte onto 215 in one pass, then in a pass each.
-        let chained = |gpu: &mut GpuMachine| run_modulate_chain(gpu, &row, 215);
+    /// Part 6: Whether draws in one render pass meet an 8-bit framebuffer: two modulates
+    /// of every byte onto 215 in one pass, then in a pass each.
+    fn merge_draws(&mut self, base: &Rules) -> Result<Option<bool>> {
+        let row = &self.row;
         let want: Vec<u8> = row
             .rgba()
             .iter()
             .map(|&c| base.blend(Blend::Modulate, c, base.blend(Blend::Modulate, c, 215)))
             .collect();
-        let in_one = chained(&mut gpu)?;
+        let in_one = self.target.modulate_chain(row, 215, false)?;
         let quantized = |got: &Image| {
             first_wrong(
                 row.rgba().iter().zip(got.rgba()).zip(&want),
@@ -320,7 +735,7 @@ impl Rules {
             )
         };
         let one_pass = quantized(&in_one);
-        let merge_draws = m.part(
+        let merge_draws = self.m.part(
             "draws in one pass",
             want.len(),
             &[
@@ -333,48 +748,45 @@ impl Rules {
                 (false, _) => (0, String::new()),
             },
         );
-        let mut apart = GpuMachine::with_facts(
-            ctx,
-            GpuOptions {
-                grouping: PassGrouping::OnePerOp,
-                ..GpuOptions::default()
-            },
-            FactsFrom::Known(MEASURING),
-        )?;
-        let in_each = chained(&mut apart)?;
-        m.part(
+        let in_each = self.target.modulate_chain(row, 215, true)?;
+        self.m.part(
             "draws in passes of their own",
             want.len(),
             &[("8-bit between passes", ())],
             |()| quantized(&in_each),
         );
+        Ok(merge_draws)
+    }
 
-        // 7. What the blend combines: transferred sources between bytes, blended, each
-        // draw in a pass of its own where draws cannot share one.
-        let base = Rules {
-            map_index: map_index.unwrap_or(Round::HalfEven),
-            modulate: modulate.unwrap_or(Modulate::Nearest),
-            ..base
-        };
+    /// Part 7: What the blend combines: transferred sources between bytes, blended, each
+    /// draw in a pass of its own where draws cannot share one.
+    fn blend_source(&mut self, base: &Rules, apart: bool) -> Result<Option<BlendSource>> {
         let between = [Transfer::uniform(0.75, 0.1), Transfer::uniform(0.3, 0.37)];
+        let blends = [
+            Blend::Add,
+            Blend::Subtract,
+            Blend::ReverseSubtract,
+            Blend::Modulate,
+            Blend::ModulateInverse,
+        ];
         let under = [200u8, 10, 128, 77];
         let mut sourced = Vec::new();
         for &t in &between {
             for b in blends {
-                let machine = if merge_draws == Some(false) {
-                    &mut apart
-                } else {
-                    &mut gpu
-                };
-                sourced.push((t, b, run_blend_over(machine, &row, t, b, under)?));
+                let img = self.target.blend_over(&self.row, (t, b), under, apart)?;
+                sourced.push((t, b, img));
             }
         }
-        let blend_source = m.part(
+        let row = &self.row;
+        Ok(self.m.part(
             "blend source",
             sourced.len() * row.rgba().len(),
             &[("byte", BlendSource::Byte), ("float", BlendSource::Float)],
             |blend_source| {
-                let r = Rules { blend_source, ..base };
+                let r = Rules {
+                    blend_source,
+                    ..*base
+                };
                 let shade = |t| crate::pass::Shade::Transfer(t);
                 first_wrong(
                     sourced.iter().flat_map(|(t, b, img)| {
@@ -389,12 +801,14 @@ impl Rules {
                     },
                 )
             },
-        );
+        ))
+    }
 
-        // 8. Clears.
-        let colors: Vec<[u8; 4]> = (0..8u8)
-            .map(|i| {
-                let base = [0u8, 1, 127, 128, 254, 255, 63, 192][usize::from(i)];
+    /// Part 8: Clears.
+    fn clears(&mut self) -> Result<()> {
+        let colors: Vec<[u8; 4]> = [0u8, 1, 127, 128, 254, 255, 63, 192]
+            .into_iter()
+            .map(|base| {
                 [
                     base,
                     base.wrapping_add(37),
@@ -403,52 +817,37 @@ impl Rules {
                 ]
             })
             .collect();
-        let cleared = run_clears(&mut gpu, &colors)?;
-        m.part("clear", 4 * colors.len(), &[("exact", ())], |()| {
-            first_wrong(colors.iter().zip(&cleared), |(want, got)| {
-                (want != got).then(|| format!("clear {want:?} stored {got:?}"))
-            })
-        });
-
-        let rules = match (
-            read,
-            store,
-            fused,
-            map_index,
-            modulate,
-            blend_source,
-            merge_draws,
-        ) {
-            (
-                Some(read),
-                Some(store),
-                Some(fused),
-                Some(map_index),
-                Some(modulate),
-                Some(blend_source),
-                Some(merge_draws),
-            ) if m.differences.is_empty() => Some(Rules {
-                read,
-                store,
-                map_index,
-                blend_source,
-                modulate,
-                fused,
-                merge_draws,
-            }),
-            _ => None,
-        };
-        let second_texture = second_texture(&mut gpu)?;
-        Ok(Probe {
-            adapter: ctx.adapter_name().to_owned(),
-            backend: ctx.backend().to_owned(),
-            second_texture,
-            rules,
-            parts: m.parts,
-            differences: m.differences,
-            millis: start.elapsed().as_secs_f64() * 1e3,
-        })
+        let cleared = self.target.clears(&colors)?;
+        self.m
+            .part("clear", 4 * colors.len(), &[("exact", ())], |()| {
+                first_wrong(colors.iter().zip(&cleared), |(want, got)| {
+                    (want != got).then(|| format!("clear {want:?} stored {got:?}"))
+                })
+            });
+        Ok(())
     }
+}
+
+/// The thresholds of a rounding to bytes that `round` measures for many values at
+/// once: the 255 boundaries bisected together, one call a step (about 30).
+fn bisect(mut round: impl FnMut(&[f32]) -> Result<Vec<u8>>) -> Result<[u32; 255]> {
+    let mut lo = [0u32; 255];
+    let mut hi = [1f32.to_bits(); 255];
+    while lo.iter().zip(&hi).any(|(l, h)| l < h) {
+        let mid: Vec<u32> = lo.iter().zip(&hi).map(|(&l, &h)| l + (h - l) / 2).collect();
+        let values: Vec<f32> = mid.iter().map(|&b| f32::from_bits(b)).collect();
+        let got = round(&values)?;
+        for k in 0..255 {
+            if lo[k] >= hi[k] {
+                continue;
+            }
+            match got.get(k).is_some_and(|&b| usize::from(b) > k) {
+                true => hi[k] = mid[k],
+                false => lo[k] = mid[k] + 1,
+            }
+        }
+    }
+    Ok(lo)
 }
 
 /// Whether a register-combiner draw reads texture 1's own texels: texture 0 holds 10,
@@ -539,8 +938,10 @@ fn read_bits(ctx: &Context, row: &Image) -> Result<Vec<u32>> {
         .collect())
 }
 
-/// The bytes that `fs_store` stored for each of `values`.
-fn store_bytes(ctx: &Context, values: &[f32]) -> Result<Vec<u8>> {
+/// The byte that `entry` gave for each of `values`: `fs_store` stores each value
+/// into an `Rgba8Unorm` target, `fs_index` writes the lookup shader's index of each
+/// into an `Rgba32Uint` one.
+fn store_bytes(ctx: &Context, values: &[f32], entry: &str) -> Result<Vec<u8>> {
     let w = values.len().div_ceil(4) as u32;
     let src = probe_texture(
         ctx,
@@ -565,8 +966,19 @@ fn store_bytes(ctx: &Context, values: &[f32]) -> Result<Vec<u8>> {
             extent(w, 1),
         )
     })?;
+    if entry == "fs_index" {
+        let format = wgpu::TextureFormat::Rgba32Uint;
+        let out = probe_texture(ctx, "mpnoise probe indices", w, format)?;
+        draw_probe(ctx, entry, &src, format, &out)?;
+        let words = ctx.read_texture(&out)?;
+        return Ok(words
+            .chunks_exact(4)
+            .take(values.len())
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]).min(255) as u8)
+            .collect());
+    }
     let out = ctx.create_texture("mpnoise probe stored bytes", w, 1)?;
-    draw_probe(ctx, "fs_store", &src, FORMAT, &out)?;
+    draw_probe(ctx, entry, &src, FORMAT, &out)?;
     let mut bytes = ctx.read_texture(&out)?;
     bytes.truncate(values.len());
     Ok(bytes)
@@ -608,7 +1020,13 @@ fn draw_probe(
     ctx.scoped("probe draw", || {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("mpnoise probe shader"),
-            source: wgpu::ShaderSource::Wgsl(shaders::module_source(shaders::PROBE).into()),
+            source: wgpu::ShaderSource::Wgsl(
+                shaders::module_source(match entry {
+                    "fs_index" => shaders::LOOKUP,
+                    _ => shaders::PROBE,
+                })
+                .into(),
+            ),
         });
         let target = wgpu::ColorTargetState {
             format,
@@ -631,7 +1049,11 @@ fn draw_probe(
         };
         let src_view = view(src, "mpnoise probe source view");
         let out_view = view(out, "mpnoise probe target view");
-        let binding = if entry == "fs_read" { 0 } else { 1 };
+        let binding = match entry {
+            "fs_read" => 0,
+            "fs_index" => 2,
+            _ => 1,
+        };
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mpnoise probe bind group"),
             layout: &pipeline.get_bind_group_layout(0),
@@ -767,20 +1189,14 @@ fn transfer_cases<'a>(
     })
 }
 
-/// `dst` drawn plainly, then `src` blended onto it, once per blend.
-fn run_blends(
-    gpu: &mut GpuMachine,
-    src: &Image,
-    dst: &Image,
-    blends: &[Blend],
-) -> Result<Vec<Image>> {
-    let mut p = Program::new(src.width(), src.height());
+/// A program over inputs `src` and `dst` that draws `dst` plainly, then blends `src`
+/// onto it, once per blend, each result saved into an output of its own: the probe's
+/// blends of every byte pair.
+pub fn blends_program(width: u32, height: u32, blends: &[Blend]) -> Program {
+    let mut p = Program::new(width, height);
     let (s, d) = (p.input("probe source"), p.input("probe destination"));
-    let outs: Vec<TexId> = blends
-        .iter()
-        .map(|b| p.texture(&format!("probe {b:?}")))
-        .collect();
-    for (&blend, &out) in blends.iter().zip(&outs) {
+    for &blend in blends {
+        let out = p.texture(&format!("probe {blend:?}"));
         p.push(Op::plain(d));
         p.push(Op::Draw {
             src: s,
@@ -790,9 +1206,24 @@ fn run_blends(
             mask: ColorMask::ALL,
         });
         p.push(Op::Save { dst: out });
+        p.output(out);
     }
+    p
+}
+
+/// `dst` drawn plainly, then `src` blended onto it, once per blend.
+fn run_blends(
+    gpu: &mut GpuMachine,
+    src: &Image,
+    dst: &Image,
+    blends: &[Blend],
+) -> Result<Vec<Image>> {
+    let p = blends_program(src.width(), src.height(), blends);
     gpu.run(&p, &[src, dst])?;
-    outs.iter().map(|&t| gpu.read(Target::Texture(t))).collect()
+    p.outputs()
+        .iter()
+        .map(|&t| gpu.read(Target::Texture(t)))
+        .collect()
 }
 
 /// `row` through `transfer`, blended by `blend` onto a framebuffer cleared to `under`.

@@ -33,7 +33,16 @@ use crate::fb::Rules;
 /// A part matches the candidates (the variants of [`Read`](crate::fb::Read),
 /// [`Store`](crate::fb::Store), [`Round`](crate::fb::Round),
 /// [`Modulate`](crate::fb::Modulate), fused or not) that agree with every case; the first that does is
-/// taken. Where none does, the probe says what differs and gives no rules.
+/// taken. Where none does, a part with a measured form keeps what it measured as the
+/// rule ([`crate::fb::measured`]): the read as the value of each byte; the store and
+/// the map index as the least value of each byte, bisected on the adapter (about 30
+/// draws of the 255 boundaries each) and checked against the chosen values; the
+/// modulate and its inverse as their tables of all 65 536 pairs. Each measurement is
+/// taken twice (the modulates the second time in another program), and each byte pair
+/// is drawn in four channels at four texels: where the results differ, the part is not
+/// a function of its inputs, and the probe lists the cases. The other parts (fusion,
+/// add and subtract, draws in one pass, blend source, clears) have candidates only.
+/// Where a part has no rule, the probe says what differs and gives no rules.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Probe {
     /// The adapter's name.
@@ -51,6 +60,10 @@ pub struct Probe {
     /// do not, through wgpu 30: it takes the binding layout as written in the shader,
     /// which GLSL 3.30 cannot say, so every texture reads unit 0.
     pub second_texture: bool,
+    /// Where a byte does not read as a value that rounds back to it (`round(255 x)`),
+    /// or a value `n / 255` does not store as `n`: the cases, at most a few. Empty on
+    /// every adapter the crate knows; the fused GPU machine needs it empty.
+    pub inexact_bytes: Vec<String>,
     /// How long the probe took, pipelines included, in milliseconds.
     pub millis: f64,
 }
@@ -65,9 +78,34 @@ pub struct ProbePart {
     pub cases: usize,
     /// The candidates that agree with every case.
     pub matched: Vec<&'static str>,
+    /// The rule taken: the first candidate that matched, `measured`, or `none`.
+    pub rule: &'static str,
+    /// Whether the rule was measured (no candidate matched, or candidates were off).
+    pub measured: bool,
 }
 
 impl Probe {
+    /// The rules, or [`GpuError::UnmatchedRules`](crate::GpuError::UnmatchedRules)
+    /// with what differed where the probe found none.
+    pub fn rules(&self) -> crate::Result<Rules> {
+        self.rules.ok_or_else(|| {
+            crate::GpuError::UnmatchedRules {
+                adapter: self.adapter.clone(),
+                differences: self.differences.join("; "),
+            }
+            .into()
+        })
+    }
+
+    /// The parts whose rule was measured, by name.
+    pub fn measured_parts(&self) -> Vec<&'static str> {
+        self.parts
+            .iter()
+            .filter(|p| p.measured)
+            .map(|p| p.name)
+            .collect()
+    }
+
     /// The name of the known rule set the adapter follows, if any.
     pub fn known(&self) -> Option<&'static str> {
         self.rules.and_then(|r| r.known_name())
@@ -88,7 +126,11 @@ impl Probe {
         let cases: usize = self.parts.iter().map(|p| p.cases).sum();
         let rules = match (&self.rules, self.known()) {
             (Some(_), Some(name)) => format!("rules {name}"),
-            (Some(r), None) => format!("rules of no known set: {}", r.describe()),
+            (Some(r), None) => format!(
+                "rules of no known set: {} (measured: {})",
+                r.describe(),
+                self.measured_parts().join(", ")
+            ),
             (None, _) => format!("no complete rule set: {}", self.differences.join("; ")),
         };
         let second = if self.second_texture {

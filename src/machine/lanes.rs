@@ -171,24 +171,20 @@ impl Kernel {
         steps: &[ChainStep<'_>],
         out: &mut [u8],
     ) {
-        let rule = match modulate {
-            Modulate::Llvmpipe => RULE_LLVMPIPE,
-            Modulate::Nearest => RULE_NEAREST,
-            Modulate::Floor => RULE_FLOOR,
-        };
+        let rule = lane_rule(modulate);
         let io = (start, steps, &mut *out);
         let done = match (self, rule) {
-            (Kernel::Scalar, _) => 0,
+            (Kernel::Scalar, _) | (_, None) => 0,
             #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2(simd), RULE_NEAREST) => chain_avx2::<RULE_NEAREST>(simd, io),
+            (Kernel::Avx2(simd), Some(RULE_NEAREST)) => chain_avx2::<RULE_NEAREST>(simd, io),
             #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2(simd), RULE_FLOOR) => chain_avx2::<RULE_FLOOR>(simd, io),
+            (Kernel::Avx2(simd), Some(RULE_FLOOR)) => chain_avx2::<RULE_FLOOR>(simd, io),
             #[cfg(target_arch = "x86_64")]
             (Kernel::Avx2(simd), _) => chain_avx2::<RULE_LLVMPIPE>(simd, io),
             #[cfg(target_arch = "x86_64")]
-            (Kernel::Sse(simd), RULE_NEAREST) => chain_sse::<RULE_NEAREST>(simd, io),
+            (Kernel::Sse(simd), Some(RULE_NEAREST)) => chain_sse::<RULE_NEAREST>(simd, io),
             #[cfg(target_arch = "x86_64")]
-            (Kernel::Sse(simd), RULE_FLOOR) => chain_sse::<RULE_FLOOR>(simd, io),
+            (Kernel::Sse(simd), Some(RULE_FLOOR)) => chain_sse::<RULE_FLOOR>(simd, io),
             #[cfg(target_arch = "x86_64")]
             (Kernel::Sse(simd), _) => chain_sse::<RULE_LLVMPIPE>(simd, io),
         };
@@ -197,7 +193,10 @@ impl Kernel {
             let mut v = start[i];
             for st in steps {
                 let x = st.byte(i);
-                v = modulate.mul255(if st.inverse { 255 - x } else { x }, v);
+                v = match st.inverse {
+                    true => modulate.mul255_inverse(x, v),
+                    false => modulate.mul255(x, v),
+                };
             }
             *o = v;
         }
@@ -285,6 +284,17 @@ impl ChainStep<'_> {
     }
 }
 
+/// The lanes' rule of a modulate: `None` for a measured table, which the lanes leave
+/// to the scalar loop.
+fn lane_rule(modulate: Modulate) -> Option<u8> {
+    match modulate {
+        Modulate::Llvmpipe => Some(RULE_LLVMPIPE),
+        Modulate::Nearest => Some(RULE_NEAREST),
+        Modulate::Floor => Some(RULE_FLOOR),
+        Modulate::Measured(_) => None,
+    }
+}
+
 /// A blend the lanes compute: `(s, d)` to a byte.
 #[derive(Debug, Clone, Copy)]
 enum ByteOp {
@@ -307,12 +317,12 @@ enum ByteOp {
 impl ByteOp {
     /// The lanes' form of a blend.
     fn of(op: Blend, modulate: Modulate) -> Option<ByteOp> {
-        let rule = match modulate {
-            Modulate::Llvmpipe => RULE_LLVMPIPE,
-            Modulate::Nearest => RULE_NEAREST,
-            Modulate::Floor => RULE_FLOOR,
+        let mul = |inverse| {
+            Some(ByteOp::Mul {
+                rule: lane_rule(modulate)?,
+                inverse,
+            })
         };
-        let mul = |inverse| Some(ByteOp::Mul { rule, inverse });
         match op {
             Blend::Replace => Some(ByteOp::Replace),
             Blend::Add => Some(ByteOp::Add),

@@ -227,28 +227,51 @@ impl Runner {
 
     /// Any backend on `ctx`'s adapter: the GPU ones on its device, the CPU ones as
     /// its twins (its probed rules; [`GpuError::RulesUnknown`](crate::GpuError::RulesUnknown)
-    /// where the probe matched none).
+    /// where the probe found none).
     #[cfg(feature = "gpu")]
     pub fn gpu(backend: Backend, ctx: &Context) -> Result<Runner> {
-        let rules = ctx.probe()?.rules;
-        let engine = match backend {
+        Self::gpu_with(backend, ctx, None, false)
+    }
+
+    /// [`Runner::gpu`] under `rules` where given ([`Noise::rules`]): the CPU backends
+    /// and the fused GPU machine compute them on any adapter; the multipass machine
+    /// takes only the adapter's own ([`GpuError::MultipassRules`](crate::GpuError::MultipassRules)).
+    /// `unverified` lets the multipass machine run where no soft twin vouches for its
+    /// bytes ([`GpuOptions::unverified`]).
+    #[cfg(feature = "gpu")]
+    pub fn gpu_with(
+        backend: Backend,
+        ctx: &Context,
+        rules: Option<Rules>,
+        unverified: bool,
+    ) -> Result<Runner> {
+        let probed = ctx.probe()?.rules;
+        let (engine, rules) = match backend {
             Backend::Gpu {
                 precision,
                 render_to_texture,
-            } => Engine::Gpu(Box::new(GpuMachine::with_options(
-                ctx,
-                GpuOptions {
+            } => {
+                let options = GpuOptions {
                     precision,
                     render_to_texture,
+                    unverified,
                     ..GpuOptions::default()
-                },
-            )?)),
-            Backend::FusedGpu => Engine::FusedGpu(Box::new(FusedGpu::new(ctx)?)),
-            Backend::Float32Gpu => Engine::Float32Gpu(Box::new(Float32Gpu::new(ctx)?)),
+                };
+                let machine = super::gpu::multipass(ctx, options, rules)?;
+                (Engine::Gpu(Box::new(machine)), probed)
+            }
+            Backend::FusedGpu => {
+                let machine = super::gpu::fused(ctx, rules)?;
+                let rules = Some(*machine.rules());
+                (Engine::FusedGpu(Box::new(machine)), rules)
+            }
+            Backend::Float32Gpu => (Engine::Float32Gpu(Box::new(Float32Gpu::new(ctx)?)), probed),
             cpu => {
-                let rules = rules.ok_or_else(|| crate::GpuError::RulesUnknown {
-                    adapter: ctx.adapter_name().to_owned(),
-                })?;
+                let rules = rules
+                    .or(probed)
+                    .ok_or_else(|| crate::GpuError::RulesUnknown {
+                        adapter: ctx.adapter_name().to_owned(),
+                    })?;
                 return Runner::cpu(cpu, rules);
             }
         };

@@ -20,7 +20,8 @@ impl Noise {
                 render_to_texture: false,
             },
         };
-        super::Runner::gpu(backend, ctx)?.render(self, width, height, r)
+        super::Runner::gpu_with(backend, ctx, self.rules, self.unverified)?
+            .render(self, width, height, r)
     }
 
     /// The GPU machine these settings run on (the fused or the multipass one, at the
@@ -28,15 +29,14 @@ impl Noise {
     /// [`Noise::render_into_on`]: it makes its pipelines and tables once per program.
     pub fn gpu_machine(&self, ctx: &Context) -> Result<Box<dyn GpuTarget>> {
         Ok(if self.fused {
-            Box::new(FusedGpu::new(ctx)?)
+            Box::new(fused(ctx, self.rules)?)
         } else {
-            Box::new(GpuMachine::with_options(
-                ctx,
-                GpuOptions {
-                    precision: self.precision,
-                    ..GpuOptions::default()
-                },
-            )?)
+            let options = GpuOptions {
+                precision: self.precision,
+                unverified: self.unverified,
+                ..GpuOptions::default()
+            };
+            Box::new(multipass(ctx, options, self.rules)?)
         })
     }
 
@@ -115,7 +115,8 @@ impl Noise {
         judged: bool,
     ) -> Result<Planned> {
         let (width, height) = (texture.width(), texture.height());
-        let rules = ctx.probe()?.rules;
+        // Pruned for the rules of the machine that runs.
+        let rules = machine.rules();
         let plan = self.plan_for((width, height, r), rules.as_ref(), &|_| Some(0), judged)?;
         let sp = &plan.slice;
         machine.run(&sp.program, &sp.input_refs())?;
@@ -206,8 +207,8 @@ impl Noise {
             }
             .into());
         }
-        let rules = ctx.probe()?.rules;
         let mut machine = self.gpu_machine(ctx)?;
+        let rules = machine.rules();
         let out = self.render_atlas(machine.as_mut(), rules.as_ref(), coords)?;
         ctx.upload(texture, out.image(coords)?.rgba())?;
         ctx.wait()?;
@@ -215,21 +216,67 @@ impl Noise {
     }
 }
 
+/// The fused GPU machine under `rules`, else under the adapter's probed rules
+/// ([`FusedGpu::new`]).
+pub(crate) fn fused(ctx: &Context, rules: Option<crate::fb::Rules>) -> Result<FusedGpu> {
+    match rules {
+        Some(rules) => FusedGpu::checked(ctx, rules),
+        None => FusedGpu::new(ctx),
+    }
+}
+
+/// The multipass GPU machine with `options`, where `rules` (if named) are the
+/// adapter's own.
+pub(crate) fn multipass(
+    ctx: &Context,
+    options: GpuOptions,
+    rules: Option<crate::fb::Rules>,
+) -> Result<GpuMachine> {
+    if let (Some(named), Precision::Unorm8) = (rules, options.precision) {
+        let probed = ctx.probe()?.rules;
+        if probed != Some(named) {
+            return Err(GpuError::MultipassRules {
+                adapter: ctx.adapter_name().to_owned(),
+                probed: probed.map_or_else(|| "none found".to_owned(), |r| r.to_string()),
+                named: named.to_string(),
+            }
+            .into());
+        }
+    }
+    GpuMachine::with_options(ctx, options)
+}
+
 /// A GPU machine whose results stay on the GPU as textures ([`GpuMachine`],
 /// [`FusedGpu`]).
 pub trait GpuTarget: Machine {
     /// The texture of a target of the last run, if the machine computed it.
     fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture>;
+
+    /// The rules its bytes follow, where known: the fused machine's own, the
+    /// multipass machine's adapter's (probed; `None` on an unverified adapter or a
+    /// float framebuffer). Plans are pruned for these.
+    fn rules(&self) -> Option<crate::fb::Rules>;
 }
 
 impl GpuTarget for GpuMachine {
     fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
         self.texture(target)
     }
+
+    fn rules(&self) -> Option<crate::fb::Rules> {
+        if self.options().precision != Precision::Unorm8 {
+            return None;
+        }
+        self.context().probe().ok().and_then(|p| p.rules)
+    }
 }
 
 impl GpuTarget for FusedGpu {
     fn gpu_texture(&self, target: Target) -> Option<&wgpu::Texture> {
         self.texture(target)
+    }
+
+    fn rules(&self) -> Option<crate::fb::Rules> {
+        Some(*FusedGpu::rules(self))
     }
 }

@@ -52,6 +52,8 @@ pub struct Noise {
     precision: Precision,
     prune: bool,
     band_limit: bool,
+    rules: Option<Rules>,
+    unverified: bool,
 }
 
 impl Default for Noise {
@@ -156,14 +158,14 @@ impl Noise {
     }
 
     /// Renders `depth` slices of `width` x `height` from `r0` on the CPU (the soft
-    /// machine, exact rules, or fused on all threads), in stacks of slices
+    /// machine, or fused on all threads, under [`Noise::rules`]), in stacks of slices
     /// ([`Runner::render_volume`]): the same bytes as rendering each slice alone.
     pub fn render_volume(&self, width: u32, height: u32, depth: u32, r0: f64) -> Result<Volume> {
         let backend = match self.fused {
             true => Backend::FusedCpu { threads: 0 },
             false => Backend::Soft,
         };
-        Runner::cpu(backend, Rules::default())?.render_volume(
+        Runner::cpu(backend, self.rules.unwrap_or_default())?.render_volume(
             self,
             (width, height, depth),
             r0,
@@ -180,6 +182,8 @@ impl Noise {
             precision: Precision::Unorm8,
             prune: true,
             band_limit: false,
+            rules: None,
+            unverified: false,
         }
     }
 
@@ -280,6 +284,35 @@ impl Noise {
     pub fn precision(mut self, precision: Precision) -> Self {
         self.precision = precision;
         self
+    }
+
+    /// The 8-bit rule set the noise is computed under, on every backend (by default
+    /// the CPU's `exact` set, and on a GPU the adapter's probed rules): the CPU
+    /// machines and the fused GPU machine compute these rules' bytes on any adapter;
+    /// the multipass GPU machine computes the adapter's own, so it takes only the
+    /// probed set ([`GpuError::MultipassRules`](crate::GpuError::MultipassRules)
+    /// otherwise). Pruning follows the rules of the machine that runs.
+    pub fn rules(mut self, rules: Rules) -> Self {
+        self.rules = Some(rules);
+        self
+    }
+
+    /// The rule set named by [`Noise::rules`], if any.
+    pub fn rule_set(&self) -> Option<Rules> {
+        self.rules
+    }
+
+    /// Run the multipass GPU machine even on an adapter whose probe found no rule set,
+    /// so that no soft twin vouches for its bytes (default off:
+    /// [`GpuError::Unverified`](crate::GpuError::Unverified) names the choices).
+    pub fn unverified(mut self, on: bool) -> Self {
+        self.unverified = on;
+        self
+    }
+
+    /// Whether [`Noise::unverified`] opted in.
+    pub fn allows_unverified(&self) -> bool {
+        self.unverified
     }
 
     /// Prune the program for the slice (default on): the same output bytes, fewer
@@ -451,14 +484,14 @@ impl Noise {
         })
     }
 
-    /// Renders a slice on the CPU: the soft machine (exact rules), or fused on all
-    /// threads.
+    /// Renders a slice on the CPU: the soft machine, or fused on all threads, under
+    /// the noise's rule set ([`Noise::rules`]; `exact` by default).
     pub fn render(&self, width: u32, height: u32, r: f64) -> Result<Rendered> {
         let backend = match self.fused {
             true => Backend::FusedCpu { threads: 0 },
             false => Backend::Soft,
         };
-        Runner::cpu(backend, Rules::default())?.render(self, width, height, r)
+        Runner::cpu(backend, self.rules.unwrap_or_default())?.render(self, width, height, r)
     }
 }
 

@@ -337,11 +337,13 @@ impl Eval {
             };
             self.fb[c] = match d.blend {
                 Blend::Replace => value,
-                op if g.rules.blends_bytes(op) => g.node(Node::Blend(op, value, dst)),
+                op if g.rules.blends_bytes(op) && g.rules.blends_by_formula(op) => {
+                    g.node(Node::Blend(op, value, dst))
+                }
                 _ => {
-                    // An f32 blend that is no byte blend: the per-texel meaning of the
-                    // draw, of the source as read (a copy) or of the exact byte a
-                    // lookup or the combiners output.
+                    // An f32 blend that is no byte blend, or a measured modulate: the
+                    // per-texel meaning of the draw, of the source as read (a copy) or
+                    // of the exact byte a lookup or the combiners output.
                     let id = g.binary_id(binary(!matches!(d.shade, Shade::Copy)));
                     g.node(Node::Table2(id, value, dst))
                 }

@@ -363,9 +363,12 @@ impl Form {
         if table.iter().all(|&t| t == table[0]) {
             return Form::Const(table[0]);
         }
-        // `x = 255` gives `c` under every rounding of `255 c / 255`.
+        // `x = 255` gives `c` under every formula's rounding of `255 c / 255` (a
+        // measured modulate has no formula a generator could write).
         let c = table[255];
-        if (0..=255u8).all(|x| rules.mul255(x, c) == table[usize::from(x)]) {
+        if rules.multiply().is_formula()
+            && (0..=255u8).all(|x| rules.mul255(x, c) == table[usize::from(x)])
+        {
             return Form::Modulate(c);
         }
         Form::Table

@@ -3,11 +3,27 @@
 
 use std::path::PathBuf;
 
-/// `tests/data/<name>`.
+/// The variable naming the crate's source folder (the one holding `tests/data` and
+/// `shaders`), for a test binary run away from the tree it was built in: on a machine
+/// without the source, copy those two folders and set it (`docs/gpu-check.md`).
+pub const SOURCE_VAR: &str = "MPNOISE_SOURCE_DIR";
+
+/// The crate's source folder: `MPNOISE_SOURCE_DIR` where set, else the folder the
+/// tests were built from, else the working directory.
+pub fn source_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os(SOURCE_VAR).filter(|d| !d.is_empty()) {
+        return PathBuf::from(dir);
+    }
+    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    match built.join("tests/data").is_dir() {
+        true => built,
+        false => PathBuf::from("."),
+    }
+}
+
+/// `tests/data/<name>`, under [`source_dir`].
 pub fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
+    source_dir().join("tests/data").join(name)
 }
 
 /// Rayshade's tables parsed from `tests/data/tables.txt`: (hashTable, RTable).
@@ -312,18 +328,7 @@ pub fn raw_devices(
         .collect()
 }
 
-/// The six legal (bias -1/2, scale) pairs of a combiner portion.
-pub const LEGAL: [(bool, mpnoise::pass::combiner::Scale); 6] = {
-    use mpnoise::pass::combiner::Scale::*;
-    [
-        (false, One),
-        (false, Two),
-        (false, Four),
-        (false, Half),
-        (true, One),
-        (true, Two),
-    ]
-};
+pub use crate::trust::gen::LEGAL;
 
 /// A texture of the application's on `device`: `width` x `height`, 2D, one level.
 pub fn app_texture(

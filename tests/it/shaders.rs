@@ -1,7 +1,5 @@
 //! Every WGSL file in shaders/ parses and validates with naga, without a GPU.
 
-use std::path::PathBuf;
-
 fn validate(name: &str, source: &str) {
     let module = naga::front::wgsl::parse_str(source)
         .unwrap_or_else(|e| panic!("{name}: parse error:\n{}", e.emit_to_string(source)));
@@ -15,7 +13,7 @@ fn validate(name: &str, source: &str) {
 
 #[test]
 fn every_shader_file_validates() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let dir = crate::common::source_dir().join("shaders");
     let mut files: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())

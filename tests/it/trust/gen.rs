@@ -3,6 +3,10 @@
 //! of one to eight stages, packed ones, saves and framebuffer reads), and inputs among
 //! all-0x00, all-0xFF, uniform, ramps and random bytes. A [`Spec`] is plain data, so
 //! proptest shrinks a failure to a short program, printed with `Program::listing`.
+//!
+//! The conformance tool (`examples/conformance.rs`) includes this file as it is, so it
+//! uses only the crate and proptest.
+#![allow(dead_code)]
 
 use mpnoise::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
 use mpnoise::pass::combiner::{FinalCombiner, Input, Mapping, Part, Portion, Reg, Stage, Third};
@@ -236,7 +240,19 @@ fn map(seed: u64) -> PixelMap {
     }
 }
 
-use crate::common::LEGAL as SCALE_BIAS;
+/// The six legal (bias -1/2, scale) pairs of a combiner portion.
+pub const LEGAL: [(bool, mpnoise::pass::combiner::Scale); 6] = {
+    use mpnoise::pass::combiner::Scale::*;
+    [
+        (false, One),
+        (false, Two),
+        (false, Four),
+        (false, Half),
+        (true, One),
+        (true, Two),
+    ]
+};
+use LEGAL as SCALE_BIAS;
 const WRITABLE: [Reg; 4] = [Reg::Texture0, Reg::Texture1, Reg::Spare0, Reg::Spare1];
 
 fn input(r: &mut Rng, alpha: bool, packed: bool) -> Input {

@@ -5,7 +5,7 @@
 mod defects;
 mod device;
 mod fuzz;
-mod gen;
+pub mod gen;
 mod hard;
 mod soak;
 mod threads;

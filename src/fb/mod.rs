@@ -18,9 +18,17 @@
 //!   modulate, no fusion;
 //! - `half-up`: as `exact`, but stores add 0.5 and truncate, as D3D documents.
 //!
+//! Where an adapter's part matches none of these, the probe keeps what it measured as
+//! the rule ([`measured`]): a read as its 256 values, a store or map index as the
+//! least value of each byte, a modulate as its tables of every byte pair.
+//!
 //! Whatever the rules, add and subtract saturate at 0 and 255 (the probe checks it on
 //! all 65 536 byte pairs), a PixelMap replaces a byte by its table entry, and a clear
 //! of byte `c` stores `c`.
+
+pub mod measured;
+
+pub use measured::{Measured, ModulateTable, ReadTable, Thresholds};
 
 use crate::pass::combiner::Combiner;
 use crate::pass::{Blend, PixelMap, Shade};
@@ -60,6 +68,8 @@ pub enum Read {
     Reciprocal,
     /// `c / 255` correctly rounded to `f32`.
     Exact,
+    /// As measured on an adapter: the value of each byte.
+    Measured(Measured<ReadTable>),
 }
 
 /// How a fragment output `v` is stored into an 8-bit UNORM channel (after clamping to
@@ -74,6 +84,8 @@ pub enum Store {
     /// some drivers export 8-bit targets: values a fraction of an LSB above a tie fall
     /// below it.
     Fp16TowardZero,
+    /// As measured on an adapter: the least value of each byte.
+    Measured(Measured<Thresholds>),
 }
 
 /// How the shader rounds `clamp(v, 0, 1) * 255` to the byte that indexes a PixelMap.
@@ -83,6 +95,8 @@ pub enum Round {
     HalfEven,
     /// Ties up: `floor(x + 0.5)`.
     HalfUp,
+    /// As measured on an adapter: the least value of each index.
+    Measured(Measured<Thresholds>),
 }
 
 /// How the blend unit computes `a * b / 255` for bytes (the modulate blends).
@@ -95,6 +109,9 @@ pub enum Modulate {
     Nearest,
     /// The byte below: `floor(ab / 255)`.
     Floor,
+    /// As measured on an adapter: the product and the inverse product of every byte
+    /// pair.
+    Measured(Measured<ModulateTable>),
 }
 
 // The blend unit's byte arithmetic, each rule beside the WGSL that the fused shader
@@ -108,14 +125,31 @@ impl Modulate {
             Modulate::Llvmpipe => mul255_llvmpipe(a, b),
             Modulate::Nearest => mul255_nearest(a, b),
             Modulate::Floor => mul255_floor(a, b),
+            Modulate::Measured(t) => t.product(a, b),
         }
     }
 
-    /// [`Modulate::mul255`] as the WGSL function `mul255(a: u32, b: u32) -> u32` on
-    /// bytes held in `u32`.
-    #[cfg(feature = "gpu")]
-    pub(crate) fn mul255_wgsl(self) -> &'static str {
+    /// `(255 - s) * d / 255` under this rule: the modulate by `1 - source`.
+    #[inline]
+    pub fn mul255_inverse(self, s: u8, d: u8) -> u8 {
         match self {
+            Modulate::Measured(t) => t.inverse(s, d),
+            m => m.mul255(255 - s, d),
+        }
+    }
+
+    /// Whether the rule is a formula (not a measured table).
+    pub fn is_formula(self) -> bool {
+        !matches!(self, Modulate::Measured(_))
+    }
+
+    /// [`Modulate::mul255`] as the WGSL function `mul255(a: u32, b: u32) -> u32` on
+    /// bytes held in `u32`; `None` for a measured table, whose blends the machines
+    /// read from their two-byte tables instead ([`Rules::blends_by_formula`]).
+    #[cfg(feature = "gpu")]
+    pub(crate) fn mul255_wgsl(self) -> Option<&'static str> {
+        Some(match self {
+            Modulate::Measured(_) => return None,
             Modulate::Llvmpipe => {
                 "fn mul255(a: u32, b: u32) -> u32 {\n    let ab = a * b;\n    return (ab + (ab >> 8u) + 128u) >> 8u;\n}\n"
             }
@@ -123,7 +157,7 @@ impl Modulate {
                 "fn mul255(a: u32, b: u32) -> u32 {\n    let t = a * b + 128u;\n    return (t + (t >> 8u)) >> 8u;\n}\n"
             }
             Modulate::Floor => "fn mul255(a: u32, b: u32) -> u32 {\n    return a * b / 255u;\n}\n",
-        }
+        })
     }
 }
 
@@ -137,7 +171,7 @@ pub fn blend_bytes(blend: Blend, modulate: Modulate, s: u8, d: u8) -> u8 {
         Blend::Subtract => s.saturating_sub(d),
         Blend::ReverseSubtract => d.saturating_sub(s),
         Blend::Modulate => modulate.mul255(s, d),
-        Blend::ModulateInverse => modulate.mul255(255 - s, d),
+        Blend::ModulateInverse => modulate.mul255_inverse(s, d),
         Blend::Xor => s ^ d,
     }
 }
@@ -329,24 +363,7 @@ impl Rules {
     /// Every field, e.g. `read exact, store half-even, map index half-even, blend byte
     /// source, modulate nearest, unfused, draws share passes`.
     pub fn describe(&self) -> String {
-        let read = match self.read {
-            Read::Reciprocal => "reciprocal",
-            Read::Exact => "exact",
-        };
-        let store = match self.store {
-            Store::HalfEven => "half-even",
-            Store::HalfUp => "half-up",
-            Store::Fp16TowardZero => "fp16-toward-zero",
-        };
-        let index = match self.map_index {
-            Round::HalfEven => "half-even",
-            Round::HalfUp => "half-up",
-        };
-        let modulate = match self.modulate {
-            Modulate::Llvmpipe => "llvmpipe",
-            Modulate::Nearest => "nearest",
-            Modulate::Floor => "floor",
-        };
+        let [read, store, index, modulate] = self.part_names();
         let fused = if self.fused { "fused" } else { "unfused" };
         let source = match self.blend_source {
             BlendSource::Byte => "byte",
@@ -360,6 +377,39 @@ impl Rules {
         format!("read {read}, store {store}, map index {index}, blend {source} source, modulate {modulate}, {fused}, {passes}")
     }
 
+    /// The names of the read, store, map index and modulate rules (`measured` for a
+    /// measured one).
+    pub fn part_names(&self) -> [&'static str; 4] {
+        let read = match self.read {
+            Read::Reciprocal => "reciprocal",
+            Read::Exact => "exact",
+            Read::Measured(_) => "measured",
+        };
+        let store = match self.store {
+            Store::HalfEven => "half-even",
+            Store::HalfUp => "half-up",
+            Store::Fp16TowardZero => "fp16-toward-zero",
+            Store::Measured(_) => "measured",
+        };
+        let index = match self.map_index {
+            Round::HalfEven => "half-even",
+            Round::HalfUp => "half-up",
+            Round::Measured(_) => "measured",
+        };
+        let modulate = match self.modulate {
+            Modulate::Llvmpipe => "llvmpipe",
+            Modulate::Nearest => "nearest",
+            Modulate::Floor => "floor",
+            Modulate::Measured(_) => "measured",
+        };
+        [read, store, index, modulate]
+    }
+
+    /// Whether some part is a measured table rather than a named rule.
+    pub fn is_measured(&self) -> bool {
+        self.part_names().contains(&"measured")
+    }
+
     /// The `f32` a shader sees when it reads byte `c`.
     #[inline]
     pub fn read(&self, c: u8) -> f32 {
@@ -368,6 +418,7 @@ impl Rules {
             // c / 255 is a repeating binary fraction, never near a midpoint of f32, so
             // rounding the f64 quotient once more is the correctly rounded f32.
             Read::Exact => (f64::from(c) / 255.0) as f32,
+            Read::Measured(t) => t.value(c),
         }
     }
 
@@ -383,6 +434,7 @@ impl Rules {
             Store::Fp16TowardZero => {
                 (f16_toward_zero(v).clamp(0.0, 1.0) * 255.0).round_ties_even() as u8
             }
+            Store::Measured(t) => t.byte(v.clamp(0.0, 1.0)),
         }
     }
 
@@ -413,6 +465,7 @@ impl Rules {
         match self.map_index {
             Round::HalfEven => x.round_ties_even() as u8,
             Round::HalfUp => (x + 0.5).floor() as u8,
+            Round::Measured(t) => t.byte(v.clamp(0.0, 1.0)),
         }
     }
 
@@ -431,12 +484,23 @@ impl Rules {
     /// Whether blending a source that is exactly a byte `s` with `blend` gives the
     /// byte blend [`Rules::blend`] of `s`: always on byte sources; on f32 sources for
     /// every blend but the modulates under the fp16 store, whose truncation can move a
-    /// product across a rounding boundary (those draws are computed per texel).
+    /// product across a rounding boundary, or under a measured read or store (those
+    /// draws are computed per texel).
     #[inline]
     pub fn blends_bytes(&self, blend: Blend) -> bool {
+        let exact_bytes = matches!(self.read, Read::Reciprocal | Read::Exact)
+            && matches!(self.store, Store::HalfEven | Store::HalfUp);
         self.blend_source == BlendSource::Byte
-            || self.store != Store::Fp16TowardZero
+            || exact_bytes
             || !matches!(blend, Blend::Modulate | Blend::ModulateInverse)
+    }
+
+    /// Whether the machines compute `blend` of two bytes by its formula: every blend
+    /// but the modulates of a measured table, which the fused machines read from a
+    /// two-byte table as they do other draws of two bytes.
+    #[inline]
+    pub fn blends_by_formula(&self, blend: Blend) -> bool {
+        self.multiply().is_formula() || !matches!(blend, Blend::Modulate | Blend::ModulateInverse)
     }
 
     /// `a * b / 255` in the blend unit ([`Rules::multiply`]).
@@ -590,6 +654,8 @@ impl Rules {
             }
             (Blend::ModulateInverse, Modulate::Nearest) => l.run(|s, d| mul255_nearest(255 - s, d)),
             (Blend::ModulateInverse, Modulate::Floor) => l.run(|s, d| mul255_floor(255 - s, d)),
+            (Blend::Modulate, Modulate::Measured(t)) => l.run(move |s, d| t.product(s, d)),
+            (Blend::ModulateInverse, Modulate::Measured(t)) => l.run(move |s, d| t.inverse(s, d)),
             (Blend::Xor, _) => l.run(|s, d| s ^ d),
         }
     }
@@ -654,7 +720,7 @@ mod tests {
                 .collect();
             let source = format!(
                 "{BLEND_BYTES_WGSL}{}\nfn all(s: u32, d: u32) {{\n{}\n}}\n",
-                m.mul255_wgsl(),
+                m.mul255_wgsl().expect("a formula"),
                 calls.join("\n")
             );
             crate::gpu::validate_wgsl(&source).unwrap_or_else(|e| panic!("{m:?}: {e}\n{source}"));
