@@ -347,6 +347,12 @@ pub enum GpuError {
         /// The texture's usage.
         usage: String,
     },
+    /// A texture [`Context::upload`](crate::gpu::Context::upload) cannot fill.
+    #[error("cannot upload RGBA bytes into a {what} texture: upload into a 2D texture of one layer, Rgba8Unorm (or the Rgba16Float and Rgba32Float the precision sweep uses)")]
+    UploadTexture {
+        /// The texture's dimension, layers and format.
+        what: String,
+    },
     /// No graphics adapter could be found.
     #[error("no GPU adapter found ({0}); install a Vulkan driver (e.g. Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1) or use the soft machine")]
     NoAdapter(String),
@@ -382,12 +388,6 @@ pub enum GpuError {
         /// wgpu's error.
         #[source]
         source: wgpu::PollError,
-    },
-    /// A thread panicked while it probed the adapter; the context's probe is unusable.
-    #[error("a thread panicked while probing {adapter}; create a new Context")]
-    ProbePanicked {
-        /// The adapter.
-        adapter: String,
     },
     /// The GPU did not finish in the context's timeout.
     #[error("the GPU did not finish within {seconds} s; the device may be hung: create a new Context, or give a longer timeout (Context::with_timeout)")]

@@ -23,10 +23,14 @@ fn write_error(path: &Path, message: impl ToString) -> Error {
     .into()
 }
 
-/// Writes `path` by writing a temporary file beside it, syncing it to the disk and
-/// renaming it into place, so a failure never leaves a half-written file at `path`.
-/// `write` writes the content; its error, and any error of the flush, the sync or the
-/// rename, is returned and the temporary file removed.
+/// Writes `path` by writing a temporary file beside it, syncing it to the disk,
+/// renaming it into place and syncing the folder, so a failure never leaves a
+/// half-written file at `path`. `write` writes the content; its error, and any error
+/// of the flush, the sync or the rename, is returned and the temporary file removed.
+///
+/// The temporary file has a name of its own, created exclusively (`tempfile`'s
+/// `NamedTempFile`): writers of the same path at once each write their own file, and
+/// the last rename wins whole; a link planted at some name is never followed.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
@@ -35,22 +39,37 @@ pub fn write_atomic(
     let name = path
         .file_name()
         .ok_or_else(|| err("the path has no file name".into()))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut prefix = std::ffi::OsString::from(".");
+    prefix.push(name);
+    prefix.push(".");
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&prefix)
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| err(e.to_string()))?;
     let written = (|| -> std::io::Result<()> {
-        let file = std::fs::File::create(&tmp)?;
-        let mut out = std::io::BufWriter::new(file);
+        let mut out = std::io::BufWriter::new(tmp.as_file_mut());
         write(&mut out)?;
-        let file = out.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()
+        out.into_inner().map_err(|e| e.into_error())?.sync_all()
     })();
-    let renamed = written.and_then(|()| std::fs::rename(&tmp, path));
-    renamed.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e.to_string())
-    })
+    // On an error the temporary file is removed as `tmp` drops.
+    written.map_err(|e| err(e.to_string()))?;
+    tmp.persist(path).map_err(|e| err(e.error.to_string()))?;
+    sync_dir(dir).map_err(|e| err(format!("syncing the folder after the rename: {e}")))
+}
+
+/// Syncs a folder, so that a rename into it is on the disk (where folders can be
+/// opened and synced; elsewhere the rename is as durable as the system makes it).
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    std::fs::File::open(dir)?.sync_all()?;
+    #[cfg(not(unix))]
+    let _ = dir;
+    Ok(())
 }
 
 /// Writes 8-bit grey levels as a PNG, atomically.

@@ -336,9 +336,17 @@ impl Octaves {
         self.count == 1 && self.sum == Sum::Fbm
     }
 
-    /// The weights `w_i = 2^(-beta i) / sum_j 2^(-beta j)`, one per octave.
-    pub fn weights(&self) -> Vec<f64> {
-        let a: Vec<f64> = (0..self.count)
+    /// The weights `w_i = 2^(-beta i) / sum_j 2^(-beta j)`, one per octave, of a valid
+    /// count and beta ([`Octaves::validate`]'s error otherwise, before anything is
+    /// allocated).
+    pub fn weights(&self) -> crate::Result<Vec<f64>> {
+        self.validate()?;
+        Ok(self.weights_within_max())
+    }
+
+    /// The weights of at most [`Octaves::MAX`] octaves (what an invalid count sums).
+    fn weights_within_max(&self) -> Vec<f64> {
+        let a: Vec<f64> = (0..self.count.min(Self::MAX))
             .map(|i| (-self.beta * f64::from(i)).exp2())
             .collect();
         let total: f64 = a.iter().sum();
@@ -366,8 +374,10 @@ impl Octaves {
 
     /// [`Octaves::combine`] band-limited: octaves from `limit` on add `mean` (their
     /// term's mean over the lattice, [`Octaves::mean`]) in place of their term.
+    /// A count past [`Octaves::MAX`], which [`Octaves::validate`] refuses, sums the
+    /// first [`Octaves::MAX`] octaves.
     pub fn combine_limited(&self, mut noise: impl FnMut(u32) -> f64, limit: u32, mean: f64) -> f64 {
-        self.weights()
+        self.weights_within_max()
             .iter()
             .enumerate()
             .map(|(i, w)| {

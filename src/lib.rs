@@ -35,6 +35,7 @@
 //!   probe; [`float`]: Fused32.
 //! - [`accuracy`], [`limits`], [`Error`] (one enum per layer), and `io` (PNG and EXR, the `io` feature).
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod accuracy;
 mod error;

@@ -124,18 +124,7 @@ impl Args {
             s.band_limit = v.on();
         }
         s.playing |= self.play;
-        if !(s.beta.is_finite() && s.beta >= 0.0 && s.r.is_finite()) {
-            return Err(format!(
-                "--beta {} and --r {} must be finite, beta >= 0",
-                s.beta, s.r
-            ));
-        }
-        if !(s.rules == "probed" || mpnoise::fb::Rules::named(&s.rules).is_ok()) {
-            return Err(format!(
-                "--rules {}: not probed, lavapipe, softpipe, exact or half-up",
-                s.rules
-            ));
-        }
+        s.validate().map_err(|e| format!("--{e}"))?;
         Ok(s)
     }
 }
@@ -147,7 +136,10 @@ fn main() -> ExitCode {
         (None, Some(_)) => None,
         (None, None) => settings::default_path(),
     };
-    let saved = path.as_deref().map(Settings::load).unwrap_or_default();
+    let saved = path
+        .as_deref()
+        .map(Settings::load_or_defaults)
+        .unwrap_or_default();
     let s = match args.settings(saved) {
         Ok(s) => s,
         Err(e) => {

@@ -113,7 +113,7 @@ pub enum MeshSel {
 
 /// Everything the controls set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Settings {
     pub method: MethodSel,
     pub backend: BackendSel,
@@ -173,6 +173,13 @@ impl Default for Settings {
     }
 }
 
+/// The largest `|r|` the viewer takes (a lattice code of `r 2^b_f` stays far within
+/// `f64`'s integers).
+pub const R_LIMIT: f64 = 1e6;
+
+/// The fastest play, in lattice units per second (the speed slider's end).
+pub const MAX_SPEED: f64 = 4.0;
+
 /// The scrubber's name for the framebuffer.
 pub const FRAMEBUFFER: &str = "framebuffer";
 
@@ -230,13 +237,64 @@ impl Settings {
         }
     }
 
-    /// The settings saved at `path`, the defaults where there are none (or they do
-    /// not read).
-    pub fn load(path: &Path) -> Settings {
-        std::fs::read(path)
-            .ok()
-            .and_then(|b| serde_json::from_slice(&b).ok())
-            .unwrap_or_default()
+    /// Checks every value against the bounds the flags take (so a saved file is held
+    /// to them as the flags are): what is wrong, in one line.
+    pub fn validate(&self) -> Result<(), String> {
+        let within =
+            |name: &str, v: f64, lo: f64, hi: f64| match v.is_finite() && (lo..=hi).contains(&v) {
+                true => Ok(()),
+                false => Err(format!("{name} {v} is not within {lo} to {hi}")),
+            };
+        within("frac_bits", f64::from(self.frac_bits), 0.0, 8.0)?;
+        within("size", f64::from(self.size), 16.0, 1024.0)?;
+        within("octaves", f64::from(self.octaves), 1.0, 8.0)?;
+        within("zoom", f64::from(self.zoom), 1.0, 16.0)?;
+        within("stages", self.stages as f64, 1.0, 8.0)?;
+        within("beta", self.beta, 0.0, 1e6)?;
+        within("r", self.r, -R_LIMIT, R_LIMIT)?;
+        within("speed", self.speed, 0.0, MAX_SPEED)?;
+        if !(self.rules == "probed" || Rules::named(&self.rules).is_ok()) {
+            return Err(format!(
+                "rules {}: not probed, lavapipe, softpipe, exact or half-up",
+                self.rules
+            ));
+        }
+        Ok(())
+    }
+
+    /// The settings saved at `path`: `Ok(None)` where there are none; what is wrong
+    /// where the file does not read, does not parse, holds a value the viewer does not
+    /// know, or one out of its bounds ([`Settings::validate`]).
+    pub fn load(path: &Path) -> Result<Option<Settings>, String> {
+        let bytes = match std::fs::read(path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(e.to_string()),
+        };
+        let s: Settings = serde_json::from_slice(&bytes).map_err(|e| e.to_string())?;
+        s.validate()?;
+        Ok(Some(s))
+    }
+
+    /// [`Settings::load`], the defaults where the file is wrong: it is kept as
+    /// `PATH.bad` (so the exit's save loses nothing) and one line on stderr says so.
+    pub fn load_or_defaults(path: &Path) -> Settings {
+        match Self::load(path) {
+            Ok(s) => s.unwrap_or_default(),
+            Err(why) => {
+                let mut bad = path.as_os_str().to_owned();
+                bad.push(".bad");
+                let kept = match std::fs::copy(path, &bad) {
+                    Ok(_) => format!("kept as {}", Path::new(&bad).display()),
+                    Err(e) => format!("not kept ({e})"),
+                };
+                eprintln!(
+                    "viewer: the settings in {} are not used ({why}); {kept}; starting from the defaults",
+                    path.display()
+                );
+                Settings::default()
+            }
+        }
     }
 
     /// Saves the settings at `path`: a temporary file renamed over it.

@@ -29,7 +29,7 @@ pub struct Context {
     adapter_limits: Option<wgpu::Limits>,
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
-    uncaptured: Option<Arc<Mutex<Vec<wgpu::Error>>>>,
+    uncaptured: Option<Arc<Mutex<Vec<Uncaptured>>>>,
     /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured,
     /// and how many times it ran.
     pub(crate) probe: Arc<Mutex<(Option<Probe>, u32)>>,
@@ -59,8 +59,11 @@ struct Serial {
 struct Turn<'a>(&'a Serial);
 
 impl Serial {
-    fn enter(&self) -> Turn<'_> {
+    /// The turn, waited for at most `timeout` (`None` past it: another thread held it
+    /// all that time).
+    fn enter(&self, timeout: std::time::Duration) -> Option<Turn<'_>> {
         let me = std::thread::current().id();
+        let deadline = std::time::Instant::now() + timeout;
         let mut state = self
             .state
             .lock()
@@ -70,14 +73,16 @@ impl Serial {
                 None => *state = (Some(me), 1),
                 Some(holder) if holder == me => state.1 += 1,
                 Some(_) => {
+                    let left = deadline.checked_duration_since(std::time::Instant::now())?;
                     state = self
                         .free
-                        .wait(state)
-                        .unwrap_or_else(std::sync::PoisonError::into_inner);
+                        .wait_timeout(state, left)
+                        .unwrap_or_else(std::sync::PoisonError::into_inner)
+                        .0;
                     continue;
                 }
             }
-            return Turn(self);
+            return Some(Turn(self));
         }
     }
 }
@@ -116,6 +121,13 @@ fn rank(device_type: wgpu::DeviceType) -> u8 {
         wgpu::DeviceType::Other => 4,
     }
 }
+
+/// The most errors outside every scope a [`Context`] keeps for
+/// [`Context::take_uncaptured`].
+pub const UNCAPTURED_KEPT: usize = 64;
+
+/// An error outside every scope, and the thread it was raised on.
+type Uncaptured = (std::thread::ThreadId, wgpu::Error);
 
 /// The backends the crate searches for a headless device: the primary ones (Vulkan,
 /// Metal, D3D12) and OpenGL (where Mesa's softpipe and llvmpipe also run).
@@ -167,6 +179,18 @@ fn matching(adapters: Vec<wgpu::Adapter>, wanted: &str) -> Vec<wgpu::Adapter> {
 /// The adapter that `MPNOISE_ADAPTER` names, if it is set and not empty.
 fn wanted_adapter() -> Option<String> {
     std::env::var(ADAPTER_VAR).ok().filter(|v| !v.is_empty())
+}
+
+/// The bytes a readback of a texture of `size` and `format` gives, within
+/// [`MAX_BYTES`](crate::limits::MAX_BYTES) ([`ProgramError::OutOfMemory`] otherwise).
+fn readback_bytes(size: wgpu::Extent3d, format: wgpu::TextureFormat) -> Result<u64> {
+    let texel = format.block_copy_size(None).unwrap_or(TEXEL_BYTES);
+    let bytes = u64::from(size.width)
+        .checked_mul(u64::from(size.height))
+        .and_then(|n| n.checked_mul(u64::from(size.depth_or_array_layers)))
+        .and_then(|n| n.checked_mul(u64::from(texel)));
+    crate::limits::check_bytes(bytes)?;
+    Ok(bytes.unwrap_or(u64::MAX))
 }
 
 /// What the crate asks of an adapter: WebGL 2's limits, raised to the adapter's own
@@ -278,7 +302,11 @@ impl Context {
         let errors = sink.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             if let Ok(mut v) = errors.lock() {
-                v.push(e);
+                // Bounded: the oldest go first.
+                if v.len() >= UNCAPTURED_KEPT {
+                    v.remove(0);
+                }
+                v.push((std::thread::current().id(), e));
             }
         }));
         let lost: Arc<Mutex<Option<String>>> = Arc::default();
@@ -333,9 +361,19 @@ impl Context {
         self.adapter_limits.as_ref()
     }
 
-    /// The crate's turn on the device (see `serial`), held until dropped.
-    fn turn(&self) -> Option<Turn<'_>> {
-        self.serial.as_deref().map(Serial::enter)
+    /// The crate's turn on the device (see `serial`), held until dropped, waited for
+    /// at most the context's timeout ([`GpuError::Timeout`] past it).
+    fn turn(&self) -> Result<Option<Turn<'_>>> {
+        match self.serial.as_deref() {
+            None => Ok(None),
+            Some(serial) => match serial.enter(self.timeout) {
+                Some(turn) => Ok(Some(turn)),
+                None => Err(GpuError::Timeout {
+                    seconds: self.timeout.as_secs_f64(),
+                }
+                .into()),
+            },
+        }
     }
 
     /// The same context waiting at most `timeout` for the GPU ([`Context::wait`]);
@@ -364,7 +402,7 @@ impl Context {
         if let Some(why) = self.lost.lock().ok().and_then(|l| l.clone()) {
             return Err(lost(why).into());
         }
-        let _turn = self.turn();
+        let _turn = self.turn()?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let canary = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -493,6 +531,22 @@ impl Context {
     /// texture of that size; into an `Rgba16Float` or `Rgba32Float` texture as the
     /// values `c / 255`.
     pub fn upload(&self, texture: &wgpu::Texture, rgba: &[u8]) -> Result<()> {
+        use wgpu::TextureFormat as F;
+        let formats = [FORMAT, F::Rgba16Float, F::Rgba32Float];
+        if !formats.contains(&texture.format())
+            || texture.dimension() != wgpu::TextureDimension::D2
+            || texture.depth_or_array_layers() != 1
+        {
+            return Err(GpuError::UploadTexture {
+                what: format!(
+                    "{:?} {:?} of {} layers",
+                    texture.dimension(),
+                    texture.format(),
+                    texture.depth_or_array_layers()
+                ),
+            }
+            .into());
+        }
         let (width, height) = (texture.width(), texture.height());
         check_data_len("upload", rgba.len(), width, height, TEXEL_BYTES as usize)?;
         let converted: Vec<u8>;
@@ -531,7 +585,7 @@ impl Context {
     /// ([`Context::with_timeout`]): [`GpuError::Timeout`] after it.
     pub fn wait(&self) -> Result<()> {
         self.check_device()?;
-        let _turn = self.turn();
+        let _turn = self.turn()?;
         let wait = wgpu::PollType::Wait {
             submission_index: None,
             timeout: Some(self.timeout),
@@ -557,40 +611,61 @@ impl Context {
             return self.read_2d(texture);
         }
         let (width, height) = (texture.width(), texture.height());
+        let depth = texture.depth_or_array_layers();
+        // The whole readback's size, checked and reserved before any layer is read.
+        let bytes = readback_bytes(texture.size(), texture.format())?;
+        let mut out = Vec::new();
+        out.try_reserve_exact(bytes as usize)
+            .map_err(|_| ProgramError::OutOfMemory { bytes })?;
         let layer =
             self.create_texture_as("mpnoise volume layer", width, height, texture.format())?;
-        let mut out = Vec::new();
-        for z in 0..texture.depth_or_array_layers() {
-            self.draw_layer(texture, z, &layer)?;
+        let pipeline = self.layer_pipeline(texture.format())?;
+        for z in 0..depth {
+            self.draw_layer(&pipeline, texture, z, &layer)?;
             out.extend(self.read_2d(&layer)?);
         }
         Ok(out)
     }
 
-    /// Layer `z` of the 3D `volume` drawn 1:1 into the 2D `target` of its size.
-    fn draw_layer(&self, volume: &wgpu::Texture, z: u32, target: &wgpu::Texture) -> Result<()> {
-        let label = Some("mpnoise volume layer");
-        self.scoped("reading a volume's layer", || {
-            let device = &self.device;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label,
-                source: wgpu::ShaderSource::Wgsl(
-                    super::shaders::module_source(super::shaders::VOLUME).into(),
-                ),
-            });
+    /// The pipeline that draws one layer of a volume into a 2D target of `format`.
+    fn layer_pipeline(&self, format: wgpu::TextureFormat) -> Result<wgpu::RenderPipeline> {
+        self.scoped("making the volume layer pipeline", || {
+            let module = self
+                .device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("mpnoise volume layer"),
+                    source: wgpu::ShaderSource::Wgsl(
+                        super::shaders::module_source(super::shaders::VOLUME).into(),
+                    ),
+                });
             let target_state = wgpu::ColorTargetState {
-                format: target.format(),
+                format,
                 blend: None,
                 write_mask: wgpu::ColorWrites::ALL,
             };
-            let pipeline = super::shaders::fullscreen_pipeline(
-                device,
+            super::shaders::fullscreen_pipeline(
+                &self.device,
                 "mpnoise volume layer",
                 None,
                 &module,
                 "fs_layer",
                 target_state,
-            );
+            )
+        })
+    }
+
+    /// Layer `z` of the 3D `volume` drawn 1:1 by `pipeline` into the 2D `target` of its
+    /// size.
+    fn draw_layer(
+        &self,
+        pipeline: &wgpu::RenderPipeline,
+        volume: &wgpu::Texture,
+        z: u32,
+        target: &wgpu::Texture,
+    ) -> Result<()> {
+        let label = Some("mpnoise volume layer");
+        self.scoped("reading a volume's layer", || {
+            let device = &self.device;
             let layer = device.create_buffer(&wgpu::BufferDescriptor {
                 label,
                 size: 16,
@@ -640,7 +715,7 @@ impl Context {
                     occlusion_query_set: None,
                     multiview_mask: None,
                 });
-                pass.set_pipeline(&pipeline);
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.draw(0..3, 0..1);
             }
@@ -761,14 +836,20 @@ impl Context {
         Ok(())
     }
 
-    /// The first error on the crate's own device that no error scope caught (e.g. a
-    /// lost device); every one kept is cleared. Always `None` on a shared device,
-    /// whose uncaptured errors go to the application's handler.
+    /// The first error on the crate's own device that no error scope caught, raised
+    /// on the calling thread (wgpu reports an error on the thread whose call caused
+    /// it); that thread's others are cleared, and other threads' errors are left for
+    /// them. At most [`UNCAPTURED_KEPT`] are kept, the oldest dropped first. Always
+    /// `None` on a shared device, whose uncaptured errors go to the application's
+    /// handler.
     pub fn take_uncaptured(&self) -> Option<wgpu::Error> {
         let sink = self.uncaptured.as_ref()?;
-        let mut v = sink.lock().ok()?;
-        let first = (!v.is_empty()).then(|| v.remove(0));
-        v.clear();
+        let mut v = sink
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let me = std::thread::current().id();
+        let first = v.iter().position(|(t, _)| *t == me).map(|i| v.remove(i).1);
+        v.retain(|(t, _)| *t != me);
         first
     }
 
@@ -779,7 +860,7 @@ impl Context {
     /// [`GpuError::DeviceLost`] before anything is recorded.
     pub fn scoped<T>(&self, during: &'static str, f: impl FnOnce() -> T) -> Result<T> {
         self.check_device()?;
-        let _turn = self.turn();
+        let _turn = self.turn()?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let value = f();
@@ -858,4 +939,39 @@ pub(crate) fn extent(width: u32, height: u32) -> wgpu::Extent3d {
 /// Blocks on a wgpu future (they resolve on `poll`, or at once on native backends).
 pub(crate) fn block_on<F: Future>(f: F) -> F::Output {
     pollster::block_on(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A volume's readback is sized before anything is allocated: within the limit it
+    /// is its bytes, past it (or past `u64`) a typed error.
+    #[test]
+    fn a_readback_past_the_byte_limit_is_refused_before_it_allocates() {
+        let size = |width, height, depth_or_array_layers| wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers,
+        };
+        let rgba32 = wgpu::TextureFormat::Rgba32Float;
+        assert_eq!(
+            readback_bytes(size(64, 64, 16), FORMAT).unwrap(),
+            64 * 64 * 16 * 4
+        );
+        assert_eq!(
+            readback_bytes(size(64, 64, 16), rgba32).unwrap(),
+            64 * 64 * 16 * 16
+        );
+        for (s, f) in [
+            (size(2048, 2048, 1024), FORMAT),
+            (size(2048, 2048, 512), rgba32),
+            (size(u32::MAX, u32::MAX, u32::MAX), rgba32),
+        ] {
+            assert!(matches!(
+                readback_bytes(s, f),
+                Err(Error::Program(ProgramError::OutOfMemory { .. }))
+            ));
+        }
+    }
 }

@@ -14,6 +14,7 @@ pub mod shaders;
 
 pub use context::{
     f16_value, Context, ADAPTER_VAR, BACKENDS, DEFAULT_TIMEOUT, FORMAT, TEXEL_BYTES,
+    UNCAPTURED_KEPT,
 };
 pub use float32::Float32Gpu;
 pub use fused::{fused_source, validate_wgsl, FusedGpu, TableMemory, PIPELINE_CACHE};

@@ -237,10 +237,13 @@ impl Context {
     /// on the first call and kept (or those given to [`Context::use_probe`]).
     pub fn probe(&self) -> Result<Probe> {
         self.check_device()?;
-        // Held while probing: threads that ask at once wait for the one probe.
-        let mut cached = self.probe.lock().map_err(|_| GpuError::ProbePanicked {
-            adapter: self.adapter_name().to_owned(),
-        })?;
+        // Held while probing: threads that ask at once wait for the one probe. A probe
+        // that panicked left no result (it is stored only once complete), so the next
+        // call probes again.
+        let mut cached = self
+            .probe
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         if let Some(p) = cached.0.as_ref() {
             return Ok(p.clone());
         }
@@ -274,7 +277,10 @@ impl Context {
     /// How many times this context (and its clones) ran the probe: 1 once probed,
     /// however many threads asked.
     pub fn probes_run(&self) -> u32 {
-        self.probe.lock().map_or(0, |p| p.1)
+        self.probe
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .1
     }
 }
 
@@ -1292,4 +1298,34 @@ fn run_clears(gpu: &mut GpuMachine, colors: &[[u8; 4]]) -> Result<Vec<[u8; 4]>> 
             Ok([b[0], b[1], b[2], b[3]])
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A thread that panicked holding the probe's lock leaves no result behind (one is
+    /// stored only once complete), so a later call probes again instead of failing
+    /// for good.
+    #[test]
+    fn a_probe_lock_poisoned_by_a_panic_is_probed_again() {
+        let ctx = match Context::new_headless() {
+            Ok(ctx) => ctx,
+            Err(e) if std::env::var("MPNOISE_REQUIRE_GPU").as_deref() == Ok("1") => {
+                panic!("MPNOISE_REQUIRE_GPU=1 but {e}")
+            }
+            Err(_) => return,
+        };
+        let other = ctx.clone();
+        let panicked = std::thread::spawn(move || {
+            let _held = other.probe.lock();
+            panic!("a probe that panics");
+        })
+        .join();
+        assert!(panicked.is_err());
+        assert!(ctx.probe.is_poisoned());
+        let probe = ctx.probe().unwrap();
+        assert!(probe.rules.is_some(), "{}", probe.summary());
+        assert_eq!(ctx.probes_run(), 1);
+    }
 }

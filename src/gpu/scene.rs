@@ -14,28 +14,48 @@ struct SceneParams {
     atlas: [f32; 4],
 }
 
-fn scene_params(ctx: &Context, vp: Mat4, atlas: &Atlas) -> wgpu::Buffer {
-    use wgpu::util::DeviceExt;
+/// A buffer of `contents`, made and filled inside the crate's error scopes (an error
+/// reaches this call, never the application's handler). Not mapped at creation:
+/// wgpu's `create_buffer_init` panics where the buffer is invalid (past the device's
+/// `max_buffer_size`), where `write_buffer` is a validation error.
+fn buffer(
+    ctx: &Context,
+    label: &str,
+    contents: &[u8],
+    usage: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer> {
+    ctx.scoped("making a scene buffer", || {
+        let size = (contents.len() as u64).next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+        let buffer = ctx.device().create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: size.max(wgpu::COPY_BUFFER_ALIGNMENT),
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut padded = contents.to_vec();
+        padded.resize(size as usize, 0);
+        ctx.queue().write_buffer(&buffer, 0, &padded);
+        buffer
+    })
+}
+
+fn scene_params(ctx: &Context, vp: Mat4, atlas: &Atlas) -> Result<wgpu::Buffer> {
     let params = SceneParams {
         view_projection: vp.to_cols_array_2d(),
         atlas: [atlas.width as f32, atlas.height as f32, 0.0, 0.0],
     };
-    ctx.device()
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("mpnoise scene params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        })
+    let usage = wgpu::BufferUsages::UNIFORM;
+    buffer(
+        ctx,
+        "mpnoise scene params",
+        bytemuck::bytes_of(&params),
+        usage,
+    )
 }
 
-fn vertex_buffer(ctx: &Context, label: &str, data: &[f32]) -> wgpu::Buffer {
-    use wgpu::util::DeviceExt;
-    ctx.device()
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytemuck::cast_slice(data),
-            usage: wgpu::BufferUsages::VERTEX,
-        })
+fn vertex_buffer(ctx: &Context, label: &str, data: &[f32]) -> Result<wgpu::Buffer> {
+    let usage = wgpu::BufferUsages::VERTEX;
+    buffer(ctx, label, bytemuck::cast_slice(data), usage)
 }
 
 /// Draws `vertices` (floats, `layout` per vertex) with entry points `vs`/`fs` of
@@ -194,8 +214,8 @@ pub fn rasterize_gpu(
             data.extend(c.map(|x| (x / 255.0) as f32));
         }
     }
-    let vertices = vertex_buffer(ctx, "mpnoise atlas vertices", &data);
-    let params = scene_params(ctx, Mat4::IDENTITY, atlas);
+    let vertices = vertex_buffer(ctx, "mpnoise atlas vertices", &data)?;
+    let params = scene_params(ctx, Mat4::IDENTITY, atlas)?;
     let target = ctx.create_texture("mpnoise solid coordinate atlas", atlas.width, atlas.height)?;
     draw_scene(
         ctx,
@@ -238,8 +258,8 @@ pub fn render_gpu(
             data.extend([p.x, p.y, p.z, uv.x, uv.y]);
         }
     }
-    let vertices = vertex_buffer(ctx, "mpnoise mesh vertices", &data);
-    let params = scene_params(ctx, camera.view_projection(), atlas);
+    let vertices = vertex_buffer(ctx, "mpnoise mesh vertices", &data)?;
+    let params = scene_params(ctx, camera.view_projection(), atlas)?;
     let atlas_texture = ctx.create_texture("mpnoise noise atlas", atlas.width, atlas.height)?;
     ctx.upload(&atlas_texture, texture)?;
     let target = ctx.create_texture("mpnoise mesh render", size, size)?;

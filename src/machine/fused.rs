@@ -452,7 +452,9 @@ impl FusedMachine {
     pub fn with_rules(rules: Rules) -> Self {
         Self {
             rules,
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            threads: std::thread::available_parallelism()
+                .map_or(1, |n| n.get())
+                .min(super::MAX_THREADS),
             lanes: Lanes::best(),
             compiled: None,
             outputs: Vec::new(),
@@ -934,7 +936,27 @@ fn run_hoisted(
     (slots * STRIDE) as u64 * bands.min(workers as u64)
 }
 
-/// Register files kept for the next run's tiles.
+/// The host memory a run of `plan` takes on `threads` threads, once planned: the
+/// outputs, a register file per worker and for the row pass, the two-byte tables and
+/// the combiner channels' tables (64 KiB each, at most one per channel).
+fn plan_bytes(plan: &Plan, program: &Program, threads: usize) -> Option<u64> {
+    let (w, h) = (program.width(), program.height());
+    let outputs = crate::limits::rgba_bytes(w, h, plan.outputs().len().max(1) as u64)?;
+    let slots = (plan.vars().len() + plan.uniform_count() + plan.insts().len()) as u64;
+    let registers = slots
+        .checked_mul(STRIDE as u64 + 64)?
+        .checked_mul(threads as u64 + 1)?;
+    let combines = plan
+        .insts()
+        .iter()
+        .filter(|i| matches!(i, Inst::Combine { .. }))
+        .count();
+    let tables = (plan.table2_count() + combines) as u64 * (1 << 16);
+    outputs.checked_add(registers)?.checked_add(tables)
+}
+
+/// Register files kept for the next run's tiles: no more than the machine's threads
+/// and the row pass use at once, and emptied when the program changes.
 #[derive(Debug, Default)]
 struct Pool(std::sync::Mutex<Vec<Vec<u8>>>);
 
@@ -948,13 +970,16 @@ impl Pool {
         kept.pop().unwrap_or_default()
     }
 
-    /// Keeps `regs` for a later tile.
+    /// Keeps `regs` for a later tile, where fewer than [`MAX_THREADS`](super::MAX_THREADS)
+    /// + 1 are kept.
     fn give(&self, regs: Vec<u8>) {
         let mut kept = self
             .0
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        kept.push(regs);
+        if kept.len() <= super::MAX_THREADS {
+            kept.push(regs);
+        }
     }
 }
 
@@ -1103,10 +1128,17 @@ impl Machine for FusedMachine {
     }
 
     fn host_bytes(&self, program: &Program) -> Option<u64> {
-        // The outputs (the framebuffer where none is declared); the registers are a
-        // tile's.
+        // The outputs (the framebuffer where none is declared), and the registers of a
+        // tile for each worker and the row pass, at most eight slots per op and four
+        // per input (a draw writes four channels, each a table and a blend); the plan
+        // itself is counted when made ([`FusedMachine::plan_bytes`]).
         let outputs = program.outputs().len().max(1) as u64;
-        crate::limits::rgba_bytes(program.width(), program.height(), outputs)
+        let slots = 8 * program.ops().len() as u64 + 4 * program.inputs().len() as u64;
+        let registers = slots
+            .checked_mul(STRIDE as u64)?
+            .checked_mul(self.threads as u64 + 1)?;
+        crate::limits::rgba_bytes(program.width(), program.height(), outputs)?
+            .checked_add(registers)
     }
 
     fn run(&mut self, program: &Program, inputs: &[&Image]) -> Result<()> {
@@ -1115,11 +1147,14 @@ impl Machine for FusedMachine {
         check_run(program, inputs)?;
         let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
         let shape = Shape::of_images(inputs);
+        crate::limits::check_bytes(self.host_bytes(program))?;
         if stale(
             self.compiled.as_ref().map(|c| (&c.program, &c.plan)),
             program,
             &shape,
         ) {
+            // A new program's register files are of its size: the old ones go.
+            self.pool = Pool::default();
             self.compiled = Some(Compiled {
                 program: program.clone(),
                 plan: Plan::new(program, &self.rules, &shape)?,
@@ -1127,6 +1162,7 @@ impl Machine for FusedMachine {
             });
         }
         let compiled = self.compiled.as_mut().ok_or(ProgramError::NotRun)?;
+        crate::limits::check_bytes(plan_bytes(&compiled.plan, program, self.threads))?;
         let values = shape.values();
         if compiled.data.as_ref().map(|(v, _)| v) != Some(&values) {
             let data = compiled.plan.prepare(&shape);

@@ -161,14 +161,33 @@ fn check_target(
         wgpu::TextureDimension::D3 => "3D",
         _ => "2D",
     };
+    // A 2D texture of several layers (an array) is no slice's target: only layer 0
+    // would be written.
+    let layered = dimension == wgpu::TextureDimension::D2 && texture.depth_or_array_layers() != 1;
     if texture.format() != crate::gpu::FORMAT
         || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
         || texture.dimension() != dimension
+        || layered
     {
         return Err(GpuError::TargetTexture {
             dimension: name,
-            format: format!("{:?} {:?}", texture.dimension(), texture.format()),
+            format: format!(
+                "{:?} {:?} of {} layers",
+                texture.dimension(),
+                texture.format(),
+                texture.depth_or_array_layers()
+            ),
             usage: format!("{:?}", texture.usage()),
+        }
+        .into());
+    }
+    if dimension == wgpu::TextureDimension::D3 && texture.depth_or_array_layers() > super::MAX_DEPTH
+    {
+        return Err(ProgramError::InvalidVolume {
+            width: texture.width(),
+            height: texture.height(),
+            depth: texture.depth_or_array_layers(),
+            max: super::MAX_DEPTH,
         }
         .into());
     }

@@ -453,6 +453,22 @@ impl Noise {
         if !self.method.is_program() {
             return Ok(LsbError::default());
         }
+        // The volume is the caller's: its sizes are checked before any expected value
+        // is made.
+        if volume.slices.len() > MAX_DEPTH as usize {
+            return Err(crate::ProgramError::InvalidVolume {
+                width: volume.slices.first().map_or(0, |s| s.width),
+                height: volume.slices.first().map_or(0, |s| s.height),
+                depth: u32::try_from(volume.slices.len()).unwrap_or(u32::MAX),
+                max: MAX_DEPTH,
+            }
+            .into());
+        }
+        for s in &volume.slices {
+            crate::limits::check_side(s.width, s.height)?;
+            let what = "a volume slice's values";
+            crate::error::check_data_len(what, s.values.len(), s.width, s.height, 1)?;
+        }
         let programs = self.programs_for(1.0);
         let mut error = LsbError::default();
         for (k, s) in (0u32..).zip(&volume.slices) {

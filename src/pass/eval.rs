@@ -404,4 +404,109 @@ mod tests {
         assert_eq!(s, d);
         assert!(matches!(g.nodes()[s as usize], Node::Table(_, _)));
     }
+
+    /// Every node the evaluator folds (or keeps) computes, for all 256 values of its
+    /// one unknown input, what the soft machine computes: tables, every blend with a
+    /// constant either side (among them `x - 254`, constant on every byte but one),
+    /// the two-byte nodes of f32 sources, and combiner channels.
+    #[test]
+    fn folding_agrees_with_evaluation_on_every_value_of_the_unknown() {
+        use crate::machine::{Machine, SoftMachine, Target};
+        use crate::pass::combiner::{FinalCombiner, Input, Portion, Reg, Stage};
+        use crate::pass::{ColorMask, Image, Op, Transfer};
+        let image = Image::new(256, 1, (0..1024).map(|i| (i / 4) as u8).collect()).unwrap();
+        let mut programs: Vec<Program> = Vec::new();
+        for c in [0u8, 1, 127, 128, 254, 255] {
+            for blend in Blend::ALL.into_iter().chain([Blend::Xor]) {
+                for input_on_top in [true, false] {
+                    let mut p = Program::new(256, 1);
+                    let a = p.input("a");
+                    let k = p.texture("k");
+                    p.push(Op::Clear { color: [c; 4] });
+                    p.push(Op::Save { dst: k });
+                    let (under, over) = if input_on_top { (k, a) } else { (a, k) };
+                    p.push(Op::plain(under));
+                    p.push(Op::Draw {
+                        src: over,
+                        transfer: Transfer::IDENTITY,
+                        map: None,
+                        blend,
+                        mask: ColorMask::ALL,
+                    });
+                    programs.push(p);
+                }
+            }
+        }
+        // Tables (a transfer), and a transfer blended, which is a two-byte node of an
+        // f32 source under the softpipe rules.
+        for (scale, bias, blend) in [
+            (0.5, 0.0, Blend::Replace),
+            (1.0, 0.5 / 255.0, Blend::Modulate),
+            (0.3, 0.37, Blend::Add),
+        ] {
+            let mut p = Program::new(256, 1);
+            let a = p.input("a");
+            p.push(Op::Clear { color: [200; 4] });
+            p.push(Op::Draw {
+                src: a,
+                transfer: Transfer::uniform(scale, bias),
+                map: None,
+                blend,
+                mask: ColorMask::ALL,
+            });
+            programs.push(p);
+        }
+        // A combiner channel of one texture: its product with itself.
+        let mut p = Program::new(256, 1);
+        let a = p.input("a");
+        let c = p.combiner(Combiner {
+            packed: false,
+            stages: vec![Stage {
+                rgb: Portion::product(
+                    Input::rgb(Reg::Texture0),
+                    Input::rgb(Reg::Texture0),
+                    Reg::Spare0,
+                ),
+                alpha: Portion::product(
+                    Input::alpha(Reg::Texture0),
+                    Input::one_alpha(),
+                    Reg::Spare0,
+                ),
+                constants: None,
+            }],
+            final_combiner: FinalCombiner::passing(Reg::Spare0),
+            ..Combiner::default()
+        });
+        p.push(Op::Combine {
+            tex0: a,
+            tex1: None,
+            combiner: c,
+            blend: Blend::Replace,
+            mask: ColorMask::ALL,
+        });
+        programs.push(p);
+        for rules in [Rules::LAVAPIPE, Rules::SOFTPIPE, Rules::HALF_UP] {
+            for p in &programs {
+                let g = Graph::build(p, &rules, |v| v);
+                let mut soft = SoftMachine::with_rules(rules);
+                soft.run(p, &[&image]).unwrap();
+                let want = soft.read(Target::Framebuffer).unwrap().into_rgba();
+                for x in 0..=255u8 {
+                    let mut value = vec![0u8; g.nodes().len()];
+                    for (i, n) in g.nodes().iter().enumerate() {
+                        value[i] = match n {
+                            // Every channel of the one input holds x.
+                            Node::Input(_) => x,
+                            n => g.apply(n, |a| value[a as usize]),
+                        };
+                    }
+                    for ch in 0..4 {
+                        let got = value[g.outputs[0][ch] as usize];
+                        let w = want[4 * usize::from(x) + ch];
+                        assert_eq!(got, w, "{rules}: input {x} channel {ch}\n{}", p.listing());
+                    }
+                }
+            }
+        }
+    }
 }

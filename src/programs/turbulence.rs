@@ -160,7 +160,7 @@ fn sum_program(
     let limit = band_limit.unwrap_or(Octaves::MAX);
     let mean = noise.octave_mean(o);
     let mut coords = inputs.clone();
-    for (i, w) in o.weights().into_iter().enumerate() {
+    for (i, w) in o.weights()?.into_iter().enumerate() {
         if i as u32 >= limit {
             let byte = (mean * 255.0).round().clamp(0.0, 255.0) as u8;
             let mut rec = Recorder::new(&mut p);

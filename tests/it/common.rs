@@ -465,3 +465,14 @@ pub fn noisy_inputs(width: u32, height: u32) -> Vec<mpnoise::pass::Image> {
         })
         .collect()
 }
+
+/// The peak resident memory of this process, in bytes (0 where the system does not
+/// say).
+pub fn peak_rss() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        .map_or(0, |kb| kb * 1024)
+}

@@ -349,23 +349,27 @@ fn errors_outside_any_scope_are_returned_later_not_printed() {
     // Fresh contexts: the escaped error must not reach the other tests' shared ones.
     for shared in common::gpus() {
         let ctx = mpnoise::gpu::Context::named(&common::name(&shared)).unwrap();
-        // Error scopes are per thread: an invalid call on another thread escapes them.
-        let device = ctx.device().clone();
+        // Error scopes are per thread: an invalid call outside the crate's scopes
+        // escapes them, and reaches the next scoped call of the thread that made it,
+        // not another thread's.
+        let other = ctx.clone();
         std::thread::spawn(move || {
+            let device = other.device().clone();
             let _ = invalid_texture(&device, "mpnoise test invalid texture on another thread");
+            match other.scoped("the next call", || ()) {
+                Err(
+                    e @ Error::Gpu(GpuError::Wgpu {
+                        kind: "uncaptured", ..
+                    }),
+                ) => wgpu_is_the_source(&e),
+                other => panic!("expected the escaped error, got {other:?}"),
+            }
+            // Reported once.
+            other.scoped("the call after", || ()).unwrap();
         })
         .join()
         .unwrap();
-        match ctx.scoped("the next call", || ()) {
-            Err(
-                e @ Error::Gpu(GpuError::Wgpu {
-                    kind: "uncaptured", ..
-                }),
-            ) => wgpu_is_the_source(&e),
-            other => panic!("expected the escaped error, got {other:?}"),
-        }
-        // Reported once.
-        ctx.scoped("the call after", || ()).unwrap();
+        ctx.scoped("this thread's call", || ()).unwrap();
     }
 }
 

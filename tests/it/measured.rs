@@ -256,12 +256,9 @@ fn assert_twins_are(hypo: &Hypo, rules: Rules, what: &str) {
         PixelMap::luminance(&(0..=255u8).map(|i| i.wrapping_mul(7)).collect::<Vec<_>>()).unwrap();
     let row = row();
     for (name, m) in &mut machines {
-        for b in [
-            Blend::Modulate,
-            Blend::ModulateInverse,
-            Blend::Add,
-            Blend::Subtract,
-        ] {
+        // Every blend's form on every machine (the fused GPU machine's WGSL among
+        // them) on all 65 536 pairs.
+        for b in Blend::ALL.into_iter().chain([Blend::Xor]) {
             let got = blended(m.as_mut(), (&src, &dst), b);
             let want: Vec<u8> = src
                 .rgba()

@@ -24,7 +24,7 @@ fn octave_weights_and_codes() {
                 beta,
                 sum: Sum::Fbm,
             };
-            let w = o.weights();
+            let w = o.weights().unwrap();
             assert_eq!(w.len(), count as usize);
             assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
             for pair in w.windows(2) {
@@ -225,7 +225,12 @@ fn pruning_drops_octaves_under_half_an_lsb() {
         .iter()
         .filter(|op| **op == Op::Save { dst: sum })
         .count();
-    let want = o.weights().iter().filter(|&&w| 255.0 * w >= 0.5).count();
+    let want = o
+        .weights()
+        .unwrap()
+        .iter()
+        .filter(|&&w| 255.0 * w >= 0.5)
+        .count();
     assert_eq!(kept, want);
     assert!(want < 8);
     assert!(plan.after.passes < plan.before.passes);
@@ -283,7 +288,7 @@ fn octave_sums_compose_over_every_program() {
             .unwrap();
         let n0 = program_bytes(method, w, h, &codes);
         let n1 = program_bytes(method, w, h, &|i| codes(i).map(|c| Octaves::code(c, 1)));
-        let wt = octaves.weights();
+        let wt = octaves.weights().unwrap();
         let want: Vec<u8> = n0
             .iter()
             .zip(&n1)

@@ -38,6 +38,7 @@ struct Shot {
     rgb: Vec<u8>,
     width: usize,
     meta: serde_json::Value,
+    stderr: String,
 }
 
 impl Shot {
@@ -98,6 +99,7 @@ fn viewer(dir: &Path, args: &[&str]) -> Shot {
         width: image.width() as usize,
         rgb: image.into_raw(),
         meta,
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
     }
 }
 
@@ -323,4 +325,49 @@ fn settings_are_kept_between_runs() {
     let third = viewer(&dir, &["--settings", saved.to_str().unwrap(), "--r", "2.5"]);
     assert_eq!(third.meta["settings"]["r"], 2.5);
     assert_eq!(third.meta["settings"]["stages"], 8);
+}
+
+/// A settings file that does not parse, holds a value the viewer does not know, or
+/// one past the flags' bounds is not used: one line says so, the file is kept as
+/// `.bad`, and the viewer starts from the defaults (it once took the defaults
+/// silently, then saved them over the user's file; and took `"size": 16384` and
+/// `"speed": 1e300` as they were).
+#[test]
+fn a_bad_settings_file_is_kept_and_the_viewer_starts_from_the_defaults() {
+    if !xvfb() {
+        return;
+    }
+    let dir = scratch("bad-settings");
+    let defaults = {
+        let s = viewer(&dir, &["--size", "64"]);
+        s.meta["settings"].clone()
+    };
+    for (name, text) in [
+        ("garbage", "{ not json".to_owned()),
+        ("unknown", r#"{"size": 64, "colour": "red"}"#.to_owned()),
+        ("size", r#"{"size": 16384}"#.to_owned()),
+        ("speed", r#"{"size": 64, "speed": 1e300}"#.to_owned()),
+    ] {
+        let path = dir.join(format!("{name}.json"));
+        std::fs::write(&path, &text).unwrap();
+        let shot = viewer(
+            &dir,
+            &["--settings", path.to_str().unwrap(), "--size", "64"],
+        );
+        let notice: Vec<&str> = shot
+            .stderr
+            .lines()
+            .filter(|l| l.contains("are not used"))
+            .collect();
+        assert_eq!(notice.len(), 1, "{name}: {}", shot.stderr);
+        assert!(
+            notice[0].contains("starting from the defaults"),
+            "{name}: {}",
+            notice[0]
+        );
+        let bad = dir.join(format!("{name}.json.bad"));
+        assert_eq!(std::fs::read_to_string(&bad).unwrap(), text, "{name}");
+        assert_eq!(shot.meta["settings"], defaults, "{name}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -340,16 +340,6 @@ fn references_keep_their_domain() {
     assert_eq!(a, b);
 }
 
-/// The peak resident memory of this process, in bytes.
-fn peak_rss() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find(|l| l.starts_with("VmHWM:"))
-        .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
-        .map_or(0, |kb| kb * 1024)
-}
-
 /// A render too large for the memory limit on its machine is refused before anything
 /// is allocated: the process's peak memory does not grow by a fraction of the run's
 /// size. (The fused CPU machine keeps only its outputs: it would run this size.) Run
@@ -359,7 +349,7 @@ fn sizes_are_checked_before_the_allocation() {
     if !common::alone("trust::defects::sizes_are_checked_before_the_allocation") {
         return;
     }
-    let before = peak_rss();
+    let before = common::peak_rss();
     for noise in [mpnoise::Noise::sgi(), mpnoise::Noise::general()] {
         let e = noise.render(16384, 16384, 0.5);
         assert!(
@@ -367,7 +357,7 @@ fn sizes_are_checked_before_the_allocation() {
             "{e:?}"
         );
     }
-    let after = peak_rss();
+    let after = common::peak_rss();
     if before > 0 {
         assert!(
             after - before < 512 << 20,

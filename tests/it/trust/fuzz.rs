@@ -6,7 +6,10 @@
 //!
 //! `MPNOISE_FUZZ_CASES=N` sets the number of cases of each property (the CI run uses
 //! the defaults below; a long run is `MPNOISE_FUZZ_CASES=20000 cargo test --release
-//! -- trust:: fuzz`).
+//! -- trust:: fuzz`). The cases come from a fixed seed, so every run of the suite
+//! tries the same programs and a defect they reach fails every time;
+//! `MPNOISE_FUZZ_SEED=S` (a number, or `random`) tries others, and the seed is
+//! printed.
 
 use super::gen::{self, Spec};
 use crate::common;
@@ -33,6 +36,36 @@ fn config(default: u32) -> Config {
         failure_persistence: None,
         ..Config::default()
     }
+}
+
+/// The seed of the generated cases: [`SEED`], or `MPNOISE_FUZZ_SEED` (a number, or
+/// `random` for a new one), printed where it is not the fixed one.
+fn seed() -> u64 {
+    const SEED: u64 = 0x6d70_6e6f_6973_6531;
+    let seed = match std::env::var("MPNOISE_FUZZ_SEED").ok().as_deref() {
+        None | Some("") => return SEED,
+        Some("random") => std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(1, |d| d.as_nanos() as u64),
+        Some(s) => s
+            .parse()
+            .expect("MPNOISE_FUZZ_SEED is a number or `random`"),
+    };
+    eprintln!("fuzz seed {seed} (MPNOISE_FUZZ_SEED={seed} repeats this run)");
+    seed
+}
+
+/// A runner of `default` cases (see [`config`]) from [`seed`].
+fn runner(default: u32) -> proptest::test_runner::TestRunner {
+    use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
+    let seed = seed().to_le_bytes();
+    let bytes: Vec<u8> = (0..4u8)
+        .flat_map(|k| seed.map(|b| b ^ k.wrapping_mul(0x5b)))
+        .collect();
+    TestRunner::new_with_rng(
+        config(default),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
+    )
 }
 
 /// Every target a multipass machine holds: each texture and the framebuffer.
@@ -150,7 +183,7 @@ fn check_cpu(spec: &Spec, rules: Rules) -> Result<(), TestCaseError> {
 
 #[test]
 fn random_programs_give_the_same_bytes_on_every_cpu_machine() {
-    let mut runner = proptest::test_runner::TestRunner::new(config(300));
+    let mut runner = runner(300);
     runner
         .run(&gen::spec(40, 14), |spec| {
             // A named rule set and a random combination of the rules' parts.
@@ -165,7 +198,7 @@ fn random_programs_give_the_same_bytes_on_every_cpu_machine() {
 fn random_larger_programs_on_the_cpu_machines() {
     // Sizes that leave partial tiles of the soft (1024) and fused (2048) machines, and
     // runs of 65 536 texels or more, where the fused machine tables combiner channels.
-    let mut runner = proptest::test_runner::TestRunner::new(config(12));
+    let mut runner = runner(12);
     let sizes = prop_oneof![
         (
             prop_oneof![Just(33u32), Just(64u32), 500u32..=700],
@@ -192,7 +225,7 @@ fn random_programs_give_the_same_bytes_on_every_adapter() {
         let gpu = std::cell::RefCell::new(mpnoise::gpu::GpuMachine::new(ctx).unwrap());
         let fused = std::cell::RefCell::new(mpnoise::gpu::FusedGpu::new(ctx).unwrap());
         let name = common::name(ctx);
-        let mut runner = proptest::test_runner::TestRunner::new(config(24));
+        let mut runner = runner(24);
         runner
             .run(&gen::spec(12, 10), |spec| {
                 let (p, inputs) = gen::build(&spec);
@@ -408,7 +441,7 @@ fn check_invalid(
 
 #[test]
 fn random_invalid_programs_are_errors_everywhere() {
-    let mut runner = proptest::test_runner::TestRunner::new(config(200));
+    let mut runner = runner(200);
     let breakage = (0..BREAKAGES.len()).prop_map(|i| BREAKAGES[i]);
     runner
         .run(&(gen::spec(8, 8), breakage), |(spec, b)| {
@@ -429,7 +462,7 @@ fn random_invalid_programs_are_errors_on_every_adapter() {
         })
         .collect();
     let machines = std::cell::RefCell::new(machines);
-    let mut runner = proptest::test_runner::TestRunner::new(config(24));
+    let mut runner = runner(24);
     let breakage = (0..BREAKAGES.len()).prop_map(|i| BREAKAGES[i]);
     runner
         .run(&(gen::spec(6, 6), breakage), |(spec, b)| {
@@ -443,7 +476,7 @@ fn random_invalid_programs_are_errors_on_every_adapter() {
 fn random_bad_noise_settings_are_errors() {
     use mpnoise::Noise;
     let gpus = common::gpus();
-    let mut runner = proptest::test_runner::TestRunner::new(config(64));
+    let mut runner = runner(64);
     let bad = prop_oneof![
         Just((0u32, 1.0f64, 8u32, 8u32, 0.5f64)),
         Just((20, 1.0, 8, 8, 0.5)),

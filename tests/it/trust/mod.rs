@@ -7,5 +7,6 @@ mod device;
 mod fuzz;
 pub mod gen;
 mod hard;
+mod round_two;
 mod soak;
 mod threads;
