@@ -176,38 +176,31 @@ fn textures_of_the_wrong_kind_are_refused() {
 /// (it once waited as long as the holder took).
 #[test]
 fn a_thread_waiting_for_its_turn_honours_its_own_timeout() {
+    use std::time::{Duration, Instant};
     let Some(ctx) = common::gpus().into_iter().find(|c| c.backend() == "gl") else {
         return;
     };
-    // A long multipass run on softpipe: its submit holds the turn for a while.
-    let noise = Noise::sgi().prune(false);
-    let short = ctx
-        .clone()
-        .with_timeout(std::time::Duration::from_millis(20));
-    let done = std::sync::atomic::AtomicBool::new(false);
-    let timeouts = std::thread::scope(|s| {
+    let short = ctx.clone().with_timeout(Duration::from_millis(20));
+    let (held, hold) = std::sync::mpsc::channel();
+    std::thread::scope(|s| {
+        // A scoped call holds the turn for as long as its closure runs.
         s.spawn(|| {
-            noise.render_gpu(&ctx, 256, 256, 0.5).unwrap();
-            done.store(true, std::sync::atomic::Ordering::SeqCst);
+            ctx.scoped("holding the turn", || {
+                held.send(()).unwrap();
+                std::thread::sleep(Duration::from_millis(600));
+            })
+            .unwrap();
         });
-        let mut timeouts = 0;
-        while !done.load(std::sync::atomic::Ordering::SeqCst) {
-            let start = std::time::Instant::now();
-            match short.create_texture("mpnoise test turn", 4, 4) {
-                Ok(_) => {}
-                Err(Error::Gpu(GpuError::Timeout { .. })) => {
-                    assert!(start.elapsed() < std::time::Duration::from_secs(2));
-                    timeouts += 1;
-                }
-                Err(e) => panic!("{e}"),
-            }
-        }
-        timeouts
+        hold.recv().unwrap();
+        let start = Instant::now();
+        let e = short.create_texture("mpnoise test turn", 4, 4).unwrap_err();
+        let waited = start.elapsed();
+        assert!(matches!(e, Error::Gpu(GpuError::Timeout { .. })), "{e}");
+        assert!(
+            waited >= Duration::from_millis(20) && waited < Duration::from_millis(500),
+            "waited {waited:?} for a 20 ms timeout"
+        );
     });
-    assert!(
-        timeouts > 0,
-        "the short-timeout thread never waited past its timeout"
-    );
     // The context works after it.
     short.create_texture("mpnoise test turn", 4, 4).unwrap();
 }
