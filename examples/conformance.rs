@@ -113,29 +113,20 @@ fn first_difference(want: &[u8], got: &[u8]) -> Option<String> {
     ))
 }
 
-/// A slice on `backend` against the same slice on `twin`.
+/// A slice on a runner against the same slice on its twin's (each runner made once
+/// per adapter, so its pipelines and tables serve every program; where it could not
+/// be made, that error).
 fn slice_pair(
-    ctx: &Context,
-    (backend, twin): (Backend, Backend),
+    runners: &mut mpnoise::Result<(Runner, Runner)>,
     noise: &Noise,
     size: u32,
 ) -> mpnoise::Result<Option<String>> {
-    let got = Runner::gpu(backend, ctx)?.render(noise, size, size, 0.5)?;
-    let want = Runner::gpu(twin, ctx)?.render(noise, size, size, 0.5)?;
-    Ok(first_difference(&want.slice.grey, &got.slice.grey))
-}
-
-/// The fused GPU machine under `rules` against the fused CPU machine under them.
-fn fused_under(
-    ctx: &Context,
-    rules: Rules,
-    noise: &Noise,
-    size: u32,
-) -> mpnoise::Result<Option<String>> {
-    let noise = noise.clone().rules(rules).fused(true);
-    let got = noise.render_gpu(ctx, size, size, 0.5)?;
-    let want =
-        Runner::cpu(Backend::FusedCpu { threads: 0 }, rules)?.render(&noise, size, size, 0.5)?;
+    let (gpu, twin) = match runners {
+        Ok(r) => r,
+        Err(e) => return Ok(Some(format!("no machine: {e}"))),
+    };
+    let got = gpu.render(noise, size, size, 0.5)?;
+    let want = twin.render(noise, size, size, 0.5)?;
     Ok(first_difference(&want.slice.grey, &got.slice.grey))
 }
 
@@ -190,26 +181,35 @@ fn conform(ctx: &Context, probe: &Probe, args: &Args) -> Report {
         eprintln!("  {line}");
         r.lines.push(line);
     }
-    let backends = [
-        (Backend::GPU, Backend::Soft),
-        (Backend::FusedGpu, Backend::FusedCpu { threads: 0 }),
+    let pair = |gpu, twin| Ok((Runner::gpu(gpu, ctx)?, Runner::gpu(twin, ctx)?));
+    let mut backends = [
+        (Backend::GPU, pair(Backend::GPU, Backend::Soft)),
+        (
+            Backend::FusedGpu,
+            pair(Backend::FusedGpu, Backend::FusedCpu { threads: 0 }),
+        ),
     ];
     for (name, noise) in programs() {
-        for pair in backends {
+        for (backend, runners) in &mut backends {
             r.programs += 1;
-            let what = format!("{name} on {}", pair.0.name());
+            let what = format!("{name} on {}", backend.name());
             let same = match probe.rules {
-                Some(_) => slice_pair(ctx, pair, &noise, args.size),
+                Some(_) => slice_pair(runners, &noise, args.size),
                 None => Ok(Some("no rule set: no twin".to_owned())),
             };
             r.programs_exact += usize::from(r.check(what, same));
         }
     }
+    // The fused GPU machine under each named set against the fused CPU machine under
+    // it, each made once per set.
     r.fused_any_rules_exact = true;
     for (rules_name, rules) in Rules::known() {
+        let mut runners = Runner::gpu_with(Backend::FusedGpu, ctx, Some(rules), false)
+            .and_then(|g| Ok((g, Runner::cpu(Backend::FusedCpu { threads: 0 }, rules)?)));
         for (name, noise) in programs() {
             let what = format!("{name} on fused8 gpu under rules {rules_name}");
-            let same = fused_under(ctx, rules, &noise, args.size);
+            let noise = noise.rules(rules).fused(true);
+            let same = slice_pair(&mut runners, &noise, args.size);
             r.fused_any_rules_exact &= r.check(what, same);
         }
     }

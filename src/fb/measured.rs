@@ -95,24 +95,29 @@ impl Thresholds {
         intern(&POOL, Thresholds { least })
     }
 
-    /// The thresholds of a rounding `byte`, found by bisection between the values
-    /// that give each pair of neighbouring bytes: `byte` must never decrease on
-    /// [0, 1], as every rounding the crate knows does not.
-    pub fn of(byte: impl Fn(f32) -> u8) -> [u32; 255] {
-        std::array::from_fn(|k| {
-            let want = k as u8 + 1;
-            let (mut lo, mut hi) = (0u32, 1f32.to_bits());
-            // Positive floats order as their bits: the least bits that give `want`.
-            while lo < hi {
-                let mid = lo + (hi - lo) / 2;
-                if byte(f32::from_bits(mid)) >= want {
-                    hi = mid;
-                } else {
-                    lo = mid + 1;
+    /// The thresholds of a rounding to bytes that `round` gives for many values at
+    /// once (on an adapter: one draw a call): the 255 boundaries bisected together
+    /// over [0, 1], about 30 calls. Positive floats order as their bits, so each
+    /// boundary is the least bits that give its byte; `round` must never decrease on
+    /// [0, 1], which the probe checks afterwards against values it chose.
+    pub fn bisect<E>(mut round: impl FnMut(&[f32]) -> Result<Vec<u8>, E>) -> Result<[u32; 255], E> {
+        let mut lo = [0u32; 255];
+        let mut hi = [1f32.to_bits(); 255];
+        while lo.iter().zip(&hi).any(|(l, h)| l < h) {
+            let mid: Vec<u32> = lo.iter().zip(&hi).map(|(&l, &h)| l + (h - l) / 2).collect();
+            let values: Vec<f32> = mid.iter().map(|&b| f32::from_bits(b)).collect();
+            let got = round(&values)?;
+            for k in 0..255 {
+                if lo[k] >= hi[k] {
+                    continue;
+                }
+                match got.get(k).is_some_and(|&b| usize::from(b) > k) {
+                    true => hi[k] = mid[k],
+                    false => lo[k] = mid[k] + 1,
                 }
             }
-            lo
-        })
+        }
+        Ok(lo)
     }
 
     /// The byte for `v`, already clamped to [0, 1] and not NaN.
@@ -176,7 +181,9 @@ mod tests {
         assert_eq!(a, b);
         assert_ne!(a, c);
         let round = |v: f32| (v * 255.0).round_ties_even() as u8;
-        let t = Thresholds::measured(Thresholds::of(round));
+        let least =
+            Thresholds::bisect(|v| Ok::<_, ()>(v.iter().map(|&x| round(x)).collect())).unwrap();
+        let t = Thresholds::measured(least);
         for bits in (0..=1f32.to_bits()).step_by(9973) {
             let v = f32::from_bits(bits);
             assert_eq!(t.byte(v), round(v), "{v:e}");

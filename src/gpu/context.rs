@@ -181,6 +181,15 @@ fn wanted_adapter() -> Option<String> {
     std::env::var(ADAPTER_VAR).ok().filter(|v| !v.is_empty())
 }
 
+/// What draws a volume's layers into a 2D texture ([`Context::read_texture`]).
+struct LayerDraw {
+    pipeline: wgpu::RenderPipeline,
+    /// The layer index, written before each layer's draw.
+    index: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    target_view: wgpu::TextureView,
+}
+
 /// The bytes a readback of a texture of `size` and `format` gives, within
 /// [`MAX_BYTES`](crate::limits::MAX_BYTES) ([`ProgramError::OutOfMemory`] otherwise).
 fn readback_bytes(size: wgpu::Extent3d, format: wgpu::TextureFormat) -> Result<u64> {
@@ -619,61 +628,46 @@ impl Context {
             .map_err(|_| ProgramError::OutOfMemory { bytes })?;
         let layer =
             self.create_texture_as("mpnoise volume layer", width, height, texture.format())?;
-        let pipeline = self.layer_pipeline(texture.format())?;
+        let draw = self.layer_draw(texture, &layer)?;
         for z in 0..depth {
-            self.draw_layer(&pipeline, texture, z, &layer)?;
+            self.draw_layer(&draw, z)?;
             out.extend(self.read_2d(&layer)?);
         }
         Ok(out)
     }
 
-    /// The pipeline that draws one layer of a volume into a 2D target of `format`.
-    fn layer_pipeline(&self, format: wgpu::TextureFormat) -> Result<wgpu::RenderPipeline> {
+    /// What draws the layers of `volume` 1:1 into the 2D `target` of its size, made
+    /// once per readback: the pipeline, the layer index's buffer, the bind group and
+    /// the target's view.
+    fn layer_draw(&self, volume: &wgpu::Texture, target: &wgpu::Texture) -> Result<LayerDraw> {
+        let label = Some("mpnoise volume layer");
         self.scoped("making the volume layer pipeline", || {
-            let module = self
-                .device
-                .create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some("mpnoise volume layer"),
-                    source: wgpu::ShaderSource::Wgsl(
-                        super::shaders::module_source(super::shaders::VOLUME).into(),
-                    ),
-                });
+            let device = &self.device;
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label,
+                source: wgpu::ShaderSource::Wgsl(
+                    super::shaders::module_source(super::shaders::VOLUME).into(),
+                ),
+            });
             let target_state = wgpu::ColorTargetState {
-                format,
+                format: target.format(),
                 blend: None,
                 write_mask: wgpu::ColorWrites::ALL,
             };
-            super::shaders::fullscreen_pipeline(
-                &self.device,
+            let pipeline = super::shaders::fullscreen_pipeline(
+                device,
                 "mpnoise volume layer",
                 None,
                 &module,
                 "fs_layer",
                 target_state,
-            )
-        })
-    }
-
-    /// Layer `z` of the 3D `volume` drawn 1:1 by `pipeline` into the 2D `target` of its
-    /// size.
-    fn draw_layer(
-        &self,
-        pipeline: &wgpu::RenderPipeline,
-        volume: &wgpu::Texture,
-        z: u32,
-        target: &wgpu::Texture,
-    ) -> Result<()> {
-        let label = Some("mpnoise volume layer");
-        self.scoped("reading a volume's layer", || {
-            let device = &self.device;
-            let layer = device.create_buffer(&wgpu::BufferDescriptor {
+            );
+            let index = device.create_buffer(&wgpu::BufferDescriptor {
                 label,
                 size: 16,
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            self.queue
-                .write_buffer(&layer, 0, bytemuck::cast_slice(&[z, 0u32, 0, 0]));
             let view = volume.create_view(&wgpu::TextureViewDescriptor {
                 label,
                 ..Default::default()
@@ -688,7 +682,7 @@ impl Context {
                     },
                     wgpu::BindGroupEntry {
                         binding: 3,
-                        resource: layer.as_entire_binding(),
+                        resource: index.as_entire_binding(),
                     },
                 ],
             });
@@ -696,13 +690,30 @@ impl Context {
                 label,
                 ..Default::default()
             });
-            let mut encoder =
-                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label });
+            LayerDraw {
+                pipeline,
+                index,
+                bind,
+                target_view,
+            }
+        })
+    }
+
+    /// Layer `z` drawn by `draw` (each layer's draw is read back before the next
+    /// writes the index).
+    fn draw_layer(&self, draw: &LayerDraw, z: u32) -> Result<()> {
+        let label = Some("mpnoise volume layer");
+        self.scoped("reading a volume's layer", || {
+            self.queue
+                .write_buffer(&draw.index, 0, bytemuck::cast_slice(&[z, 0u32, 0, 0]));
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label });
             {
                 let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label,
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &target_view,
+                        view: &draw.target_view,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -715,8 +726,8 @@ impl Context {
                     occlusion_query_set: None,
                     multiview_mask: None,
                 });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &bind, &[]);
+                pass.set_pipeline(&draw.pipeline);
+                pass.set_bind_group(0, &draw.bind, &[]);
                 pass.draw(0..3, 0..1);
             }
             self.queue.submit([encoder.finish()]);
