@@ -455,7 +455,8 @@ impl Probing<'_> {
         let row = &self.row;
         let seen = self.target.read_bits(row)?;
         let again = self.target.read_bits(row)?;
-        for (&c, &bits) in row.rgba().iter().zip(&seen).take(256) {
+        // Every byte, in each of the four channels it is drawn in.
+        for (&c, &bits) in row.rgba().iter().zip(&seen) {
             let v = f32::from_bits(bits);
             if !((v * 255.0).round() == f32::from(c)) && self.inexact.len() < 4 {
                 self.inexact.push(format!("byte {c} reads as {v:e}"));
@@ -540,7 +541,7 @@ impl Probing<'_> {
                 if let Some(why) = repeat_differs("store", &stored, &again) {
                     return Ok(Err(why));
                 }
-                let t = Thresholds::measured(bisect(|v| target.store(v))?);
+                let t = Thresholds::measured(Thresholds::bisect(|v| target.store(v))?);
                 let r = Rules {
                     store: Store::Measured(t),
                     ..Rules::EXACT
@@ -617,8 +618,9 @@ impl Probing<'_> {
             &[("half-even", Round::HalfEven), ("half-up", Round::HalfUp)],
             wrong,
             || {
-                let measured =
-                    Round::Measured(Thresholds::measured(bisect(|v| target.map_index(v))?));
+                let measured = Round::Measured(Thresholds::measured(Thresholds::bisect(|v| {
+                    target.map_index(v)
+                })?));
                 Ok(match wrong(measured) {
                     (0, _) => Ok(measured),
                     (n, first) => Err(format!(
@@ -832,28 +834,6 @@ impl Probing<'_> {
             });
         Ok(())
     }
-}
-
-/// The thresholds of a rounding to bytes that `round` measures for many values at
-/// once: the 255 boundaries bisected together, one call a step (about 30).
-fn bisect(mut round: impl FnMut(&[f32]) -> Result<Vec<u8>>) -> Result<[u32; 255]> {
-    let mut lo = [0u32; 255];
-    let mut hi = [1f32.to_bits(); 255];
-    while lo.iter().zip(&hi).any(|(l, h)| l < h) {
-        let mid: Vec<u32> = lo.iter().zip(&hi).map(|(&l, &h)| l + (h - l) / 2).collect();
-        let values: Vec<f32> = mid.iter().map(|&b| f32::from_bits(b)).collect();
-        let got = round(&values)?;
-        for k in 0..255 {
-            if lo[k] >= hi[k] {
-                continue;
-            }
-            match got.get(k).is_some_and(|&b| usize::from(b) > k) {
-                true => hi[k] = mid[k],
-                false => lo[k] = mid[k] + 1,
-            }
-        }
-    }
-    Ok(lo)
 }
 
 /// Whether a register-combiner draw reads texture 1's own texels: texture 0 holds 10,

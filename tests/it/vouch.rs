@@ -75,6 +75,43 @@ fn the_fused_gpu_machine_under_every_named_set_gives_the_cpus_bytes_on_every_ada
     }
 }
 
+/// The same on generated programs of every op kind: the fused GPU machine under each
+/// named set gives the fused CPU machine's bytes under it in every output.
+#[test]
+fn the_fused_gpu_machine_under_every_named_set_on_generated_programs() {
+    use proptest::strategy::{Strategy, ValueTree};
+    let strategy = crate::trust::gen::spec(12, 10);
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let specs: Vec<_> = (0..40)
+        .map(|_| strategy.new_tree(&mut runner).unwrap().current())
+        .collect();
+    for ctx in common::gpus() {
+        let name = common::name(&ctx);
+        for (set, rules) in Rules::known() {
+            let mut gpu = FusedGpu::checked(&ctx, rules).unwrap();
+            let mut cpu = FusedMachine::with_rules(rules);
+            for (k, spec) in specs.iter().enumerate() {
+                let (p, inputs) = crate::trust::gen::build(spec);
+                let refs: Vec<&Image> = inputs.iter().collect();
+                let outs: Vec<Target> = match p.outputs() {
+                    [] => vec![Target::Framebuffer],
+                    o => o.iter().map(|&t| Target::Texture(t)).collect(),
+                };
+                gpu.run(&p, &refs).unwrap();
+                cpu.run(&p, &refs).unwrap();
+                for &t in &outs {
+                    assert_eq!(
+                        gpu.read(t).unwrap(),
+                        cpu.read(t).unwrap(),
+                        "{name}: rules {set}: generated {k}, {t:?}\n{}",
+                        p.listing()
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn noise_takes_a_rule_set_on_every_backend_and_prunes_for_the_machine_that_runs() {
     let tie = Noise::sgi().split(FixedPoint::new(0).unwrap()).programs({

@@ -178,6 +178,8 @@ fn textures_of_the_wrong_kind_are_refused() {
 fn a_thread_waiting_for_its_turn_honours_its_own_timeout() {
     use std::time::{Duration, Instant};
     let Some(ctx) = common::gpus().into_iter().find(|c| c.backend() == "gl") else {
+        // Only OpenGL devices take turns (CI requires softpipe, so it runs there).
+        eprintln!("no OpenGL adapter: no device takes turns, nothing to test");
         return;
     };
     let short = ctx.clone().with_timeout(Duration::from_millis(20));
