@@ -23,6 +23,8 @@ use std::time::Duration;
 
 #[path = "common/bare_sgi.rs"]
 mod bare_sgi;
+#[path = "../examples/common/point_quad.rs"]
+mod point_quad;
 
 /// Ops per program in the per-kind benches.
 const REPEAT: usize = 32;
@@ -672,12 +674,42 @@ fn bare_sgi(c: &mut Criterion) {
     g.finish();
 }
 
+/// The point module (`Noise::wgsl`) in an application's own fragment shader against
+/// the fused GPU machine, one 1024x1024 SGI slice at `r = 0.5`, each a draw and its
+/// readback.
+fn point_module(c: &mut Criterion) {
+    use mpnoise::gpu::FusedGpu;
+    use mpnoise::machine::Target;
+    let Some(ctx) = gpu() else { return };
+    let side = 1024u32;
+    let noise = mpnoise::Noise::sgi();
+    let mut g = c.benchmark_group("point module 1024x1024 r=0.5");
+    g.throughput(Throughput::Elements(u64::from(side * side)));
+    let quad = point_quad::PointQuad::new(&ctx, &noise.wgsl().unwrap(), side, 0.5).unwrap();
+    g.bench_function("module in a fragment shader", |b| {
+        b.iter(|| {
+            quad.frame().unwrap();
+            quad.grey().unwrap()
+        })
+    });
+    let mut m = FusedGpu::new(&ctx).unwrap();
+    let plan = noise.plan(side, side, 0.5, Some(m.rules())).unwrap();
+    let sp = &plan.slice;
+    g.bench_function("fused8 gpu", |b| {
+        b.iter(|| {
+            m.run(&sp.program, &sp.input_refs()).unwrap();
+            m.read(Target::Texture(sp.noise)).unwrap()
+        })
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
-    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning, volumes, lanes, bare_sgi
+    targets = overhead, sgi_frames, combiner_frames, general_frames, op_kinds, pruning, volumes, lanes, bare_sgi, point_module
 }
 criterion_main!(benches);

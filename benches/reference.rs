@@ -47,9 +47,36 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The point sampler's batch call (`Noise::sample_points`, one thread) against
+/// noise-rs `Perlin::get` on the same 65 536 random points.
+fn points_at_random(c: &mut Criterion) {
+    use noise::NoiseFn;
+    let mut state = 0x2545_f491u32;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        (state >> 8) as f32 / (1 << 24) as f32 * 64.0 - 32.0
+    };
+    let pts: Vec<[f32; 3]> = (0..1 << 16).map(|_| [next(), next(), next()]).collect();
+    let pts64: Vec<[f64; 3]> = pts.iter().map(|p| p.map(f64::from)).collect();
+    let mut g = c.benchmark_group("points at random");
+    g.throughput(Throughput::Elements(pts.len() as u64));
+    let sampler = mpnoise::Noise::sgi().sampler().unwrap();
+    let mut out = vec![0u8; pts.len()];
+    g.bench_function("mpnoise sample_points", |b| {
+        b.iter(|| sampler.points(black_box(&pts), &mut out).unwrap())
+    });
+    let perlin = noise::Perlin::new(1);
+    g.bench_function("noise-rs Perlin::get", |b| {
+        b.iter(|| pts64.iter().map(|&p| perlin.get(black_box(p))).sum::<f64>())
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = bench
+    targets = bench, points_at_random
 }
 criterion_main!(benches);

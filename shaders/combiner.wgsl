@@ -18,7 +18,8 @@ struct CombinerParams {
 @group(0) @binding(1) var<uniform> params: CombinerParams;
 @group(0) @binding(2) var tex1: texture_2d<f32>;
 
-// MATH (the arithmetic below is also what fused shaders of combiner setups use)
+// MATH
+// The arithmetic below is also what fused shaders of combiner setups use.
 // floor(a / b) for b in {2, 4, 510} and a >= -1024 b, which every caller keeps to:
 // shifted to a non-negative dividend, where `/` truncates and floors alike. (No `%` of
 // a negative, undefined in GLSL 3.30, and no `select` on integer vectors, whose GLSL

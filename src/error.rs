@@ -82,6 +82,25 @@ pub enum ProgramError {
         /// The rejected number.
         value: f64,
     },
+    /// A noise that has no function of one point ([`Noise::sampler`](crate::Noise::sampler),
+    /// [`Noise::wgsl`](crate::Noise::wgsl)).
+    #[error("{what} has no point function: {why}")]
+    NoPointFunction {
+        /// What was asked for.
+        what: String,
+        /// Why, and what to do instead.
+        why: &'static str,
+    },
+    /// A point coordinate past the range in which an f32 holds every lattice code.
+    #[error("point coordinate {value} is too large: |p| 2^{frac_bits} must be under 2^24, where an f32 still holds every lattice code; pass integer codes to sample_code, or wrap p by the period {period} first")]
+    PointTooLarge {
+        /// The rejected coordinate.
+        value: f32,
+        /// The fraction bits.
+        frac_bits: u32,
+        /// The lattice's period in coordinate units, `2^b_i`.
+        period: f64,
+    },
     /// A point outside the domain on which a reference's arithmetic is defined.
     #[error("{what} is defined for coordinates in [{min}, {max}], got {value}; bring the point into that range (the lattice repeats every 4096 cells)")]
     OutOfDomain {

@@ -51,10 +51,12 @@ pub mod limits;
 pub mod machine;
 mod noise;
 pub mod pass;
+pub mod point;
 pub mod programs;
 pub mod reference;
 pub mod scene;
 pub mod slice;
+mod wgsl;
 
 pub use error::{Error, GpuError, IoError, ProgramError, Result, SceneError};
 pub use fixed::FixedPoint;

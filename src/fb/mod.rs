@@ -146,7 +146,6 @@ impl Modulate {
     /// [`Modulate::mul255`] as the WGSL function `mul255(a: u32, b: u32) -> u32` on
     /// bytes held in `u32`; `None` for a measured table, whose blends the machines
     /// read from their two-byte tables instead ([`Rules::blends_by_formula`]).
-    #[cfg(feature = "gpu")]
     pub(crate) fn mul255_wgsl(self) -> Option<&'static str> {
         Some(match self {
             Modulate::Measured(_) => return None,
@@ -178,7 +177,6 @@ pub fn blend_bytes(blend: Blend, modulate: Modulate, s: u8, d: u8) -> u8 {
 
 /// [`blend_bytes`] as a WGSL expression over the `u32` bytes `s` and `d`, calling the
 /// functions of [`BLEND_BYTES_WGSL`] and [`Modulate::mul255_wgsl`].
-#[cfg(feature = "gpu")]
 pub(crate) fn blend_bytes_wgsl(blend: Blend, s: &str, d: &str) -> String {
     match blend {
         Blend::Replace => s.to_owned(),
@@ -192,7 +190,6 @@ pub(crate) fn blend_bytes_wgsl(blend: Blend, s: &str, d: &str) -> String {
 }
 
 /// The saturating add and subtract of [`blend_bytes`] in WGSL.
-#[cfg(feature = "gpu")]
 pub(crate) const BLEND_BYTES_WGSL: &str = "fn add_sat(s: u32, d: u32) -> u32 {\n    return min(s + d, 255u);\n}\n\nfn sub_sat(s: u32, d: u32) -> u32 {\n    return max(s, d) - d;\n}\n";
 
 /// The blend of source value `v` onto destination value `d` in the blend unit's

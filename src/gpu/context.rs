@@ -232,6 +232,16 @@ fn requested_limits(adapter: &wgpu::Adapter, supported: &wgpu::Limits) -> wgpu::
         limits.max_storage_buffers_per_shader_stage =
             supported.max_storage_buffers_per_shader_stage.min(4);
         limits.max_storage_buffer_binding_size = supported.max_storage_buffer_binding_size;
+        // An application's own compute shaders on the crate's device (a point
+        // module's noise in a compute pass) get the adapter's compute limits.
+        limits.max_compute_workgroup_storage_size = supported.max_compute_workgroup_storage_size;
+        limits.max_compute_invocations_per_workgroup =
+            supported.max_compute_invocations_per_workgroup;
+        limits.max_compute_workgroup_size_x = supported.max_compute_workgroup_size_x;
+        limits.max_compute_workgroup_size_y = supported.max_compute_workgroup_size_y;
+        limits.max_compute_workgroup_size_z = supported.max_compute_workgroup_size_z;
+        limits.max_compute_workgroups_per_dimension =
+            supported.max_compute_workgroups_per_dimension;
     }
     // The fused shaders' tables in a uniform buffer, as large as the adapter allows
     // (WebGL 2's 16 KiB holds few programs' tables).

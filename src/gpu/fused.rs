@@ -6,6 +6,7 @@ use crate::fb::Rules;
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ramp, Ref, Shape};
 use crate::pass::{Image, Program, TexId};
+use crate::wgsl::Spelling;
 use crate::Result;
 use crate::{GpuError, ProgramError};
 use std::fmt::Write;
@@ -73,7 +74,7 @@ pub(crate) fn specialized_source(
     let (uniform_row, table2_row) = rows(plan);
     let groups = word_groups(plan);
     let word_base = 64 * table_rows(plan);
-    let mut word_loaded = vec![false; groups.len()];
+    let word_loaded = vec![false; groups.len()];
     let mut decl = String::new();
     for k in 1..inputs {
         let _ = writeln!(
@@ -92,7 +93,6 @@ pub(crate) fn specialized_source(
     if let Some(mul255) = plan.rules().multiply().mul255_wgsl() {
         decl.push_str(mul255);
     }
-    let mut combiners: Vec<u16> = Vec::new();
     let mut body = String::new();
     let mut loaded = vec![false; inputs];
     for (i, &v) in plan.vars().iter().enumerate() {
@@ -116,114 +116,26 @@ pub(crate) fn specialized_source(
         let c = ["x", "y", "z", "w"][usize::from(v) % 4];
         let _ = writeln!(body, "    let v{v} = byte(t{p}.{c});");
     }
-    let operand = |r: Ref| match r {
-        Ref::Var(v) => format!("v{v}"),
-        Ref::Uniform(k) => format!("lut({}u, {}u)", uniform_row + k / 256, k % 256),
-        Ref::Inst(k) => format!("x{k}"),
+    let mut spell = FusedSpelling {
+        uniform_row,
+        table2_row,
+        words: memory.words().then_some((word_base, groups, word_loaded)),
     };
-    // Combiner channels with the same inputs share one evaluation.
-    let mut evaluated: Vec<(u16, [Ref; 8])> = Vec::new();
     let live = plan.live(forms);
-    for (k, inst) in plan.insts().iter().enumerate() {
-        if !live[k] {
-            continue;
-        }
-        let value = match *inst {
-            Inst::Lookup { table, x } => {
-                let t = table as usize;
-                match forms.get(t).copied().unwrap_or(Form::Table) {
-                    Form::Identity => operand(x),
-                    Form::Const(c) => format!("{c}u"),
-                    Form::Modulate(_) => format!("mul255({}, lut({table}u, 0u))", operand(x)),
-                    Form::Table if memory.words() => {
-                        let (g, j) = groups
-                            .iter()
-                            .enumerate()
-                            .find_map(|(g, m)| m.iter().position(|&k| k == table).map(|j| (g, j)))
-                            .unwrap_or_default();
-                        if !std::mem::replace(&mut word_loaded[g], true) {
-                            let _ = writeln!(
-                                body,
-                                "    let w{g} = word({}u + {});",
-                                word_base + 256 * g as u32,
-                                operand(x)
-                            );
-                        }
-                        format!("((w{g} >> {}u) & 255u)", 8 * j)
-                    }
-                    Form::Table => format!("lut({table}u, {})", operand(x)),
-                }
-            }
-            Inst::Blend { op, s, d } => {
-                let (s, d) = (operand(s), operand(d));
-                crate::fb::blend_bytes_wgsl(op, &s, &d)
-            }
-            Inst::Table2 { table, s, d } => format!(
-                "lut({}u + {}, {})",
-                table2_row + 256 * table,
-                operand(s),
-                operand(d)
-            ),
-            Inst::Combine {
-                combiner,
-                channel,
-                inputs,
-            } => {
-                if !combiners.contains(&combiner) {
-                    combiners.push(combiner);
-                }
-                let e = match evaluated.iter().position(|e| *e == (combiner, inputs)) {
-                    Some(e) => e,
-                    None => {
-                        let args = |half: &[Ref]| {
-                            half.iter()
-                                .map(|&r| format!("i32({})", operand(r)))
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        };
-                        let _ = writeln!(
-                            body,
-                            "    let e{} = comb{combiner}(vec4<i32>({}), vec4<i32>({}));",
-                            evaluated.len(),
-                            args(&inputs[..4]),
-                            args(&inputs[4..])
-                        );
-                        evaluated.push((combiner, inputs));
-                        evaluated.len() - 1
-                    }
-                };
-                format!("u32(e{e}.{})", ["x", "y", "z", "w"][usize::from(channel)])
-            }
-        };
-        let _ = writeln!(body, "    let x{k} = {value};");
-    }
+    let combiners = crate::wgsl::emit_insts(plan, (forms, &live), &mut spell, &mut body);
     let outs: Vec<String> = plan
         .outputs()
         .iter()
         .map(|o| {
             let c: Vec<String> = o
                 .iter()
-                .map(|&r| format!("to_unit({})", operand(r)))
+                .map(|&r| format!("to_unit({})", spell.operand(r)))
                 .collect();
             format!("vec4<f32>({})", c.join(", "))
         })
         .collect();
     let _ = write!(body, "    return Out({});", outs.join(", "));
-    if !combiners.is_empty() {
-        decl.push_str(shaders::region(shaders::COMBINER, "MATH"));
-    }
-    for &c in &combiners {
-        let setup = plan.combiner(c);
-        let literal = |k: [u8; 4]| format!("vec4<i32>({}, {}, {}, {})", k[0], k[1], k[2], k[3]);
-        let stages = shaders::combiner_body(setup, &|stage, k| match stage {
-            Some(s) => literal(setup.stages[s].constants.unwrap_or(setup.constants)[k]),
-            None => literal(setup.constants[k]),
-        });
-        let _ = writeln!(
-            decl,
-            "fn comb{c}(t0: vec4<i32>, t1: vec4<i32>) -> vec4<i32> {{\n    var r3 = t0;\n    var r4 = t1;\n{stages}    return vec4<i32>(rgb.xyz, alpha);\n}}"
-        );
-    }
+    decl.push_str(&crate::wgsl::combiner_fns(plan, &combiners));
     let mut source = shaders::replace_region(shaders::FUSED, "DECLARATIONS", &decl);
     match memory {
         TableMemory::Texture => {}
@@ -244,6 +156,55 @@ pub(crate) fn specialized_source(
         }
     }
     shaders::module_source(&shaders::replace_region(&source, "BODY", &body))
+}
+
+/// How the fused shader reads its operands and tables: uniforms and byte rows from
+/// the tables, lookups that share an index from one word where the tables are words.
+struct FusedSpelling {
+    uniform_row: u32,
+    table2_row: u32,
+    /// Where the tables are words: the first group's word, the groups, and which
+    /// groups' words the body has read.
+    words: Option<(u32, Vec<Vec<u32>>, Vec<bool>)>,
+}
+
+impl crate::wgsl::Spelling for FusedSpelling {
+    fn operand(&self, r: Ref) -> String {
+        match r {
+            Ref::Var(v) => format!("v{v}"),
+            Ref::Uniform(k) => format!("lut({}u, {}u)", self.uniform_row + k / 256, k % 256),
+            Ref::Inst(k) => format!("x{k}"),
+        }
+    }
+
+    fn lookup(&mut self, table: u32, x: Ref, body: &mut String) -> String {
+        let x = self.operand(x);
+        let Some((word_base, groups, loaded)) = &mut self.words else {
+            return format!("lut({table}u, {x})");
+        };
+        let (g, j) = groups
+            .iter()
+            .enumerate()
+            .find_map(|(g, m)| m.iter().position(|&k| k == table).map(|j| (g, j)))
+            .unwrap_or_default();
+        if !std::mem::replace(&mut loaded[g], true) {
+            let _ = writeln!(
+                body,
+                "    let w{g} = word({}u + {x});",
+                *word_base + 256 * g as u32
+            );
+        }
+        format!("((w{g} >> {}u) & 255u)", 8 * j)
+    }
+
+    fn modulate(&self, table: u32, x: &str, _: u8) -> String {
+        // The constant is read at run time, so runs that differ in it share a shader.
+        format!("mul255({x}, lut({table}u, 0u))")
+    }
+
+    fn table2(&self, table: u32, s: &str, d: &str) -> String {
+        format!("lut({}u + {s}, {d})", self.table2_row + 256 * table)
+    }
 }
 
 /// The tables as a storage buffer: the texture's bytes, row by row, four a word, then

@@ -8,6 +8,7 @@ use crate::lattice::{Hash, Interp, Octaves, Sum};
 use crate::machine::{Machine, Target};
 use crate::pass::fuse::Shape;
 use crate::pass::optimize::{prune, Compaction, Cost};
+use crate::point::{Sampler, WgslOptions};
 use crate::scene::Coordinates;
 use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec};
 use crate::ProgramError;
@@ -508,6 +509,132 @@ impl Noise {
             false => Backend::Soft,
         };
         Runner::cpu(backend, self.rules.unwrap_or_default())?.render(self, width, height, r)
+    }
+}
+
+/// Samplers made for [`Noise::sample_code`] and its kin, most recent last: a noise's
+/// plan and tables are made once, not per point.
+static SAMPLERS: std::sync::Mutex<Vec<(Noise, std::sync::Arc<Sampler>)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// The most samplers [`SAMPLERS`] keeps.
+const SAMPLERS_KEPT: usize = 8;
+
+/// Noise in an application's own shader, and its CPU twin (see [`crate::point`]).
+impl Noise {
+    /// What a point function of this noise computes, in words.
+    fn point_name(&self) -> String {
+        let o = self.programs.octaves;
+        let mut name = format!(
+            "{} noise at {} fraction bits",
+            self.method.name(),
+            self.format.frac_bits()
+        );
+        if self.method == Method::Combiner {
+            let _ = std::fmt::Write::write_fmt(
+                &mut name,
+                format_args!(", {} stages", self.programs.combiner.stages),
+            );
+        }
+        if !o.is_plain() {
+            let _ = std::fmt::Write::write_fmt(
+                &mut name,
+                format_args!(", {} octaves of {:?} at beta {}", o.count, o.sum, o.beta),
+            );
+        }
+        if self.programs.sgi.hash == Hash::Xor {
+            name.push_str(", the exclusive-or hash");
+        }
+        name
+    }
+
+    /// This noise as a function of one point on the CPU, under its rule set
+    /// ([`Noise::rules`]; the default where none is set): the bytes of its WGSL
+    /// module ([`Noise::wgsl`]) and of its slices. A reference method, another
+    /// precision than 8 bits and a packed noise have none (a typed error naming why).
+    pub fn sampler(&self) -> Result<Sampler> {
+        if self.precision != Precision::Unorm8 {
+            return Err(ProgramError::NoPointFunction {
+                what: self.point_name(),
+                why: "its bytes are 8-bit framebuffers; use Precision::Unorm8",
+            }
+            .into());
+        }
+        if !self.method.is_program() {
+            return Err(ProgramError::NoPointFunction {
+                what: self.point_name(),
+                why:
+                    "a reference method is not a pass program; use sgi, general, combiner or plane",
+            }
+            .into());
+        }
+        // A point is sampled as a slice's texel is: one code a texel.
+        Sampler::new(
+            self.point_name(),
+            (self.method, self.format),
+            &self.programs_for(1.0),
+            self.rules.unwrap_or_default(),
+        )
+    }
+
+    /// The sampler of this noise, made once and kept ([`SAMPLERS`]).
+    fn shared_sampler(&self) -> Result<std::sync::Arc<Sampler>> {
+        let lock = || SAMPLERS.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, s)) = lock().iter().find(|(n, _)| n == self) {
+            return Ok(s.clone());
+        }
+        let sampler = std::sync::Arc::new(self.sampler()?);
+        let mut kept = lock();
+        if kept.len() >= SAMPLERS_KEPT {
+            kept.remove(0);
+        }
+        kept.push((self.clone(), sampler.clone()));
+        Ok(sampler)
+    }
+
+    /// The noise byte at lattice codes `c` on the CPU ([`Sampler::code`]): the
+    /// module's `noise_code(c)` on every adapter. Codes wrap at 256; a plane noise
+    /// ignores `c[2]`. The texel `(x, y)` of the slice at `r` is the code
+    /// `(x, y, floor(r 2^b_f))`.
+    pub fn sample_code(&self, c: [i32; 3]) -> Result<u8> {
+        Ok(self.shared_sampler()?.code(c))
+    }
+
+    /// The noise byte at the point `p` on the CPU ([`Sampler::point`]): the module's
+    /// `noise(p)` times 255. Non-finite coordinates and coordinates past
+    /// [`POINT_CODE_LIMIT`](crate::point::POINT_CODE_LIMIT) codes are typed errors.
+    pub fn sample(&self, p: [f32; 3]) -> Result<u8> {
+        self.shared_sampler()?.point(p)
+    }
+
+    /// [`Noise::sample`] of every point of `points` into `out` (as long): every point
+    /// is checked before a byte is written.
+    pub fn sample_points(&self, points: &[[f32; 3]], out: &mut [u8]) -> Result<()> {
+        self.shared_sampler()?.points(points, out)
+    }
+
+    /// A self-contained WGSL module of this noise for an application's own shader:
+    /// `fn noise_code(c: vec3<i32>) -> u32`, the byte at lattice codes `c`, and
+    /// `fn noise(p: vec3<f32>) -> f32`, the byte at the point `p` over 255, with the
+    /// program, split, octaves, hash and rule set of this noise. Integer arithmetic
+    /// only, the tables constants: no texture, binding or blend to make, and the bytes
+    /// of [`Noise::sample_code`] on every adapter.
+    pub fn wgsl(&self) -> Result<String> {
+        self.wgsl_with(&WgslOptions::default())
+    }
+
+    /// [`Noise::wgsl`] with `options`: a prefix on its names, an import path.
+    pub fn wgsl_with(&self, options: &WgslOptions) -> Result<String> {
+        Ok(self.shared_sampler()?.wgsl(options))
+    }
+
+    /// [`Noise::wgsl`] beginning `#define_import_path {path}`, for Bevy's composer
+    /// (naga_oil): a material `#import`s it and calls `{path}::noise(p)`.
+    pub fn wgsl_import(&self, path: &str) -> Result<String> {
+        self.wgsl_with(&WgslOptions {
+            import_path: Some(path.to_owned()),
+            ..WgslOptions::default()
+        })
     }
 }
 

@@ -448,7 +448,6 @@ pub fn map_input(e: i32, mapping: Mapping) -> i32 {
 /// [`map_input`] in WGSL, of the `vec4<i32>` expression `e`: the same integers
 /// (`min` and `max` of i32 are exact everywhere). The generated combiner shaders
 /// inline it, so no shader depends on the order of [`Mapping`]'s variants.
-#[cfg(feature = "gpu")]
 pub(crate) fn map_input_wgsl(e: &str, mapping: Mapping) -> String {
     let u = format!("max({e}, vec4<i32>(0))");
     match mapping {
@@ -472,7 +471,6 @@ pub fn product(a: i32, b: i32) -> i32 {
 
 /// [`product`] in WGSL, of two `vec4<i32>` expressions: `floor_div` (the template's
 /// MATH region) floors as `div_euclid` does for the dividends a product reaches.
-#[cfg(feature = "gpu")]
 pub(crate) fn product_wgsl(a: &str, b: &str) -> String {
     format!("floor_div(2 * ({a}) * ({b}) + vec4<i32>(255), 510)")
 }
@@ -488,7 +486,6 @@ fn packed_map(l: u32, mapping: Mapping) -> u32 {
 }
 
 /// [`packed_map`] in WGSL, of the `u32` expression `l`.
-#[cfg(feature = "gpu")]
 pub(crate) fn packed_map_wgsl(l: &str, mapping: Mapping) -> String {
     match mapping {
         Mapping::UnsignedInvert => format!("({PACKED_ONE}u - min({l}, {PACKED_ONE}u))"),
@@ -510,7 +507,6 @@ fn packed_scale(v: u32, scale: Scale) -> u32 {
 
 /// [`packed_scale`] in WGSL, of the `u32` expression `v` (below 2^24, so the products
 /// do not wrap).
-#[cfg(feature = "gpu")]
 pub(crate) fn packed_scale_wgsl(v: &str, scale: Scale) -> String {
     match scale {
         Scale::One => v.to_owned(),
@@ -536,7 +532,6 @@ pub fn output(v: i32, bias_half: bool, scale: Scale) -> i32 {
 
 /// [`output`] in WGSL, of the `vec4<i32>` expression `v`, its bias and scale fixed
 /// in the text.
-#[cfg(feature = "gpu")]
 pub(crate) fn output_wgsl(v: &str, bias_half: bool, scale: Scale) -> String {
     let h = if bias_half {
         format!("(2 * ({v}) - vec4<i32>(255))")

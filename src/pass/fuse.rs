@@ -556,12 +556,15 @@ impl Plan {
     /// lookup table, [`Data::forms`]): a lookup of constant form reads nothing, so
     /// what only fed it (a corner of weight 0) is dead.
     pub fn live(&self, forms: &[Form]) -> Vec<bool> {
+        self.live_for(forms, self.outputs.iter().flatten().copied())
+    }
+
+    /// [`Plan::live`] for the values `roots` only (one channel of one output).
+    pub fn live_for(&self, forms: &[Form], roots: impl IntoIterator<Item = Ref>) -> Vec<bool> {
         let mut live = vec![false; self.insts.len()];
-        let mut stack: Vec<u32> = self
-            .outputs
-            .iter()
-            .flatten()
-            .filter_map(|r| match *r {
+        let mut stack: Vec<u32> = roots
+            .into_iter()
+            .filter_map(|r| match r {
                 Ref::Inst(k) => Some(k),
                 _ => None,
             })

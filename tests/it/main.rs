@@ -18,6 +18,7 @@ mod noise;
 mod packed;
 mod pass;
 mod plane;
+mod point;
 mod precision;
 mod prune;
 mod rayshade;

@@ -25,6 +25,10 @@ fn every_shader_file_validates() {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         if name == "common.wgsl" {
             validate(name, &text);
+        } else if name == "point.wgsl" {
+            // The point module's regions (tables, point functions), filled in.
+            assert!(text.contains("// TABLES\n") && text.contains("// POINT\n"));
+            validate(name, &mpnoise::Noise::sgi().wgsl().unwrap());
         } else {
             // An op file is compiled after the shared vertex stage, as the crate does.
             validate(name, &mpnoise::gpu::shaders::module_source(&text));
@@ -34,7 +38,7 @@ fn every_shader_file_validates() {
     let mut known: Vec<String> = mpnoise::gpu::shaders::OPS
         .iter()
         .map(|(n, _)| n.to_string())
-        .chain(["common.wgsl".to_string()])
+        .chain(["common.wgsl".to_string(), "point.wgsl".to_string()])
         .collect();
     known.sort();
     assert_eq!(files, known);

@@ -203,8 +203,9 @@ fn a_thread_waiting_for_its_turn_honours_its_own_timeout() {
             "waited {waited:?} for a 20 ms timeout"
         );
     });
-    // The context works after it.
-    short.create_texture("mpnoise test turn", 4, 4).unwrap();
+    // The context works after it (under its own timeout: other tests share this
+    // device and may hold the turn for longer than 20 ms).
+    ctx.create_texture("mpnoise test turn", 4, 4).unwrap();
 }
 
 /// The scene's buffers on an application's device with no handler (wgpu's default
