@@ -1,5 +1,8 @@
 //! Samples per second of the CPU references over one 256x256 slice (b_f = 4, r = 0.5).
 
+#[path = "../examples/common/points.rs"]
+mod points;
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::DVec3;
 use mpnoise::lattice::Interp;
@@ -51,15 +54,7 @@ fn bench(c: &mut Criterion) {
 /// noise-rs `Perlin::get` on the same 65 536 random points.
 fn points_at_random(c: &mut Criterion) {
     use noise::NoiseFn;
-    let mut state = 0x2545_f491u32;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 17;
-        state ^= state << 5;
-        (state >> 8) as f32 / (1 << 24) as f32 * 64.0 - 32.0
-    };
-    let pts: Vec<[f32; 3]> = (0..1 << 16).map(|_| [next(), next(), next()]).collect();
-    let pts64: Vec<[f64; 3]> = pts.iter().map(|p| p.map(f64::from)).collect();
+    let (pts, pts64) = points::random_points(1 << 16);
     let mut g = c.benchmark_group("points at random");
     g.throughput(Throughput::Elements(pts.len() as u64));
     let sampler = mpnoise::Noise::sgi().sampler().unwrap();

@@ -15,6 +15,10 @@
 
 #[path = "../common/plot.rs"]
 mod plot;
+#[path = "../common/point_quad.rs"]
+mod point_quad;
+#[path = "../common/points.rs"]
+mod points;
 
 mod page;
 mod peers;
@@ -148,6 +152,14 @@ fn run(a: &Args) -> Result<(), String> {
             emit(row, &mut duel);
         }
     }
+    // Noise in an application's own shader, and at points on the CPU.
+    let points = peers::points(&ctx, &rules, *sizes.last().unwrap_or(&256))?;
+    for row in &points {
+        println!(
+            "{}",
+            json!({"program": row.program, "backend": row.backend, "size": row.size, "msamples_per_s": row.msamples, "adapter": adapter})
+        );
+    }
     let head = page::Head {
         quick: a.quick,
         adapter: &adapter,
@@ -155,7 +167,7 @@ fn run(a: &Args) -> Result<(), String> {
         threads,
         sizes,
     };
-    let md = page::markdown(&head, &rows, &scaling, &duel);
+    let md = page::markdown(&head, &rows, &scaling, &duel, &points);
     std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
     mpnoise::io::write_atomic(&a.out.join("speed-vs-error.md"), |w| {
         w.write_all(md.as_bytes())

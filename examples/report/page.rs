@@ -14,7 +14,13 @@ pub struct Head<'a> {
 }
 
 /// The page, its ratios printed as JSON lines.
-pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row], duel: &[Row]) -> String {
+pub fn markdown(
+    h: &Head<'_>,
+    rows: &[Row],
+    scaling: &[Row],
+    duel: &[Row],
+    points: &[Row],
+) -> String {
     let (adapter, rules, threads, sizes) = (h.adapter, h.rules, h.threads, h.sizes);
     let find = |p: &str, b: &str, size: u32| {
         rows.iter()
@@ -115,6 +121,27 @@ pub fn markdown(h: &Head<'_>, rows: &[Row], scaling: &[Row], duel: &[Row]) -> St
                     sa.msamples / s1.msamples
                 );
             }
+        }
+    }
+    if let [module, fused, sampled, perlin] = points {
+        let _ = writeln!(md, "\n## Points: noise in your own shader and on the CPU\n\nThe point module (`Noise::wgsl`) in an application's own fragment shader (`examples/common/point_quad.rs`) against the fused GPU machine, one SGI slice at `r = {R}`, each a draw and its readback: the same bytes. And `Sampler::points` on one thread against noise-rs `Perlin::get` on the same 65 536 random points in [-32, 32)^3.\n\n| program | backend | points | M samples/s |\n|---|---|---:|---:|");
+        for r in points {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.2} |",
+                r.program,
+                r.backend,
+                r.size * r.size,
+                r.msamples
+            );
+        }
+        for (what, x, y) in [
+            ("point module / fused8 gpu", module, fused),
+            ("sample_points / noise Perlin::get", sampled, perlin),
+        ] {
+            let ratio = x.msamples / y.msamples;
+            println!("{}", json!({"ratio": what, "size": x.size, "value": ratio}));
+            let _ = writeln!(md, "\n{what}: {ratio:.2}x.");
         }
     }
     if !scaling.is_empty() {

@@ -1,7 +1,7 @@
 //! The peers: other crates' noise on the same slice grid, on one thread and on all,
 //! and simdnoise head to head with the fused CPU machine.
 
-use super::{repeats, Row, R};
+use super::{point_quad, repeats, Row, R};
 use mpnoise::fb::Rules;
 use mpnoise::machine::{FusedMachine, Machine, Target};
 use mpnoise::Noise;
@@ -137,4 +137,75 @@ pub fn peers(size: u32, threads: usize) -> Vec<Row> {
         }));
     }
     out
+}
+
+/// The best time of `f` in seconds, as the rows are timed: a warm-up run, one run to
+/// size the timed runs by, then those.
+fn best_of(f: &mut dyn FnMut() -> Result<(), String>) -> Result<f64, String> {
+    let mut timed = || -> Result<f64, String> {
+        let start = std::time::Instant::now();
+        f()?;
+        Ok(start.elapsed().as_secs_f64())
+    };
+    timed()?;
+    let mut best = timed()?;
+    for _ in 0..repeats(best) {
+        best = best.min(timed()?);
+    }
+    Ok(best)
+}
+
+/// Noise in an application's own shader and on the CPU at points: the point module
+/// (`Noise::wgsl`) in a fragment shader against the fused GPU machine on one SGI slice
+/// of `size`² at `r = R` (a draw and its readback each), and `Sampler::points` on one
+/// thread against noise-rs `Perlin::get` on the same 65 536 random points.
+pub fn points(ctx: &mpnoise::gpu::Context, rules: &Rules, size: u32) -> Result<Vec<Row>, String> {
+    let e = |e: mpnoise::Error| e.to_string();
+    let noise = Noise::sgi();
+    let quad =
+        point_quad::PointQuad::new(ctx, &noise.wgsl().map_err(e)?, size, R as f32).map_err(e)?;
+    let module = best_of(&mut || {
+        quad.frame().map_err(e)?;
+        quad.grey().map(drop).map_err(e)
+    })?;
+    let mut m = mpnoise::gpu::FusedGpu::checked(ctx, *rules).map_err(e)?;
+    let plan = noise.plan(size, size, R, Some(rules)).map_err(e)?;
+    let sp = &plan.slice;
+    let fused = best_of(&mut || {
+        m.run(&sp.program, &sp.input_refs()).map_err(e)?;
+        m.read(Target::Texture(sp.noise)).map(drop).map_err(e)
+    })?;
+    let (pts, pts64) = super::points::random_points(1 << 16);
+    let sampler = noise.sampler().map_err(e)?;
+    let mut out = vec![0u8; pts.len()];
+    let sampled = best_of(&mut || sampler.points(&pts, &mut out).map_err(e))?;
+    let perlin = noise::Perlin::new(0);
+    let perlin_time = best_of(&mut || {
+        let sum: f64 = pts64.iter().map(|&p| noise::NoiseFn::get(&perlin, p)).sum();
+        std::hint::black_box(sum);
+        Ok(())
+    })?;
+    let row = |program: &str, backend: &str, size: u32, seconds: f64| Row {
+        program: program.into(),
+        backend: backend.into(),
+        size,
+        msamples: f64::from(size * size) / seconds / 1e6,
+        ..Row::default()
+    };
+    Ok(vec![
+        row("sgi point module in a fragment shader", "gpu", size, module),
+        row("sgi as written", "fused8 gpu", size, fused),
+        row(
+            "sgi sample_points, 65 536 random points",
+            "cpu (1 thread)",
+            256,
+            sampled,
+        ),
+        row(
+            "noise Perlin::get, the same points",
+            "cpu (1 thread)",
+            256,
+            perlin_time,
+        ),
+    ])
 }

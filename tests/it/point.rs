@@ -10,6 +10,8 @@ use mpnoise::{Error, FixedPoint, Noise, ProgramError};
 /// Every program, splits, sums and hashes a module supports.
 pub fn noises() -> Vec<(&'static str, Noise)> {
     let split = |b| FixedPoint::new(b).unwrap();
+    let mut folded = mpnoise::slice::ProgramOptions::default();
+    (folded.sgi.fold_transfers, folded.sgi.share_lookups) = (true, true);
     vec![
         ("sgi", Noise::sgi()),
         ("sgi at 0 fraction bits", Noise::sgi().split(split(0))),
@@ -30,6 +32,15 @@ pub fn noises() -> Vec<(&'static str, Noise)> {
             Noise::general().octaves(3).sum(Sum::Turbulence),
         ),
         ("sgi, exclusive-or hash", Noise::sgi().hash(Hash::Xor)),
+        (
+            "general, cubic weights",
+            Noise::general().interp(mpnoise::lattice::Interp::Cubic),
+        ),
+        ("sgi folded and shared", Noise::sgi().programs(folded)),
+        (
+            "plane, exclusive-or hash, 2 octaves",
+            Noise::plane().hash(Hash::Xor).octaves(2),
+        ),
     ]
 }
 
@@ -503,7 +514,7 @@ fn a_users_shaders_give_the_cpus_bytes_on_every_adapter() {
     let codes = code_grid();
     // Each module compiles once per adapter and stage (seconds on lavapipe): the
     // programs at several splits, not every variant of `noises`.
-    let on_gpu = [0, 1, 3, 4, 6, 7, 8, 10, 11];
+    let on_gpu = [0, 1, 3, 4, 6, 7, 8, 10, 11, 13];
     // The compute stage for the SGI, the 8-stage combiner and the fBm programs.
     let compute = [0, 7, 10];
     for (k, (name, noise)) in on_gpu.map(|k| (k, noises().swap_remove(k))) {
