@@ -51,10 +51,10 @@ fn bench(c: &mut Criterion) {
 }
 
 /// The point sampler's batch call (`Noise::sample_points`, one thread) against
-/// noise-rs `Perlin::get` on the same 65 536 random points.
+/// noise-rs `Perlin::get` on the same 2^20 random points.
 fn points_at_random(c: &mut Criterion) {
     use noise::NoiseFn;
-    let (pts, pts64) = points::random_points(1 << 16);
+    let (pts, pts64) = points::random_points(1 << 20);
     let mut g = c.benchmark_group("points at random");
     g.throughput(Throughput::Elements(pts.len() as u64));
     let sampler = mpnoise::Noise::sgi().sampler().unwrap();

@@ -24,6 +24,15 @@ use std::fmt::Write;
 /// refuses a point past it ([`ProgramError::PointTooLarge`]).
 pub const POINT_CODE_LIMIT: f32 = 16_777_216.0;
 
+/// From how many points a batch runs through the fused CPU machine's lanes.
+pub const LANES_FROM: usize = 256;
+
+/// Points a row of a batch's image.
+const BATCH_ROW: usize = 1024;
+
+/// Rows of a batch's image (a batch of more points runs in pieces this size).
+const BATCH_ROWS: usize = 256;
+
 /// One step of a [`Sampler`], over its registers: the three codes, the uniforms, then
 /// one register per instruction.
 #[derive(Debug, Clone)]
@@ -57,6 +66,8 @@ enum Step {
 pub struct Sampler {
     name: String,
     format: FixedPoint,
+    /// What builds the program again at a batch's size ([`Sampler::fill`]).
+    source: (Method, ProgramOptions),
     plan: Plan,
     data: Data,
     forms: Vec<Form>,
@@ -115,6 +126,7 @@ impl Sampler {
         let mut sampler = Sampler {
             name,
             format,
+            source: (method, programs.clone()),
             plan,
             data,
             forms,
@@ -277,23 +289,46 @@ impl Sampler {
             .iter()
             .map(|&p| self.codes_of(p))
             .collect::<Result<Vec<_>>>()?;
-        self.fill(&codes, out);
-        Ok(())
+        self.fill(&codes, out)
     }
 
     /// [`Sampler::code`] of every code of `codes` into `out`.
     pub fn codes(&self, codes: &[[i32; 3]], out: &mut [u8]) -> Result<()> {
         check_len(codes.len(), out.len())?;
-        self.fill(codes, out);
-        Ok(())
+        self.fill(codes, out)
     }
 
-    fn fill(&self, codes: &[[i32; 3]], out: &mut [u8]) {
-        let mut regs = self.registers();
-        for (c, o) in codes.iter().zip(out) {
-            regs[..3].copy_from_slice(&c.map(|c| c as u8));
-            *o = self.eval(&mut regs);
+    /// The bytes of `codes`: one at a time below [`LANES_FROM`] points; from there
+    /// through the fused CPU machine on one thread, its SIMD lanes and tables, the
+    /// points as the texels of rows of [`BATCH_ROW`] (the same bytes: the machines'
+    /// suites hold the fused machine to the soft one).
+    fn fill(&self, codes: &[[i32; 3]], out: &mut [u8]) -> Result<()> {
+        if codes.len() < LANES_FROM {
+            let mut regs = self.registers();
+            for (c, o) in codes.iter().zip(out) {
+                regs[..3].copy_from_slice(&c.map(|c| c as u8));
+                *o = self.eval(&mut regs);
+            }
+            return Ok(());
         }
+        use crate::machine::{FusedMachine, Machine, Target};
+        let (method, programs) = &self.source;
+        let noise = method.program(self.format, programs)?;
+        for (chunk, out) in codes
+            .chunks(BATCH_ROW * BATCH_ROWS)
+            .zip(out.chunks_mut(BATCH_ROW * BATCH_ROWS))
+        {
+            let width = chunk.len().min(BATCH_ROW);
+            let height = chunk.len().div_ceil(width);
+            let built = noise.build(width as u32, height as u32)?;
+            let code = |i: usize| chunk.get(i).map_or([0; 3], |c| c.map(|v| v as u8));
+            let images = noise.inputs().images(width as u32, height as u32, &code)?;
+            let mut machine = FusedMachine::with_rules(*self.rules()).threads(1);
+            machine.run(&built.program, &images.iter().collect::<Vec<_>>())?;
+            let grey = machine.read(Target::Texture(built.noise))?.channel(0)?;
+            out.copy_from_slice(&grey[..chunk.len()]);
+        }
+        Ok(())
     }
 
     /// The WGSL module of this noise ([`Noise::wgsl`](crate::Noise::wgsl)).

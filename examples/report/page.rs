@@ -123,8 +123,8 @@ pub fn markdown(
             }
         }
     }
-    if let [module, fused, sampled, perlin] = points {
-        let _ = writeln!(md, "\n## Points: noise in your own shader and on the CPU\n\nThe point module (`Noise::wgsl`) in an application's own fragment shader (`examples/common/point_quad.rs`) against the fused GPU machine, one SGI slice at `r = {R}`, each a draw and its readback: the same bytes. And `Sampler::points` on one thread against noise-rs `Perlin::get` on the same 65 536 random points in [-32, 32)^3.\n\n| program | backend | points | M samples/s |\n|---|---|---:|---:|");
+    if let [module, fused, sampled, perlin, value] = points {
+        let _ = writeln!(md, "\n## Points: noise in your own shader and on the CPU\n\nThe point module (`Noise::wgsl`) in an application's own fragment shader (`examples/common/point_quad.rs`) against the fused GPU machine, one SGI slice at `r = {R}`, each a draw and its readback: the same bytes. And `Sampler::points` on one thread (from 256 points a batch runs through the fused CPU machine's SIMD lanes) against noise-rs `Perlin::get` and fastnoise-lite's `get_noise_3d` (Value 3D) on the same 2^20 random points in [-32, 32)^3.\n\n| program | backend | points | M samples/s |\n|---|---|---:|---:|");
         for r in points {
             let _ = writeln!(
                 md,
@@ -138,6 +138,11 @@ pub fn markdown(
         for (what, x, y) in [
             ("point module / fused8 gpu", module, fused),
             ("sample_points / noise Perlin::get", sampled, perlin),
+            (
+                "sample_points / fastnoise-lite get_noise_3d",
+                sampled,
+                value,
+            ),
         ] {
             let ratio = x.msamples / y.msamples;
             println!("{}", json!({"ratio": what, "size": x.size, "value": ratio}));

@@ -158,7 +158,8 @@ fn best_of(f: &mut dyn FnMut() -> Result<(), String>) -> Result<f64, String> {
 /// Noise in an application's own shader and on the CPU at points: the point module
 /// (`Noise::wgsl`) in a fragment shader against the fused GPU machine on one SGI slice
 /// of `size`² at `r = R` (a draw and its readback each), and `Sampler::points` on one
-/// thread against noise-rs `Perlin::get` on the same 65 536 random points.
+/// thread against noise-rs `Perlin::get` and fastnoise-lite's `get_noise_3d` (Value
+/// 3D) on the same 2^20 random points.
 pub fn points(ctx: &mpnoise::gpu::Context, rules: &Rules, size: u32) -> Result<Vec<Row>, String> {
     let e = |e: mpnoise::Error| e.to_string();
     let noise = Noise::sgi();
@@ -175,13 +176,23 @@ pub fn points(ctx: &mpnoise::gpu::Context, rules: &Rules, size: u32) -> Result<V
         m.run(&sp.program, &sp.input_refs()).map_err(e)?;
         m.read(Target::Texture(sp.noise)).map(drop).map_err(e)
     })?;
-    let (pts, pts64) = super::points::random_points(1 << 16);
+    let (pts, pts64) = super::points::random_points(1 << 20);
     let sampler = noise.sampler().map_err(e)?;
     let mut out = vec![0u8; pts.len()];
     let sampled = best_of(&mut || sampler.points(&pts, &mut out).map_err(e))?;
     let perlin = noise::Perlin::new(0);
     let perlin_time = best_of(&mut || {
         let sum: f64 = pts64.iter().map(|&p| noise::NoiseFn::get(&perlin, p)).sum();
+        std::hint::black_box(sum);
+        Ok(())
+    })?;
+    let mut value = fastnoise_lite::FastNoiseLite::new();
+    value.set_noise_type(Some(fastnoise_lite::NoiseType::Value));
+    let value_time = best_of(&mut || {
+        let sum: f32 = pts
+            .iter()
+            .map(|p| value.get_noise_3d(p[0], p[1], p[2]))
+            .sum();
         std::hint::black_box(sum);
         Ok(())
     })?;
@@ -196,16 +207,22 @@ pub fn points(ctx: &mpnoise::gpu::Context, rules: &Rules, size: u32) -> Result<V
         row("sgi point module in a fragment shader", "gpu", size, module),
         row("sgi as written", "fused8 gpu", size, fused),
         row(
-            "sgi sample_points, 65 536 random points",
+            "sgi sample_points, 2^20 random points",
             "cpu (1 thread)",
-            256,
+            1024,
             sampled,
         ),
         row(
             "noise Perlin::get, the same points",
             "cpu (1 thread)",
-            256,
+            1024,
             perlin_time,
+        ),
+        row(
+            "fastnoise-lite Value 3D get_noise_3d, the same points",
+            "cpu (1 thread)",
+            1024,
+            value_time,
         ),
     ])
 }

@@ -652,3 +652,28 @@ fn the_shader_example_draws_the_cpus_samples() {
         assert_eq!(p.0[0], noise.sample(point).unwrap(), "({x}, {y})");
     }
 }
+
+/// A batch of many points runs through the fused CPU machine's lanes: its bytes are
+/// the one-point evaluation's for every noise, on random codes over the whole `i32`
+/// range (a last row shorter than the others included).
+#[test]
+fn a_large_batch_gives_the_one_point_bytes_for_every_noise() {
+    let mut state = 0x1234_5679u32;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        state as i32
+    };
+    let codes: Vec<[i32; 3]> = (0..mpnoise::point::LANES_FROM * 9 + 37)
+        .map(|_| [next(), next() >> 11, next() >> 23])
+        .collect();
+    for (name, noise) in noises() {
+        let sampler = noise.sampler().unwrap();
+        let mut out = vec![0u8; codes.len()];
+        sampler.codes(&codes, &mut out).unwrap();
+        for (c, &b) in codes.iter().zip(&out) {
+            assert_eq!(b, sampler.code(*c), "{name} at {c:?}");
+        }
+    }
+}
