@@ -145,6 +145,21 @@ fn run(a: &Args) -> Result<(), String> {
             scaling.push(measure(&ctx, &name, &noise, b, size, false)?);
         }
     }
+    // The fused CPU machine over threads: 1, 2, 4, ... up to every thread.
+    let mut counts: Vec<usize> = (0..)
+        .map(|k| 1usize << k)
+        .take_while(|&t| t < threads)
+        .collect();
+    counts.push(threads);
+    let mut over_threads = Vec::new();
+    let thread_sizes: &[u32] = if a.quick { &[256] } else { &[1024, 4096] };
+    for &size in thread_sizes {
+        for &t in &counts {
+            let b = (Backend::FusedCpu { threads: t }, true);
+            let row = measure(&ctx, "sgi as written", &Noise::sgi(), b, size, false)?;
+            emit(row, &mut over_threads);
+        }
+    }
     // simdnoise against the fused CPU machine in alternating runs.
     let mut duel = Vec::new();
     for &size in sizes.iter().filter(|&&s| s >= 256) {
@@ -167,7 +182,7 @@ fn run(a: &Args) -> Result<(), String> {
         threads,
         sizes,
     };
-    let md = page::markdown(&head, &rows, &scaling, &duel, &points);
+    let md = page::markdown(&head, &rows, &scaling, &duel, (&points, &over_threads));
     std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
     mpnoise::io::write_atomic(&a.out.join("speed-vs-error.md"), |w| {
         w.write_all(md.as_bytes())

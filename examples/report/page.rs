@@ -19,7 +19,7 @@ pub fn markdown(
     rows: &[Row],
     scaling: &[Row],
     duel: &[Row],
-    points: &[Row],
+    (points, over_threads): (&[Row], &[Row]),
 ) -> String {
     let (adapter, rules, threads, sizes) = (h.adapter, h.rules, h.threads, h.sizes);
     let find = |p: &str, b: &str, size: u32| {
@@ -147,6 +147,25 @@ pub fn markdown(
             let ratio = x.msamples / y.msamples;
             println!("{}", json!({"ratio": what, "size": x.size, "value": ratio}));
             let _ = writeln!(md, "\n{what}: {ratio:.2}x.");
+        }
+    }
+    if let Some(first) = over_threads.first() {
+        let _ = writeln!(md, "\n## Threads: the fused CPU machine from one thread to all\n\nThe SGI program as written at `r = {R}`, {threads} CPU threads on this machine; each speed as the rows' (best of 3 to 15 runs, render and readback).\n\n| size | threads | M samples/s | over one thread |\n|---:|---:|---:|---:|");
+        let mut one = first.msamples;
+        for r in over_threads {
+            if r.backend.contains("(1 thread)") {
+                one = r.msamples;
+            }
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2} | {:.2}x |",
+                r.size,
+                r.backend
+                    .trim_start_matches("fused8 cpu ")
+                    .trim_matches(['(', ')']),
+                r.msamples,
+                r.msamples / one
+            );
         }
     }
     if !scaling.is_empty() {
