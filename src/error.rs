@@ -356,7 +356,7 @@ pub enum ProgramError {
 #[non_exhaustive]
 pub enum GpuError {
     /// A texture [`Noise::render_into`](crate::Noise::render_into) cannot write.
-    #[error("cannot render noise into a {format} texture with usage {usage}: make a {dimension} Rgba8Unorm texture with COPY_DST usage, and render 8-bit framebuffers into it")]
+    #[error("cannot render noise into a {format} texture with usage {usage}: make a {dimension} Rgba8Unorm texture of one sample with COPY_DST usage, and render 8-bit framebuffers into it")]
     TargetTexture {
         /// What the call writes: a `2D` texture (a slice, an atlas) or a `3D` one (a
         /// volume).

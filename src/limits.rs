@@ -13,6 +13,13 @@ pub const MAX_SIDE: u32 = 16384;
 /// tables, and a slice's inputs and expected values, counted before they are made.
 pub const MAX_BYTES: u64 = 8 << 30;
 
+/// The most slices a volume may have: a CPU volume ([`Noise::render_volume`]) and a
+/// 3D texture a volume is rendered into ([`Noise::render_volume_into`]).
+///
+/// [`Noise::render_volume`]: crate::Noise::render_volume
+/// [`Noise::render_volume_into`]: crate::Noise::render_volume_into
+pub const MAX_DEPTH: u32 = 4096;
+
 /// The most ops a program may have.
 pub const MAX_OPS: usize = 1 << 20;
 

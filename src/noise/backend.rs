@@ -413,12 +413,12 @@ impl Runner {
         r0: f64,
         on_slice: &mut dyn FnMut(u32),
     ) -> Result<Volume> {
-        if depth == 0 || depth > super::MAX_DEPTH {
+        if depth == 0 || depth > crate::limits::MAX_DEPTH {
             return Err(crate::ProgramError::InvalidVolume {
                 width,
                 height,
                 depth,
-                max: super::MAX_DEPTH,
+                max: crate::limits::MAX_DEPTH,
             }
             .into());
         }

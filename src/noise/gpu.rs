@@ -41,9 +41,10 @@ impl Noise {
     }
 
     /// Renders the slice at `r` the size of `texture` into it, on `ctx`'s device: an
-    /// `Rgba8Unorm` texture with `COPY_DST` usage that the application made on the
-    /// device it lent ([`Context::from_device`]). Every channel holds the noise byte
-    /// but alpha, which holds what the program leaves there. Returns the cost.
+    /// `Rgba8Unorm` texture of one sample and one layer with `COPY_DST` usage that the
+    /// application made on the device it lent ([`Context::from_device`]); of a
+    /// mipmapped texture, level 0 is written. Every channel holds the noise byte but
+    /// alpha, which holds what the program leaves there. Returns the cost.
     ///
     /// Each call makes a new machine (its pipelines and tables); an application that
     /// renders every frame keeps one from [`Noise::gpu_machine`] and calls
@@ -162,32 +163,35 @@ fn check_target(
         _ => "2D",
     };
     // A 2D texture of several layers (an array) is no slice's target: only layer 0
-    // would be written.
+    // would be written; nor is a multisampled one, which no copy can write.
     let layered = dimension == wgpu::TextureDimension::D2 && texture.depth_or_array_layers() != 1;
     if texture.format() != crate::gpu::FORMAT
         || !texture.usage().contains(wgpu::TextureUsages::COPY_DST)
         || texture.dimension() != dimension
         || layered
+        || texture.sample_count() != 1
     {
         return Err(GpuError::TargetTexture {
             dimension: name,
             format: format!(
-                "{:?} {:?} of {} layers",
+                "{:?} {:?} of {} layers and {} samples",
                 texture.dimension(),
                 texture.format(),
-                texture.depth_or_array_layers()
+                texture.depth_or_array_layers(),
+                texture.sample_count()
             ),
             usage: format!("{:?}", texture.usage()),
         }
         .into());
     }
-    if dimension == wgpu::TextureDimension::D3 && texture.depth_or_array_layers() > super::MAX_DEPTH
+    if dimension == wgpu::TextureDimension::D3
+        && texture.depth_or_array_layers() > crate::limits::MAX_DEPTH
     {
         return Err(ProgramError::InvalidVolume {
             width: texture.width(),
             height: texture.height(),
             depth: texture.depth_or_array_layers(),
-            max: super::MAX_DEPTH,
+            max: crate::limits::MAX_DEPTH,
         }
         .into());
     }

@@ -19,8 +19,7 @@ mod backend;
 mod gpu;
 pub use backend::{Backend, Runner, SceneRender, Timing};
 
-/// The most slices a CPU volume takes ([`Noise::render_volume`]).
-pub const MAX_DEPTH: u32 = 4096;
+use crate::limits::MAX_DEPTH;
 #[cfg(feature = "gpu")]
 pub use gpu::GpuTarget;
 

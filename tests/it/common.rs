@@ -409,6 +409,28 @@ pub fn byte_pairs() -> (mpnoise::pass::Image, mpnoise::pass::Image) {
     )
 }
 
+/// A 256x256 program over [`byte_pairs`]' two inputs (source, destination): the
+/// destination drawn plainly, the source blended onto it by `blend`, saved into the
+/// declared output `out`.
+pub fn blend_program(blend: mpnoise::pass::Blend) -> mpnoise::pass::Program {
+    use mpnoise::pass::{ColorMask, Op, Program, Transfer};
+    let mut p = Program::new(256, 256);
+    let src = p.input("src");
+    let dst = p.input("dst");
+    let out = p.texture("out");
+    p.push(Op::plain(dst));
+    p.push(Op::Draw {
+        src,
+        transfer: Transfer::IDENTITY,
+        map: None,
+        blend,
+        mask: ColorMask::ALL,
+    });
+    p.push(Op::Save { dst: out });
+    p.output(out);
+    p
+}
+
 /// An empty scratch folder for test `name` (removed first if a run left one).
 pub fn fresh_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mpnoise-test-{name}-{}", std::process::id()));
@@ -475,4 +497,78 @@ pub fn peak_rss() -> u64 {
         .find(|l| l.starts_with("VmHWM:"))
         .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
         .map_or(0, |kb| kb * 1024)
+}
+
+/// The heap this test binary's threads hold, counted by its allocator while counting
+/// is on ([`heap::count`]): a test's peak is its growth above the bytes held when it
+/// began ([`heap::measure`]). Only a test alone in its process ([`alone`]) counts, so
+/// no other test's allocations are in its peak.
+pub mod heap {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::sync::atomic::{AtomicBool, AtomicI64, Ordering::Relaxed};
+
+    static ON: AtomicBool = AtomicBool::new(false);
+    static NOW: AtomicI64 = AtomicI64::new(0);
+    static PEAK: AtomicI64 = AtomicI64::new(0);
+
+    struct Counting;
+
+    fn grew(by: i64) {
+        if ON.load(Relaxed) {
+            let now = NOW.fetch_add(by, Relaxed) + by;
+            PEAK.fetch_max(now, Relaxed);
+        }
+    }
+
+    // SAFETY: every call is passed to the system allocator unchanged; the counters
+    // only observe the sizes.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            let p = unsafe { System.alloc(layout) };
+            if !p.is_null() {
+                grew(layout.size() as i64);
+            }
+            p
+        }
+
+        unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+            let p = unsafe { System.alloc_zeroed(layout) };
+            if !p.is_null() {
+                grew(layout.size() as i64);
+            }
+            p
+        }
+
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            unsafe { System.dealloc(ptr, layout) };
+            grew(-(layout.size() as i64));
+        }
+
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            let p = unsafe { System.realloc(ptr, layout, new_size) };
+            if !p.is_null() {
+                grew(new_size as i64 - layout.size() as i64);
+            }
+            p
+        }
+    }
+
+    #[global_allocator]
+    static ALLOCATOR: Counting = Counting;
+
+    /// Starts counting (for the rest of the process).
+    pub fn count() {
+        ON.store(true, Relaxed);
+    }
+
+    /// `f`'s result and the most heap it held at once above what was held before it,
+    /// in bytes (counting must be on).
+    pub fn measure<T>(f: impl FnOnce() -> T) -> (T, u64) {
+        assert!(ON.load(Relaxed), "heap::count() first");
+        let before = NOW.load(Relaxed);
+        PEAK.store(before, Relaxed);
+        let out = f();
+        let peak = PEAK.load(Relaxed) - before;
+        (out, peak.max(0) as u64)
+    }
 }

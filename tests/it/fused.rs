@@ -133,6 +133,39 @@ fn every_lane_width_gives_the_multipass_bytes() {
     }
 }
 
+/// Every blend on every lane width the CPU has, under every named rule set, over all
+/// 65 536 (source, destination) byte pairs in every channel: the soft machine's bytes,
+/// which its 256-entry tables take from the scalar rule. A lane kernel that differs
+/// from its rule on a single pair fails here, in the integration suite.
+#[test]
+fn every_lane_width_blends_every_byte_pair_as_the_rule() {
+    use mpnoise::machine::Lanes;
+    use mpnoise::pass::Blend;
+    let (s, d) = common::byte_pairs();
+    for (name, rules) in Rules::known() {
+        let mut soft = SoftMachine::with_rules(rules);
+        for blend in Blend::ALL.into_iter().chain([Blend::Xor]) {
+            let p = common::blend_program(blend);
+            soft.run(&p, &[&s, &d]).unwrap();
+            let want = output(&mut soft, &p);
+            for &l in &Lanes::available() {
+                let mut fused = FusedMachine::with_rules(rules).threads(1).lanes(l);
+                fused.run(&p, &[&s, &d]).unwrap();
+                let got = output(&mut fused, &p);
+                if let Some(i) = got.iter().zip(&want).position(|(a, b)| a != b) {
+                    panic!(
+                        "{name} {blend:?} on lanes {l:?}: texel {} channel {}: {} against {}",
+                        i / 4,
+                        i % 4,
+                        got[i],
+                        want[i]
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// On every adapter: the GPU's fused bytes are the CPU's fused bytes under the
 /// adapter's probed rules, which the test above shows are the multipass run's. Every
 /// split of the SGI and general programs; the combiner program (whose shaders take

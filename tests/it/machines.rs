@@ -62,19 +62,7 @@ fn every_blend(ctx: &mpnoise::gpu::Context) {
     let mut soft = common::twin(ctx);
     let (s, d) = common::byte_pairs();
     for blend in Blend::ALL {
-        let mut p = Program::new(256, 256);
-        let src = p.input("src");
-        let dst = p.input("dst");
-        let out = p.texture("out");
-        p.push(Op::plain(dst));
-        p.push(Op::Draw {
-            src,
-            transfer: Transfer::IDENTITY,
-            map: None,
-            blend,
-            mask: ColorMask::ALL,
-        });
-        p.push(Op::Save { dst: out });
+        let p = common::blend_program(blend);
         let what = format!("{} {blend:?}", common::name(ctx));
         compare(&mut gpu, &mut soft, &p, &[&s, &d], &what);
     }

@@ -56,7 +56,7 @@ fn seed() -> u64 {
 }
 
 /// A runner of `default` cases (see [`config`]) from [`seed`].
-fn runner(default: u32) -> proptest::test_runner::TestRunner {
+pub(super) fn runner(default: u32) -> proptest::test_runner::TestRunner {
     use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
     let seed = seed().to_le_bytes();
     let bytes: Vec<u8> = (0..4u8)
@@ -77,7 +77,7 @@ fn all_targets(p: &Program) -> Vec<Target> {
 }
 
 /// What a fused machine computes: the declared outputs, else the framebuffer.
-fn outputs(p: &Program) -> Vec<Target> {
+pub(super) fn outputs(p: &Program) -> Vec<Target> {
     if p.outputs().is_empty() {
         vec![Target::Framebuffer]
     } else {
@@ -93,7 +93,7 @@ fn label(t: Target, p: &Program) -> String {
 }
 
 /// Runs `p` on `m` and reads `targets`.
-fn run(
+pub(super) fn run(
     m: &mut dyn Machine,
     p: &Program,
     inputs: &[Image],
@@ -112,7 +112,7 @@ fn run(
 }
 
 /// `Ok` if `got` equals `want` image by image, else the first byte that differs.
-fn same(
+pub(super) fn same(
     what: &str,
     p: &Program,
     targets: &[Target],
