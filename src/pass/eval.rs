@@ -384,6 +384,18 @@ mod tests {
             fb.map(|id| g.nodes()[id as usize].clone()),
             [0, 1, 2, 3].map(Node::Input)
         );
+        // A replace is its source, whatever was under it: nothing below it is live.
+        let (g, fb) = run(|r, a| {
+            r.clear([7; 4])
+                .blend(Blend::Add)
+                .blendtex(a)
+                .blend(Blend::Replace)
+                .blendtex(a);
+        });
+        assert_eq!(
+            fb.map(|id| g.nodes()[id as usize].clone()),
+            [0, 1, 2, 3].map(Node::Input)
+        );
         // A transfer of a constant is the constant the rules compute.
         let (g, fb) = run(|r, _| {
             r.clear([100; 4]).set_pixel_transfer(0.5, 0.0).copy_pixels();

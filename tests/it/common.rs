@@ -411,9 +411,12 @@ pub fn byte_pairs() -> (mpnoise::pass::Image, mpnoise::pass::Image) {
 
 /// A 256x256 program over [`byte_pairs`]' two inputs (source, destination): the
 /// destination drawn plainly, the source blended onto it by `blend`, saved into the
-/// declared output `out`.
-pub fn blend_program(blend: mpnoise::pass::Blend) -> mpnoise::pass::Program {
-    use mpnoise::pass::{ColorMask, Op, Program, Transfer};
+/// declared output `out`, the source through `transfer`.
+pub fn blend_program(
+    blend: mpnoise::pass::Blend,
+    transfer: mpnoise::pass::Transfer,
+) -> mpnoise::pass::Program {
+    use mpnoise::pass::{ColorMask, Op, Program};
     let mut p = Program::new(256, 256);
     let src = p.input("src");
     let dst = p.input("dst");
@@ -421,7 +424,7 @@ pub fn blend_program(blend: mpnoise::pass::Blend) -> mpnoise::pass::Program {
     p.push(Op::plain(dst));
     p.push(Op::Draw {
         src,
-        transfer: Transfer::IDENTITY,
+        transfer,
         map: None,
         blend,
         mask: ColorMask::ALL,

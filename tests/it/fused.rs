@@ -145,7 +145,7 @@ fn every_lane_width_blends_every_byte_pair_as_the_rule() {
     for (name, rules) in Rules::known() {
         let mut soft = SoftMachine::with_rules(rules);
         for blend in Blend::ALL.into_iter().chain([Blend::Xor]) {
-            let p = common::blend_program(blend);
+            let p = common::blend_program(blend, mpnoise::pass::Transfer::IDENTITY);
             soft.run(&p, &[&s, &d]).unwrap();
             let want = output(&mut soft, &p);
             for &l in &Lanes::available() {
@@ -160,6 +160,54 @@ fn every_lane_width_blends_every_byte_pair_as_the_rule() {
                         got[i],
                         want[i]
                     );
+                }
+            }
+        }
+    }
+}
+
+/// Every combination of the read, store, blend source and modulate rules, every
+/// blend, of a copy (the source as read) and of a transfer, over all 65 536 byte
+/// pairs: the fused machine gives the soft machine's per-texel bytes. Where a rule
+/// set blends in f32 what is no byte blend (the fp16 store's modulates), the planner
+/// must keep the draw's per-texel meaning, and a plan that takes the byte formula
+/// there fails here.
+#[test]
+fn every_rule_combination_blends_every_byte_pair_as_the_soft_machine() {
+    use mpnoise::fb::{BlendSource, Modulate, Read, Store};
+    use mpnoise::pass::{Blend, Transfer};
+    let (s, d) = common::byte_pairs();
+    let base = Rules::EXACT;
+    for read in [Read::Reciprocal, Read::Exact] {
+        for store in [Store::HalfEven, Store::HalfUp, Store::Fp16TowardZero] {
+            for blend_source in [BlendSource::Byte, BlendSource::Float] {
+                for modulate in [Modulate::Llvmpipe, Modulate::Nearest, Modulate::Floor] {
+                    let rules = Rules {
+                        read,
+                        store,
+                        blend_source,
+                        modulate,
+                        ..base
+                    };
+                    let mut soft = SoftMachine::with_rules(rules).per_texel(true);
+                    let mut fused = FusedMachine::with_rules(rules).threads(1);
+                    for blend in Blend::ALL {
+                        for transfer in [Transfer::IDENTITY, Transfer::uniform(0.5, 1.0 / 255.0)] {
+                            let p = common::blend_program(blend, transfer);
+                            soft.run(&p, &[&s, &d]).unwrap();
+                            fused.run(&p, &[&s, &d]).unwrap();
+                            let (want, got) = (output(&mut soft, &p), output(&mut fused, &p));
+                            if let Some(i) = got.iter().zip(&want).position(|(a, b)| a != b) {
+                                panic!(
+                                    "{rules} {blend:?} {transfer:?}: texel {} channel {}: {} against {}",
+                                    i / 4,
+                                    i % 4,
+                                    got[i],
+                                    want[i]
+                                );
+                            }
+                        }
+                    }
                 }
             }
         }

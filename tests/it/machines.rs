@@ -62,7 +62,7 @@ fn every_blend(ctx: &mpnoise::gpu::Context) {
     let mut soft = common::twin(ctx);
     let (s, d) = common::byte_pairs();
     for blend in Blend::ALL {
-        let p = common::blend_program(blend);
+        let p = common::blend_program(blend, Transfer::IDENTITY);
         let what = format!("{} {blend:?}", common::name(ctx));
         compare(&mut gpu, &mut soft, &p, &[&s, &d], &what);
     }
