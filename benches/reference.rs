@@ -51,7 +51,8 @@ fn bench(c: &mut Criterion) {
 }
 
 /// The point sampler's batch call (`Noise::sample_points`, one thread) against
-/// noise-rs `Perlin::get` on the same 2^20 random points.
+/// noise-rs `Perlin::get` and fastnoise-lite's `get_noise_3d` (Value 3D) on the same
+/// 2^20 random points.
 fn points_at_random(c: &mut Criterion) {
     use noise::NoiseFn;
     let (pts, pts64) = points::random_points(1 << 20);
@@ -65,6 +66,16 @@ fn points_at_random(c: &mut Criterion) {
     let perlin = noise::Perlin::new(1);
     g.bench_function("noise-rs Perlin::get", |b| {
         b.iter(|| pts64.iter().map(|&p| perlin.get(black_box(p))).sum::<f64>())
+    });
+    let mut value = fastnoise_lite::FastNoiseLite::new();
+    value.set_noise_type(Some(fastnoise_lite::NoiseType::Value));
+    g.bench_function("fastnoise-lite get_noise_3d", |b| {
+        b.iter(|| {
+            black_box(&pts)
+                .iter()
+                .map(|p| value.get_noise_3d(p[0], p[1], p[2]))
+                .sum::<f32>()
+        })
     });
     g.finish();
 }

@@ -12,6 +12,8 @@
 
 use crate::fb::Rules;
 use crate::fixed::FixedPoint;
+use crate::machine::points::{CodeSource, PointBatch};
+use crate::machine::Lanes;
 use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ref, Shape};
 use crate::pass::Blend;
 use crate::programs::Inputs;
@@ -19,6 +21,7 @@ use crate::slice::{Method, ProgramOptions};
 use crate::wgsl::Spelling;
 use crate::{ProgramError, Result};
 use std::fmt::Write;
+use std::sync::{Arc, OnceLock};
 
 /// `|p| 2^b_f` below which an f32 holds every lattice code: [`Sampler::point`]
 /// refuses a point past it ([`ProgramError::PointTooLarge`]).
@@ -27,11 +30,9 @@ pub const POINT_CODE_LIMIT: f32 = 16_777_216.0;
 /// From how many points a batch runs through the fused CPU machine's lanes.
 pub const LANES_FROM: usize = 256;
 
-/// Points a row of a batch's image.
-const BATCH_ROW: usize = 1024;
-
-/// Rows of a batch's image (a batch of more points runs in pieces this size).
-const BATCH_ROWS: usize = 256;
+/// From how many points a batch's combiner channels are tabled (a table costs up to
+/// 65 536 evaluations, made once per sampler).
+const LARGE_BATCH: usize = 1 << 16;
 
 /// One step of a [`Sampler`], over its registers: the three codes, the uniforms, then
 /// one register per instruction.
@@ -66,8 +67,6 @@ enum Step {
 pub struct Sampler {
     name: String,
     format: FixedPoint,
-    /// What builds the program again at a batch's size ([`Sampler::fill`]).
-    source: (Method, ProgramOptions),
     plan: Plan,
     data: Data,
     forms: Vec<Form>,
@@ -80,6 +79,9 @@ pub struct Sampler {
     steps: Vec<(u32, Step)>,
     /// The register the noise is read from.
     out: u32,
+    /// The fused machine's batches over this plan, made at the first batch: for
+    /// fewer than [`LARGE_BATCH`] points, and from there.
+    batches: Arc<[OnceLock<PointBatch>; 2]>,
 }
 
 impl Sampler {
@@ -126,7 +128,6 @@ impl Sampler {
         let mut sampler = Sampler {
             name,
             format,
-            source: (method, programs.clone()),
             plan,
             data,
             forms,
@@ -135,6 +136,7 @@ impl Sampler {
             axis,
             steps: Vec::new(),
             out: 0,
+            batches: Arc::default(),
         };
         sampler.compile();
         Ok(sampler)
@@ -285,50 +287,64 @@ impl Sampler {
     /// leaves `out` as it was.
     pub fn points(&self, points: &[[f32; 3]], out: &mut [u8]) -> Result<()> {
         check_len(points.len(), out.len())?;
-        let codes = points
-            .iter()
-            .map(|&p| self.codes_of(p))
-            .collect::<Result<Vec<_>>>()?;
-        self.fill(&codes, out)
+        self.check_points(points)?;
+        self.fill(&PointCodes(points, self.format.frac_bits()), out);
+        Ok(())
     }
 
     /// [`Sampler::code`] of every code of `codes` into `out`.
     pub fn codes(&self, codes: &[[i32; 3]], out: &mut [u8]) -> Result<()> {
         check_len(codes.len(), out.len())?;
-        self.fill(codes, out)
+        self.fill(&LatticeCodes(codes), out);
+        Ok(())
+    }
+
+    /// [`Sampler::codes_of`]'s checks of every point, the first refused one's error.
+    /// `|x| 2^b_f` is under [`POINT_CODE_LIMIT`] exactly where `|x|` is under
+    /// `POINT_CODE_LIMIT / 2^b_f` (powers of two), and a non-finite `x`'s magnitude
+    /// bits order above every finite's: so one pass compares every magnitude's bits,
+    /// and only a batch with a refused point is walked point by point.
+    fn check_points(&self, points: &[[f32; 3]]) -> Result<()> {
+        let limit = (POINT_CODE_LIMIT / self.format.shift() as f32).to_bits();
+        // A fold with no early exit and no order between lanes, so it vectorizes.
+        let refused = points
+            .as_flattened()
+            .iter()
+            .fold(false, |any, x| any | (x.to_bits() & 0x7fff_ffff >= limit));
+        if !refused {
+            return Ok(());
+        }
+        points.iter().try_for_each(|&p| self.codes_of(p).map(drop))
     }
 
     /// The bytes of `codes`: one at a time below [`LANES_FROM`] points; from there
-    /// through the fused CPU machine on one thread, its SIMD lanes and tables, the
-    /// points as the texels of rows of [`BATCH_ROW`] (the same bytes: the machines'
-    /// suites hold the fused machine to the soft one).
-    fn fill(&self, codes: &[[i32; 3]], out: &mut [u8]) -> Result<()> {
-        if codes.len() < LANES_FROM {
+    /// the fused CPU machine's tiles on one thread, its SIMD lanes and tables, over
+    /// the sampler's own plan (the same bytes: the machines' suites hold the fused
+    /// machine to the soft one, and the point suites this to [`Sampler::code`]).
+    fn fill(&self, codes: &impl CodeSource, out: &mut [u8]) {
+        if out.len() < LANES_FROM {
             let mut regs = self.registers();
-            for (c, o) in codes.iter().zip(out) {
-                regs[..3].copy_from_slice(&c.map(|c| c as u8));
+            let mut planes = [[0u8; LANES_FROM]; 3];
+            let n = out.len();
+            let [s, t, r] = &mut planes;
+            codes.fill(0, [&mut s[..n], &mut t[..n], &mut r[..n]]);
+            for (i, o) in out.iter_mut().enumerate() {
+                regs[..3].copy_from_slice(&[s[i], t[i], r[i]]);
                 *o = self.eval(&mut regs);
             }
-            return Ok(());
+            return;
         }
-        use crate::machine::{FusedMachine, Machine, Target};
-        let (method, programs) = &self.source;
-        let noise = method.program(self.format, programs)?;
-        for (chunk, out) in codes
-            .chunks(BATCH_ROW * BATCH_ROWS)
-            .zip(out.chunks_mut(BATCH_ROW * BATCH_ROWS))
-        {
-            let width = chunk.len().min(BATCH_ROW);
-            let height = chunk.len().div_ceil(width);
-            let built = noise.build(width as u32, height as u32)?;
-            let code = |i: usize| chunk.get(i).map_or([0; 3], |c| c.map(|v| v as u8));
-            let images = noise.inputs().images(width as u32, height as u32, &code)?;
-            let mut machine = FusedMachine::with_rules(*self.rules()).threads(1);
-            machine.run(&built.program, &images.iter().collect::<Vec<_>>())?;
-            let grey = machine.read(Target::Texture(built.noise))?.channel(0)?;
-            out.copy_from_slice(&grey[..chunk.len()]);
-        }
-        Ok(())
+        let large = out.len() >= LARGE_BATCH;
+        let batch = self.batches[usize::from(large)].get_or_init(|| {
+            PointBatch::new(
+                &self.plan,
+                self.data.clone(),
+                (self.root, &self.axis),
+                Lanes::best(),
+                large,
+            )
+        });
+        batch.run(&self.plan, codes, out);
     }
 
     /// The WGSL module of this noise ([`Noise::wgsl`](crate::Noise::wgsl)).
@@ -418,6 +434,72 @@ pub fn floor_code(x: f32, frac_bits: u32) -> i32 {
         q
     };
     q as i32
+}
+
+/// [`floor_code`] for `|x| < 2^(24 - frac_bits)` (every point [`Sampler::codes_of`]
+/// admits), with no branch: there `floor(x 2^frac_bits)` is the mantissa shifted
+/// right by 0 to 31 bits, less one for a negative `x` with bits shifted out. Its loop
+/// over a batch vectorizes where the lanes shift each lane by its own count.
+#[inline(always)]
+pub(crate) fn floor_code_in_range(x: f32, frac_bits: u32) -> i32 {
+    let bits = x.to_bits();
+    let e = (bits >> 23) & 255;
+    let m = (bits & 0x7f_ffff) | (u32::from(e != 0) << 23);
+    // A subnormal's scale is the smallest normal's.
+    // Wrapping arithmetic throughout: no overflow check stands in the loop's way.
+    let r = 150i32
+        .wrapping_sub(frac_bits as i32)
+        .wrapping_sub(e.max(1) as i32)
+        .clamp(0, 31) as u32;
+    let q = m >> r;
+    let negative = bits >> 31;
+    let inexact = u32::from(m & (1u32 << r).wrapping_sub(1) != 0);
+    let v = q.wrapping_add(inexact & negative);
+    // v, or -v where negative (`0u32.wrapping_sub(negative)` is all ones then).
+    let sign = 0u32.wrapping_sub(negative);
+    ((v ^ sign).wrapping_sub(sign)) as i32
+}
+
+/// Points as a batch's codes ([`floor_code_in_range`] at `.1` fraction bits): points
+/// that [`Sampler::check_points`] admitted.
+struct PointCodes<'a>(&'a [[f32; 3]], u32);
+
+impl CodeSource for PointCodes<'_> {
+    #[inline(always)]
+    fn fill(&self, start: usize, [s, t, r]: [&mut [u8]; 3]) {
+        // Pieces of 64 points: their 192 coordinates in order (one loop the lanes
+        // take whole), then each third byte to its axis.
+        const PIECE: usize = 64;
+        let f = self.1;
+        let points = &self.0[start..start + s.len()];
+        let mut codes = [0u8; 3 * PIECE];
+        let planes = s
+            .chunks_mut(PIECE)
+            .zip(t.chunks_mut(PIECE))
+            .zip(r.chunks_mut(PIECE));
+        for (p, ((s, t), r)) in points.chunks(PIECE).zip(planes) {
+            let xs = p.as_flattened();
+            for (c, &x) in codes.iter_mut().zip(xs) {
+                *c = floor_code_in_range(x, f) as u8;
+            }
+            for (k, c) in codes[..xs.len()].chunks_exact(3).enumerate() {
+                (s[k], t[k], r[k]) = (c[0], c[1], c[2]);
+            }
+        }
+    }
+}
+
+/// Lattice codes as a batch's codes (each modulo 256).
+struct LatticeCodes<'a>(&'a [[i32; 3]]);
+
+impl CodeSource for LatticeCodes<'_> {
+    #[inline(always)]
+    fn fill(&self, start: usize, [s, t, r]: [&mut [u8]; 3]) {
+        let codes = &self.0[start..start + s.len()];
+        for (((c, s), t), r) in codes.iter().zip(s).zip(t.iter_mut()).zip(r.iter_mut()) {
+            (*s, *t, *r) = (c[0] as u8, c[1] as u8, c[2] as u8);
+        }
+    }
 }
 
 /// Options of a point module ([`Noise::wgsl_with`](crate::Noise::wgsl_with)).
@@ -576,4 +658,39 @@ fn prefixed(source: &str, prefix: &str) -> String {
     }
     out.push_str(&source[at..]);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `floor_code_in_range` is `floor_code` on every exponent below each split's
+    /// limit, both signs, the mantissas at its edges and random ones, and the values
+    /// next to the limit.
+    #[test]
+    fn floor_code_in_range_is_floor_code_below_the_limit() {
+        let mut state = 0x1357_9bdfu32;
+        let mut mantissas = vec![0u32, 1, 2, 3, 0x7f_ffff, 0x7f_fffe, 0x40_0000, 0x3f_ffff];
+        for _ in 0..400 {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            mantissas.push(state & 0x7f_ffff);
+        }
+        for f in 0..=8u32 {
+            let limit = POINT_CODE_LIMIT / (1u32 << f) as f32;
+            let top = limit.to_bits() >> 23;
+            for e in 0..top {
+                for &m in &mantissas {
+                    for sign in [0, 1u32 << 31] {
+                        let x = f32::from_bits(sign | e << 23 | m);
+                        assert_eq!(floor_code_in_range(x, f), floor_code(x, f), "{x:e} at {f}");
+                    }
+                }
+            }
+            for x in [limit.next_down(), -limit.next_down()] {
+                assert_eq!(floor_code_in_range(x, f), floor_code(x, f), "{x:e} at {f}");
+            }
+        }
+    }
 }

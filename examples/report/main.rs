@@ -175,12 +175,14 @@ fn run(a: &Args) -> Result<(), String> {
             json!({"program": row.program, "backend": row.backend, "size": row.size, "msamples_per_s": row.msamples, "adapter": adapter})
         );
     }
+    let cpu = cpu_name();
     let head = page::Head {
         quick: a.quick,
         adapter: &adapter,
         rules: &rules.to_string(),
         threads,
         sizes,
+        cpu: (&cpu, mpnoise::machine::Lanes::best().name()),
     };
     let md = page::markdown(&head, &rows, &scaling, &duel, (&points, &over_threads));
     std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
@@ -206,6 +208,19 @@ fn run(a: &Args) -> Result<(), String> {
         .collect();
     let title = format!("Speed against error at {size}², r = {R}, on {adapter}");
     plot::speed_vs_error(&a.out.join("speed-vs-error.svg"), &title, &points, &peers)
+}
+
+/// The CPU's model name from `/proc/cpuinfo`, else its architecture.
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            info.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, name)| name.trim().to_string())
+        })
+        .unwrap_or_else(|| format!("an {} CPU", std::env::consts::ARCH))
 }
 
 fn main() -> std::process::ExitCode {

@@ -11,6 +11,8 @@ pub struct Head<'a> {
     pub rules: &'a str,
     pub threads: usize,
     pub sizes: &'a [u32],
+    /// The CPU's name and the SIMD lanes the fused CPU machine chose on it.
+    pub cpu: (&'a str, &'a str),
 }
 
 /// The page, its ratios printed as JSON lines.
@@ -22,6 +24,7 @@ pub fn markdown(
     (points, over_threads): (&[Row], &[Row]),
 ) -> String {
     let (adapter, rules, threads, sizes) = (h.adapter, h.rules, h.threads, h.sizes);
+    let (cpu, lanes) = h.cpu;
     let find = |p: &str, b: &str, size: u32| {
         rows.iter()
             .find(|r| r.program == p && r.backend == b && r.size == size)
@@ -60,7 +63,7 @@ pub fn markdown(
         ),
     ];
     let mut md = String::new();
-    let _ = writeln!(md, "# Speed against error\n\nWritten by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {threads} CPU threads, in one run. Every row is timed at `r = {R}` (the general case: all eight corners weigh something) and at `r = 0` (an integer: the planner drops four corners); its error is at `r = {R}`, in LSB of the 8-bit noise against the f64 model of the same program (the paper's; the combiner program's own; for packed24 the weights as the bytes it stores). Speeds are the best of 3 to 15 runs of the render and the readback (as many as fit in about a second, the peers' likewise) after a warm-up run. The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n\n![speed against error](speed-vs-error.svg)\n", if h.quick { " -- --quick" } else { "" });
+    let _ = writeln!(md, "# Speed against error\n\nWritten by `cargo run --release --example report{}` on {adapter}, rule set `{rules}`, {threads} CPU threads of {cpu} (the fused CPU machine on its {lanes} lanes), in one run. Every row is timed at `r = {R}` (the general case: all eight corners weigh something) and at `r = 0` (an integer: the planner drops four corners); its error is at `r = {R}`, in LSB of the 8-bit noise against the f64 model of the same program (the paper's; the combiner program's own; for packed24 the weights as the bytes it stores). Speeds are the best of 3 to 15 runs of the render and the readback (as many as fit in about a second, the peers' likewise) after a warm-up run. The peers compute other noises on the same slice grid: their speed is a reference, their error not defined.\n\n![speed against error](speed-vs-error.svg)\n", if h.quick { " -- --quick" } else { "" });
     let _ = writeln!(md, "| program | backend | size | M samples/s, r = {R} | M samples/s, r = 0 | passes/s | copies/frame | memory MiB | RMS LSB | max LSB |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     let opt = |v: Option<f64>, p: usize| v.map_or(String::new(), |v| format!("{v:.p$}"));
     let table = |md: &mut String, rows: &[Row]| {
@@ -124,7 +127,7 @@ pub fn markdown(
         }
     }
     if let [module, fused, sampled, perlin, value] = points {
-        let _ = writeln!(md, "\n## Points: noise in your own shader and on the CPU\n\nThe point module (`Noise::wgsl`) in an application's own fragment shader (`examples/common/point_quad.rs`) against the fused GPU machine, one SGI slice at `r = {R}`, each a draw and its readback: the same bytes. And `Sampler::points` on one thread (from 256 points a batch runs through the fused CPU machine's SIMD lanes) against noise-rs `Perlin::get` and fastnoise-lite's `get_noise_3d` (Value 3D) on the same 2^20 random points in [-32, 32)^3.\n\n| program | backend | points | M samples/s |\n|---|---|---:|---:|");
+        let _ = writeln!(md, "\n## Points: noise in your own shader and on the CPU\n\nThe point module (`Noise::wgsl`) in an application's own fragment shader (`examples/common/point_quad.rs`) against the fused GPU machine, one SGI slice at `r = {R}`, each a draw and its readback: the same bytes. And `Sampler::points` on one thread (from 256 points a batch runs through the fused CPU machine's SIMD lanes) against noise-rs `Perlin::get` and fastnoise-lite's `get_noise_3d` (Value 3D) on the same 2^20 random points in [-32, 32)^3, the three in 15 alternating rounds after a warm-up round (each speed the best of its rounds).\n\n| program | backend | points | M samples/s |\n|---|---|---:|---:|");
         for r in points {
             let _ = writeln!(
                 md,

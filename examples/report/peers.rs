@@ -155,11 +155,30 @@ fn best_of(f: &mut dyn FnMut() -> Result<(), String>) -> Result<f64, String> {
     Ok(best)
 }
 
+/// The best time of each of `runs` over `rounds` rounds after a warm-up round, each
+/// round running each once in turn.
+fn alternating<const N: usize>(
+    rounds: usize,
+    mut runs: [&mut dyn FnMut() -> Result<(), String>; N],
+) -> Result<[f64; N], String> {
+    let mut best = [f64::INFINITY; N];
+    for round in 0..=rounds {
+        for (b, run) in best.iter_mut().zip(runs.iter_mut()) {
+            let start = std::time::Instant::now();
+            run()?;
+            if round > 0 {
+                *b = b.min(start.elapsed().as_secs_f64());
+            }
+        }
+    }
+    Ok(best)
+}
+
 /// Noise in an application's own shader and on the CPU at points: the point module
 /// (`Noise::wgsl`) in a fragment shader against the fused GPU machine on one SGI slice
 /// of `size`² at `r = R` (a draw and its readback each), and `Sampler::points` on one
 /// thread against noise-rs `Perlin::get` and fastnoise-lite's `get_noise_3d` (Value
-/// 3D) on the same 2^20 random points.
+/// 3D) on the same 2^20 random points, in alternating rounds.
 pub fn points(ctx: &mpnoise::gpu::Context, rules: &Rules, size: u32) -> Result<Vec<Row>, String> {
     let e = |e: mpnoise::Error| e.to_string();
     let noise = Noise::sgi();
@@ -179,23 +198,30 @@ pub fn points(ctx: &mpnoise::gpu::Context, rules: &Rules, size: u32) -> Result<V
     let (pts, pts64) = super::points::random_points(1 << 20);
     let sampler = noise.sampler().map_err(e)?;
     let mut out = vec![0u8; pts.len()];
-    let sampled = best_of(&mut || sampler.points(&pts, &mut out).map_err(e))?;
     let perlin = noise::Perlin::new(0);
-    let perlin_time = best_of(&mut || {
-        let sum: f64 = pts64.iter().map(|&p| noise::NoiseFn::get(&perlin, p)).sum();
-        std::hint::black_box(sum);
-        Ok(())
-    })?;
     let mut value = fastnoise_lite::FastNoiseLite::new();
     value.set_noise_type(Some(fastnoise_lite::NoiseType::Value));
-    let value_time = best_of(&mut || {
-        let sum: f32 = pts
-            .iter()
-            .map(|p| value.get_noise_3d(p[0], p[1], p[2]))
-            .sum();
-        std::hint::black_box(sum);
-        Ok(())
-    })?;
+    // The three in alternating rounds, as the head to head: they share the minutes of
+    // a machine whose speed drifts.
+    let [sampled, perlin_time, value_time] = alternating(
+        15,
+        [
+            &mut || sampler.points(&pts, &mut out).map_err(e),
+            &mut || {
+                let sum: f64 = pts64.iter().map(|&p| noise::NoiseFn::get(&perlin, p)).sum();
+                std::hint::black_box(sum);
+                Ok(())
+            },
+            &mut || {
+                let sum: f32 = pts
+                    .iter()
+                    .map(|p| value.get_noise_3d(p[0], p[1], p[2]))
+                    .sum();
+                std::hint::black_box(sum);
+                Ok(())
+            },
+        ],
+    )?;
     let row = |program: &str, backend: &str, size: u32, seconds: f64| Row {
         program: program.into(),
         backend: backend.into(),

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Texels per tile.
-const TILE: usize = 2048;
+pub(super) const TILE: usize = 2048;
 
 /// Bytes from one register to the next: a tile and a cache line, so that registers
 /// that an instruction reads and writes at the same texel do not lie a multiple of
@@ -31,10 +31,10 @@ struct Compiled {
 /// One run's tables and what they make of the plan, made when the uniform values
 /// change.
 #[derive(Debug)]
-struct Prepared {
+pub(super) struct Prepared {
     data: Data,
     forms: Vec<Form>,
-    live: Vec<bool>,
+    pub(super) live: Vec<bool>,
     /// Per instruction, the lanes' table of a [`Form::Table`] lookup, for the indices
     /// it can be given ([`ranges`]).
     tables: Vec<Option<LaneTable>>,
@@ -58,8 +58,22 @@ enum Shared {
 impl Prepared {
     /// The plan's tables for `data`, for runs of `texels` texels.
     fn new(plan: &Plan, data: Data, texels: usize) -> Prepared {
+        Self::for_roots(plan, data, texels, None)
+    }
+
+    /// [`Prepared::new`] for the values `roots` only, where given (else the plan's
+    /// outputs).
+    pub(super) fn for_roots(
+        plan: &Plan,
+        data: Data,
+        texels: usize,
+        roots: Option<&[Ref]>,
+    ) -> Prepared {
         let forms = data.forms(plan.rules());
-        let live = plan.live(&forms);
+        let live = match roots {
+            Some(roots) => plan.live_for(&forms, roots.iter().copied()),
+            None => plan.live(&forms),
+        };
         let mut combines = CombineTables::new(plan, texels >= COMBINE_TABLE_TEXELS);
         let ranges = ranges(plan, &data, &forms, &mut combines);
         let tables = plan
@@ -111,7 +125,7 @@ impl Prepared {
 /// The fewest texels of a run whose combiner channels of two registers are tabled
 /// ([`CombineTable`]): a table costs up to 65 536 evaluations of the combiners, one
 /// per texel of such a run, where a texel costs one each (less its cache's hits).
-const COMBINE_TABLE_TEXELS: usize = 1 << 16;
+pub(super) const COMBINE_TABLE_TEXELS: usize = 1 << 16;
 
 /// A combiner channel ([`Inst::Combine`]) whose inputs are uniforms and at most two
 /// registers `s` and `d`, as a table: the channel is `table[s << 8 | d]` (`s` and `d`
@@ -312,7 +326,7 @@ const MAX_STEPS: usize = 8;
 /// each step's operand in turn (by 255 minus it where the step is inverse), the
 /// products kept in 16-bit lanes between the steps ([`Kernel::chain`]).
 #[derive(Debug, Clone)]
-struct Chain {
+pub(super) struct Chain {
     start: Ref,
     steps: Vec<(Operand, bool)>,
 }
@@ -330,7 +344,7 @@ enum Operand {
 /// that nothing else reads (no other live instruction, no output) continues its chain,
 /// and the product it continues is no longer run on its own (`live` is cleared for
 /// it). Per instruction, the chain it ends, where the chain has two steps or more.
-fn chains(plan: &Plan, data: &Prepared, live: &mut [bool]) -> Vec<Option<Chain>> {
+pub(super) fn chains(plan: &Plan, data: &Prepared, live: &mut [bool]) -> Vec<Option<Chain>> {
     let insts = plan.insts();
     let mut uses = vec![0usize; insts.len()];
     let reads = insts
@@ -498,14 +512,14 @@ impl FusedMachine {
 }
 
 /// One tile: loads the inputs' channels, runs the instructions, writes the outputs.
-struct Tile<'a> {
+pub(super) struct Tile<'a> {
     plan: &'a Plan,
     data: &'a Data,
     rules: Rules,
     /// Registers: the plan's vars, then its uniforms, then one per instruction, each
     /// [`STRIDE`] bytes from the last, from `base` (a cache line's boundary: no
     /// vector load splits a line).
-    regs: Vec<u8>,
+    pub(super) regs: Vec<u8>,
     base: usize,
     var_slot: Vec<usize>,
     /// Per lookup table, its form this run.
@@ -525,7 +539,7 @@ struct Tile<'a> {
 
 /// What a slot holds before a tile's instructions run: a row of values computed once
 /// (from the tile's first texel on), or one value.
-enum Fill<'a> {
+pub(super) enum Fill<'a> {
     /// The tile's values, from its first texel.
     Row(&'a [u8]),
     /// One value.
@@ -535,7 +549,7 @@ enum Fill<'a> {
 }
 
 impl<'a> Tile<'a> {
-    fn new(
+    pub(super) fn new(
         plan: &'a Plan,
         prepared: &'a Prepared,
         (chains, regs): (&'a [Option<Chain>], Vec<u8>),
@@ -582,12 +596,12 @@ impl<'a> Tile<'a> {
     }
 
     /// The first `n` bytes of register `slot`.
-    fn reg(&self, slot: usize, n: usize) -> &[u8] {
+    pub(super) fn reg(&self, slot: usize, n: usize) -> &[u8] {
         let at = self.base + slot * STRIDE;
         &self.regs[at..at + n]
     }
 
-    fn slot(&self, r: Ref) -> usize {
+    pub(super) fn slot(&self, r: Ref) -> usize {
         let nv = self.plan.vars().len();
         slot_of((&self.var_slot, nv, nv + self.data.uniforms.len()), r)
     }
@@ -597,7 +611,7 @@ impl<'a> Tile<'a> {
     /// the inputs, the slots of `prefill` set, then the instructions `live` marks.
     /// Inlined into [`Lanes::run`]'s closure, so its loops are compiled for the lanes.
     #[inline(always)]
-    fn run(
+    pub(super) fn run(
         &mut self,
         (inputs, start, n): (&[&[u8]], usize, usize),
         (load, live): (&[bool], &[bool]),
@@ -958,11 +972,11 @@ fn plan_bytes(plan: &Plan, program: &Program, threads: usize) -> Option<u64> {
 /// Register files kept for the next run's tiles: no more than the machine's threads
 /// and the row pass use at once, and emptied when the program changes.
 #[derive(Debug, Default)]
-struct Pool(std::sync::Mutex<Vec<Vec<u8>>>);
+pub(super) struct Pool(std::sync::Mutex<Vec<Vec<u8>>>);
 
 impl Pool {
     /// A register file (empty where none is kept).
-    fn take(&self) -> Vec<u8> {
+    pub(super) fn take(&self) -> Vec<u8> {
         let mut kept = self
             .0
             .lock()
@@ -972,7 +986,7 @@ impl Pool {
 
     /// Keeps `regs` for a later tile, where fewer than [`MAX_THREADS`](super::MAX_THREADS)
     /// + 1 are kept.
-    fn give(&self, regs: Vec<u8>) {
+    pub(super) fn give(&self, regs: Vec<u8>) {
         let mut kept = self
             .0
             .lock()

@@ -28,6 +28,7 @@
 
 pub(crate) mod fused;
 mod lanes;
+pub(crate) mod points;
 pub(crate) mod soft;
 
 pub use fused::FusedMachine;

@@ -658,13 +658,8 @@ fn the_shader_example_draws_the_cpus_samples() {
 /// range (a last row shorter than the others included).
 #[test]
 fn a_large_batch_gives_the_one_point_bytes_for_every_noise() {
-    let mut state = 0x1234_5679u32;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 17;
-        state ^= state << 5;
-        state as i32
-    };
+    let mut words = xorshift(0x1234_5679);
+    let mut next = move || words() as i32;
     let codes: Vec<[i32; 3]> = (0..mpnoise::point::LANES_FROM * 9 + 37)
         .map(|_| [next(), next() >> 11, next() >> 23])
         .collect();
@@ -675,5 +670,92 @@ fn a_large_batch_gives_the_one_point_bytes_for_every_noise() {
         for (c, &b) in codes.iter().zip(&out) {
             assert_eq!(b, sampler.code(*c), "{name} at {c:?}");
         }
+    }
+}
+
+/// A large batch of points gives `Sampler::point`'s bytes for every noise: random
+/// points of every magnitude up to the split's limit, both signs, zeros, subnormals
+/// and codes' edges, in batches past a tile and (for the combiner programs, whose
+/// channels are then tabled) past 2^16 points; a point at or past the limit, or not
+/// finite, anywhere in a large batch refuses the batch and leaves its bytes.
+#[test]
+fn a_large_batch_of_points_gives_the_one_point_bytes_for_every_noise() {
+    let mut next = xorshift(0x2468_ace1);
+    for (name, noise) in noises() {
+        let sampler = noise.sampler().unwrap();
+        let f = sampler.format().frac_bits();
+        let limit = POINT_CODE_LIMIT / (1u32 << f) as f32;
+        let large = name.starts_with("combiner");
+        let n = if large {
+            70_001
+        } else {
+            mpnoise::point::LANES_FROM * 9 + 37
+        };
+        let mut coordinate = |k: usize| -> f32 {
+            let bits = next();
+            match k % 5 {
+                // Any magnitude below the limit: a random exponent and mantissa.
+                0 | 1 => {
+                    let x = f32::from_bits(bits & 0x807f_ffff | (bits % 151) << 23);
+                    if x.abs() < limit {
+                        x
+                    } else {
+                        x / limit
+                    }
+                }
+                // Near the lattice: codes and their neighbours.
+                2 => (bits as i16 as f32 / (1u32 << f) as f32).next_up(),
+                3 => (bits as i16 as f32 / (1u32 << f) as f32).next_down(),
+                _ => [
+                    0.0,
+                    -0.0,
+                    f32::from_bits(1),
+                    -f32::from_bits(bits & 0x7f_ffff),
+                    limit.next_down(),
+                    -limit.next_down(),
+                ][bits as usize % 6],
+            }
+        };
+        let points: Vec<[f32; 3]> = (0..n)
+            .map(|i| {
+                [
+                    coordinate(3 * i),
+                    coordinate(3 * i + 1),
+                    coordinate(3 * i + 2),
+                ]
+            })
+            .collect();
+        let mut out = vec![0u8; n];
+        sampler.points(&points, &mut out).unwrap();
+        for (p, &b) in points.iter().zip(&out) {
+            assert_eq!(b, sampler.point(*p).unwrap(), "{name} at {p:?}");
+        }
+        for bad in [limit, -limit, f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let mut points = points[..mpnoise::point::LANES_FROM * 2].to_vec();
+            let at = next() as usize % points.len();
+            points[at][at % 3] = bad;
+            let mut kept = vec![7u8; points.len()];
+            let e = sampler.points(&points, &mut kept).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::Program(
+                        ProgramError::PointTooLarge { .. } | ProgramError::NonFinite { .. }
+                    )
+                ),
+                "{name}: {bad} gave {e}"
+            );
+            assert!(kept.iter().all(|&b| b == 7), "{name}: {bad} wrote bytes");
+        }
+    }
+}
+
+/// The words of a xorshift generator from `state`.
+fn xorshift(mut state: u32) -> impl FnMut() -> u32 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 17;
+        state ^= state << 5;
+        state
     }
 }
