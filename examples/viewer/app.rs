@@ -25,16 +25,24 @@ impl Outcome {
     }
 }
 
-/// A screenshot to take after some frames.
+/// A screenshot to take after some frames, once the layout holds still.
 struct Shot {
     path: PathBuf,
     after: u32,
-    requested: bool,
+    /// The regions when the capture was asked for: the image is of that frame or the
+    /// next, so it is kept only where the regions are still these.
+    requested: Option<Vec<Region>>,
+    /// The last frame's regions, and for how many frames in a row they have been so.
+    stable: (Vec<Region>, u32),
     image: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
 }
 
+/// Frames in a row with the same regions before a capture is asked for (a window
+/// that the X server sizes late moves its panels in the first frames).
+const STILL_FRAMES: u32 = 3;
+
 /// Where an image was painted, in the window's physical pixels.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Region {
     name: &'static str,
     rect: [u32; 4],
@@ -88,7 +96,8 @@ impl App {
             shot: shot.map(|(path, after)| Shot {
                 path,
                 after,
-                requested: false,
+                requested: None,
+                stable: (Vec::new(), 0),
                 image: Arc::default(),
             }),
             outcome,
@@ -401,8 +410,13 @@ impl App {
     fn screenshot(&mut self, ctx: &egui::Context) {
         let Some(shot) = &mut self.shot else { return };
         ctx.request_repaint();
-        if !shot.requested && self.frame >= shot.after {
-            shot.requested = true;
+        if shot.stable.0 == self.regions {
+            shot.stable.1 += 1;
+        } else {
+            shot.stable = (self.regions.clone(), 1);
+        }
+        if shot.requested.is_none() && self.frame >= shot.after && shot.stable.1 >= STILL_FRAMES {
+            shot.requested = Some(self.regions.clone());
             let slot = shot.image.clone();
             ctx.request_screenshot(move |image| {
                 *slot.lock().expect("not poisoned") = Some(image);
@@ -411,6 +425,11 @@ impl App {
         let Some(image) = shot.image.lock().expect("not poisoned").take() else {
             return;
         };
+        if shot.requested.as_ref() != Some(&self.regions) {
+            // The layout moved between the asked-for frame and this one: ask again.
+            shot.requested = None;
+            return;
+        }
         let [w, h] = image.resolution();
         let rgb: Vec<u8> = image
             .pixels()

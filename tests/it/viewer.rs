@@ -146,8 +146,11 @@ fn the_noise_region_is_the_slices_png_texel_for_texel() {
         assert_eq!(
             wrong,
             0,
-            "{v:?}: {wrong} of {} texels differ from the slices PNG",
-            grey.len()
+            "{v:?}: {wrong} of {} texels differ from the slices PNG (frames {}, regions {}, settings {})",
+            grey.len(),
+            shot.meta["frames"],
+            shot.meta["regions"],
+            shot.meta["settings"]
         );
         // Not a blank region: the noise varies.
         let distinct: std::collections::BTreeSet<u8> = grey.iter().copied().collect();
