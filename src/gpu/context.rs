@@ -395,6 +395,15 @@ impl Context {
         }
     }
 
+    /// Drops `value` (objects of this device) during the crate's turn on the device:
+    /// on OpenGL destroying a resource takes wgpu's context lock, which panics past a
+    /// few seconds' wait for another thread's call, where the turn waits as long as
+    /// it takes (`value` is dropped anyway where the turn is not had in the timeout).
+    pub(crate) fn release<T>(&self, value: T) {
+        let _turn = self.turn();
+        drop(value);
+    }
+
     /// The same context waiting at most `timeout` for the GPU ([`Context::wait`]);
     /// [`DEFAULT_TIMEOUT`] otherwise.
     pub fn with_timeout(mut self, timeout: std::time::Duration) -> Self {

@@ -34,6 +34,12 @@ struct Sized {
 /// `n` at `(n % CORNER_ROW, n / CORNER_ROW)`).
 const CORNER_ROW: usize = 2048;
 
+impl Drop for Float32Gpu {
+    fn drop(&mut self) {
+        self.ctx.release(self.sized.take());
+    }
+}
+
 impl Float32Gpu {
     /// The pipeline on `ctx`'s device.
     pub fn new(ctx: &Context) -> Result<Self> {
@@ -115,7 +121,7 @@ impl Float32Gpu {
         {
             return Ok(());
         }
-        self.sized = None;
+        self.ctx.release(self.sized.take());
         let ctx = &self.ctx;
         let inputs = (0..3)
             .map(|k| ctx.create_texture(&format!("mpnoise float32 input {k}"), width, height))

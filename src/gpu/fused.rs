@@ -391,6 +391,12 @@ pub struct FusedGpu {
     ran: bool,
 }
 
+impl Drop for FusedGpu {
+    fn drop(&mut self) {
+        self.ctx.release(self.compiled.take());
+    }
+}
+
 impl FusedGpu {
     /// A fused machine on `ctx` with the adapter's probed rules, so its bytes are
     /// the multipass [`GpuMachine`](super::GpuMachine)'s on the same adapter.
@@ -445,7 +451,7 @@ impl FusedGpu {
     /// where the adapter has them, else a texture. The bytes are the same.
     pub fn tables(mut self, memory: TableMemory) -> Self {
         self.memory = memory;
-        self.compiled = None;
+        self.ctx.release(self.compiled.take());
         self
     }
 
@@ -808,7 +814,7 @@ impl Machine for FusedGpu {
         let shape = Shape::of_images(inputs);
         let compiled = self.compiled.as_ref().map(|c| (&c.program, &c.plan));
         if crate::machine::fused::stale(compiled, program, &shape) {
-            self.compiled = None;
+            self.ctx.release(self.compiled.take());
             self.compiled = Some(self.compile(program, &shape)?);
         }
         let c = self.compiled.as_ref().ok_or(ProgramError::NotRun)?;

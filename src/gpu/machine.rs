@@ -200,6 +200,12 @@ fn texture_binding() -> wgpu::BindingType {
     }
 }
 
+impl Drop for GpuMachine {
+    fn drop(&mut self) {
+        self.ctx.release(self.compiled.take());
+    }
+}
+
 impl GpuMachine {
     /// A machine on `ctx`'s device with the default options: the shaders and layouts
     /// are made here, the pipelines when first needed.
