@@ -510,9 +510,9 @@ impl BareProgram {
 /// atlas noise pruned (to its covered texels) and not. Each prints its passes and
 /// texels before and after.
 fn pruning(c: &mut Criterion) {
-    use mpnoise::fb::Rules;
     use mpnoise::pass::fuse::Shape;
-    use mpnoise::pass::optimize::prune;
+    use mpnoise::pass::planner::prune;
+    use mpnoise::rules::Rules;
     use mpnoise::scene::{self, Atlas, Mesh};
     let ctx = gpu();
     let mut g = c.benchmark_group("pruning 256x256");
@@ -588,7 +588,7 @@ fn volumes(c: &mut Criterion) {
     let noise = Noise::sgi();
     let mut g = c.benchmark_group("volume 16x64x64");
     g.throughput(Throughput::Elements(u64::from(side * side * depth)));
-    let rules = mpnoise::fb::Rules::LAVAPIPE;
+    let rules = mpnoise::rules::Rules::LAVAPIPE;
     for b in [
         Backend::Soft,
         Backend::FusedCpu { threads: 1 },
@@ -621,7 +621,7 @@ fn volumes(c: &mut Criterion) {
 /// one thread and on every core: the SGI slice of 1024x1024 at `r = 0.5`, pruned.
 fn lanes(c: &mut Criterion) {
     use mpnoise::machine::{FusedMachine, Lanes, Target};
-    let rules = mpnoise::fb::Rules::LAVAPIPE;
+    let rules = mpnoise::rules::Rules::LAVAPIPE;
     let side = 1024;
     let plan = mpnoise::Noise::sgi()
         .plan(side, side, 0.5, Some(&rules))

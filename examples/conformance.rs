@@ -10,12 +10,12 @@
 mod gen;
 
 use clap::Parser;
-use mpnoise::fb::Rules;
 use mpnoise::gpu::{Context, FusedGpu, GpuMachine, Probe};
 use mpnoise::lattice::Sum;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Image, Program, TexId};
 use mpnoise::programs::sgi::ShiftRounding;
+use mpnoise::rules::Rules;
 use mpnoise::slice::ProgramOptions;
 use mpnoise::{Backend, FixedPoint, Noise, Runner};
 use proptest::strategy::{Strategy, ValueTree};

@@ -1,9 +1,19 @@
-//! Renders the README's picture: one 256x256 slice of every reference method, side by
-//! side, into `docs/slices.png` (or the path given as the first argument).
+//! Renders the README's picture: one 256x256 slice of every reference method and of
+//! the SGI program, side by side, into `docs/slices.png` (or the path given as the
+//! first argument).
 
 use mpnoise::slice::{self, Method, SliceSpec};
 use mpnoise::FixedPoint;
 use std::path::PathBuf;
+
+/// The picture's methods: the references and the SGI program.
+const SHOWN: [Method; 5] = [
+    Method::Rayshade,
+    Method::ValueCubic,
+    Method::ValueLinear,
+    Method::Model,
+    Method::Sgi,
+];
 
 const SIDE: u32 = 256;
 const GAP: u32 = 8;
@@ -13,10 +23,10 @@ fn main() -> Result<(), mpnoise::Error> {
         .nth(1)
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("docs/slices.png"));
-    let n = Method::ALL.len() as u32;
+    let n = SHOWN.len() as u32;
     let width = n * SIDE + (n - 1) * GAP;
     let mut canvas = vec![255u8; (width * SIDE) as usize];
-    for (i, m) in Method::ALL.into_iter().enumerate() {
+    for (i, m) in SHOWN.into_iter().enumerate() {
         let s = slice::render(&SliceSpec {
             method: m,
             width: SIDE,

@@ -14,10 +14,10 @@
 //!
 //! Prints a Markdown table, then one JSON line per row.
 
-use mpnoise::fb::Rules;
 use mpnoise::lattice::{Octaves, Sum};
 use mpnoise::machine::FusedMachine;
 use mpnoise::reference::PaperModel;
+use mpnoise::rules::Rules;
 use mpnoise::Noise;
 use serde_json::json;
 

@@ -6,9 +6,9 @@
 
 use clap::Parser;
 use mpnoise::accuracy::VolumeError;
-use mpnoise::fb::{Read, Rules};
 use mpnoise::machine::SoftMachine;
-use mpnoise::programs::sgi::{self, SgiOptions, ShiftRounding};
+use mpnoise::programs::sgi::{SgiOptions, ShiftRounding};
+use mpnoise::rules::{Read, Rules};
 use mpnoise::{FixedPoint, Noise};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -104,7 +104,7 @@ fn main() -> Result<(), mpnoise::Error> {
                 rounding: ShiftRounding::Paper,
                 ..SgiOptions::default()
             };
-            let int = sgi::integer_parts(&paper, rules)?;
+            let int = mpnoise::machine::integer_parts(&paper, rules)?;
             let wrong: Vec<u8> = (0..=255u8)
                 .filter(|&c| int[usize::from(c)] != f.int_part(c))
                 .collect();

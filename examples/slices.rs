@@ -18,10 +18,10 @@ mod flags;
 use clap::Parser;
 use flags::{HashArg, InterpArg, OnOff, SumArg};
 use indicatif::ProgressBar;
-use mpnoise::fb::{Precision, Rules};
 use mpnoise::gpu::Context;
 use mpnoise::lattice::{Hash, Interp, Sum};
 use mpnoise::programs::Accumulate;
+use mpnoise::rules::{Precision, Rules};
 use mpnoise::slice::{Method, ProgramOptions};
 use mpnoise::{Backend, FixedPoint, Noise, Runner};
 use serde_json::json;
@@ -122,8 +122,8 @@ fn backend(a: &Args) -> Result<(Backend, bool), String> {
         (None, false) => Backend::Soft,
         (Some(8), true) => Backend::FusedGpu,
         (Some(8), false) => Backend::FusedCpu { threads: 0 },
-        (_, true) => Backend::Float32Gpu,
-        (_, false) => Backend::Float32Cpu { threads: 0 },
+        (_, true) => Backend::Fused32Gpu,
+        (_, false) => Backend::Fused32Cpu { threads: 0 },
     };
     if (rtt || precision != Precision::Unorm8) && !matches!(b, Backend::Gpu { .. }) {
         return Err("--copies off and --format rgba16f|rgba32f run on the multipass GPU machine: drop --fused and --backend soft".into());
@@ -231,7 +231,7 @@ fn run(a: Args, (format, backend, fallback): Checked) -> Result<String, String> 
     // Fused32 runs no pass program; the references have no error but the model's 0.
     // Passes and copies per program run (a CPU machine runs a stack of a volume's
     // slices as one), texels per slice; Fused32 runs no pass program.
-    let float = matches!(backend, Backend::Float32Cpu { .. } | Backend::Float32Gpu);
+    let float = matches!(backend, Backend::Fused32Cpu { .. } | Backend::Fused32Gpu);
     let cost = Some(v.cost).filter(|_| program && !float);
     let per = |n: usize| n as u64 / u64::from(v.cost.runs.max(1));
     let (rms, max) = match a.method {

@@ -15,8 +15,8 @@ mod flags;
 
 use clap::Parser;
 use flags::{OnOff, SumArg};
-use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
+use mpnoise::rules::Rules;
 use mpnoise::scene::{Mesh, Scene};
 use mpnoise::{Backend, FixedPoint, Noise, Runner};
 use serde_json::json;

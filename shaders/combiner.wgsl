@@ -73,9 +73,10 @@ fn byte(c: vec4<f32>) -> vec4<i32> {
 }
 
 // The fragment stage is generated per setup (`combiner_source` in src/gpu/shaders.rs):
-// straight-line code with the registers as locals (r3 texture 0, r4 texture 1, r5
-// spare0, r6 spare1, k0/k1 the constants of the stage or of the final combiner),
-// every input, mapping and output fixed; only the constants come from the uniforms.
+// straight-line code from the one walk over a setup (src/pass/combiner/walk.rs), r3
+// texture 0 and r4 texture 1, every later value a `let` (v0, v1, ... in the walk's
+// order), every input, mapping and output fixed; only the constants come from the
+// uniforms.
 // The template's body below (the identity) is what `// BODY` marks for replacement.
 @fragment
 fn fs_main(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {

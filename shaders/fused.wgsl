@@ -30,7 +30,7 @@ fn to_unit(n: u32) -> f32 {
 }
 
 // The blend unit's byte arithmetic (add_sat, sub_sat and the rules' mul255) is
-// written beside its Rust in src/fb.rs and generated into the declarations.
+// written beside its Rust in src/rules/mod.rs and generated into the declarations.
 
 // DECLARATIONS
 struct Out {

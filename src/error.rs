@@ -261,7 +261,7 @@ pub enum ProgramError {
     },
     /// Fused32 asked of a method it does not cover.
     #[error("Fused32 computes the SGI, general and combiner programs' algorithm; {method} has none: run it fused in 8 bits or multipass")]
-    NoFloat32 {
+    NoFused32 {
         /// The method's name.
         method: &'static str,
     },

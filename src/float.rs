@@ -1,7 +1,7 @@
 //! Fused32: the SGI, general and combiner programs' algorithm per texel in `f32`,
-//! with no 8-bit quantization at all, on the CPU ([`Float32::run`]) and on a GPU
-//! ([`Float32Gpu`](crate::gpu::Float32Gpu), `shaders/float32.wgsl`). The combiner program's is its own model's
-//! ([`Float32::of_combiner`]).
+//! with no 8-bit quantization at all, on the CPU ([`Fused32::run`]) and on a GPU
+//! ([`Fused32Gpu`](crate::gpu::Fused32Gpu), `shaders/fused32.wgsl`). The combiner program's is its own model's
+//! ([`Fused32::of_combiner`]).
 //!
 //! A pass program cannot simply be run in `f32`: its integer parts *are* the 8-bit
 //! stores (a shift right that rounds to a byte), so without quantization it computes
@@ -23,7 +23,7 @@ use bytemuck::{Pod, Zeroable};
 
 /// The algorithm's parameters, and its tables as the `f32` evaluation reads them.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Float32 {
+pub struct Fused32 {
     format: FixedPoint,
     tables: LatticeTables,
     /// The component tables the hash reads: the sum's or the exclusive-or's.
@@ -32,12 +32,12 @@ pub struct Float32 {
     /// The high corner's weight per coordinate code.
     weights: [f32; 256],
     /// The combiner program's corner value per lattice point instead of the hash
-    /// ([`Float32::of_combiner`]): `tex_corranran` of the integer parts `(i, j, k)` at
+    /// ([`Fused32::of_combiner`]): `tex_corranran` of the integer parts `(i, j, k)` at
     /// `(i << 2 b_i) | (j << b_i) | k`.
     corners: Option<Vec<f32>>,
 }
 
-impl Float32 {
+impl Fused32 {
     /// The algorithm with the given split, tables, weight scaling and interpolation.
     pub fn new(
         format: FixedPoint,
@@ -59,10 +59,10 @@ impl Float32 {
     }
 
     /// The f32 algorithm a program names ([`NoiseProgram::float32`](crate::programs::NoiseProgram::float32)).
-    pub fn of(algorithm: &crate::programs::Float32Of) -> Self {
+    pub fn of(algorithm: &crate::programs::Fused32Of) -> Self {
         match algorithm {
-            crate::programs::Float32Of::Sgi(o) => Self::of_sgi(o),
-            crate::programs::Float32Of::Combiner(o) => Self::of_combiner(o),
+            crate::programs::Fused32Of::Sgi(o) => Self::of_sgi(o),
+            crate::programs::Fused32Of::Combiner(o) => Self::of_combiner(o),
         }
     }
 
@@ -186,14 +186,14 @@ impl Float32 {
         Ok(out)
     }
 
-    /// The host bytes [`Float32::run`] allocates for `texels` texels: their codes and
+    /// The host bytes [`Fused32::run`] allocates for `texels` texels: their codes and
     /// their values.
     pub fn memory_bytes(texels: usize) -> u64 {
         (texels * (3 + 4)) as u64
     }
 
-    /// The uniforms of [`Float32Gpu`](crate::gpu::Float32Gpu)'s shader.
-    pub fn params(&self, general: bool) -> Float32Params {
+    /// The uniforms of [`Fused32Gpu`](crate::gpu::Fused32Gpu)'s shader.
+    pub fn params(&self, general: bool) -> Fused32Params {
         let pack = |t: &[u8]| -> Vec<[u32; 4]> {
             t.chunks_exact(4)
                 .map(|c| [0, 1, 2, 3].map(|i| u32::from(c[i])))
@@ -205,7 +205,7 @@ impl Float32 {
         }
         let mut nran = [[0u32; 4]; 64];
         nran.copy_from_slice(&pack(&self.tables.nran));
-        Float32Params {
+        Fused32Params {
             weights: std::array::from_fn(|i| std::array::from_fn(|j| self.weights[4 * i + j])),
             ran,
             nran,
@@ -257,11 +257,11 @@ pub fn codes_of(inputs: &[&Image]) -> Result<Vec<[u8; 3]>> {
     }
 }
 
-/// The uniforms of `shaders/float32.wgsl`, defined here once; the test
+/// The uniforms of `shaders/fused32.wgsl`, defined here once; the test
 /// `float32_params_match_the_wgsl` compares the fields with naga's layout.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct Float32Params {
+pub struct Fused32Params {
     /// The high corner's weight per code (`weights: array<vec4<f32>, 64>`).
     pub weights: [[f32; 4]; 64],
     /// `sran`, `tran`, `rran` (`ran: array<vec4<u32>, 192>`).
@@ -273,7 +273,7 @@ pub struct Float32Params {
     pub info: [u32; 4],
 }
 
-impl Float32Params {
+impl Fused32Params {
     /// `(name, WGSL type, byte offset)` of every field, for the layout test.
     pub fn fields() -> [(&'static str, &'static str, usize); 4] {
         use std::mem::offset_of;
@@ -281,19 +281,19 @@ impl Float32Params {
             (
                 "weights",
                 "array<vec4<f32>, 64>",
-                offset_of!(Float32Params, weights),
+                offset_of!(Fused32Params, weights),
             ),
             (
                 "ran",
                 "array<vec4<u32>, 192>",
-                offset_of!(Float32Params, ran),
+                offset_of!(Fused32Params, ran),
             ),
             (
                 "nran",
                 "array<vec4<u32>, 64>",
-                offset_of!(Float32Params, nran),
+                offset_of!(Fused32Params, nran),
             ),
-            ("info", "vec4<u32>", offset_of!(Float32Params, info)),
+            ("info", "vec4<u32>", offset_of!(Fused32Params, info)),
         ]
     }
 }

@@ -1,8 +1,9 @@
 //! What the pass programs and the references share: the lattice tables, how
 //! fractions become weights, and the C library's `drand48` that makes the tables.
 //!
-//! This module depends on nothing else in the crate, so the programs can use it
-//! without depending on the references (which never depend on a machine).
+//! It depends only on `error`, `fixed` and `rules` (the hash's blends), so the
+//! programs can use it without depending on the references (which never depend on a
+//! machine).
 
 /// The 48-bit linear congruential generator of the C library's `drand48`.
 ///
@@ -116,10 +117,9 @@ impl LatticeTables {
     /// `nran[min(sran[i] + tran[j] + rran[k], 255)]`, the sum saturating as the
     /// framebuffer's additive blend does (it never does for tables in 0..=85).
     pub fn lattice_code(&self, i: u8, j: u8, k: u8) -> u8 {
-        let sum = u16::from(self.sran[usize::from(i)])
-            + u16::from(self.tran[usize::from(j)])
-            + u16::from(self.rran[usize::from(k)]);
-        self.nran[usize::from(sum.min(255))]
+        let (i, j, k) = (usize::from(i), usize::from(j), usize::from(k));
+        let index = Hash::Sum.index([self.sran[i], self.tran[j], self.rran[k]]);
+        self.nran[usize::from(index)]
     }
 }
 
@@ -171,35 +171,15 @@ impl LatticeTables {
         match hash {
             Hash::Sum => self.lattice_code(i, j, k),
             Hash::Xor => {
-                let x = xor[0][usize::from(i)] ^ xor[1][usize::from(j)] ^ xor[2][usize::from(k)];
-                self.nran[usize::from(x)]
+                let (i, j, k) = (usize::from(i), usize::from(j), usize::from(k));
+                let index = Hash::Xor.index([xor[0][i], xor[1][j], xor[2][k]]);
+                self.nran[usize::from(index)]
             }
         }
     }
 }
 
-/// How a lattice point's three component randoms become one (the final `nran` lookup
-/// follows either way).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Hash {
-    /// The paper's: components in 0..=85 added by additive blends, a sum whose
-    /// distribution is not uniform (footnote 4's "slight Gaussian bias").
-    #[default]
-    Sum,
-    /// Section 6.3's wish: full-range components combined by exclusive-or blends
-    /// ([`Blend::Xor`](crate::pass::Blend::Xor)), uniform over the lattice.
-    Xor,
-}
-
-impl Hash {
-    /// `sum` or `xor`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Hash::Sum => "sum",
-            Hash::Xor => "xor",
-        }
-    }
-}
+pub use crate::rules::Hash;
 
 /// The random colours of the register-combiner program (section 5.3): for each bit
 /// tested, the luminance shown when it is 0 (`ranzero`) and when it is 1 (`ranone`),

@@ -19,7 +19,7 @@
 //! ```
 //!
 //! **The guarantee.** On every adapter whose probe matches a rule set
-//! ([`fb::Rules`], [`gpu::Probe`]), the GPU machines give the soft twin's bytes in every
+//! ([`rules::Rules`], [`gpu::Probe`]), the GPU machines give the soft twin's bytes in every
 //! texture, for the paper's programs and for generated programs of every op kind; the
 //! tests hold this on Mesa's lavapipe (Vulkan) and softpipe (OpenGL). Bad input is a
 //! typed [`Error`] before any work, never a panic; files are written whole or not at
@@ -29,7 +29,7 @@
 //!
 //! - [`Noise`]: the builder applications use; [`slice`](mod@slice) and [`scene`] beneath it.
 //! - [`reference`](mod@reference): Rayshade, value noise and the f64 models; [`lattice`] their tables.
-//! - [`pass`] (programs as data) and [`programs`] (the paper's); [`fb`] the 8-bit
+//! - [`pass`] (programs as data) and [`programs`] (the paper's); [`rules`] the 8-bit
 //!   rules of each adapter; [`FixedPoint`] the fixed-point split.
 //! - [`machine`]: the soft and fused CPU machines; [`gpu`]: the wgpu machines and the
 //!   probe; [`float`]: Fused32.
@@ -39,7 +39,6 @@
 
 pub mod accuracy;
 mod error;
-pub mod fb;
 mod fixed;
 pub mod float;
 #[cfg(feature = "gpu")]
@@ -54,9 +53,13 @@ pub mod pass;
 pub mod point;
 pub mod programs;
 pub mod reference;
+pub mod rules;
 pub mod scene;
 pub mod slice;
 mod wgsl;
+
+#[cfg(test)]
+mod structure;
 
 pub use error::{Error, GpuError, IoError, ProgramError, Result, SceneError};
 pub use fixed::FixedPoint;

@@ -3,20 +3,20 @@
 //! bytes on every GPU and CPU.
 //!
 //! A noise's pass program is a function of each texel's lattice codes `(s, t, r)`,
-//! three bytes (the textures hold codes modulo 256). Fused ([`Plan`]) with all three
+//! three bytes (the textures hold codes modulo 256). Fused ([`FusedProgram`]) with all three
 //! varying, it is a short list of integer instructions over those bytes and tables the
 //! crate fills under one rule set. The module is those instructions in WGSL, the
 //! tables as constants; the sampler runs the same instructions in Rust. WGSL defines
 //! `u32` arithmetic exactly, and the module takes `floor(p 2^b_f)` from the bits of
 //! `p` with no float arithmetic, so no adapter's rounding touches a byte.
 
-use crate::fb::Rules;
 use crate::fixed::FixedPoint;
 use crate::machine::points::{CodeSource, PointBatch};
 use crate::machine::Lanes;
-use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ref, Shape};
+use crate::pass::fuse::{output_targets, Data, Form, FusedProgram, Inst, Ref, Shape};
 use crate::pass::Blend;
 use crate::programs::Inputs;
+use crate::rules::Rules;
 use crate::slice::{Method, ProgramOptions};
 use crate::wgsl::Spelling;
 use crate::{ProgramError, Result};
@@ -67,7 +67,7 @@ enum Step {
 pub struct Sampler {
     name: String,
     format: FixedPoint,
-    plan: Plan,
+    plan: FusedProgram,
     data: Data,
     forms: Vec<Form>,
     live: Vec<bool>,
@@ -109,7 +109,7 @@ impl Sampler {
         let images = kind.images(2, 1, &|i| [[0, 0, 0], [1, 2, 3]][i])?;
         let rgba: Vec<&[u8]> = images.iter().map(|i| i.rgba()).collect();
         let shape = Shape::of(&rgba);
-        let plan = Plan::new(&built.program, &rules, &shape)?;
+        let plan = FusedProgram::new(&built.program, &rules, &shape)?;
         let data = plan.prepare(&shape);
         let forms = data.forms(plan.rules());
         let output = output_targets(&built.program)
@@ -373,7 +373,7 @@ impl Sampler {
             self.plan.rules()
         );
         source.push_str(&spell.tables());
-        source.push_str(crate::fb::BLEND_BYTES_WGSL);
+        source.push_str(crate::rules::BLEND_BYTES_WGSL);
         if let Some(mul255) = self.plan.rules().multiply().mul255_wgsl() {
             source.push_str(mul255);
         }

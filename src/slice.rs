@@ -48,8 +48,8 @@ pub enum Method {
 }
 
 impl Method {
-    /// Every method, in the order of the README's picture.
-    pub const ALL: [Method; 7] = [
+    /// Every method: the references, then the pass programs.
+    pub const ALL: [Method; 8] = [
         Method::Rayshade,
         Method::ValueCubic,
         Method::ValueLinear,
@@ -57,27 +57,18 @@ impl Method {
         Method::Sgi,
         Method::Combiner,
         Method::General,
-    ];
-
-    /// The pass programs, for lists of choices.
-    pub const PROGRAMS: [Method; 4] = [
-        Method::Sgi,
-        Method::General,
-        Method::Combiner,
         Method::Plane,
     ];
 
     /// The method of a name ([`Method::name`]), if any.
     pub fn named(name: &str) -> Option<Method> {
-        Self::ALL
-            .into_iter()
-            .chain([Method::Plane])
-            .find(|m| m.name() == name)
+        Self::ALL.into_iter().find(|m| m.name() == name)
     }
 
-    /// Whether the method is a pass program run on a machine.
+    /// Whether the method is a pass program run on a machine (it has a
+    /// [`Method::program`]).
     pub fn is_program(self) -> bool {
-        Self::PROGRAMS.contains(&self)
+        self.registration().is_some()
     }
 
     /// The method's name, as file names and reports use it.
@@ -234,7 +225,8 @@ pub fn render_with(
     if let Some(eval) = reference(spec)? {
         return Ok((sample(spec, eval), None));
     }
-    let Some(sp) = slice_program_for(spec, programs, &|p| machine.host_bytes(p))? else {
+    let Some(sp) = stack_program(spec, &[spec.r], programs, &|p| machine.host_bytes(p), true)?
+    else {
         return Err(ProgramError::NotAProgram {
             method: spec.method.name(),
         }
@@ -272,7 +264,7 @@ impl SliceProgram {
     }
 
     /// The channels of the noise texture a reader needs: the grey noise's R, or R,
-    /// G and B of a packed one (for [`crate::pass::optimize::prune`]).
+    /// G and B of a packed one (for [`crate::pass::planner::prune`]).
     pub fn noise_channels(&self) -> crate::pass::ColorMask {
         if self.packed {
             crate::pass::ColorMask::ALL
@@ -334,33 +326,11 @@ impl SliceProgram {
 /// expected values count against [`MAX_BYTES`](crate::limits::MAX_BYTES) before they
 /// are made.
 pub fn slice_program(spec: &SliceSpec, programs: &ProgramOptions) -> Result<Option<SliceProgram>> {
-    slice_program_for(spec, programs, &|_| Some(0))
+    stack_program(spec, &[spec.r], programs, &|_| Some(0), true)
 }
 
 /// The host bytes a machine takes to run a program ([`Machine::host_bytes`]).
 pub type MachineBytes<'a> = dyn Fn(&crate::pass::Program) -> Option<u64> + 'a;
-
-/// [`slice_program`] for a run whose machine takes `machine_bytes(program)` of host
-/// memory ([`Machine::host_bytes`]), counted with the inputs before any is made.
-pub fn slice_program_for(
-    spec: &SliceSpec,
-    programs: &ProgramOptions,
-    machine_bytes: &MachineBytes<'_>,
-) -> Result<Option<SliceProgram>> {
-    slice_program_judged(spec, programs, machine_bytes, true)
-}
-
-/// [`slice_program_for`], with the model's expected values where `judged` (none, an
-/// empty `expected`, where the caller measures no error: a volume drawn into a GPU
-/// texture).
-pub(crate) fn slice_program_judged(
-    spec: &SliceSpec,
-    programs: &ProgramOptions,
-    machine_bytes: &MachineBytes<'_>,
-    judged: bool,
-) -> Result<Option<SliceProgram>> {
-    stack_program(spec, &[spec.r], programs, machine_bytes, judged)
-}
 
 /// The codes of a stack of slices `height` rows tall, slice `k` at the r code `rs[k]`:
 /// texel `(x, y)` of slice `k` holds `(x, y, rs[k])`, each wrapping at 256.
@@ -468,12 +438,6 @@ fn program_with(
     (width, height): (u32, u32),
     (rows, machine_bytes, judged): (&RowCodes<'_>, &MachineBytes<'_>, bool),
 ) -> Result<SliceProgram> {
-    if !method.is_program() {
-        return Err(ProgramError::NotAProgram {
-            method: method.name(),
-        }
-        .into());
-    }
     crate::limits::check_side(width, height)?;
     let n = width as usize * height as usize;
     let noise_program = method.program(format, programs)?;
@@ -530,7 +494,44 @@ fn expected_values(
         .collect()
 }
 
+/// How a method's program is made from the options, at a fixed-point split.
+type Registration = fn(FixedPoint, &ProgramOptions) -> Box<dyn NoiseProgram>;
+
 impl Method {
+    /// The registration of every [`NoiseProgram`]: how each method's program is made
+    /// from the options; `None` for a reference.
+    fn registration(self) -> Option<Registration> {
+        Some(match self {
+            Method::Sgi => |format, p| {
+                Box::new(SgiOptions {
+                    format,
+                    ..p.sgi.clone()
+                })
+            },
+            Method::General => |format, p| {
+                Box::new(GeneralOptions {
+                    format,
+                    ..GeneralOptions::from(&p.sgi)
+                })
+            },
+            Method::Combiner => |format, p| {
+                Box::new(CombinerOptions {
+                    format,
+                    ..p.combiner.clone()
+                })
+            },
+            Method::Plane => |format, p| {
+                Box::new(PlaneOptions {
+                    format,
+                    ..PlaneOptions::from(&p.sgi)
+                })
+            },
+            Method::Rayshade | Method::ValueLinear | Method::ValueCubic | Method::Model => {
+                return None
+            }
+        })
+    }
+
     /// The pass program of this method with `programs`' options at `format`: the
     /// registration of every [`NoiseProgram`]. With more than one octave, the
     /// program's 1/f sum ([`OctaveSum`]) of any program. The exclusive-or hash is the
@@ -550,40 +551,13 @@ impl Method {
             }
             .into());
         }
-        let sgi = SgiOptions {
-            format,
-            ..programs.sgi.clone()
-        };
-        let noise: Box<dyn NoiseProgram> = match self {
-            Method::Sgi => Box::new(sgi),
-            Method::General => Box::new(GeneralOptions {
-                format,
-                tables: sgi.tables,
-                weights: sgi.weights,
-                rounding: sgi.rounding,
-                interp: sgi.interp,
-                accumulate: sgi.accumulate,
-            }),
-            Method::Combiner => Box::new(CombinerOptions {
-                format,
-                ..programs.combiner.clone()
-            }),
-            Method::Plane => Box::new(PlaneOptions {
-                format,
-                tables: sgi.tables,
-                weights: sgi.weights,
-                rounding: sgi.rounding,
-                interp: sgi.interp,
-                hash: sgi.hash,
-                accumulate: sgi.accumulate,
-            }),
-            _ => {
-                return Err(ProgramError::NotAProgram {
-                    method: self.name(),
-                }
-                .into())
+        let Some(make) = self.registration() else {
+            return Err(ProgramError::NotAProgram {
+                method: self.name(),
             }
+            .into());
         };
+        let noise = make(format, programs);
         Ok(if programs.octaves.is_plain() {
             noise
         } else {
@@ -596,7 +570,7 @@ impl Method {
     }
 }
 
-/// A pass-program slice on a GPU machine of any [`Precision`](crate::fb::Precision),
+/// A pass-program slice on a GPU machine of any [`Precision`](crate::rules::Precision),
 /// the noise read as values (floats for the float formats), with the error of those
 /// values against the f64 model.
 #[cfg(feature = "gpu")]
@@ -629,7 +603,7 @@ pub enum FloatBackend<'a> {
     Cpu(usize),
     /// A GPU.
     #[cfg(feature = "gpu")]
-    Gpu(&'a mut crate::gpu::Float32Gpu),
+    Gpu(&'a mut crate::gpu::Fused32Gpu),
     /// Without the `gpu` feature: no value (it holds the borrow's lifetime).
     #[cfg(not(feature = "gpu"))]
     #[doc(hidden)]
@@ -645,15 +619,15 @@ pub enum FloatBackend<'a> {
 pub fn float_program(
     spec: &SliceSpec,
     programs: &ProgramOptions,
-) -> Result<(SliceProgram, crate::float::Float32)> {
+) -> Result<(SliceProgram, crate::float::Fused32)> {
     if !spec.method.is_program() {
-        return Err(ProgramError::NoFloat32 {
+        return Err(ProgramError::NoFused32 {
             method: spec.method.name(),
         }
         .into());
     }
     if !programs.octaves.is_plain() {
-        return Err(ProgramError::NoFloat32 {
+        return Err(ProgramError::NoFused32 {
             method: "an octave sum",
         }
         .into());
@@ -670,8 +644,8 @@ pub fn float_program(
         .method
         .program(spec.format, &programs)?
         .float32()
-        .map(|f| crate::float::Float32::of(&f))
-        .ok_or(ProgramError::NoFloat32 {
+        .map(|f| crate::float::Fused32::of(&f))
+        .ok_or(ProgramError::NoFused32 {
             method: spec.method.name(),
         })?;
     Ok((sp, algorithm))
@@ -679,7 +653,7 @@ pub fn float_program(
 
 /// A slice of a pass program by Fused32 ([`crate::float`]): the algorithm in f32
 /// with no 8-bit quantization, and its error against the f64 model (same tables,
-/// weights and interpolation; the combiner program's own model). [`ProgramError::NoFloat32`]
+/// weights and interpolation; the combiner program's own model). [`ProgramError::NoFused32`]
 /// for the references and octave sums.
 pub fn render_float(
     spec: &SliceSpec,

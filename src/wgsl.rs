@@ -1,9 +1,11 @@
 //! WGSL text shared by the GPU machines and the point module
 //! ([`Noise::wgsl`](crate::Noise::wgsl)): template regions, the register combiners'
-//! straight-line code, and the fused instructions of a [`Plan`]. Text only, so it
+//! straight-line code, and the fused instructions of a [`FusedProgram`]. Text only, so it
 //! builds without the `gpu` feature.
 
-use crate::pass::fuse::{Form, Inst, Plan, Ref};
+use crate::pass::combiner::walk::{self, Side};
+use crate::pass::combiner::{self, Input, Mapping, Part, Reg, Scale};
+use crate::pass::fuse::{Form, FusedProgram, Inst, Ref};
 use std::fmt::Write;
 
 /// `shaders/combiner.wgsl`: a draw through the register combiners, interpreting
@@ -54,192 +56,199 @@ pub fn region<'a>(template: &'a str, marker: &str) -> &'a str {
     &template[start..end]
 }
 
-/// [`combiner_body`] of a packed setup (section 6.1, `Combiner::packed`): the spares
-/// are u32 scalars, every input a scalar read and mapped, and `rgb` the packed bytes.
-fn packed_body(
-    combiner: &crate::pass::combiner::Combiner,
-    constant: &dyn Fn(Option<usize>, usize) -> String,
-) -> String {
-    use crate::pass::combiner::{Input, Mapping, Part, Reg};
-    let input = |i: Input| {
-        let bytes = match i.reg {
-            Reg::Zero => None,
-            Reg::Constant0 => Some("k0"),
-            Reg::Constant1 => Some("k1"),
-            Reg::Texture0 => Some("r3"),
-            Reg::Texture1 => Some("r4"),
-            Reg::Spare0 => return map(i.mapping, "r5".to_owned()),
-            Reg::Spare1 => return map(i.mapping, "r6".to_owned()),
-        };
-        let l = match (bytes, i.part) {
-            (None, _) => "0u".to_owned(),
-            (Some(r), Part::Rgb) => format!("pack({r})"),
-            (Some(r), Part::Alpha) => format!("(u32({r}.w) << 8u)"),
-            (Some(r), Part::Blue) => format!("(u32({r}.z) << 8u)"),
-        };
-        map(i.mapping, l)
-    };
-    fn map(mapping: Mapping, l: String) -> String {
-        crate::pass::combiner::packed_map_wgsl(&l, mapping)
+/// WGSL lines of one combiner setup: each step of the walk bound to a `let`, so every
+/// value is named once (`Domain::Value` is its name or a literal).
+struct Lines<'a> {
+    /// The lines so far.
+    body: String,
+    /// Values named so far.
+    count: usize,
+    /// How a constant is spelled.
+    constant: &'a dyn Fn(Option<usize>, usize) -> String,
+}
+
+impl Lines<'_> {
+    /// `expr` bound to a new name.
+    fn bind(&mut self, expr: String) -> String {
+        let name = format!("v{}", self.count);
+        self.count += 1;
+        let _ = writeln!(self.body, "    let {name} = {expr};");
+        name
     }
-    let mut body = String::new();
-    let _ = writeln!(body, "    var r5 = 0u;");
-    let _ = writeln!(body, "    var r6 = 0u;");
-    for (s, stage) in combiner.stages.iter().enumerate() {
-        let p = &stage.rgb;
-        let _ = writeln!(body, "    {{");
-        let _ = writeln!(body, "        let k0 = {};", constant(Some(s), 0));
-        let _ = writeln!(body, "        let k1 = {};", constant(Some(s), 1));
-        let _ = writeln!(
-            body,
-            "        let ab = packed_product({}, {});",
-            input(p.a),
-            input(p.b)
-        );
-        let _ = writeln!(
-            body,
-            "        let cd = packed_product({}, {});",
-            input(p.c),
-            input(p.d)
-        );
-        let _ = writeln!(body, "        let s3 = min(ab + cd, 16777215u);");
-        for (out, v) in p.outputs().iter().zip(["ab", "cd", "s3"]) {
-            let r = match out {
-                Some(Reg::Spare0) => "r5",
-                Some(Reg::Spare1) => "r6",
-                _ => continue,
-            };
-            let scaled = crate::pass::combiner::packed_scale_wgsl(v, p.scale);
-            let _ = writeln!(body, "        {r} = {scaled};");
+}
+
+/// The combiners' 9-bit signed arithmetic in WGSL: every register a `vec4<i32>`, the
+/// forms of `rules::combiner` beside their statements.
+struct Plain<'a>(Lines<'a>);
+
+impl walk::Domain for Plain<'_> {
+    type Value = String;
+    type Test = String;
+    type Out = String;
+    fn texture(&mut self, unit: usize) -> String {
+        ["r3", "r4"][unit].to_owned()
+    }
+    fn zero(&mut self) -> String {
+        "vec4<i32>(0)".to_owned()
+    }
+    fn constant(&mut self, stage: Option<usize>, k: usize, _: [u8; 4]) -> String {
+        let spelled = (self.0.constant)(stage, k);
+        self.0.bind(spelled)
+    }
+    fn spares(&mut self, t0: &String) -> [String; 2] {
+        [
+            self.0.bind(format!("vec4<i32>(0, 0, 0, ({t0}).w)")),
+            self.zero(),
+        ]
+    }
+    fn read(&mut self, v: &String, input: Input, last: bool) -> String {
+        let r = if last {
+            format!("clamp({v}, vec4<i32>(0), vec4<i32>(255))")
+        } else {
+            v.clone()
+        };
+        let part = match input.part {
+            Part::Rgb => r,
+            Part::Alpha => format!("vec4<i32>(({r}).w)"),
+            Part::Blue => format!("vec4<i32>(({r}).z)"),
+        };
+        self.0.bind(combiner::map_input_wgsl(&part, input.mapping))
+    }
+    fn product(&mut self, a: &String, b: &String, dot: bool, _: Side) -> String {
+        let p = self.0.bind(combiner::product_wgsl(a, b));
+        if dot {
+            self.0.bind(format!("vec4<i32>({p}.x + {p}.y + {p}.z)"))
+        } else {
+            p
         }
-        let _ = writeln!(body, "    }}");
     }
-    let f = &combiner.final_combiner;
-    let _ = writeln!(body, "    let k0 = {};", constant(None, 0));
-    let _ = writeln!(body, "    let k1 = {};", constant(None, 1));
-    let _ = writeln!(body, "    let fa = {};", input(f.a));
-    let _ = writeln!(
-        body,
-        "    let l = min(packed_product(fa, {}) + packed_product({}, {}) + {}, 16777215u);",
-        input(f.b),
-        crate::pass::combiner::packed_map_wgsl("fa", Mapping::UnsignedInvert),
-        input(f.c),
-        input(f.d)
-    );
-    let _ = writeln!(
-        body,
-        "    let rgb = vec4<i32>(i32(l >> 16u), i32((l >> 8u) & 255u), i32(l & 255u), 0);"
-    );
-    let _ = writeln!(
-        body,
-        "    let alpha = i32(min({} >> 8u, 255u));",
-        input(f.g)
-    );
-    body
+    fn sum(&mut self, a: &String, b: &String, _: Side) -> String {
+        self.0.bind(format!("{a} + {b}"))
+    }
+    fn test(&mut self, spare0: &String) -> String {
+        self.0.bind(format!("({spare0}).w >= 128"))
+    }
+    fn mux(&mut self, test: &String, ab: &String, cd: &String, _: Side) -> String {
+        self.0.bind(format!("select({ab}, {cd}, {test})"))
+    }
+    fn output(&mut self, v: &String, bias_half: bool, scale: Scale, _: Side) -> String {
+        self.0.bind(combiner::output_wgsl(v, bias_half, scale))
+    }
+    fn write(&mut self, _: Reg, old: &String, v: &String, side: Side) -> String {
+        self.0.bind(match side {
+            Side::Rgb => format!("vec4<i32>(({v}).xyz, ({old}).w)"),
+            Side::Alpha => format!("vec4<i32>(({old}).xyz, ({v}).w)"),
+        })
+    }
+    fn invert(&mut self, a: &String) -> String {
+        self.0.bind(format!("vec4<i32>(255) - {a}"))
+    }
+    fn finish(&mut self, rgb: String, alpha: String) -> String {
+        let lines = &mut self.0;
+        let _ = writeln!(
+            lines.body,
+            "    let rgb = clamp({rgb}, vec4<i32>(0), vec4<i32>(255));\n    let alpha = clamp(({alpha}).w, 0, 255);"
+        );
+        std::mem::take(&mut lines.body)
+    }
+}
+
+/// Section 6.1's packed 16.8 luminance in WGSL (`Combiner::packed`): a register as its
+/// `u32` reads by part ([`walk::Parts`]), a spare one scalar.
+struct Packed<'a>(Lines<'a>);
+
+impl Packed<'_> {
+    /// The packed reads of the bytes `r` (a `vec4<i32>`).
+    fn parts(r: &str) -> walk::Parts<String> {
+        [
+            format!("pack({r})"),
+            format!("(u32(({r}).w) << 8u)"),
+            format!("(u32(({r}).z) << 8u)"),
+        ]
+    }
+
+    /// `v` on every part.
+    fn scalar(v: String) -> walk::Parts<String> {
+        [v.clone(), v.clone(), v]
+    }
+}
+
+impl walk::Domain for Packed<'_> {
+    type Value = walk::Parts<String>;
+    type Test = ();
+    type Out = String;
+    fn texture(&mut self, unit: usize) -> walk::Parts<String> {
+        Self::parts(["r3", "r4"][unit])
+    }
+    fn zero(&mut self) -> walk::Parts<String> {
+        Self::scalar("0u".to_owned())
+    }
+    fn constant(&mut self, stage: Option<usize>, k: usize, _: [u8; 4]) -> walk::Parts<String> {
+        let spelled = (self.0.constant)(stage, k);
+        Self::parts(&self.0.bind(spelled))
+    }
+    fn spares(&mut self, _: &walk::Parts<String>) -> [walk::Parts<String>; 2] {
+        [self.zero(), self.zero()]
+    }
+    fn read(&mut self, v: &walk::Parts<String>, input: Input, _: bool) -> walk::Parts<String> {
+        let l = &v[walk::part_index(input)];
+        Self::scalar(self.0.bind(combiner::packed_map_wgsl(l, input.mapping)))
+    }
+    fn product(&mut self, a: &Self::Value, b: &Self::Value, _: bool, _: Side) -> Self::Value {
+        Self::scalar(self.0.bind(format!("packed_product({}, {})", a[0], b[0])))
+    }
+    fn sum(&mut self, a: &Self::Value, b: &Self::Value, _: Side) -> Self::Value {
+        let max = combiner::PACKED_MAX;
+        Self::scalar(self.0.bind(format!("min({} + {}, {max}u)", a[0], b[0])))
+    }
+    fn test(&mut self, _: &Self::Value) {}
+    fn mux(&mut self, _: &(), ab: &Self::Value, cd: &Self::Value, side: Side) -> Self::Value {
+        self.sum(ab, cd, side)
+    }
+    fn output(&mut self, v: &Self::Value, _: bool, scale: Scale, _: Side) -> Self::Value {
+        Self::scalar(self.0.bind(combiner::packed_scale_wgsl(&v[0], scale)))
+    }
+    fn write(&mut self, reg: Reg, old: &Self::Value, v: &Self::Value, side: Side) -> Self::Value {
+        if walk::packed_lands(reg, side) {
+            v.clone()
+        } else {
+            old.clone()
+        }
+    }
+    fn invert(&mut self, a: &Self::Value) -> Self::Value {
+        let inverse = combiner::packed_map_wgsl(&a[0], Mapping::UnsignedInvert);
+        Self::scalar(self.0.bind(inverse))
+    }
+    fn finish(&mut self, rgb: Self::Value, alpha: Self::Value) -> String {
+        let (l, g) = (&rgb[0], &alpha[0]);
+        let lines = &mut self.0;
+        let _ = writeln!(
+            lines.body,
+            "    let rgb = vec4<i32>(i32({l} >> 16u), i32(({l} >> 8u) & 255u), i32({l} & 255u), 0);\n    let alpha = i32(min({g} >> 8u, 255u));"
+        );
+        std::mem::take(&mut lines.body)
+    }
 }
 
 /// Straight-line WGSL for `combiner`'s general stages and final combiner, over the
 /// registers `r3` (texture 0) and `r4` (texture 1) as `vec4<i32>` bytes, ending with
 /// `rgb` and `alpha`; `constant(stage, k)` spells constant `k` of a stage (`None`:
-/// the final combiner's).
+/// the final combiner's). The one walk over the setup (`pass::combiner::walk`) in
+/// the plain or the packed arithmetic.
 pub fn combiner_body(
     combiner: &crate::pass::combiner::Combiner,
     constant: &dyn Fn(Option<usize>, usize) -> String,
 ) -> String {
-    use crate::pass::combiner::{Input, Part, Portion, Reg, Third};
-    let reg = |r: Reg| match r {
-        Reg::Zero => "vec4<i32>(0)",
-        Reg::Constant0 => "k0",
-        Reg::Constant1 => "k1",
-        Reg::Texture0 => "r3",
-        Reg::Texture1 => "r4",
-        Reg::Spare0 => "r5",
-        Reg::Spare1 => "r6",
-    };
-    let input = |i: Input, clamp: bool| {
-        let r = if clamp {
-            format!("clamp({}, vec4<i32>(0), vec4<i32>(255))", reg(i.reg))
-        } else {
-            reg(i.reg).to_string()
-        };
-        let part = match i.part {
-            Part::Rgb => r,
-            Part::Alpha => format!("vec4<i32>(({r}).w)"),
-            Part::Blue => format!("vec4<i32>(({r}).z)"),
-        };
-        crate::pass::combiner::map_input_wgsl(&part, i.mapping)
+    let lines = Lines {
+        body: String::new(),
+        count: 0,
+        constant,
     };
     if combiner.packed {
-        return packed_body(combiner, constant);
+        walk::walk(combiner, &mut Packed(lines))
+    } else {
+        walk::walk(combiner, &mut Plain(lines))
     }
-    let mut body = String::new();
-    let _ = writeln!(body, "    var r5 = vec4<i32>(0, 0, 0, r3.w);");
-    let _ = writeln!(body, "    var r6 = vec4<i32>(0);");
-    for (s, stage) in combiner.stages.iter().enumerate() {
-        let _ = writeln!(body, "    {{");
-        let _ = writeln!(body, "        let k0 = {};", constant(Some(s), 0));
-        let _ = writeln!(body, "        let k1 = {};", constant(Some(s), 1));
-        let _ = writeln!(body, "        let test = r5.w >= 128;");
-        let mut writes = String::new();
-        for (name, portion) in [("c", &stage.rgb), ("a", &stage.alpha)] {
-            let p: &Portion = portion;
-            let outs = [p.ab, p.cd, p.third];
-            if outs.iter().all(Option::is_none) {
-                continue;
-            }
-            for (v, x, y, dot) in [("ab", p.a, p.b, p.dot_ab), ("cd", p.c, p.d, p.dot_cd)] {
-                let prod = crate::pass::combiner::product_wgsl(&input(x, false), &input(y, false));
-                let _ = if dot {
-                    writeln!(
-                        body,
-                        "        let {name}{v}p = {prod};\n        let {name}{v} = vec4<i32>({name}{v}p.x + {name}{v}p.y + {name}{v}p.z);"
-                    )
-                } else {
-                    writeln!(body, "        let {name}{v} = {prod};")
-                };
-            }
-            let third = match p.kind {
-                Third::Sum => format!("{name}ab + {name}cd"),
-                Third::Mux => format!("select({name}ab, {name}cd, test)"),
-            };
-            let _ = writeln!(body, "        let {name}3 = {third};");
-            for (out, v) in outs.iter().zip(["ab", "cd", "3"]) {
-                if let Some(r) = out {
-                    let r = reg(*r);
-                    let value = crate::pass::combiner::output_wgsl(
-                        &format!("{name}{v}"),
-                        p.bias_half,
-                        p.scale,
-                    );
-                    let _ = if name == "c" {
-                        writeln!(writes, "        {r} = vec4<i32>(({value}).xyz, {r}.w);")
-                    } else {
-                        writeln!(writes, "        {r}.w = ({value}).w;")
-                    };
-                }
-            }
-        }
-        body.push_str(&writes);
-        let _ = writeln!(body, "    }}");
-    }
-    let f = &combiner.final_combiner;
-    let _ = writeln!(body, "    let k0 = {};", constant(None, 0));
-    let _ = writeln!(body, "    let k1 = {};", constant(None, 1));
-    let _ = writeln!(body, "    let fa = {};", input(f.a, true));
-    // The final combiner: A B + (1 - A) C + D, clamped to a byte (`Combiner::eval`).
-    let _ = writeln!(
-        body,
-        "    let rgb = clamp({} + {} + {}, vec4<i32>(0), vec4<i32>(255));",
-        crate::pass::combiner::product_wgsl("fa", &input(f.b, true)),
-        crate::pass::combiner::product_wgsl("vec4<i32>(255) - fa", &input(f.c, true)),
-        input(f.d, true)
-    );
-    let _ = writeln!(
-        body,
-        "    let alpha = clamp(({}).w, 0, 255);",
-        input(f.g, true)
-    );
-    body
 }
 
 /// How a generator spells what the fused instructions read: its operands and tables
@@ -260,7 +269,7 @@ pub(crate) trait Spelling {
 /// `let x{k} = ...;`, each lookup in its run's `forms`, combiner channels with the same
 /// inputs sharing one evaluation; returns the combiners they call ([`combiner_fns`]).
 pub(crate) fn emit_insts(
-    plan: &Plan,
+    plan: &FusedProgram,
     (forms, live): (&[Form], &[bool]),
     spell: &mut dyn Spelling,
     body: &mut String,
@@ -279,7 +288,7 @@ pub(crate) fn emit_insts(
                 Some(Form::Table) | None => spell.lookup(table, x, body),
             },
             Inst::Blend { op, s, d } => {
-                crate::fb::blend_bytes_wgsl(op, &spell.operand(s), &spell.operand(d))
+                crate::rules::blend_bytes_wgsl(op, &spell.operand(s), &spell.operand(d))
             }
             Inst::Table2 { table, s, d } => {
                 spell.table2(table, &spell.operand(s), &spell.operand(d))
@@ -322,7 +331,7 @@ pub(crate) fn emit_insts(
 
 /// The functions `comb{c}` of `combiners` (setups of `plan`, constants as literals),
 /// after the combiners' byte arithmetic; empty for none.
-pub(crate) fn combiner_fns(plan: &Plan, combiners: &[u16]) -> String {
+pub(crate) fn combiner_fns(plan: &FusedProgram, combiners: &[u16]) -> String {
     let mut decl = String::new();
     if combiners.is_empty() {
         return decl;

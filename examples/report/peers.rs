@@ -2,8 +2,8 @@
 //! and simdnoise head to head with the fused CPU machine.
 
 use super::{point_quad, repeats, Row, R};
-use mpnoise::fb::Rules;
 use mpnoise::machine::{FusedMachine, Machine, Target};
+use mpnoise::rules::Rules;
 use mpnoise::Noise;
 
 /// One timed run of `rows` over the slice grid of `size` on `threads` threads, in

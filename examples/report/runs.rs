@@ -1,8 +1,8 @@
 //! The report's runs: the backends of each program, one measured row, the volume row.
 
 use super::{repeats, Row, R};
-use mpnoise::fb::Precision;
 use mpnoise::gpu::Context;
+use mpnoise::rules::Precision;
 use mpnoise::{Backend, Noise, Runner};
 
 /// The backends of a program at a size, each pruned or not. The multipass GPU run of
@@ -27,8 +27,8 @@ pub fn backends(name: &str, size: u32, float32: bool) -> Vec<(Backend, bool)> {
         b.extend([Precision::Float16, Precision::Float32].map(|p| (gpu(p, false), false)));
     }
     if float32 {
-        b.extend([1, 0].map(|threads| (Backend::Float32Cpu { threads }, false)));
-        b.push((Backend::Float32Gpu, false));
+        b.extend([1, 0].map(|threads| (Backend::Fused32Cpu { threads }, false)));
+        b.push((Backend::Fused32Gpu, false));
     }
     b
 }

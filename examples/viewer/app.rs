@@ -172,7 +172,7 @@ impl App {
             .selected_text(s.rules.clone())
             .show_ui(ui, |ui| {
                 ui.selectable_value(&mut s.rules, "probed".to_owned(), "probed");
-                for (name, _) in mpnoise::fb::Rules::known() {
+                for (name, _) in mpnoise::rules::Rules::known() {
                     ui.selectable_value(&mut s.rules, name.to_owned(), name);
                 }
             });

@@ -4,8 +4,8 @@
 
 use crate::settings::{Channel, Settings, FRAMEBUFFER};
 use eframe::egui;
-use mpnoise::fb::Rules;
 use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::rules::Rules;
 use mpnoise::slice::SliceProgram;
 
 /// What the scrubber shows and the program it cuts.

@@ -5,10 +5,10 @@
 use crate::settings::{BackendSel, Settings};
 use eframe::egui;
 use mpnoise::accuracy::LsbError;
-use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine};
-use mpnoise::pass::optimize::Cost;
+use mpnoise::pass::planner::Cost;
+use mpnoise::rules::Rules;
 use mpnoise::{GpuTarget, Planned};
 use std::time::{Duration, Instant};
 

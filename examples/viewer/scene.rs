@@ -4,8 +4,8 @@
 
 use crate::settings::{MeshSel, Settings};
 use eframe::egui;
-use mpnoise::fb::Rules;
 use mpnoise::machine::FusedMachine;
+use mpnoise::rules::Rules;
 use mpnoise::scene::{self, Atlas, Camera, Mesh};
 use mpnoise::FixedPoint;
 

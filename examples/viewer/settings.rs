@@ -2,8 +2,8 @@
 //! [`Noise`] they describe.
 
 use clap::ValueEnum;
-use mpnoise::fb::Rules;
 use mpnoise::lattice::{Hash, Interp, Sum};
+use mpnoise::rules::Rules;
 use mpnoise::slice::Method;
 use mpnoise::{FixedPoint, Noise};
 use serde::{Deserialize, Serialize};

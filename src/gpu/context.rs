@@ -30,7 +30,7 @@ pub struct Context {
     /// On the crate's own device: errors that escaped every error scope (another
     /// thread's, a lost device), kept to be returned instead of printed.
     uncaptured: Option<Arc<Mutex<Vec<Uncaptured>>>>,
-    /// The rules [`Rules::probe`](crate::fb::Rules::probe) measured, once measured,
+    /// The rules [`Context::probe`] measured, once measured,
     /// and how many times it ran.
     pub(crate) probe: Arc<Mutex<(Option<Probe>, u32)>>,
     /// The last readback's staging buffer, kept for the next one of the same size

@@ -2,10 +2,10 @@
 
 use super::context::{extent, Context, FORMAT};
 use super::shaders;
-use crate::fb::Rules;
 use crate::machine::{check_run, Machine, Target};
-use crate::pass::fuse::{output_targets, Data, Form, Inst, Plan, Ramp, Ref, Shape};
+use crate::pass::fuse::{output_targets, Data, Form, FusedProgram, Inst, Ramp, Ref, Shape};
 use crate::pass::{Image, Program, TexId};
+use crate::rules::Rules;
 use crate::wgsl::Spelling;
 use crate::Result;
 use crate::{GpuError, ProgramError};
@@ -47,7 +47,8 @@ impl TableMemory {
 /// The WGSL of a plan: `shaders/fused.wgsl` with its declarations and body generated,
 /// after `common.wgsl`, for a program of `inputs` inputs, every lookup a table read,
 /// its tables in `memory`.
-pub fn fused_source(plan: &Plan, inputs: usize, memory: TableMemory) -> String {
+#[cfg(test)]
+fn fused_source(plan: &FusedProgram, inputs: usize, memory: TableMemory) -> String {
     specialized_source(
         plan,
         inputs,
@@ -56,17 +57,17 @@ pub fn fused_source(plan: &Plan, inputs: usize, memory: TableMemory) -> String {
     )
 }
 
-/// [`fused_source`] with each lookup emitted in its run's [`Form`] (`forms`, one per
+/// The WGSL of a plan, each lookup emitted in its run's [`Form`] (`forms`, one per
 /// lookup table: [`Data::forms`]): an identity is its operand, a constant a literal
 /// (so the shader compiler drops what only it fed, such as a corner of weight 0), a
 /// multiply by a constant byte the rules' multiply by a value read once per texel
 /// from the table's row (which the upload fills with the constant). With the tables
 /// in a buffer, the lookups that share an index share one word read: up to four
 /// tables interleaved, a byte each ([`word_groups`]). Each var with a ramp (`ramps`,
-/// one per [`Plan::vars`], or none) is computed from the fragment's position instead
+/// one per [`FusedProgram::vars`], or none) is computed from the fragment's position instead
 /// of read from its input: a slice's `tex_s` and `tex_t`.
 pub(crate) fn specialized_source(
-    plan: &Plan,
+    plan: &FusedProgram,
     inputs: usize,
     memory: TableMemory,
     (forms, ramps): (&[Form], &[Option<Ramp>]),
@@ -89,7 +90,7 @@ pub(crate) fn specialized_source(
     }
     let _ = writeln!(decl, "}}");
     // The rules' byte arithmetic, as the soft machine runs it (`fb`).
-    decl.push_str(crate::fb::BLEND_BYTES_WGSL);
+    decl.push_str(crate::rules::BLEND_BYTES_WGSL);
     if let Some(mul255) = plan.rules().multiply().mul255_wgsl() {
         decl.push_str(mul255);
     }
@@ -239,7 +240,7 @@ fn lut(row: u32, x: u32) -> u32 {
 
 /// The words of a plan's tables in a buffer: the byte rows, four a word, then 256
 /// words per word group.
-fn table_words(plan: &Plan) -> u32 {
+fn table_words(plan: &FusedProgram) -> u32 {
     64 * table_rows(plan) + 256 * word_groups(plan).len() as u32
 }
 
@@ -256,7 +257,7 @@ enum Tables {
 /// The lookup tables in groups of at most four that read the same index, in the
 /// order the body first reads them: each group is 256 words, entry `x` holding the
 /// group's tables at `x`, a byte each (the first lowest), after the byte rows.
-pub(crate) fn word_groups(plan: &Plan) -> Vec<Vec<u32>> {
+pub(crate) fn word_groups(plan: &FusedProgram) -> Vec<Vec<u32>> {
     let mut groups: Vec<(Ref, Vec<u32>)> = Vec::new();
     for inst in plan.insts() {
         if let Inst::Lookup { table, x } = *inst {
@@ -270,12 +271,12 @@ pub(crate) fn word_groups(plan: &Plan) -> Vec<Vec<u32>> {
 }
 
 /// The byte rows of a plan's tables: lookups, uniforms, two-byte tables (at least 1).
-fn table_rows(plan: &Plan) -> u32 {
+fn table_rows(plan: &FusedProgram) -> u32 {
     let (_, table2_row) = rows(plan);
     (table2_row + 256 * plan.table2_count() as u32).max(1)
 }
 
-fn rows(plan: &Plan) -> (u32, u32) {
+fn rows(plan: &FusedProgram) -> (u32, u32) {
     let lookups = plan.lookup_count() as u32;
     let uniform_rows = (plan.uniform_count() as u32).div_ceil(256);
     (lookups, lookups + uniform_rows)
@@ -326,7 +327,7 @@ pub fn validate_wgsl(source: &str) -> Result<()> {
 #[derive(Debug)]
 struct Compiled {
     program: Program,
-    plan: Plan,
+    plan: FusedProgram,
     /// The uniform values and the vars' ramps the tables and pipeline were made for.
     data: Option<PreparedFor>,
     memory: TableMemory,
@@ -369,7 +370,7 @@ struct Cache {
 /// Runs pass programs fused into one draw on a GPU: a whole program as one WGSL fragment shader, byte for byte the
 /// multipass run of the same rules.
 ///
-/// The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)) and the plan
+/// The program is fused into a [`FusedProgram`] (see [`fuse`](crate::pass::fuse)) and the plan
 /// written as straight-line WGSL from the template `shaders/fused.wgsl`: one `let`
 /// per instruction, all in `u32` arithmetic on bytes, the tables in one buffer or
 /// texture ([`TableMemory`]: by default a uniform buffer on a CPU adapter, a storage
@@ -466,7 +467,7 @@ impl FusedGpu {
     }
 
     /// The plan of the last run, if any.
-    pub fn plan(&self) -> Option<&Plan> {
+    pub fn plan(&self) -> Option<&FusedProgram> {
         self.compiled.as_ref().map(|c| &c.plan)
     }
 
@@ -486,27 +487,30 @@ impl FusedGpu {
             .map(|(_, tex)| tex)
     }
 
-    fn compile(&self, program: &Program, shape: &Shape) -> Result<Compiled> {
-        let ctx = &self.ctx;
-        let device = ctx.device();
-        let plan = Plan::new(program, &self.rules, shape)?;
-        let inputs = program.inputs().len();
-        let targets = output_targets(program);
-        let limits = device.limits();
-        if targets.len() > limits.max_color_attachments as usize
+    /// [`ProgramError::FusedTooLarge`] where the program's outputs or inputs exceed
+    /// the adapter's colour targets or textures per shader.
+    fn check_bindings(&self, outputs: usize, inputs: usize) -> Result<()> {
+        let limits = self.ctx.device().limits();
+        if outputs > limits.max_color_attachments as usize
             || inputs + 1 > limits.max_sampled_textures_per_shader_stage as usize
         {
             return Err(ProgramError::FusedTooLarge {
                 what: format!(
-                    "{} outputs and {inputs} inputs (the adapter allows {} colour targets and {} textures per shader)",
-                    targets.len(),
+                    "{outputs} outputs and {inputs} inputs (the adapter allows {} colour targets and {} textures per shader)",
                     limits.max_color_attachments,
                     limits.max_sampled_textures_per_shader_stage
                 ),
             }.into());
         }
-        let table_rows = table_rows(&plan);
-        let word_bytes = 4 * u64::from(table_words(&plan));
+        Ok(())
+    }
+
+    /// Where `plan`'s tables go on this adapter (the machine's choice where it fits
+    /// the limits, else the next that does), their texture rows and their bytes.
+    fn table_memory_for(&self, plan: &FusedProgram) -> Result<(TableMemory, u32, u64)> {
+        let limits = self.ctx.device().limits();
+        let table_rows = table_rows(plan);
+        let word_bytes = 4 * u64::from(table_words(plan));
         let has_storage = limits.max_storage_buffers_per_shader_stage > 0
             && word_bytes <= limits.max_storage_buffer_binding_size;
         let memory = match self.memory {
@@ -516,12 +520,10 @@ impl FusedGpu {
             TableMemory::Uniform | TableMemory::Storage if has_storage => TableMemory::Storage,
             _ => TableMemory::Texture,
         };
-        let table_bytes = if memory.words() {
-            word_bytes
-        } else {
-            u64::from(table_rows) * 256
-        };
-        if !memory.words() && table_rows > limits.max_texture_dimension_2d {
+        if memory.words() {
+            return Ok((memory, table_rows, word_bytes));
+        }
+        if table_rows > limits.max_texture_dimension_2d {
             return Err(ProgramError::FusedTooLarge {
                 what: format!(
                     "{table_rows} table rows (the adapter allows {})",
@@ -530,63 +532,136 @@ impl FusedGpu {
             }
             .into());
         }
+        Ok((memory, table_rows, u64::from(table_rows) * 256))
+    }
+
+    /// The bind group layout of `inputs` textures and tables in `memory` (binding 0
+    /// the first input, 1 the tables, the other inputs after them) and its pipeline
+    /// layout, made once per pair and kept.
+    fn layouts(
+        &self,
+        inputs: usize,
+        memory: TableMemory,
+    ) -> (wgpu::BindGroupLayout, wgpu::PipelineLayout) {
+        let key = (inputs, memory);
+        let mut cache = self.cache();
+        if let Some((_, l)) = cache.layouts.iter().find(|(k, _)| *k == key) {
+            return l.clone();
+        }
+        let texture = |sample_type| wgpu::BindingType::Texture {
+            sample_type,
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        };
+        let buffer = |ty| wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        };
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = (0..inputs.max(1) as u32 + 1)
+            .map(|binding| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: match (binding, memory) {
+                    (1, TableMemory::Storage) => {
+                        buffer(wgpu::BufferBindingType::Storage { read_only: true })
+                    }
+                    (1, TableMemory::Uniform) => buffer(wgpu::BufferBindingType::Uniform),
+                    (1, TableMemory::Texture) => texture(wgpu::TextureSampleType::Uint),
+                    _ => texture(wgpu::TextureSampleType::Float { filterable: false }),
+                },
+                count: None,
+            })
+            .collect();
+        let device = self.ctx.device();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("mpnoise fused bind group layout"),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mpnoise fused pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        cache
+            .layouts
+            .push((key, (layout.clone(), pipeline_layout.clone())));
+        (layout, pipeline_layout)
+    }
+
+    /// The tables' buffer or texture, `bytes` long (`rows` rows of a texture).
+    fn make_tables(&self, memory: TableMemory, rows: u32, bytes: u64) -> Tables {
+        let device = self.ctx.device();
+        if !memory.words() {
+            return Tables::Texture(device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("mpnoise fused tables"),
+                size: extent(256, rows),
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::R8Uint,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            }));
+        }
+        let usage = match memory {
+            TableMemory::Uniform => wgpu::BufferUsages::UNIFORM,
+            _ => wgpu::BufferUsages::STORAGE,
+        };
+        Tables::Buffer(device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("mpnoise fused tables"),
+            size: bytes,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        }))
+    }
+
+    /// The bind group of `inputs` (binding 0 and from 2) and `tables` (binding 1).
+    fn bind_group(
+        &self,
+        layout: &wgpu::BindGroupLayout,
+        inputs: &[wgpu::Texture],
+        tables: &Tables,
+    ) -> wgpu::BindGroup {
+        let views: Vec<wgpu::TextureView> = inputs
+            .iter()
+            .map(|t| t.create_view(&Default::default()))
+            .collect();
+        let table_view = match tables {
+            Tables::Texture(t) => Some(t.create_view(&Default::default())),
+            Tables::Buffer(_) => None,
+        };
+        let entries: Vec<wgpu::BindGroupEntry> = (0..views.len() + 1)
+            .map(|binding| wgpu::BindGroupEntry {
+                binding: binding as u32,
+                resource: match (binding, tables, &table_view) {
+                    (0, ..) => wgpu::BindingResource::TextureView(&views[0]),
+                    (1, Tables::Buffer(b), _) => b.as_entire_binding(),
+                    (1, _, Some(v)) => wgpu::BindingResource::TextureView(v),
+                    (b, ..) => wgpu::BindingResource::TextureView(&views[b - 1]),
+                },
+            })
+            .collect();
+        self.ctx
+            .device()
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("mpnoise fused bind group"),
+                layout,
+                entries: &entries,
+            })
+    }
+
+    fn compile(&self, program: &Program, shape: &Shape) -> Result<Compiled> {
+        let ctx = &self.ctx;
+        let plan = FusedProgram::new(program, &self.rules, shape)?;
+        let inputs = program.inputs().len();
+        let targets = output_targets(program);
+        self.check_bindings(targets.len(), inputs)?;
+        let (memory, table_rows, table_bytes) = self.table_memory_for(&plan)?;
         let (w, h) = (program.width(), program.height());
         ctx.scoped("fused program setup", || {
-            let float = wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            };
-            let uint = wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Uint,
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            };
-            let entries: Vec<wgpu::BindGroupLayoutEntry> = (0..inputs.max(1) as u32 + 1)
-                .map(|binding| wgpu::BindGroupLayoutEntry {
-                    binding,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: match (binding, memory) {
-                        (1, TableMemory::Storage) => wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: true },
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        (1, TableMemory::Uniform) => wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        (1, _) => uint,
-                        _ => float,
-                    },
-                    count: None,
-                })
-                .collect();
-            let key = (inputs, memory);
-            let mut cache = self.cache();
-            let (layout, pipeline_layout) = match cache.layouts.iter().find(|(k, _)| *k == key) {
-                Some((_, l)) => l.clone(),
-                None => {
-                    let layout =
-                        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                            label: Some("mpnoise fused bind group layout"),
-                            entries: &entries,
-                        });
-                    let pipeline_layout =
-                        device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                            label: Some("mpnoise fused pipeline layout"),
-                            bind_group_layouts: &[Some(&layout)],
-                            immediate_size: 0,
-                        });
-                    cache
-                        .layouts
-                        .push((key, (layout.clone(), pipeline_layout.clone())));
-                    (layout, pipeline_layout)
-                }
-            };
-            drop(cache);
-
+            let (layout, pipeline_layout) = self.layouts(inputs, memory);
+            // A program of no inputs binds one texel in binding 0.
             let input_textures = (0..inputs.max(1))
                 .map(|k| {
                     let name = program
@@ -597,63 +672,16 @@ impl FusedGpu {
                     ctx.create_texture(&format!("mpnoise fused input {name}"), tw, th)
                 })
                 .collect::<Result<Vec<_>>>()?;
-            let tables = if memory.words() {
-                let usage = match memory {
-                    TableMemory::Uniform => wgpu::BufferUsages::UNIFORM,
-                    _ => wgpu::BufferUsages::STORAGE,
-                };
-                Tables::Buffer(device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("mpnoise fused tables"),
-                    size: table_bytes,
-                    usage: usage | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                }))
-            } else {
-                Tables::Texture(device.create_texture(&wgpu::TextureDescriptor {
-                    label: Some("mpnoise fused tables"),
-                    size: extent(256, table_rows),
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::R8Uint,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                    view_formats: &[],
-                }))
-            };
+            let tables = self.make_tables(memory, table_rows, table_bytes);
             let outputs = targets
                 .iter()
                 .map(|&t| {
                     let name = t.map_or("framebuffer", |t| program.name(t));
-                    Ok((
-                        t,
-                        ctx.create_texture(&format!("mpnoise fused output {name}"), w, h)?,
-                    ))
+                    let label = format!("mpnoise fused output {name}");
+                    Ok((t, ctx.create_texture(&label, w, h)?))
                 })
                 .collect::<Result<Vec<_>>>()?;
-            let views: Vec<wgpu::TextureView> = input_textures
-                .iter()
-                .map(|t| t.create_view(&Default::default()))
-                .collect();
-            let table_view = match &tables {
-                Tables::Texture(t) => Some(t.create_view(&Default::default())),
-                Tables::Buffer(_) => None,
-            };
-            let bind_entries: Vec<wgpu::BindGroupEntry> = (0..views.len() + 1)
-                .map(|binding| wgpu::BindGroupEntry {
-                    binding: binding as u32,
-                    resource: match (binding, &tables, &table_view) {
-                        (0, ..) => wgpu::BindingResource::TextureView(&views[0]),
-                        (1, Tables::Buffer(b), _) => b.as_entire_binding(),
-                        (1, _, Some(v)) => wgpu::BindingResource::TextureView(v),
-                        (b, ..) => wgpu::BindingResource::TextureView(&views[b - 1]),
-                    },
-                })
-                .collect();
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("mpnoise fused bind group"),
-                layout: &layout,
-                entries: &bind_entries,
-            });
+            let bind_group = self.bind_group(&layout, &input_textures, &tables);
             Ok(Compiled {
                 program: program.clone(),
                 data: None,
@@ -937,7 +965,7 @@ mod tests {
             let inputs = sgi::slice_inputs(64, 64, r).unwrap();
             let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
             let shape = Shape::of(&rgba);
-            let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
+            let plan = FusedProgram::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
             let lookups = plan
                 .insts()
                 .iter()
@@ -981,7 +1009,7 @@ mod tests {
         let p = sgi::program(64, 64, &SgiOptions::default()).unwrap();
         let inputs = sgi::slice_inputs(64, 64, 8).unwrap();
         let shape = Shape::of_images(&[&inputs[0], &inputs[1], &inputs[2]]);
-        let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
+        let plan = FusedProgram::new(&p.program, &Rules::LAVAPIPE, &shape).unwrap();
         let forms = plan.prepare(&shape).forms(&Rules::LAVAPIPE);
         let ramps: Vec<Option<Ramp>> = plan
             .vars()

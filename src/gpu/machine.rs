@@ -4,11 +4,12 @@ use super::context::{extent, Context, FORMAT};
 use super::probed::Facts;
 use super::shaders;
 use super::shaders::{CombinerParams, DrawParams, LookupParams};
-use crate::fb::Precision;
 use crate::machine::{check_run, Machine, Target};
 use crate::pass::{
-    combiner::Combiner, lower, Blend, ColorMask, Image, Program, Shade, Source, Step as LoweredStep,
+    combiner::Combiner, lower, Blend, ColorMask, Draw, Image, Lowered, Program, Shade, Source,
+    Step as LoweredStep,
 };
+use crate::rules::Precision;
 use crate::Result;
 use crate::{GpuError, ProgramError};
 use std::collections::HashMap;
@@ -57,11 +58,133 @@ enum Step {
     Copy { from: usize, to: usize },
 }
 
+/// Where each texture and the framebuffer are while a program compiles: surface
+/// indices. With render to texture the framebuffer may share its surface with the
+/// texture saved last (`shared`).
+struct Surfaces {
+    phys: Vec<usize>,
+    fb: usize,
+    shared: bool,
+}
+
+impl Surfaces {
+    /// Texture `i` in surface `i`, the framebuffer in the one after them.
+    fn new(textures: usize) -> Self {
+        Surfaces {
+            phys: (0..textures).collect(),
+            fb: textures,
+            shared: false,
+        }
+    }
+
+    /// A surface that neither the framebuffer nor a texture is in.
+    fn free(&self) -> usize {
+        (0..self.phys.len() + 2)
+            .find(|s| *s != self.fb && !self.phys.contains(s))
+            .unwrap_or(self.fb)
+    }
+
+    /// Moves the framebuffer to a free surface, its bytes copied there where `keep`;
+    /// the surface it was in.
+    fn move_fb(&mut self, keep: bool, steps: &mut Vec<Step>) -> usize {
+        let (old, to) = (self.fb, self.free());
+        if keep {
+            steps.push(Step::Copy { from: old, to });
+        }
+        (self.fb, self.shared) = (to, false);
+        old
+    }
+
+    /// The surfaces draw `d` reads (its texture 0, and texture 1 where the shader
+    /// reads one: texture 0 fills the binding of a combiner with none), the
+    /// framebuffer moved first where the draw must not write onto what it reads: an
+    /// exclusive-or reads the framebuffer's bytes in its shader; a draw onto bytes a
+    /// texture shares, or of the framebuffer itself (CopyPixels, a ping-pong), draws
+    /// into another surface, with the bytes copied there where the blend or the mask
+    /// keeps some.
+    fn draw_sources(&mut self, d: &Draw, steps: &mut Vec<Step>) -> (usize, Option<usize>) {
+        let keeps_bytes = d.blend != Blend::Replace || d.mask != ColorMask::ALL;
+        let prior = (d.blend == Blend::Xor).then(|| self.move_fb(d.mask != ColorMask::ALL, steps));
+        let src = match d.src {
+            Source::Texture(t) => {
+                if self.shared {
+                    self.move_fb(keeps_bytes, steps);
+                }
+                self.phys[usize::from(t.0)]
+            }
+            Source::Framebuffer => self.move_fb(keeps_bytes, steps),
+        };
+        let tex1 = match (prior, d.shade) {
+            (Some(p), _) => Some(p),
+            (None, Shade::Combine { tex1, .. }) => {
+                Some(tex1.map_or(src, |t| self.phys[usize::from(t.0)]))
+            }
+            _ => None,
+        };
+        (src, tex1)
+    }
+}
+
+/// The shader a draw runs.
+fn kind_of(d: &Draw) -> Kind {
+    match d.shade {
+        _ if d.blend == Blend::Xor => Kind::Xor,
+        Shade::Lookup { .. } => Kind::Lookup,
+        Shade::Combine { .. } => Kind::Combine,
+        Shade::Copy | Shade::Transfer(_) => Kind::Transfer,
+    }
+}
+
+/// Every draw's parameters in one uniform buffer's bytes, each at an offset aligned
+/// to `align` (a lookup's carry its table), and the offsets in draw order.
+fn draw_params(program: &Program, lowered: &Lowered, align: u64) -> (Vec<u8>, Vec<u32>) {
+    let mut params: Vec<u8> = Vec::new();
+    let mut offsets = Vec::new();
+    for step in &lowered.steps {
+        let LoweredStep::Draw(d) = step else {
+            continue;
+        };
+        let at = (params.len() as u64).div_ceil(align) * align;
+        params.resize(at as usize, 0);
+        offsets.push(at as u32);
+        if let Shade::Combine { combiner, .. } = d.shade {
+            let c = &program.combiners()[usize::from(combiner.0)];
+            params.extend_from_slice(bytemuck::bytes_of(&CombinerParams::new(c)));
+            continue;
+        }
+        let (transfer, map) = d.shade.parts();
+        let draw = DrawParams::new(transfer);
+        match map {
+            None => params.extend_from_slice(bytemuck::bytes_of(&draw)),
+            Some(m) => {
+                let p = LookupParams::new(draw, &program.maps()[usize::from(m.0)]);
+                params.extend_from_slice(bytemuck::bytes_of(&p));
+            }
+        }
+    }
+    params.resize(params.len().max(16), 0);
+    (params, offsets)
+}
+
+/// Adds `cmd` to the render pass open on `fb` where draws merge, else to a new one.
+fn push_draw(steps: &mut Vec<Step>, fb: usize, cmd: DrawCmd, merge: bool) {
+    match steps.last_mut() {
+        Some(Step::Pass {
+            fb: open, draws, ..
+        }) if *open == fb && merge => draws.push(cmd),
+        _ => steps.push(Step::Pass {
+            fb,
+            clear: None,
+            draws: vec![cmd],
+        }),
+    }
+}
+
 /// How the GPU machine groups a program's draws into wgpu render passes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum PassGrouping {
     /// [`PassGrouping::Merged`] where the adapter's probed rules allow it
-    /// ([`Rules::merge_draws`](crate::fb::Rules::merge_draws)), else
+    /// ([`Rules::merge_draws`](crate::rules::Rules::merge_draws)), else
     /// [`PassGrouping::OnePerOp`]: the fastest grouping that keeps an 8-bit
     /// framebuffer between draws.
     #[default]
@@ -453,23 +576,25 @@ impl GpuMachine {
             "fs_main",
             wgpu::ColorTargetState {
                 format: precision_format(self.options.precision),
-                blend: crate::fb::blend_state(key.blend),
+                blend: crate::rules::blend_state(key.blend),
                 write_mask: wgpu::ColorWrites::from_bits_truncate(u32::from(key.mask.0)),
             },
         );
         self.pipelines.insert(key, pipeline);
     }
 
-    fn compile(&mut self, program: &Program) -> Result<Compiled> {
-        // Bounded caches: a long-lived machine that meets ever new combiner shapes
-        // starts them afresh (the program compiled last holds none of them by then).
+    /// Bounded caches: a long-lived machine that meets ever new combiner shapes
+    /// starts them afresh (the program compiled last holds none of them by then).
+    fn trim_caches(&mut self) {
         let limit = self.cache_limit;
         if self.combiner_modules.len() > limit || self.pipelines.len() > limit {
             self.combiner_modules.clear();
             self.pipelines.clear();
         }
-        let ctx = self.ctx.clone();
-        let device = ctx.device();
+    }
+
+    /// The program's textures and the two framebuffers, as surfaces, with their views.
+    fn surfaces(&self, program: &Program) -> Result<(Vec<wgpu::Texture>, Vec<wgpu::TextureView>)> {
         let (w, h) = (program.width(), program.height());
         let labels: Vec<String> = program
             .textures()
@@ -480,9 +605,9 @@ impl GpuMachine {
         let format = precision_format(self.options.precision);
         let surfaces = labels
             .iter()
-            .map(|l| ctx.create_texture_as(l, w, h, format))
+            .map(|l| self.ctx.create_texture_as(l, w, h, format))
             .collect::<Result<Vec<_>>>()?;
-        let views: Vec<wgpu::TextureView> = surfaces
+        let views = surfaces
             .iter()
             .zip(&labels)
             .map(|(t, l)| {
@@ -492,15 +617,12 @@ impl GpuMachine {
                 })
             })
             .collect();
+        Ok((surfaces, views))
+    }
 
-        // Every draw's parameters in one uniform buffer, at aligned offsets: a lookup's
-        // carry its table.
-        let merge = match self.options.grouping {
-            PassGrouping::Merged => true,
-            PassGrouping::OnePerOp => false,
-            PassGrouping::Auto => self.facts(&ctx)?.merge_draws,
-        };
-        let lowered = lower(program);
+    /// [`GpuError::SecondTexture`] for a program whose draws read two textures on an
+    /// adapter whose second texture reads the first.
+    fn check_second_texture(&self, lowered: &Lowered) -> Result<()> {
         let two_textures = lowered.steps.iter().any(|s| {
             matches!(
                 s,
@@ -508,205 +630,137 @@ impl GpuMachine {
                     || d.blend == Blend::Xor
             )
         });
-        if two_textures && !self.facts(&ctx)?.second_texture {
+        if two_textures && !self.facts(&self.ctx)?.second_texture {
             return Err(GpuError::SecondTexture {
-                adapter: ctx.adapter_name().to_string(),
+                adapter: self.ctx.adapter_name().to_string(),
             }
             .into());
         }
-        let align = u64::from(device.limits().min_uniform_buffer_offset_alignment);
-        let mut params: Vec<u8> = Vec::new();
-        let mut push_params = |bytes: &[u8]| -> u32 {
-            let at = (params.len() as u64).div_ceil(align) * align;
-            params.resize(at as usize, 0);
-            params.extend_from_slice(bytes);
-            at as u32
+        Ok(())
+    }
+
+    /// The bind group of a draw of `kind` reading surfaces `src` and `tex1`, its
+    /// parameters in `params` (at the draw's dynamic offset).
+    fn bind_group(
+        &self,
+        kind: Kind,
+        views: &[wgpu::TextureView],
+        (src, tex1): (usize, Option<usize>),
+        params: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        let size = match kind {
+            Kind::Transfer | Kind::Xor => size_of::<DrawParams>(),
+            Kind::Lookup => size_of::<LookupParams>(),
+            Kind::Combine => size_of::<CombinerParams>(),
         };
-        let mut offsets = Vec::new();
-        for step in &lowered.steps {
-            if let LoweredStep::Draw(d) = step {
-                if let Shade::Combine { combiner, .. } = d.shade {
-                    let c = &program.combiners()[usize::from(combiner.0)];
-                    let p = CombinerParams::new(c);
-                    offsets.push(push_params(bytemuck::bytes_of(&p)));
-                    continue;
-                }
-                let (transfer, map) = d.shade.parts();
-                let draw = DrawParams::new(transfer);
-                offsets.push(match map {
-                    None => push_params(bytemuck::bytes_of(&draw)),
-                    Some(m) => {
-                        let p = LookupParams::new(draw, &program.maps()[usize::from(m.0)]);
-                        push_params(bytemuck::bytes_of(&p))
-                    }
-                });
-            }
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&views[src]),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: params,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(size as u64),
+                }),
+            },
+        ];
+        if let Some(t) = tex1 {
+            entries.push(wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::TextureView(&views[t]),
+            });
         }
-        params.resize(params.len().max(16), 0);
-        let params_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        self.ctx
+            .device()
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("mpnoise draw bind group"),
+                layout: &self.layouts[kind as usize],
+                entries: &entries,
+            })
+    }
+
+    /// The pipeline of draw `d` of `program`, made when first needed.
+    fn draw_pipeline(&mut self, program: &Program, d: &Draw, kind: Kind) -> PipelineKey {
+        let module = match d.shade {
+            Shade::Combine { combiner, tex1 } => self.combiner_module(
+                &program.combiners()[usize::from(combiner.0)],
+                tex1.is_some(),
+            ),
+            _ => 0,
+        };
+        let key = PipelineKey {
+            kind,
+            blend: d.blend,
+            mask: d.mask,
+            module,
+        };
+        self.pipeline(key);
+        key
+    }
+
+    fn compile(&mut self, program: &Program) -> Result<Compiled> {
+        self.trim_caches();
+        let ctx = self.ctx.clone();
+        let lowered = lower(program);
+        self.check_second_texture(&lowered)?;
+        let merge = match self.options.grouping {
+            PassGrouping::Merged => true,
+            PassGrouping::OnePerOp => false,
+            PassGrouping::Auto => self.facts(&ctx)?.merge_draws,
+        };
+        let (surfaces, views) = self.surfaces(program)?;
+        let align = u64::from(ctx.device().limits().min_uniform_buffer_offset_alignment);
+        let (params, offsets) = draw_params(program, &lowered, align);
+        let params_buffer = ctx.device().create_buffer(&wgpu::BufferDescriptor {
             label: Some("mpnoise draw parameters"),
             size: params.len() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-
+        let mut at = Surfaces::new(program.textures().len());
         let mut steps = Vec::with_capacity(lowered.steps.len());
         let mut bind_groups = Vec::new();
-        // Where each texture and the framebuffer are; with render to texture the
-        // framebuffer may share its surface with the texture saved last.
-        let mut phys: Vec<usize> = (0..program.textures().len()).collect();
-        let mut fb = phys.len();
-        let mut shared = false;
-        let rtt = self.options.render_to_texture;
-        let free = |phys: &[usize], fb: usize| {
-            (0..phys.len() + 2)
-                .find(|s| *s != fb && !phys.contains(s))
-                .unwrap_or(fb)
-        };
         let mut draw = 0usize;
         for step in &lowered.steps {
             let d = match *step {
                 LoweredStep::Clear(color) => {
-                    if shared {
-                        (fb, shared) = (free(&phys, fb), false);
+                    if at.shared {
+                        at.move_fb(false, &mut steps);
                     }
                     let c = |i: usize| f64::from(color[i]) / 255.0;
+                    let (r, g, b, a) = (c(0), c(1), c(2), c(3));
+                    let clear = Some(wgpu::Color { r, g, b, a });
                     steps.push(Step::Pass {
-                        fb,
-                        clear: Some(wgpu::Color {
-                            r: c(0),
-                            g: c(1),
-                            b: c(2),
-                            a: c(3),
-                        }),
+                        fb: at.fb,
+                        clear,
                         draws: Vec::new(),
                     });
                     continue;
                 }
-                LoweredStep::Save(dst) if rtt => {
-                    phys[usize::from(dst.0)] = fb;
-                    shared = true;
+                LoweredStep::Save(dst) if self.options.render_to_texture => {
+                    at.phys[usize::from(dst.0)] = at.fb;
+                    at.shared = true;
                     continue;
                 }
                 LoweredStep::Save(dst) => {
-                    steps.push(Step::Copy {
-                        from: fb,
-                        to: phys[usize::from(dst.0)],
-                    });
+                    let to = at.phys[usize::from(dst.0)];
+                    steps.push(Step::Copy { from: at.fb, to });
                     continue;
                 }
                 LoweredStep::Draw(d) => d,
             };
-            let keeps_bytes = d.blend != Blend::Replace || d.mask != ColorMask::ALL;
-            // An exclusive-or reads the framebuffer's bytes in its shader: it draws into
-            // another surface (with the bytes copied there where a mask keeps some).
-            let mut prior = None;
-            if d.blend == Blend::Xor {
-                let to = free(&phys, fb);
-                if d.mask != ColorMask::ALL {
-                    steps.push(Step::Copy { from: fb, to });
-                }
-                prior = Some(fb);
-                (fb, shared) = (to, false);
-            }
-            let src_view = match d.src {
-                Source::Texture(t) => {
-                    if shared {
-                        // The bytes under the framebuffer are a texture's now: draw
-                        // into another surface, with them copied there if the draw
-                        // keeps any.
-                        let to = free(&phys, fb);
-                        if keeps_bytes {
-                            steps.push(Step::Copy { from: fb, to });
-                        }
-                        (fb, shared) = (to, false);
-                    }
-                    &views[phys[usize::from(t.0)]]
-                }
-                // Draw the framebuffer into another surface, which becomes the
-                // framebuffer (ping-pong). A blend or mask needs the old bytes under it
-                // as well.
-                Source::Framebuffer => {
-                    let old = fb;
-                    let to = free(&phys, fb);
-                    if keeps_bytes {
-                        steps.push(Step::Copy { from: old, to });
-                    }
-                    (fb, shared) = (to, false);
-                    &views[old]
-                }
-            };
-            let (kind, tex1) = match d.shade {
-                _ if d.blend == Blend::Xor => (Kind::Xor, None),
-                Shade::Lookup { .. } => (Kind::Lookup, None),
-                Shade::Combine { tex1, .. } => (Kind::Combine, Some(tex1)),
-                Shade::Copy | Shade::Transfer(_) => (Kind::Transfer, None),
-            };
-            let offset = offsets[draw];
-            let size = match kind {
-                Kind::Transfer | Kind::Xor => size_of::<DrawParams>(),
-                Kind::Lookup => size_of::<LookupParams>(),
-                Kind::Combine => size_of::<CombinerParams>(),
-            };
-            // Without a texture 1 the shader ignores binding 2: texture 0 fills it.
-            let tex1_view = match prior {
-                Some(p) => Some(&views[p]),
-                None => tex1.map(|t| t.map_or(src_view, |t| &views[phys[usize::from(t.0)]])),
-            };
-            let mut entries = vec![
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(src_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                        buffer: &params_buffer,
-                        offset: 0,
-                        size: wgpu::BufferSize::new(size as u64),
-                    }),
-                },
-            ];
-            if let Some(view) = tex1_view {
-                entries.push(wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(view),
-                });
-            }
-            bind_groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("mpnoise draw bind group"),
-                layout: &self.layouts[kind as usize],
-                entries: &entries,
-            }));
-            let module = match d.shade {
-                Shade::Combine { combiner, tex1 } => self.combiner_module(
-                    &program.combiners()[usize::from(combiner.0)],
-                    tex1.is_some(),
-                ),
-                _ => 0,
-            };
-            let key = PipelineKey {
-                kind,
-                blend: d.blend,
-                mask: d.mask,
-                module,
-            };
-            self.pipeline(key);
+            let sources = at.draw_sources(&d, &mut steps);
+            let kind = kind_of(&d);
+            bind_groups.push(self.bind_group(kind, &views, sources, &params_buffer));
             let cmd = DrawCmd {
-                key,
+                key: self.draw_pipeline(program, &d, kind),
                 bind_group: bind_groups.len() - 1,
-                offset,
+                offset: offsets[draw],
             };
-            match steps.last_mut() {
-                Some(Step::Pass {
-                    fb: open, draws, ..
-                }) if *open == fb && merge => draws.push(cmd),
-                _ => steps.push(Step::Pass {
-                    fb,
-                    clear: None,
-                    draws: vec![cmd],
-                }),
-            }
+            push_draw(&mut steps, at.fb, cmd, merge);
             draw += 1;
         }
         ctx.queue().write_buffer(&params_buffer, 0, &params);
@@ -716,8 +770,8 @@ impl GpuMachine {
             views,
             bind_groups,
             steps,
-            final_fb: fb,
-            final_textures: phys,
+            final_fb: at.fb,
+            final_textures: at.phys,
             _params: params_buffer,
         })
     }

@@ -4,11 +4,11 @@ use super::context::{extent, Context, FORMAT};
 use super::machine::{begin_pass, FactsFrom, GpuMachine, GpuOptions, PassGrouping};
 use super::probed::{Facts, Probe, ProbePart};
 use super::shaders;
-use crate::fb::{
-    BlendSource, Modulate, ModulateTable, Read, ReadTable, Round, Rules, Store, Thresholds,
-};
 use crate::machine::{Machine, Target};
 use crate::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, TexId, Transfer};
+use crate::rules::{
+    BlendSource, Modulate, ModulateTable, Read, ReadTable, Round, Rules, Store, Thresholds,
+};
 use crate::GpuError;
 use crate::Result;
 use std::time::Instant;
@@ -233,8 +233,8 @@ impl ProbeTarget for OnDevice<'_> {
 }
 
 impl Context {
-    /// The rules of this adapter, measured by [`Rules::probe`](crate::fb::Rules::probe)
-    /// on the first call and kept (or those given to [`Context::use_probe`]).
+    /// The rules of this adapter, measured by [`Context::probe_fresh`] on the first
+    /// call and kept (or those given to [`Context::use_probe`]).
     pub fn probe(&self) -> Result<Probe> {
         self.check_device()?;
         // Held while probing: threads that ask at once wait for the one probe. A probe
@@ -248,7 +248,7 @@ impl Context {
             return Ok(p.clone());
         }
         cached.1 += 1;
-        let p = crate::fb::Rules::probe(self)?;
+        let p = self.probe_fresh()?;
         cached.0 = Some(p.clone());
         Ok(p)
     }
@@ -265,7 +265,7 @@ impl Context {
     }
 
     /// The soft machine that is this adapter's twin: the rules
-    /// [`Rules::probe`](crate::fb::Rules::probe) matched or measured on it (probed once
+    /// [`Context::probe`] matched or measured on it (probed once
     /// per context). [`GpuError::UnmatchedRules`] if some part has neither, with what
     /// differed.
     pub fn twin(&self) -> Result<crate::machine::SoftMachine> {
@@ -299,7 +299,7 @@ impl GpuMachine {
     /// soft twin computes the same bytes): where it did not,
     /// [`GpuError::Unverified`] unless [`GpuOptions::unverified`] opts in.
     pub fn with_options(ctx: &Context, options: GpuOptions) -> Result<Self> {
-        if options.precision == crate::fb::Precision::Unorm8 && !options.unverified {
+        if options.precision == crate::rules::Precision::Unorm8 && !options.unverified {
             let probe = ctx.probe()?;
             if probe.rules.is_none() {
                 return Err(GpuError::Unverified {
@@ -317,19 +317,19 @@ impl GpuMachine {
     }
 }
 
-impl Rules {
-    /// Measures the rules of `ctx`'s adapter (see [`Probe`]); a few dozen small draws
-    /// and readbacks.
-    pub fn probe(ctx: &Context) -> Result<Probe> {
-        probe_target(&mut on_device(ctx)?, true)
+impl Context {
+    /// Measures the rules of this adapter anew (see [`Probe`]), a few dozen small draws
+    /// and readbacks, without keeping them: [`Context::probe`] measures once and keeps.
+    pub fn probe_fresh(&self) -> Result<Probe> {
+        probe_target(&mut on_device(self)?, true)
     }
 
-    /// [`Rules::probe`] with the candidates ignored: every part that has a measured
-    /// form (read, store, map index, modulate) is measured, as on an adapter that
-    /// matches no named set. On an adapter that does, these rules give the named
+    /// [`Context::probe_fresh`] with the candidates ignored: every part that has a
+    /// measured form (read, store, map index, modulate) is measured, as on an adapter
+    /// that matches no named set. On an adapter that does, these rules give the named
     /// set's bytes.
-    pub fn probe_measured(ctx: &Context) -> Result<Probe> {
-        probe_target(&mut on_device(ctx)?, false)
+    pub fn probe_measured(&self) -> Result<Probe> {
+        probe_target(&mut on_device(self)?, false)
     }
 }
 
@@ -349,7 +349,7 @@ fn on_device(ctx: &Context) -> Result<OnDevice<'_>> {
     })
 }
 
-/// The probe of [`Rules::probe`] on any [`ProbeTarget`]: each part matched against
+/// The probe of [`Context::probe`] on any [`ProbeTarget`]: each part matched against
 /// its candidates (where `candidates`), else measured where it has a measured form.
 pub fn probe_target(target: &mut dyn ProbeTarget, candidates: bool) -> Result<Probe> {
     let start = Instant::now();

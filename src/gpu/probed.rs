@@ -2,11 +2,11 @@
 //! [`GpuMachine`](super::GpuMachine) takes from it. Below the context, the machine
 //! and the probe, which all use it.
 
-use crate::fb::Rules;
+use crate::rules::Rules;
 
-/// What [`Rules::probe`](crate::fb::Rules::probe) measured on an adapter.
+/// What [`Context::probe`](crate::gpu::Context::probe) measured on an adapter.
 ///
-/// [`Rules::probe`](crate::fb::Rules::probe): an adapter's 8-bit rules, measured with small probe programs.
+/// [`Context::probe`](crate::gpu::Context::probe): an adapter's 8-bit rules, measured with small probe programs.
 ///
 /// Each part measures one rule, with what the parts before it found:
 /// 1. **read**: every byte read by `shaders/probe.wgsl`'s `fs_read`, which writes the
@@ -30,11 +30,11 @@ use crate::fb::Rules;
 ///    blend unit combines the stored byte or the f32 output;
 /// 8. **clear**: 32 clear values, 0, 1, 127, 128, 254 and 255 among them.
 ///
-/// A part matches the candidates (the variants of [`Read`](crate::fb::Read),
-/// [`Store`](crate::fb::Store), [`Round`](crate::fb::Round),
-/// [`Modulate`](crate::fb::Modulate), fused or not) that agree with every case; the first that does is
+/// A part matches the candidates (the variants of [`Read`](crate::rules::Read),
+/// [`Store`](crate::rules::Store), [`Round`](crate::rules::Round),
+/// [`Modulate`](crate::rules::Modulate), fused or not) that agree with every case; the first that does is
 /// taken. Where none does, a part with a measured form keeps what it measured as the
-/// rule ([`crate::fb::measured`]): the read as the value of each byte; the store and
+/// rule ([`crate::rules::measured`]): the read as the value of each byte; the store and
 /// the map index as the least value of each byte, bisected on the adapter (about 30
 /// draws of the 255 boundaries each) and checked against the chosen values; the
 /// modulate and its inverse as their tables of all 65 536 pairs. Each measurement is

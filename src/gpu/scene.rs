@@ -58,6 +58,75 @@ fn vertex_buffer(ctx: &Context, label: &str, data: &[f32]) -> Result<wgpu::Buffe
     buffer(ctx, label, bytemuck::cast_slice(data), usage)
 }
 
+/// The depth format of the textured draw.
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// A depth buffer the size of `target`.
+fn depth_texture(ctx: &Context, target: &wgpu::Texture) -> wgpu::Texture {
+    ctx.device().create_texture(&wgpu::TextureDescriptor {
+        label: Some("mpnoise scene depth"),
+        size: wgpu::Extent3d {
+            width: target.width(),
+            height: target.height(),
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: DEPTH_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    })
+}
+
+/// The pipeline of entry points `vs`/`fs` of `module` over vertices of `attributes`
+/// (`stride` bytes apart) into a `format` target, with a depth test where `depth`.
+fn scene_pipeline(
+    ctx: &Context,
+    label: &str,
+    (module, vs, fs): (&wgpu::ShaderModule, &str, &str),
+    (attributes, stride): (&[wgpu::VertexAttribute], u64),
+    depth: bool,
+    format: wgpu::TextureFormat,
+) -> wgpu::RenderPipeline {
+    ctx.device()
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(label),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some(vs),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: stride,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes,
+                })],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: depth.then_some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some(fs),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+}
+
 /// Draws `vertices` (floats, `layout` per vertex) with entry points `vs`/`fs` of
 /// `shaders/scene.wgsl` into `target`, with an optional depth buffer and the atlas
 /// `texture` bound, then waits.
@@ -82,58 +151,10 @@ fn draw_scene(
                 crate::gpu::shaders::module_source(crate::gpu::shaders::SCENE).into(),
             ),
         });
-        let depth_format = wgpu::TextureFormat::Depth32Float;
-        let depth = texture.map(|_| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("mpnoise scene depth"),
-                size: wgpu::Extent3d {
-                    width: target.width(),
-                    height: target.height(),
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: depth_format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            })
-        });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(label),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some(vs),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: stride,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes,
-                })],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: depth.as_ref().map(|_| wgpu::DepthStencilState {
-                format: depth_format,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some(fs),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: target.format(),
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let depth = texture.map(|_| depth_texture(ctx, target));
+        let stages = (&module, vs, fs);
+        let vertex = (attributes, stride);
+        let pipeline = scene_pipeline(ctx, label, stages, vertex, depth.is_some(), target.format());
         let view = texture.map(|t| t.create_view(&Default::default()));
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 1,

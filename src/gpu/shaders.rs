@@ -15,14 +15,14 @@ pub const TRANSFER: &str = include_str!("../../shaders/transfer.wgsl");
 /// `shaders/lookup.wgsl`: a draw through a PixelTransfer and a PixelMap.
 pub const LOOKUP: &str = include_str!("../../shaders/lookup.wgsl");
 
-/// `shaders/probe.wgsl`: the probes of [`Rules::probe`](crate::fb::Rules::probe), which
+/// `shaders/probe.wgsl`: the probes of [`Context::probe`](crate::gpu::Context::probe), which
 /// pass a texel read's `f32` out bit for bit and store chosen `f32` values.
 pub const PROBE: &str = include_str!("../../shaders/probe.wgsl");
 
 /// `shaders/combiner.wgsl`: a draw through the register combiners, interpreting
 /// [`CombinerParams`] in integer arithmetic.
 pub use crate::wgsl::COMBINER;
-pub use crate::wgsl::{combiner_body, region, replace_region};
+pub(crate) use crate::wgsl::{combiner_body, replace_region};
 
 /// `shaders/xor.wgsl`: a plain draw with the exclusive-or blend
 /// ([`Blend::Xor`](crate::pass::Blend::Xor)), which reads the framebuffer.
@@ -32,9 +32,9 @@ pub const XOR: &str = include_str!("../../shaders/xor.wgsl");
 /// [`FusedGpu`](crate::gpu::FusedGpu)).
 pub const FUSED: &str = include_str!("../../shaders/fused.wgsl");
 
-/// `shaders/float32.wgsl`: Fused32, the algorithm in f32 (see
-/// [`Float32Gpu`](crate::gpu::Float32Gpu)).
-pub const FLOAT32: &str = include_str!("../../shaders/float32.wgsl");
+/// `shaders/fused32.wgsl`: Fused32, the algorithm in f32 (see
+/// [`Fused32Gpu`](crate::gpu::Fused32Gpu)).
+pub const FUSED32: &str = include_str!("../../shaders/fused32.wgsl");
 
 /// `shaders/scene.wgsl`: the atlas rasterization and the textured mesh of Figure 13
 /// (see [`scene`](crate::scene)).
@@ -50,7 +50,7 @@ pub const OPS: &[(&str, &str)] = &[
     ("combiner.wgsl", COMBINER),
     ("xor.wgsl", XOR),
     ("fused.wgsl", FUSED),
-    ("float32.wgsl", FLOAT32),
+    ("fused32.wgsl", FUSED32),
     ("probe.wgsl", PROBE),
     ("scene.wgsl", SCENE),
     ("volume.wgsl", VOLUME),
@@ -162,7 +162,7 @@ impl LookupParams {
         Self {
             draw,
             entries: std::array::from_fn(|i| {
-                [0, 1, 2, 3].map(|c| crate::fb::Rules::EXACT.read(map.table(c)[i]))
+                [0, 1, 2, 3].map(|c| crate::rules::Rules::EXACT.read(map.table(c)[i]))
             }),
         }
     }

@@ -2,10 +2,11 @@
 
 use super::lanes::{ChainStep, Kernel, LaneOp, LaneTable, Lanes, StepArg};
 use super::{check_run, Machine, Target};
-use crate::fb::{ByteLoop, Rules};
-use crate::pass::fuse::{Axes, Data, Form, Inst, Plan, Ref, Shape, ALONG_X, ALONG_Y};
+use crate::pass::combiner::Combiner;
+use crate::pass::fuse::{Axes, Data, Form, FusedProgram, Inst, Ref, Shape, ALONG_X, ALONG_Y};
 use crate::pass::Blend;
 use crate::pass::{Image, Program, TexId};
+use crate::rules::{ByteLoop, Modulate, Rules};
 use crate::ProgramError;
 use crate::Result;
 use std::collections::HashMap;
@@ -22,7 +23,7 @@ const STRIDE: usize = TILE + 64;
 #[derive(Debug)]
 struct Compiled {
     program: Program,
-    plan: Plan,
+    plan: FusedProgram,
     /// The uniform values the data was prepared for, the data, its tables' forms
     /// and the instructions they leave live.
     data: Option<(Vec<Option<u8>>, Prepared)>,
@@ -57,14 +58,14 @@ enum Shared {
 
 impl Prepared {
     /// The plan's tables for `data`, for runs of `texels` texels.
-    fn new(plan: &Plan, data: Data, texels: usize) -> Prepared {
+    fn new(plan: &FusedProgram, data: Data, texels: usize) -> Prepared {
         Self::for_roots(plan, data, texels, None)
     }
 
     /// [`Prepared::new`] for the values `roots` only, where given (else the plan's
     /// outputs).
     pub(super) fn for_roots(
-        plan: &Plan,
+        plan: &FusedProgram,
         data: Data,
         texels: usize,
         roots: Option<&[Ref]>,
@@ -151,7 +152,7 @@ enum CombineInput {
 /// (where `build`): one evaluation of the combiners gives all four channels, so the
 /// channels of one combiner on the same inputs share their evaluations.
 struct CombineTables<'p> {
-    plan: &'p Plan,
+    plan: &'p FusedProgram,
     build: bool,
     /// Per combiner, inputs and ranges: each channel's table.
     made: HashMap<(u16, [CombineInput; 8], [Range; 2]), [Table2; 4]>,
@@ -159,7 +160,7 @@ struct CombineTables<'p> {
 }
 
 impl<'p> CombineTables<'p> {
-    fn new(plan: &'p Plan, build: bool) -> Self {
+    fn new(plan: &'p FusedProgram, build: bool) -> Self {
         CombineTables {
             plan,
             build,
@@ -265,7 +266,7 @@ type Range = (u8, u8);
 /// range, and a blend, which is monotone in each argument (all but the exclusive-or,
 /// which may be any byte), the least to the greatest of its four corners.
 fn ranges(
-    plan: &Plan,
+    plan: &FusedProgram,
     data: &Data,
     forms: &[Form],
     combines: &mut CombineTables<'_>,
@@ -299,7 +300,7 @@ fn ranges(
             Inst::Blend { op, s, d } => {
                 let (s, d) = (of(s, &out), of(d, &out));
                 let corners = [(s.0, d.0), (s.0, d.1), (s.1, d.0), (s.1, d.1)]
-                    .map(|(a, b)| crate::fb::blend_bytes(op, modulate, a, b));
+                    .map(|(a, b)| crate::rules::blend_bytes(op, modulate, a, b));
                 let lo = corners.iter().copied().min().unwrap_or(0);
                 let hi = corners.iter().copied().max().unwrap_or(255);
                 ((lo, hi), full)
@@ -344,7 +345,11 @@ enum Operand {
 /// that nothing else reads (no other live instruction, no output) continues its chain,
 /// and the product it continues is no longer run on its own (`live` is cleared for
 /// it). Per instruction, the chain it ends, where the chain has two steps or more.
-pub(super) fn chains(plan: &Plan, data: &Prepared, live: &mut [bool]) -> Vec<Option<Chain>> {
+pub(super) fn chains(
+    plan: &FusedProgram,
+    data: &Prepared,
+    live: &mut [bool],
+) -> Vec<Option<Chain>> {
     let insts = plan.insts();
     let mut uses = vec![0usize; insts.len()];
     let reads = insts
@@ -426,7 +431,7 @@ pub(super) fn chains(plan: &Plan, data: &Prepared, live: &mut [bool]) -> Vec<Opt
 /// [`FusedMachine`]: a whole program per texel on the CPU, byte for byte the
 /// [`SoftMachine`](super::SoftMachine)'s multipass run under the same rules.
 ///
-/// The program is fused into a [`Plan`] (see [`fuse`](crate::pass::fuse)): what is
+/// The program is fused into a [`FusedProgram`] (see [`fuse`](crate::pass::fuse)): what is
 /// constant per texel is folded into tables once per run, and what remains runs as a
 /// short list of instructions over tiles of texels, each instruction one tight loop
 /// over the tile (the blends vectorize; the lookups are 256-entry tables of bytes).
@@ -506,14 +511,14 @@ impl FusedMachine {
     }
 
     /// The plan of the last run, if any.
-    pub fn plan(&self) -> Option<&Plan> {
+    pub fn plan(&self) -> Option<&FusedProgram> {
         self.compiled.as_ref().map(|c| &c.plan)
     }
 }
 
 /// One tile: loads the inputs' channels, runs the instructions, writes the outputs.
 pub(super) struct Tile<'a> {
-    plan: &'a Plan,
+    plan: &'a FusedProgram,
     data: &'a Data,
     rules: Rules,
     /// Registers: the plan's vars, then its uniforms, then one per instruction, each
@@ -550,7 +555,7 @@ pub(super) enum Fill<'a> {
 
 impl<'a> Tile<'a> {
     pub(super) fn new(
-        plan: &'a Plan,
+        plan: &'a FusedProgram,
         prepared: &'a Prepared,
         (chains, regs): (&'a [Option<Chain>], Vec<u8>),
         kernel: Kernel,
@@ -620,28 +625,8 @@ impl<'a> Tile<'a> {
     ) {
         let t = STRIDE;
         let regs = &mut self.regs[self.base..];
-        for &(slot, ref fill) in prefill {
-            let r = &mut regs[slot * t..slot * t + n];
-            match *fill {
-                Fill::Row(row) => r.copy_from_slice(&row[..n]),
-                Fill::Const(c) => r.fill(c),
-                Fill::Column(values, w) => {
-                    for (seg, &v) in r.chunks_mut(w.max(1)).zip(values) {
-                        seg.fill(v);
-                    }
-                }
-            }
-        }
-        for (i, &v) in self.plan.vars().iter().enumerate() {
-            if !load[i] {
-                continue;
-            }
-            let (p, c) = (usize::from(v) / 4, usize::from(v) % 4);
-            let src = &inputs[p][4 * start..4 * (start + n)];
-            for (d, s) in regs[i * t..i * t + n].iter_mut().zip(src.chunks_exact(4)) {
-                *d = s[c];
-            }
-        }
+        fill_slots(regs, prefill, n);
+        load_vars(regs, (self.plan.vars(), load), (inputs, start, n));
         let first = self.plan.vars().len() + self.data.uniforms.len();
         for (k, inst) in self.plan.insts().iter().enumerate() {
             if !live[k] {
@@ -652,20 +637,7 @@ impl<'a> Tile<'a> {
             let (var_slot, nv) = (&self.var_slot[..], self.plan.vars().len());
             let arg = |r: Ref| -> &[u8] { register(before, (var_slot, nv, first), r, n) };
             if let Some(chain) = self.chains.get(k).and_then(Option::as_ref) {
-                let mut steps = [ChainStep {
-                    arg: StepArg::Const(0),
-                    inverse: false,
-                }; MAX_STEPS];
-                for (st, &(operand, inverse)) in steps.iter_mut().zip(&chain.steps) {
-                    let arg = match operand {
-                        Operand::Reg(r) => StepArg::Bytes(arg(r)),
-                        Operand::Const(c) => StepArg::Const(c),
-                    };
-                    *st = ChainStep { arg, inverse };
-                }
-                let steps = &steps[..chain.steps.len().min(MAX_STEPS)];
-                self.kernel
-                    .chain(self.rules.multiply(), arg(chain.start), steps, out);
+                run_chain(self.kernel, self.rules.multiply(), chain, arg, out);
                 continue;
             }
             match *inst {
@@ -714,32 +686,12 @@ impl<'a> Tile<'a> {
                         }
                         continue;
                     }
-                    let setup = self.plan.combiner(combiner);
-                    let ins = inputs.map(arg);
-                    let mut quad = match roles[k] {
+                    let quad = match roles[k] {
                         Some(Shared::First(q)) => Some(&mut quads[q][..n]),
                         _ => None,
                     };
-                    // `None` marks an empty slot: every u64 is some key.
-                    let mut cache: [Option<(u64, [u8; 4])>; 256] = [None; 256];
-                    for (i, o) in out.iter_mut().enumerate() {
-                        let v: [u8; 8] = std::array::from_fn(|k| ins[k][i]);
-                        let key = u64::from_le_bytes(v);
-                        let h = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize;
-                        let all = match cache[h] {
-                            Some((k, r)) if k == key => r,
-                            _ => {
-                                let r =
-                                    setup.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]]);
-                                cache[h] = Some((key, r));
-                                r
-                            }
-                        };
-                        if let Some(q) = quad.as_deref_mut() {
-                            q[i] = all;
-                        }
-                        *o = all[c];
-                    }
+                    let setup = self.plan.combiner(combiner);
+                    combine_texels(setup, inputs.map(arg), (c, quad), out);
                 }
             }
         }
@@ -751,6 +703,103 @@ impl<'a> Tile<'a> {
                 d.copy_from_slice(&[r, g, b, a]);
             }
         }
+    }
+}
+
+/// Sets the first `n` bytes of each slot of `prefill` in `regs` (registers
+/// [`STRIDE`] bytes apart) to its fill.
+#[inline(always)]
+fn fill_slots(regs: &mut [u8], prefill: &[(usize, Fill<'_>)], n: usize) {
+    for &(slot, ref fill) in prefill {
+        let r = &mut regs[slot * STRIDE..slot * STRIDE + n];
+        match *fill {
+            Fill::Row(row) => r.copy_from_slice(&row[..n]),
+            Fill::Const(c) => r.fill(c),
+            Fill::Column(values, w) => {
+                for (seg, &v) in r.chunks_mut(w.max(1)).zip(values) {
+                    seg.fill(v);
+                }
+            }
+        }
+    }
+}
+
+/// Reads var `i` (input `v / 4`, channel `v % 4`) of texels `start..start + n` into
+/// register `i` where `load[i]`.
+#[inline(always)]
+fn load_vars(
+    regs: &mut [u8],
+    (vars, load): (&[u16], &[bool]),
+    (inputs, start, n): (&[&[u8]], usize, usize),
+) {
+    for (i, &v) in vars.iter().enumerate() {
+        if !load[i] {
+            continue;
+        }
+        let (p, c) = (usize::from(v) / 4, usize::from(v) % 4);
+        let src = &inputs[p][4 * start..4 * (start + n)];
+        for (d, s) in regs[i * STRIDE..i * STRIDE + n]
+            .iter_mut()
+            .zip(src.chunks_exact(4))
+        {
+            *d = s[c];
+        }
+    }
+}
+
+/// Runs `chain` (its start's bytes, each step's register or constant, from `arg`)
+/// into `out` on the lanes of `kernel`, with the products of `multiply`.
+#[inline(always)]
+fn run_chain<'r>(
+    kernel: Kernel,
+    multiply: Modulate,
+    chain: &Chain,
+    arg: impl Fn(Ref) -> &'r [u8],
+    out: &mut [u8],
+) {
+    let mut steps = [ChainStep {
+        arg: StepArg::Const(0),
+        inverse: false,
+    }; MAX_STEPS];
+    for (st, &(operand, inverse)) in steps.iter_mut().zip(&chain.steps) {
+        let arg = match operand {
+            Operand::Reg(r) => StepArg::Bytes(arg(r)),
+            Operand::Const(c) => StepArg::Const(c),
+        };
+        *st = ChainStep { arg, inverse };
+    }
+    let steps = &steps[..chain.steps.len().min(MAX_STEPS)];
+    kernel.chain(multiply, arg(chain.start), steps, out);
+}
+
+/// Channel `c` of `setup` evaluated at each texel of its eight input registers
+/// `ins` into `out` (all four channels into `quad` too, where other instructions
+/// share the evaluation), with a cache of the last 256 distinct inputs.
+#[inline(always)]
+fn combine_texels(
+    setup: &Combiner,
+    ins: [&[u8]; 8],
+    (c, mut quad): (usize, Option<&mut [[u8; 4]]>),
+    out: &mut [u8],
+) {
+    // `None` marks an empty slot: every u64 is some key.
+    let mut cache: [Option<(u64, [u8; 4])>; 256] = [None; 256];
+    for (i, o) in out.iter_mut().enumerate() {
+        let v: [u8; 8] = std::array::from_fn(|k| ins[k][i]);
+        let key = u64::from_le_bytes(v);
+        let h = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize;
+        let all = match cache[h] {
+            Some((k, r)) if k == key => r,
+            _ => {
+                let r = setup.eval([v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]]);
+                cache[h] = Some((key, r));
+                r
+            }
+        };
+        if let Some(q) = quad.as_deref_mut() {
+            q[i] = all;
+        }
+        *o = all[c];
     }
 }
 
@@ -795,143 +844,35 @@ fn slot_of((var_slot, nv, first): (&[usize], usize, usize), r: Ref) -> usize {
 /// the others from those rows and columns. The same instructions on the same bytes:
 /// the bytes of a run tile by tile. Returns the bytes of registers the threads held.
 fn run_hoisted(
-    plan: &Plan,
+    plan: &FusedProgram,
     data: &Prepared,
     (inputs, shape): (&[&[u8]], &Shape),
     (w, h): (usize, usize),
     (threads, lanes, pool): (usize, Lanes, &Pool),
     outputs: &mut [&mut [u8]],
 ) -> u64 {
-    let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
-    let slots = nv + nu + plan.insts().len();
-    let slot = |r: Ref| match r {
-        Ref::Var(v) => plan.vars().iter().position(|&x| x == v).unwrap_or(0),
-        Ref::Uniform(k) => nv + k as usize,
-        Ref::Inst(k) => nv + nu + k as usize,
-    };
-    // Along which axes each slot varies.
-    let mut axes: Vec<Axes> = vec![0; slots];
-    for (i, &v) in plan.vars().iter().enumerate() {
-        axes[i] = shape.axes(usize::from(v) / 4);
-    }
-    for (k, inst) in plan.insts().iter().enumerate() {
-        let reads: Vec<Ref> = match *inst {
-            Inst::Lookup { table, .. } if matches!(data.forms[table as usize], Form::Const(_)) => {
-                Vec::new()
-            }
-            ref inst => inst.args(),
-        };
-        axes[nv + nu + k] = reads.into_iter().fold(0, |a, r| a | axes[slot(r)]);
-    }
-    let inst_axes = |k: usize| axes[nv + nu + k];
-    let live = &data.live;
-    // Slots that vary along y only are Y; the rest that vary along both are XY;
-    // everything else (x only, or neither) is X.
-    let y_only = |a: Axes| a == ALONG_Y;
-    let both = ALONG_X | ALONG_Y;
-    let live_x: Vec<bool> = (0..live.len())
-        .map(|k| live[k] && inst_axes(k) & ALONG_Y == 0)
-        .collect();
-    let live_y: Vec<bool> = (0..live.len())
-        .map(|k| live[k] && inst_axes(k) & ALONG_X == 0)
-        .collect();
-    let live_xy: Vec<bool> = (0..live.len())
-        .map(|k| live[k] && inst_axes(k) == both)
-        .collect();
-    // The slots the XY pass reads (its instructions' arguments and the outputs) that
-    // it does not compute.
-    let mut read = vec![false; slots];
-    for (_, inst) in plan.insts().iter().enumerate().filter(|&(k, _)| live_xy[k]) {
-        for r in inst.args() {
-            read[slot(r)] = true;
-        }
-    }
-    for r in plan.outputs().iter().flatten() {
-        read[slot(*r)] = true;
-    }
-    let hoisted: Vec<usize> = (0..slots)
-        .filter(|&s| read[s] && (s < nv || s >= nv + nu) && axes[s] != both)
-        .collect();
-    // The X slots over the first row, the Y slots over the first column.
-    let mut xs: Vec<Vec<u8>> = vec![Vec::new(); slots];
-    let mut ys: Vec<Vec<u8>> = vec![Vec::new(); slots];
-    let column: Vec<Vec<u8>> = inputs
-        .iter()
-        .map(|i| {
-            let mut c = Vec::with_capacity(4 * h);
-            for y in 0..h {
-                c.extend_from_slice(&i[4 * y * w..4 * y * w + 4]);
-            }
-            c
-        })
-        .collect();
-    let column: Vec<&[u8]> = column.iter().map(Vec::as_slice).collect();
-    let load_all = vec![true; nv];
-    let mut tile = Tile::new(plan, data, (&[], pool.take()), Kernel::Scalar);
-    for (along, len, live_pass, ins) in [
-        (false, w, &live_x, inputs.to_vec()),
-        (true, h, &live_y, column.clone()),
-    ] {
-        let mine: Vec<usize> = hoisted
-            .iter()
-            .copied()
-            .filter(|&s| y_only(axes[s]) == along)
-            .collect();
-        for &s in &mine {
-            let v = if along { &mut ys[s] } else { &mut xs[s] };
-            v.resize(len, 0);
-        }
-        let mut start = 0;
-        while start < len {
-            let n = TILE.min(len - start);
-            tile.run((&ins, start, n), (&load_all, live_pass), &[], &mut []);
-            for &s in &mine {
-                let v = if along { &mut ys[s] } else { &mut xs[s] };
-                v[start..start + n].copy_from_slice(tile.reg(s, n));
-            }
-            start += n;
-        }
-    }
-    pool.give(tile.regs);
-    if w < TILE {
-        // A tile of whole rows reads each X slot's row once per row.
-        for x in xs.iter_mut().filter(|x| !x.is_empty()) {
-            *x = x.repeat(TILE / w.max(1));
-        }
-    }
-    let load_xy: Vec<bool> = (0..nv).map(|i| axes[i] == both).collect();
-    let mut live_xy = live_xy;
+    let nv = plan.vars().len();
+    let slots = nv + data.data.uniforms.len() + plan.insts().len();
+    let axes = slot_axes(plan, data, shape);
+    let [live_x, live_y, mut live_xy] = pass_masks(plan, data, &axes);
+    let hoisted = hoisted_slots(plan, data, &axes, &live_xy);
+    let (xs, ys) = first_row_and_column(
+        plan,
+        data,
+        (inputs, (w, h), pool),
+        &axes,
+        &hoisted,
+        [&live_x, &live_y],
+    );
+    let load_xy: Vec<bool> = (0..nv).map(|i| axes[i] == ALONG_X | ALONG_Y).collect();
     // Chains run on the lanes; without them each product is its own loop, which the
     // compiler vectorizes.
     let chains = match lanes.or_below() {
         Lanes::Scalar => Vec::new(),
         _ => chains(plan, data, &mut live_xy),
     };
-    // Bands of whole rows, four per thread where there are several (a thread that
-    // starts late, or is slowed, leaves its bands to the others), and no more threads
-    // than there are four tiles for each: starting one costs more than a few tiles.
-    let threads = threads.min((w * h / (4 * TILE)).max(1));
-    let bands = match threads {
-        0 | 1 => 1,
-        t => 4 * t,
-    };
-    let band = h.div_ceil(bands).max(1);
-    let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = outputs
-        .iter_mut()
-        .map(|o| o.chunks_mut(band * w * 4))
-        .collect();
-    let work: Vec<_> = (0..h)
-        .step_by(band)
-        .map(|y0| {
-            let outs: Vec<&mut [u8]> = parts
-                .iter_mut()
-                .map(|p| p.next().unwrap_or_default())
-                .collect();
-            (outs, y0, band.min(h - y0))
-        })
-        .collect();
+    let (work, workers) = row_bands(outputs, (w, h), threads);
     let bands = work.len() as u64;
-    let workers = threads.clamp(1, work.len().max(1));
     // Each worker holds one tile's registers and takes the next band until none is
     // left.
     let queue = std::sync::Mutex::new(work.into_iter());
@@ -950,10 +891,175 @@ fn run_hoisted(
     (slots * STRIDE) as u64 * bands.min(workers as u64)
 }
 
+/// The register of `r` in a hoisted run: the vars in order, then the uniforms, then
+/// the instructions.
+fn hoisted_slot(plan: &FusedProgram, data: &Prepared, r: Ref) -> usize {
+    let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
+    match r {
+        Ref::Var(v) => plan.vars().iter().position(|&x| x == v).unwrap_or(0),
+        Ref::Uniform(k) => nv + k as usize,
+        Ref::Inst(k) => nv + nu + k as usize,
+    }
+}
+
+/// Along which axes each slot varies: a var as its input does ([`Shape::axes`]), an
+/// instruction as everything it reads (a constant lookup reads nothing).
+fn slot_axes(plan: &FusedProgram, data: &Prepared, shape: &Shape) -> Vec<Axes> {
+    let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
+    let mut axes: Vec<Axes> = vec![0; nv + nu + plan.insts().len()];
+    for (i, &v) in plan.vars().iter().enumerate() {
+        axes[i] = shape.axes(usize::from(v) / 4);
+    }
+    for (k, inst) in plan.insts().iter().enumerate() {
+        let reads: Vec<Ref> = match *inst {
+            Inst::Lookup { table, .. } if matches!(data.forms[table as usize], Form::Const(_)) => {
+                Vec::new()
+            }
+            ref inst => inst.args(),
+        };
+        axes[nv + nu + k] = reads
+            .into_iter()
+            .fold(0, |a, r| a | axes[hoisted_slot(plan, data, r)]);
+    }
+    axes
+}
+
+/// The live instructions of each pass: X (varying along x only, or neither: over the
+/// first row), Y (along y only: over the first column), XY (along both: every tile).
+fn pass_masks(plan: &FusedProgram, data: &Prepared, axes: &[Axes]) -> [Vec<bool>; 3] {
+    let first = plan.vars().len() + data.data.uniforms.len();
+    let live = &data.live;
+    let mask = |keep: &dyn Fn(Axes) -> bool| -> Vec<bool> {
+        (0..live.len())
+            .map(|k| live[k] && keep(axes[first + k]))
+            .collect()
+    };
+    [
+        mask(&|a| a & ALONG_Y == 0),
+        mask(&|a| a & ALONG_X == 0),
+        mask(&|a| a == ALONG_X | ALONG_Y),
+    ]
+}
+
+/// The slots the XY pass reads (its instructions' arguments and the outputs) that it
+/// does not compute: vars and instructions that vary along one axis or none.
+fn hoisted_slots(
+    plan: &FusedProgram,
+    data: &Prepared,
+    axes: &[Axes],
+    live_xy: &[bool],
+) -> Vec<usize> {
+    let (nv, nu) = (plan.vars().len(), data.data.uniforms.len());
+    let mut read = vec![false; axes.len()];
+    for (_, inst) in plan.insts().iter().enumerate().filter(|&(k, _)| live_xy[k]) {
+        for r in inst.args() {
+            read[hoisted_slot(plan, data, r)] = true;
+        }
+    }
+    for r in plan.outputs().iter().flatten() {
+        read[hoisted_slot(plan, data, *r)] = true;
+    }
+    (0..axes.len())
+        .filter(|&s| read[s] && (s < nv || s >= nv + nu) && axes[s] != ALONG_X | ALONG_Y)
+        .collect()
+}
+
+/// The hoisted slots' values: those of the X pass over the first row (repeated to a
+/// tile's length where a row is shorter), those varying along y only over the first
+/// column; every other slot's is empty.
+fn first_row_and_column(
+    plan: &FusedProgram,
+    data: &Prepared,
+    (inputs, (w, h), pool): (&[&[u8]], (usize, usize), &Pool),
+    axes: &[Axes],
+    hoisted: &[usize],
+    [live_x, live_y]: [&[bool]; 2],
+) -> (Vec<Vec<u8>>, Vec<Vec<u8>>) {
+    let slots = axes.len();
+    let mut xs: Vec<Vec<u8>> = vec![Vec::new(); slots];
+    let mut ys: Vec<Vec<u8>> = vec![Vec::new(); slots];
+    let column: Vec<Vec<u8>> = inputs
+        .iter()
+        .map(|i| {
+            (0..h)
+                .flat_map(|y| i[4 * y * w..4 * y * w + 4].iter().copied())
+                .collect()
+        })
+        .collect();
+    let column: Vec<&[u8]> = column.iter().map(Vec::as_slice).collect();
+    let load_all = vec![true; plan.vars().len()];
+    let mut tile = Tile::new(plan, data, (&[], pool.take()), Kernel::Scalar);
+    for (along, len, live_pass, ins) in [(false, w, live_x, inputs), (true, h, live_y, &column[..])]
+    {
+        let mine: Vec<usize> = hoisted
+            .iter()
+            .copied()
+            .filter(|&s| (axes[s] == ALONG_Y) == along)
+            .collect();
+        let values = if along { &mut ys } else { &mut xs };
+        for &s in &mine {
+            values[s].resize(len, 0);
+        }
+        let mut start = 0;
+        while start < len {
+            let n = TILE.min(len - start);
+            tile.run((ins, start, n), (&load_all, live_pass), &[], &mut []);
+            for &s in &mine {
+                values[s][start..start + n].copy_from_slice(tile.reg(s, n));
+            }
+            start += n;
+        }
+    }
+    pool.give(tile.regs);
+    if w < TILE {
+        // A tile of whole rows reads each X slot's row once per row.
+        for x in xs.iter_mut().filter(|x| !x.is_empty()) {
+            *x = x.repeat(TILE / w.max(1));
+        }
+    }
+    (xs, ys)
+}
+
+/// A band of rows of every output, its first row and its rows.
+type Band<'o> = (Vec<&'o mut [u8]>, usize, usize);
+
+/// The outputs cut into bands of whole rows, four per thread where there are several
+/// (a thread that starts late, or is slowed, leaves its bands to the others), and the
+/// workers that take them: no more threads than there are four tiles for each, since
+/// starting one costs more than a few tiles.
+fn row_bands<'o>(
+    outputs: &'o mut [&mut [u8]],
+    (w, h): (usize, usize),
+    threads: usize,
+) -> (Vec<Band<'o>>, usize) {
+    let threads = threads.min((w * h / (4 * TILE)).max(1));
+    let bands = match threads {
+        0 | 1 => 1,
+        t => 4 * t,
+    };
+    let band = h.div_ceil(bands).max(1);
+    let mut parts: Vec<std::slice::ChunksMut<'_, u8>> = outputs
+        .iter_mut()
+        .map(|o| o.chunks_mut(band * w * 4))
+        .collect();
+    let work: Vec<Band<'o>> = (0..h)
+        .step_by(band)
+        .map(|y0| {
+            let outs: Vec<&mut [u8]> = parts
+                .iter_mut()
+                .map(|p| p.next().unwrap_or_default())
+                .collect();
+            (outs, y0, band.min(h - y0))
+        })
+        .collect();
+    let workers = threads.clamp(1, work.len().max(1));
+    (work, workers)
+}
+
 /// The host memory a run of `plan` takes on `threads` threads, once planned: the
 /// outputs, a register file per worker and for the row pass, the two-byte tables and
 /// the combiner channels' tables (64 KiB each, at most one per channel).
-fn plan_bytes(plan: &Plan, program: &Program, threads: usize) -> Option<u64> {
+fn plan_bytes(plan: &FusedProgram, program: &Program, threads: usize) -> Option<u64> {
     let (w, h) = (program.width(), program.height());
     let outputs = crate::limits::rgba_bytes(w, h, plan.outputs().len().max(1) as u64)?;
     let slots = (plan.vars().len() + plan.uniform_count() + plan.insts().len()) as u64;
@@ -1004,7 +1110,7 @@ type Bands<'o> = std::sync::Mutex<std::vec::IntoIter<(Vec<&'o mut [u8]>, usize, 
 /// queue, the hoisted slots read from their rows and columns, as one [`LaneOp`].
 #[allow(clippy::type_complexity)]
 struct XyBands<'a, 'o> {
-    plan: &'a Plan,
+    plan: &'a FusedProgram,
     data: &'a Prepared,
     hoisted: (&'a [usize], &'a [Axes], &'a [Vec<u8>], &'a [Vec<u8>]),
     rows: (&'a [&'a [u8]], usize),
@@ -1091,7 +1197,11 @@ fn xy_band(
 
 /// Whether a fused machine must plan `program` afresh for inputs of `shape`, given
 /// the program and plan it holds.
-pub(crate) fn stale(held: Option<(&Program, &Plan)>, program: &Program, shape: &Shape) -> bool {
+pub(crate) fn stale(
+    held: Option<(&Program, &FusedProgram)>,
+    program: &Program,
+    shape: &Shape,
+) -> bool {
     held.is_none_or(|(p, plan)| p != program || !plan.fits(shape))
 }
 
@@ -1171,7 +1281,7 @@ impl Machine for FusedMachine {
             self.pool = Pool::default();
             self.compiled = Some(Compiled {
                 program: program.clone(),
-                plan: Plan::new(program, &self.rules, &shape)?,
+                plan: FusedProgram::new(program, &self.rules, &shape)?,
                 data: None,
             });
         }

@@ -10,8 +10,11 @@
 //! range reaches are read. Every path gives the same bytes: a lookup is exact on
 //! each, and the blends are the same integer arithmetic.
 
-use crate::fb::Modulate;
 use crate::pass::Blend;
+use crate::rules::lanes::{lane_rule, ByteOp};
+#[cfg(target_arch = "x86_64")]
+use crate::rules::lanes::{mul16_avx2, mul16_sse, rule_multiplier, with_rule};
+use crate::rules::Modulate;
 
 /// Which SIMD lanes the fused CPU machine runs on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -120,7 +123,7 @@ pub(crate) enum Kernel {
 impl Kernel {
     /// The blend `op` of `s[i]` onto `d[i]` into `out[i]` (multiplies by `modulate`)
     /// for a prefix of the texels, 32 (16 on SSE) at a time; returns how many it did,
-    /// and the caller blends the rest by the scalar rule ([`crate::fb::blend_bytes`]).
+    /// and the caller blends the rest by the scalar rule ([`crate::rules::blend_bytes`]).
     /// The lanes compute the same bytes: a test compares every pair under every rule.
     #[inline(always)]
     pub(crate) fn blend(
@@ -171,22 +174,13 @@ impl Kernel {
         steps: &[ChainStep<'_>],
         out: &mut [u8],
     ) {
-        let rule = lane_rule(modulate);
         let io = (start, steps, &mut *out);
-        let done = match (self, rule) {
+        let done = match (self, lane_rule(modulate)) {
             (Kernel::Scalar, _) | (_, None) => 0,
             #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2(simd), Some(RULE_NEAREST)) => chain_avx2::<RULE_NEAREST>(simd, io),
+            (Kernel::Avx2(simd), Some(rule)) => with_rule!(rule, |R| chain_avx2::<R>(simd, io)),
             #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2(simd), Some(RULE_FLOOR)) => chain_avx2::<RULE_FLOOR>(simd, io),
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Avx2(simd), _) => chain_avx2::<RULE_LLVMPIPE>(simd, io),
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Sse(simd), Some(RULE_NEAREST)) => chain_sse::<RULE_NEAREST>(simd, io),
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Sse(simd), Some(RULE_FLOOR)) => chain_sse::<RULE_FLOOR>(simd, io),
-            #[cfg(target_arch = "x86_64")]
-            (Kernel::Sse(simd), _) => chain_sse::<RULE_LLVMPIPE>(simd, io),
+            (Kernel::Sse(simd), Some(rule)) => with_rule!(rule, |R| chain_sse::<R>(simd, io)),
         };
         let n = out.len().min(start.len());
         for (i, o) in out.iter_mut().enumerate().take(n).skip(done) {
@@ -284,57 +278,6 @@ impl ChainStep<'_> {
     }
 }
 
-/// The lanes' rule of a modulate: `None` for a measured table, which the lanes leave
-/// to the scalar loop.
-fn lane_rule(modulate: Modulate) -> Option<u8> {
-    match modulate {
-        Modulate::Llvmpipe => Some(RULE_LLVMPIPE),
-        Modulate::Nearest => Some(RULE_NEAREST),
-        Modulate::Floor => Some(RULE_FLOOR),
-        Modulate::Measured(_) => None,
-    }
-}
-
-/// A blend the lanes compute: `(s, d)` to a byte.
-#[derive(Debug, Clone, Copy)]
-enum ByteOp {
-    Replace,
-    /// `s + d`, saturating.
-    Add,
-    /// `s - d`, saturating.
-    Subtract,
-    /// `d - s`, saturating.
-    ReverseSubtract,
-    /// `mul255(s, d)` by the rule [`RULE_LLVMPIPE`], [`RULE_NEAREST`] or
-    /// [`RULE_FLOOR`], or with `255 - s` (`inverse`).
-    Mul {
-        rule: u8,
-        inverse: bool,
-    },
-    Xor,
-}
-
-impl ByteOp {
-    /// The lanes' form of a blend.
-    fn of(op: Blend, modulate: Modulate) -> Option<ByteOp> {
-        let mul = |inverse| {
-            Some(ByteOp::Mul {
-                rule: lane_rule(modulate)?,
-                inverse,
-            })
-        };
-        match op {
-            Blend::Replace => Some(ByteOp::Replace),
-            Blend::Add => Some(ByteOp::Add),
-            Blend::Subtract => Some(ByteOp::Subtract),
-            Blend::ReverseSubtract => Some(ByteOp::ReverseSubtract),
-            Blend::Modulate => mul(false),
-            Blend::ModulateInverse => mul(true),
-            Blend::Xor => Some(ByteOp::Xor),
-        }
-    }
-}
-
 /// The `N` bytes of `v` from `i` (which the caller keeps within `v`).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
@@ -363,46 +306,6 @@ macro_rules! each_chunk {
         }
         n
     }};
-}
-
-/// [`Modulate::Llvmpipe`]'s product as a [`ByteOp::Mul`] rule.
-const RULE_LLVMPIPE: u8 = 0;
-/// [`Modulate::Nearest`]'s.
-const RULE_NEAREST: u8 = 1;
-/// [`Modulate::Floor`]'s.
-const RULE_FLOOR: u8 = 2;
-
-/// `a * b / 255` on 16-bit lanes of bytes by `RULE`: llvmpipe's
-/// `(ab + (ab >> 8) + 128) >> 8`; the nearest, `t = ab + 128; (t + (t >> 8)) >> 8`,
-/// which is `(257 t) >> 16` (with `t = 256 q + r`, both are `(257 q + r) >> 8` unless
-/// `r / 256` carries, and it cannot: `257 q + r` is an integer); the floor, `ab / 255`,
-/// which is `((32897 ab) >> 16) >> 7` for every `ab < 65536`. A unit test checks each
-/// on every pair of bytes.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn mul16_avx2<const RULE: u8>(
-    simd: pulp::x86::V3,
-    (x, y): (core::arch::x86_64::__m256i, core::arch::x86_64::__m256i),
-    (half, m): (core::arch::x86_64::__m256i, core::arch::x86_64::__m256i),
-) -> core::arch::x86_64::__m256i {
-    let a = simd.avx2;
-    let ab = a._mm256_mullo_epi16(x, y);
-    match RULE {
-        RULE_NEAREST => a._mm256_mulhi_epu16(a._mm256_add_epi16(ab, half), m),
-        RULE_FLOOR => a._mm256_srli_epi16::<7>(a._mm256_mulhi_epu16(ab, m)),
-        _ => a._mm256_srli_epi16::<8>(
-            a._mm256_add_epi16(a._mm256_add_epi16(ab, a._mm256_srli_epi16::<8>(ab)), half),
-        ),
-    }
-}
-
-/// The multiplier of [`mul16_avx2`]'s rule.
-const fn rule_multiplier(rule: u8) -> i16 {
-    match rule {
-        RULE_NEAREST => 257,
-        RULE_FLOOR => 0x8081u16 as i16,
-        _ => 0,
-    }
 }
 
 /// The byte products of [`mul16_avx2`] over `s` and `d` (of `255 - s` where
@@ -460,33 +363,10 @@ fn blend_avx2(simd: pulp::x86::V3, op: ByteOp, s: &[u8], d: &[u8], out: &mut [u8
             each_chunk!(__m256i, 32, io, |x, y| a._mm256_subs_epu8(y, x))
         }
         ByteOp::Xor => each_chunk!(__m256i, 32, io, |x, y| a._mm256_xor_si256(x, y)),
-        ByteOp::Mul { rule, inverse } => match (rule, inverse) {
-            (RULE_NEAREST, false) => mul_avx2::<RULE_NEAREST, false>(simd, io),
-            (RULE_NEAREST, true) => mul_avx2::<RULE_NEAREST, true>(simd, io),
-            (RULE_FLOOR, false) => mul_avx2::<RULE_FLOOR, false>(simd, io),
-            (RULE_FLOOR, true) => mul_avx2::<RULE_FLOOR, true>(simd, io),
-            (_, false) => mul_avx2::<RULE_LLVMPIPE, false>(simd, io),
-            (_, true) => mul_avx2::<RULE_LLVMPIPE, true>(simd, io),
-        },
-    }
-}
-
-/// [`mul16_avx2`] on SSE's 8 lanes.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn mul16_sse<const RULE: u8>(
-    simd: pulp::x86::V2,
-    (x, y): (core::arch::x86_64::__m128i, core::arch::x86_64::__m128i),
-    (half, m): (core::arch::x86_64::__m128i, core::arch::x86_64::__m128i),
-) -> core::arch::x86_64::__m128i {
-    let a = simd.sse2;
-    let ab = a._mm_mullo_epi16(x, y);
-    match RULE {
-        RULE_NEAREST => a._mm_mulhi_epu16(a._mm_add_epi16(ab, half), m),
-        RULE_FLOOR => a._mm_srli_epi16::<7>(a._mm_mulhi_epu16(ab, m)),
-        _ => a._mm_srli_epi16::<8>(
-            a._mm_add_epi16(a._mm_add_epi16(ab, a._mm_srli_epi16::<8>(ab)), half),
-        ),
+        ByteOp::Mul { rule, inverse } => with_rule!(rule, |R| match inverse {
+            false => mul_avx2::<R, false>(simd, io),
+            true => mul_avx2::<R, true>(simd, io),
+        }),
     }
 }
 
@@ -526,14 +406,10 @@ fn blend_sse(simd: pulp::x86::V2, op: ByteOp, s: &[u8], d: &[u8], out: &mut [u8]
         ByteOp::Subtract => each_chunk!(__m128i, 16, io, |x, y| a._mm_subs_epu8(x, y)),
         ByteOp::ReverseSubtract => each_chunk!(__m128i, 16, io, |x, y| a._mm_subs_epu8(y, x)),
         ByteOp::Xor => each_chunk!(__m128i, 16, io, |x, y| a._mm_xor_si128(x, y)),
-        ByteOp::Mul { rule, inverse } => match (rule, inverse) {
-            (RULE_NEAREST, false) => mul_sse::<RULE_NEAREST, false>(simd, io),
-            (RULE_NEAREST, true) => mul_sse::<RULE_NEAREST, true>(simd, io),
-            (RULE_FLOOR, false) => mul_sse::<RULE_FLOOR, false>(simd, io),
-            (RULE_FLOOR, true) => mul_sse::<RULE_FLOOR, true>(simd, io),
-            (_, false) => mul_sse::<RULE_LLVMPIPE, false>(simd, io),
-            (_, true) => mul_sse::<RULE_LLVMPIPE, true>(simd, io),
-        },
+        ByteOp::Mul { rule, inverse } => with_rule!(rule, |R| match inverse {
+            false => mul_sse::<R, false>(simd, io),
+            true => mul_sse::<R, true>(simd, io),
+        }),
     }
 }
 
@@ -728,8 +604,8 @@ lookup_lanes!(
 #[cfg(test)]
 mod tests {
     use super::{ChainStep, Kernel, LaneOp, LaneTable, Lanes, StepArg};
-    use crate::fb::Modulate;
     use crate::pass::Blend;
+    use crate::rules::Modulate;
 
     struct Lookup<'a>(&'a LaneTable, &'a [u8], &'a mut [u8]);
 
@@ -762,7 +638,7 @@ mod tests {
                 let want: Vec<u8> = s
                     .iter()
                     .zip(&d)
-                    .map(|(&a, &b)| crate::fb::blend_bytes(op, m, a, b))
+                    .map(|(&a, &b)| crate::rules::blend_bytes(op, m, a, b))
                     .collect();
                 for lanes in Lanes::available() {
                     for len in [65536, 65535, 33, 17] {
@@ -822,9 +698,9 @@ mod tests {
                 };
                 let want: Vec<u8> = (0..start.len())
                     .map(|i| {
-                        let v = crate::fb::blend_bytes(op(ia), m, a[i], start[i]);
-                        let v = crate::fb::blend_bytes(op(ib), m, b[i], v);
-                        crate::fb::blend_bytes(Blend::Modulate, m, c, v)
+                        let v = crate::rules::blend_bytes(op(ia), m, a[i], start[i]);
+                        let v = crate::rules::blend_bytes(op(ib), m, b[i], v);
+                        crate::rules::blend_bytes(Blend::Modulate, m, c, v)
                     })
                     .collect();
                 for lanes in Lanes::available() {

@@ -1,6 +1,6 @@
 //! Machines run [`Program`]s. [`SoftMachine`] is a byte-exact CPU model of the 8-bit
 //! framebuffer; [`GpuMachine`](crate::gpu::GpuMachine) draws with wgpu. Both follow the
-//! rules in [`fb`](crate::fb) and must give the same bytes. [`FusedMachine`] and
+//! rules in [`rules`](crate::rules) and must give the same bytes. [`FusedMachine`] and
 //! [`FusedGpu`](crate::gpu::FusedGpu) run a whole program per texel (see
 //! [`fuse`](crate::pass::fuse)), with the same bytes, and keep only its outputs.
 //!
@@ -33,7 +33,7 @@ pub(crate) mod soft;
 
 pub use fused::FusedMachine;
 pub use lanes::Lanes;
-pub use soft::{run_bytes, SoftMachine};
+pub use soft::{integer_parts, run_bytes, SoftMachine};
 
 use crate::pass::{Image, Program, TexId};
 use crate::ProgramError;

@@ -5,7 +5,7 @@
 
 use super::fused::{chains, Chain, Fill, Pool, Prepared, Tile, COMBINE_TABLE_TEXELS, TILE};
 use super::lanes::{Kernel, LaneOp, Lanes};
-use crate::pass::fuse::{Data, Plan, Ref};
+use crate::pass::fuse::{Data, FusedProgram, Ref};
 
 /// Where a batch's codes come from: [`CodeSource::fill`] writes the three axes' codes
 /// of points `start..start + n` (n <= [`TILE`]), one plane per axis. Inlined into the
@@ -34,7 +34,7 @@ impl PointBatch {
     /// axis `axis[v]`, on `lanes`; `large` where runs are many points (its combiner
     /// channels are then tabled, which costs up to 65 536 evaluations each).
     pub(crate) fn new(
-        plan: &Plan,
+        plan: &FusedProgram,
         data: Data,
         (root, axis): (Ref, &[u8]),
         lanes: Lanes,
@@ -68,7 +68,7 @@ impl PointBatch {
 
     /// The value at each point of `codes` into `out` (as long as `codes`), tile by
     /// tile: the tile's codes into the var registers, then the live instructions.
-    pub(crate) fn run(&self, plan: &Plan, codes: &impl CodeSource, out: &mut [u8]) {
+    pub(crate) fn run(&self, plan: &FusedProgram, codes: &impl CodeSource, out: &mut [u8]) {
         self.lanes.run(PointTiles {
             plan,
             batch: self,
@@ -80,7 +80,7 @@ impl PointBatch {
 
 /// [`PointBatch::run`]'s work, as one [`LaneOp`].
 struct PointTiles<'a, S> {
-    plan: &'a Plan,
+    plan: &'a FusedProgram,
     batch: &'a PointBatch,
     codes: &'a S,
     out: &'a mut [u8],

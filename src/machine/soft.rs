@@ -1,10 +1,11 @@
 //! The soft machine: see [`SoftMachine`].
 
 use super::{check_run, Machine, Target};
-use crate::fb::{ByteLoop, Rules};
 use crate::pass::{
     combiner::Combiner, lower, Blend, ColorMask, Image, PixelMap, Program, Shade, Source, Step,
 };
+use crate::programs::sgi::SgiOptions;
+use crate::rules::{ByteLoop, Rules};
 use crate::ProgramError;
 use crate::Result;
 use std::sync::Arc;
@@ -850,4 +851,18 @@ impl Machine for SoftMachine {
         };
         Image::new(w, h, bytes)
     }
+}
+
+/// The integer part the SGI program's shift (section 4.2) computes for each of the
+/// 256 codes on the soft machine under `rules`:
+/// [`FixedPoint::int_part`](crate::FixedPoint::int_part) of each where the shift is
+/// exact, another where its bias rounds a tie the wrong way (the paper's `-0.5/255`,
+/// [`ShiftRounding::Paper`](crate::programs::sgi::ShiftRounding::Paper)).
+pub fn integer_parts(options: &SgiOptions, rules: Rules) -> Result<Vec<u8>> {
+    let codes: Vec<u8> = (0..=255).collect();
+    let img = Image::luminance(256, 1, &codes)?;
+    let p = crate::programs::sgi::program(256, 1, options)?;
+    let mut soft = SoftMachine::with_rules(rules);
+    soft.run(&p.program, &[&img, &img, &img])?;
+    soft.read(Target::Texture(p.textures.int[0]))?.channel(0)
 }

@@ -3,16 +3,18 @@
 //! times it.
 
 use super::{Noise, Rendered, RenderedAtlas, Volume, VolumeCost};
-use crate::fb::{Precision, Rules};
 use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
-use crate::pass::optimize::Cost;
+use crate::pass::planner::Cost;
+use crate::rules::{Precision, Rules};
 use crate::scene::{Coordinates, Scene};
 use crate::slice;
 use crate::Result;
 use std::time::Instant;
 
 #[cfg(feature = "gpu")]
-use crate::gpu::{Context, Float32Gpu, FusedGpu, GpuMachine, GpuOptions};
+use super::GpuTarget;
+#[cfg(feature = "gpu")]
+use crate::gpu::{Context, Fused32Gpu, FusedGpu, GpuMachine, GpuOptions};
 
 /// Every way the crate runs a noise program.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -27,8 +29,8 @@ pub enum Backend {
         threads: usize,
     },
     /// The program's algorithm in f32 with no 8-bit quantization
-    /// ([`crate::float::Float32`]), on `threads` CPU threads (0: every core).
-    Float32Cpu {
+    /// ([`crate::float::Fused32`]), on `threads` CPU threads (0: every core).
+    Fused32Cpu {
         /// Threads (0: every core).
         threads: usize,
     },
@@ -43,8 +45,8 @@ pub enum Backend {
     },
     /// The fused GPU machine ([`FusedGpu`](crate::gpu::FusedGpu)).
     FusedGpu,
-    /// Fused32 on the GPU ([`Float32Gpu`](crate::gpu::Float32Gpu)).
-    Float32Gpu,
+    /// Fused32 on the GPU ([`Fused32Gpu`](crate::gpu::Fused32Gpu)).
+    Fused32Gpu,
 }
 
 impl Backend {
@@ -58,7 +60,7 @@ impl Backend {
     pub fn is_gpu(self) -> bool {
         matches!(
             self,
-            Backend::Gpu { .. } | Backend::FusedGpu | Backend::Float32Gpu
+            Backend::Gpu { .. } | Backend::FusedGpu | Backend::Fused32Gpu
         )
     }
 
@@ -68,7 +70,7 @@ impl Backend {
         match self {
             Backend::Gpu { .. } => Backend::Soft,
             Backend::FusedGpu => Backend::FusedCpu { threads: 0 },
-            Backend::Float32Gpu => Backend::Float32Cpu { threads: 0 },
+            Backend::Fused32Gpu => Backend::Fused32Cpu { threads: 0 },
             cpu => cpu,
         }
     }
@@ -76,7 +78,7 @@ impl Backend {
     /// Whether it computes in f32 (no 8-bit bytes, judged by its values).
     pub fn is_float(self) -> bool {
         match self {
-            Backend::Float32Cpu { .. } | Backend::Float32Gpu => true,
+            Backend::Fused32Cpu { .. } | Backend::Fused32Gpu => true,
             Backend::Gpu { precision, .. } => precision != Precision::Unorm8,
             _ => false,
         }
@@ -93,7 +95,7 @@ impl Backend {
         match self {
             Backend::Soft => "soft multipass".into(),
             Backend::FusedCpu { threads: t } => format!("fused8 cpu ({})", threads(t)),
-            Backend::Float32Cpu { threads: t } => format!("fused32 cpu ({})", threads(t)),
+            Backend::Fused32Cpu { threads: t } => format!("fused32 cpu ({})", threads(t)),
             Backend::Gpu {
                 precision: Precision::Unorm8,
                 render_to_texture,
@@ -103,7 +105,7 @@ impl Backend {
             },
             Backend::Gpu { precision, .. } => format!("gpu multipass {}", precision.name()),
             Backend::FusedGpu => "fused8 gpu".into(),
-            Backend::Float32Gpu => "fused32 gpu".into(),
+            Backend::Fused32Gpu => "fused32 gpu".into(),
         }
     }
 }
@@ -116,22 +118,194 @@ fn resolve(threads: usize) -> usize {
     }
 }
 
-enum Engine {
-    Machine(Box<dyn Machine>),
+/// The closure [`Runner::time`] times a run with: the fastest of its runs.
+type Timed<'a> = dyn FnMut(&mut dyn FnMut() -> Result<()>) -> Result<()> + 'a;
+
+/// A made [`Backend`]: its machine where it computes bytes (every call of a runner
+/// then goes through [`Machine`]), else its own f32 render and timing.
+trait Made: Send {
+    /// The machine, where its results are bytes.
+    fn bytes(&mut self) -> Option<&mut dyn Machine>;
+
+    /// The machine as a render target on its device.
     #[cfg(feature = "gpu")]
-    Gpu(Box<GpuMachine>),
-    #[cfg(feature = "gpu")]
-    FusedGpu(Box<FusedGpu>),
-    Float32Cpu(usize),
-    #[cfg(feature = "gpu")]
-    Float32Gpu(Box<Float32Gpu>),
+    fn gpu(&mut self) -> Option<&mut dyn GpuTarget> {
+        None
+    }
+
+    /// Texture copies per run (the multipass GPU machine's).
+    fn texture_copies(&self) -> Option<usize> {
+        None
+    }
+
+    /// An f32 backend's slice, judged by its values ([`Made::bytes`] is `None`).
+    fn render_values(&mut self, _noise: &Noise, _size: (u32, u32, f64)) -> Result<Rendered> {
+        Err(crate::ProgramError::NoFused32 {
+            method: "a byte machine",
+        }
+        .into())
+    }
+
+    /// Times an f32 backend's run and readback; its memory in bytes.
+    fn time_values(
+        &mut self,
+        _noise: &Noise,
+        _size: (u32, u32, f64),
+        _timed: &mut Timed<'_>,
+    ) -> Result<u64> {
+        Err(crate::ProgramError::NoFused32 {
+            method: "a byte machine",
+        }
+        .into())
+    }
+}
+
+impl Made for SoftMachine {
+    fn bytes(&mut self) -> Option<&mut dyn Machine> {
+        Some(self)
+    }
+}
+
+impl Made for FusedMachine {
+    fn bytes(&mut self) -> Option<&mut dyn Machine> {
+        Some(self)
+    }
+}
+
+/// Fused32 on the CPU, on this many threads.
+struct Fused32Cpu(usize);
+
+/// Fused32's slice on `backend`, judged by its values against the model.
+fn render_fused32(
+    noise: &Noise,
+    (w, h, r): (u32, u32, f64),
+    backend: slice::FloatBackend<'_>,
+) -> Result<Rendered> {
+    let (slice, error) = slice::render_float(&noise.spec(w, h, r), &noise.programs, backend)?;
+    Ok(Rendered {
+        slice,
+        before: Cost::default(),
+        after: Cost::default(),
+        band_limit: None,
+        error,
+    })
+}
+
+/// A Fused32 run of `noise`'s slice by `run` (the algorithm, the inputs), timed.
+fn time_fused32(
+    noise: &Noise,
+    (w, h, r): (u32, u32, f64),
+    timed: &mut Timed<'_>,
+    run: &mut dyn FnMut(&crate::float::Fused32, &[&crate::pass::Image]) -> Result<()>,
+) -> Result<()> {
+    let (sp, algorithm) = slice::float_program(&noise.spec(w, h, r), &noise.programs)?;
+    timed(&mut || run(&algorithm, &sp.input_refs()))
+}
+
+impl Made for Fused32Cpu {
+    fn bytes(&mut self) -> Option<&mut dyn Machine> {
+        None
+    }
+
+    fn render_values(&mut self, noise: &Noise, size: (u32, u32, f64)) -> Result<Rendered> {
+        render_fused32(noise, size, slice::FloatBackend::Cpu(self.0))
+    }
+
+    fn time_values(
+        &mut self,
+        noise: &Noise,
+        (w, h, r): (u32, u32, f64),
+        timed: &mut Timed<'_>,
+    ) -> Result<u64> {
+        let threads = self.0;
+        time_fused32(noise, (w, h, r), timed, &mut |f, inputs| {
+            f.run(inputs, threads).map(drop)
+        })?;
+        Ok(crate::float::Fused32::memory_bytes(w as usize * h as usize))
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl Made for GpuMachine {
+    fn bytes(&mut self) -> Option<&mut dyn Machine> {
+        (self.options().precision == Precision::Unorm8).then_some(self as &mut dyn Machine)
+    }
+
+    fn gpu(&mut self) -> Option<&mut dyn GpuTarget> {
+        Some(self)
+    }
+
+    fn texture_copies(&self) -> Option<usize> {
+        Some(GpuMachine::texture_copies(self))
+    }
+
+    /// A float framebuffer's slice, judged by its values.
+    fn render_values(&mut self, noise: &Noise, (w, h, r): (u32, u32, f64)) -> Result<Rendered> {
+        let (slice, stats) = slice::render_values(&noise.spec(w, h, r), self, &noise.programs)?;
+        let before = Cost::of(&noise.plan(w, h, r, None)?.slice.program);
+        Ok(Rendered {
+            slice,
+            before,
+            after: before,
+            band_limit: None,
+            error: stats.error,
+        })
+    }
+
+    fn time_values(
+        &mut self,
+        noise: &Noise,
+        (w, h, r): (u32, u32, f64),
+        timed: &mut Timed<'_>,
+    ) -> Result<u64> {
+        let sp = noise.plan(w, h, r, None)?.slice;
+        timed(&mut || {
+            self.run(&sp.program, &sp.input_refs())?;
+            self.read_values(Target::Texture(sp.noise)).map(drop)
+        })?;
+        Ok(self.memory_bytes())
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl Made for FusedGpu {
+    fn bytes(&mut self) -> Option<&mut dyn Machine> {
+        Some(self)
+    }
+
+    fn gpu(&mut self) -> Option<&mut dyn GpuTarget> {
+        Some(self)
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl Made for Fused32Gpu {
+    fn bytes(&mut self) -> Option<&mut dyn Machine> {
+        None
+    }
+
+    fn render_values(&mut self, noise: &Noise, size: (u32, u32, f64)) -> Result<Rendered> {
+        render_fused32(noise, size, slice::FloatBackend::Gpu(self))
+    }
+
+    fn time_values(
+        &mut self,
+        noise: &Noise,
+        (w, h, r): (u32, u32, f64),
+        timed: &mut Timed<'_>,
+    ) -> Result<u64> {
+        time_fused32(noise, (w, h, r), timed, &mut |f, inputs| {
+            self.run(f, inputs).map(drop)
+        })?;
+        Ok(self.memory_bytes())
+    }
 }
 
 /// A [`Backend`] made, kept between renders: a machine keeps its pipelines, tables
 /// and plans, so a second render of a program costs only its run.
 pub struct Runner {
     backend: Backend,
-    engine: Engine,
+    made: Box<dyn Made>,
     rules: Option<Rules>,
     adapter: String,
     /// The device of a GPU backend (the scene's raster runs on it too).
@@ -202,12 +376,12 @@ impl Runner {
     /// probed ones); [`GpuError::NeedsGpu`](crate::GpuError::NeedsGpu) for a GPU
     /// backend.
     pub fn cpu(backend: Backend, rules: Rules) -> Result<Runner> {
-        let engine = match backend {
-            Backend::Soft => Engine::Machine(Box::new(SoftMachine::with_rules(rules))),
-            Backend::FusedCpu { threads } => Engine::Machine(Box::new(
-                FusedMachine::with_rules(rules).threads(resolve(threads)),
-            )),
-            Backend::Float32Cpu { threads } => Engine::Float32Cpu(resolve(threads)),
+        let made = match backend {
+            Backend::Soft => Box::new(SoftMachine::with_rules(rules)) as Box<dyn Made>,
+            Backend::FusedCpu { threads } => {
+                Box::new(FusedMachine::with_rules(rules).threads(resolve(threads)))
+            }
+            Backend::Fused32Cpu { threads } => Box::new(Fused32Cpu(resolve(threads))),
             _ => {
                 return Err(crate::GpuError::NeedsGpu {
                     backend: backend.name(),
@@ -217,7 +391,7 @@ impl Runner {
         };
         Ok(Runner {
             backend,
-            engine,
+            made,
             rules: Some(rules),
             adapter: "cpu".into(),
             #[cfg(feature = "gpu")]
@@ -246,7 +420,7 @@ impl Runner {
         unverified: bool,
     ) -> Result<Runner> {
         let probed = ctx.probe()?.rules;
-        let (engine, rules) = match backend {
+        let (made, rules): (Box<dyn Made>, _) = match backend {
             Backend::Gpu {
                 precision,
                 render_to_texture,
@@ -258,14 +432,14 @@ impl Runner {
                     ..GpuOptions::default()
                 };
                 let machine = super::gpu::multipass(ctx, options, rules)?;
-                (Engine::Gpu(Box::new(machine)), probed)
+                (Box::new(machine), probed)
             }
             Backend::FusedGpu => {
                 let machine = super::gpu::fused(ctx, rules)?;
                 let rules = Some(*machine.rules());
-                (Engine::FusedGpu(Box::new(machine)), rules)
+                (Box::new(machine), rules)
             }
-            Backend::Float32Gpu => (Engine::Float32Gpu(Box::new(Float32Gpu::new(ctx)?)), probed),
+            Backend::Fused32Gpu => (Box::new(Fused32Gpu::new(ctx)?), probed),
             cpu => {
                 let rules = rules
                     .or(probed)
@@ -277,7 +451,7 @@ impl Runner {
         };
         Ok(Runner {
             backend,
-            engine,
+            made,
             rules,
             adapter: format!("{} ({})", ctx.adapter_name(), ctx.backend()),
             ctx: Some(ctx.clone()),
@@ -314,60 +488,19 @@ impl Runner {
             });
         }
         let rules = self.rules;
-        match &mut self.engine {
-            Engine::Machine(m) => noise.render_on(m.as_mut(), rules.as_ref(), width, height, r),
-            #[cfg(feature = "gpu")]
-            Engine::FusedGpu(m) => noise.render_on(m.as_mut(), rules.as_ref(), width, height, r),
-            #[cfg(feature = "gpu")]
-            Engine::Gpu(m) if !self.backend.is_float() => {
-                noise.render_on(m.as_mut(), rules.as_ref(), width, height, r)
-            }
-            #[cfg(feature = "gpu")]
-            Engine::Gpu(m) => {
-                let spec = noise.spec(width, height, r);
-                let (slice, stats) = slice::render_values(&spec, m, &noise.programs)?;
-                let before = Cost::of(&noise.plan(width, height, r, None)?.slice.program);
-                Ok(Rendered {
-                    slice,
-                    before,
-                    after: before,
-                    band_limit: None,
-                    error: stats.error,
-                })
-            }
-            engine => {
-                let spec = noise.spec(width, height, r);
-                let backend = match engine {
-                    Engine::Float32Cpu(t) => slice::FloatBackend::Cpu(*t),
-                    #[cfg(feature = "gpu")]
-                    Engine::Float32Gpu(g) => slice::FloatBackend::Gpu(g),
-                    _ => unreachable!("the machines are matched above"),
-                };
-                let (slice, error) = slice::render_float(&spec, &noise.programs, backend)?;
-                Ok(Rendered {
-                    slice,
-                    before: Cost::default(),
-                    after: Cost::default(),
-                    band_limit: None,
-                    error,
-                })
-            }
+        match self.made.bytes() {
+            Some(m) => noise.render_on(m, rules.as_ref(), width, height, r),
+            None => self.made.render_values(noise, (width, height, r)),
         }
     }
 
     /// Renders `noise` over an atlas's solid coordinates ([`Noise::render_atlas`]); an
-    /// f32 backend has no atlas ([`ProgramError::NoFloat32`](crate::ProgramError::NoFloat32)).
+    /// f32 backend has no atlas ([`ProgramError::NoFused32`](crate::ProgramError::NoFused32)).
     pub fn render_atlas(&mut self, noise: &Noise, coords: &Coordinates) -> Result<RenderedAtlas> {
         let rules = self.rules;
-        match &mut self.engine {
-            Engine::Machine(m) => noise.render_atlas(m.as_mut(), rules.as_ref(), coords),
-            #[cfg(feature = "gpu")]
-            Engine::FusedGpu(m) => noise.render_atlas(m.as_mut(), rules.as_ref(), coords),
-            #[cfg(feature = "gpu")]
-            Engine::Gpu(m) if !self.backend.is_float() => {
-                noise.render_atlas(m.as_mut(), rules.as_ref(), coords)
-            }
-            _ => Err(crate::ProgramError::NoFloat32 { method: "an atlas" }.into()),
+        match self.made.bytes() {
+            Some(m) => noise.render_atlas(m, rules.as_ref(), coords),
+            None => Err(crate::ProgramError::NoFused32 { method: "an atlas" }.into()),
         }
     }
 
@@ -430,23 +563,24 @@ impl Runner {
             cost: VolumeCost::default(),
         };
         let rules = self.rules;
-        match &mut self.engine {
+        let cpu_bytes = !self.backend.is_gpu() && noise.method.is_program();
+        match self.made.bytes().filter(|_| cpu_bytes) {
             // A CPU machine: stacks of slices, each stack one program.
-            Engine::Machine(m) if noise.method.is_program() => {
+            Some(m) => {
                 let per = super::stack_depth(width, height);
                 let mut k = 0;
                 while k < depth {
                     let n = per.min(depth - k);
                     let rs: Vec<f64> = (k..k + n).map(|j| noise.slice_r(r0, j)).collect();
                     let (slices, plan) =
-                        noise.render_stack_on(m.as_mut(), rules.as_ref(), (width, height), &rs)?;
+                        noise.render_stack_on(m, rules.as_ref(), (width, height), &rs)?;
                     volume.cost.add(n, &plan);
                     volume.slices.extend(slices);
                     (k..k + n).for_each(&mut *on_slice);
                     k += n;
                 }
             }
-            _ => {
+            None => {
                 for k in 0..depth {
                     let out = self.render(noise, width, height, noise.slice_r(r0, k))?;
                     volume
@@ -471,14 +605,8 @@ impl Runner {
         texture: &wgpu::Texture,
         r0: f64,
     ) -> Result<VolumeCost> {
-        let ctx = self.ctx.clone();
-        match (&mut self.engine, ctx) {
-            (Engine::Gpu(m), Some(ctx)) => {
-                noise.render_volume_into_on(m.as_mut(), &ctx, texture, r0)
-            }
-            (Engine::FusedGpu(m), Some(ctx)) => {
-                noise.render_volume_into_on(m.as_mut(), &ctx, texture, r0)
-            }
+        match (self.made.gpu(), &self.ctx) {
+            (Some(m), Some(ctx)) => noise.render_volume_into_on(m, ctx, texture, r0),
             _ => Err(crate::GpuError::NeedsGpu {
                 backend: self.backend.name(),
             }
@@ -507,48 +635,19 @@ impl Runner {
             Ok(())
         };
         let rules = self.rules;
-        let mut on = |m: &mut dyn Machine| -> Result<(u64, Option<usize>)> {
-            let sp = noise.plan(width, height, r, rules.as_ref())?.slice;
-            timed(&mut || {
-                m.run(&sp.program, &sp.input_refs())?;
-                m.read(Target::Texture(sp.noise)).map(drop)
-            })?;
-            Ok((m.memory_bytes(), None))
-        };
-        let (memory_bytes, texture_copies) = match &mut self.engine {
-            Engine::Machine(m) => on(m.as_mut())?,
-            #[cfg(feature = "gpu")]
-            Engine::FusedGpu(m) => on(m.as_mut())?,
-            #[cfg(feature = "gpu")]
-            Engine::Gpu(m) => {
-                let float = self.backend.is_float();
-                let sp = noise
-                    .plan(width, height, r, rules.as_ref().filter(|_| !float))?
-                    .slice;
+        let texture_copies = self.made.texture_copies();
+        let memory_bytes = match self.made.bytes() {
+            Some(m) => {
+                let sp = noise.plan(width, height, r, rules.as_ref())?.slice;
                 timed(&mut || {
                     m.run(&sp.program, &sp.input_refs())?;
-                    match float {
-                        true => m.read_values(Target::Texture(sp.noise)).map(drop),
-                        false => m.read(Target::Texture(sp.noise)).map(drop),
-                    }
+                    m.read(Target::Texture(sp.noise)).map(drop)
                 })?;
-                (m.memory_bytes(), Some(m.texture_copies()))
+                m.memory_bytes()
             }
-            Engine::Float32Cpu(t) => {
-                let (sp, algorithm) =
-                    slice::float_program(&noise.spec(width, height, r), &noise.programs)?;
-                let t = *t;
-                timed(&mut || algorithm.run(&sp.input_refs(), t).map(drop))?;
-                let texels = width as usize * height as usize;
-                (crate::float::Float32::memory_bytes(texels), None)
-            }
-            #[cfg(feature = "gpu")]
-            Engine::Float32Gpu(g) => {
-                let (sp, algorithm) =
-                    slice::float_program(&noise.spec(width, height, r), &noise.programs)?;
-                timed(&mut || g.run(&algorithm, &sp.input_refs()).map(drop))?;
-                (g.memory_bytes(), None)
-            }
+            None => self
+                .made
+                .time_values(noise, (width, height, r), &mut timed)?,
         };
         Ok(timing(fastest, width, height, memory_bytes, texture_copies))
     }

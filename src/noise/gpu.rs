@@ -2,9 +2,9 @@
 //! application's texture, and atlases written into its texture.
 
 use super::{Backend, Noise, Planned, Rendered, RenderedAtlas, VolumeCost};
-use crate::fb::Precision;
 use crate::gpu::{Context, FusedGpu, GpuMachine, GpuOptions};
 use crate::machine::{Machine, Target};
+use crate::rules::Precision;
 use crate::scene::Coordinates;
 use crate::Result;
 use crate::{GpuError, ProgramError};
@@ -241,7 +241,7 @@ impl Noise {
 
 /// The fused GPU machine under `rules`, else under the adapter's probed rules
 /// ([`FusedGpu::new`]).
-pub(crate) fn fused(ctx: &Context, rules: Option<crate::fb::Rules>) -> Result<FusedGpu> {
+pub(crate) fn fused(ctx: &Context, rules: Option<crate::rules::Rules>) -> Result<FusedGpu> {
     match rules {
         Some(rules) => FusedGpu::checked(ctx, rules),
         None => FusedGpu::new(ctx),
@@ -253,7 +253,7 @@ pub(crate) fn fused(ctx: &Context, rules: Option<crate::fb::Rules>) -> Result<Fu
 pub(crate) fn multipass(
     ctx: &Context,
     options: GpuOptions,
-    rules: Option<crate::fb::Rules>,
+    rules: Option<crate::rules::Rules>,
 ) -> Result<GpuMachine> {
     if let (Some(named), Precision::Unorm8) = (rules, options.precision) {
         let probed = ctx.probe()?.rules;
@@ -278,7 +278,7 @@ pub trait GpuTarget: Machine {
     /// The rules its bytes follow, where known: the fused machine's own, the
     /// multipass machine's adapter's (probed; `None` on an unverified adapter or a
     /// float framebuffer). Plans are pruned for these.
-    fn rules(&self) -> Option<crate::fb::Rules>;
+    fn rules(&self) -> Option<crate::rules::Rules>;
 }
 
 impl GpuTarget for GpuMachine {
@@ -286,7 +286,7 @@ impl GpuTarget for GpuMachine {
         self.texture(target)
     }
 
-    fn rules(&self) -> Option<crate::fb::Rules> {
+    fn rules(&self) -> Option<crate::rules::Rules> {
         if self.options().precision != Precision::Unorm8 {
             return None;
         }
@@ -299,7 +299,7 @@ impl GpuTarget for FusedGpu {
         self.texture(target)
     }
 
-    fn rules(&self) -> Option<crate::fb::Rules> {
+    fn rules(&self) -> Option<crate::rules::Rules> {
         Some(*FusedGpu::rules(self))
     }
 }

@@ -1,14 +1,14 @@
 //! [`Noise`]: one entry point for applications.
 
 use crate::accuracy::LsbError;
-use crate::fb::Precision;
-use crate::fb::Rules;
 use crate::fixed::FixedPoint;
 use crate::lattice::{Hash, Interp, Octaves, Sum};
 use crate::machine::{Machine, Target};
 use crate::pass::fuse::Shape;
-use crate::pass::optimize::{prune, Compaction, Cost};
+use crate::pass::planner::{prune, Compaction, Cost};
 use crate::point::{Sampler, WgslOptions};
+use crate::rules::Precision;
+use crate::rules::Rules;
 use crate::scene::Coordinates;
 use crate::slice::{self, Method, ProgramOptions, Slice, SliceProgram, SliceSpec};
 use crate::ProgramError;
@@ -380,7 +380,7 @@ impl Noise {
     ) -> Result<Planned> {
         let spec = self.spec(width, height, r);
         let programs = self.programs_for(1.0);
-        let sp = slice::slice_program_judged(&spec, &programs, machine_bytes, judged)?;
+        let sp = slice::stack_program(&spec, &[spec.r], &programs, machine_bytes, judged)?;
         self.pruned(sp, programs.band_limit, rules)
     }
 

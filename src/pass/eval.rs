@@ -1,4 +1,4 @@
-//! The one symbolic evaluator of programs: the planner ([`prune`](super::optimize::prune))
+//! The one symbolic evaluator of programs: the planner ([`prune`](super::planner::prune))
 //! and the fuser ([`Graph::build`]) both run a program through [`Eval`].
 //!
 //! Every step of a lowered program is pointwise, so each channel of each texture and
@@ -15,9 +15,10 @@
 
 use super::combiner::Combiner;
 use super::lower::{Shade, Source, Step};
-use super::op::{Blend, PixelMap};
+use super::op::PixelMap;
 use super::program::Program;
-use crate::fb::Rules;
+use super::Blend;
+use crate::rules::Rules;
 use std::collections::HashMap;
 
 /// A node of a [`Graph`].

@@ -4,7 +4,7 @@
 //! Every step of a lowered program is pointwise, so each channel of each texture and
 //! of the framebuffer, at every point of the program, is a function of the texel's
 //! input bytes. [`Graph::build`] runs the program symbolically (through the evaluator the
-//! planner's [`prune`](super::optimize::prune) runs too): each channel becomes a
+//! planner's [`prune`](super::planner::prune) runs too): each channel becomes a
 //! node of a hash-consed graph whose leaves are input channels and constants, and
 //! whose inner nodes are the per-texel meaning of a draw under one [`Rules`] set (a
 //! 256-entry table of one byte, a byte blend of two, a 65 536-entry table of two, a
@@ -12,22 +12,23 @@
 //! shared and channels that compute the same thing (R, G and B of a grey image) are
 //! computed once.
 //!
-//! [`Plan::new`] then folds what is constant per texel. Input channels that are the
+//! [`FusedProgram::new`] then folds what is constant per texel. Input channels that are the
 //! same at every texel are *uniform*; a node whose inputs are uniform is computed once
 //! per run; a node that depends, beyond uniforms, on one value only (an input channel,
 //! or an earlier node that had to be computed per texel) is one lookup in a 256-entry
 //! table of that value, whatever the chain of ops that made it. What remains per texel
 //! is a short list of [`Inst`]ructions: lookups, byte blends and combiner channels of
-//! two or more such values. [`Plan::prepare`] fills the tables for one run's uniform
+//! two or more such values. [`FusedProgram::prepare`] fills the tables for one run's uniform
 //! values; the CPU ([`FusedMachine`](crate::machine::FusedMachine)) and the GPU
 //! ([`FusedGpu`](crate::gpu::FusedGpu)) run the instructions in integers, so the bytes
 //! are the multipass run's (on an adapter that follows the same rules).
 
 use super::combiner::Combiner;
 pub use super::eval::{Graph, Node, NodeId};
-use super::op::{Blend, TexId};
+use super::op::TexId;
 use super::program::Program;
-use crate::fb::Rules;
+use super::Blend;
+use crate::rules::Rules;
 use std::collections::HashMap;
 
 /// Along which axes of the image a value varies: bit 0 along x, bit 1 along y.
@@ -53,7 +54,7 @@ pub(crate) enum Ramp {
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Shape {
     /// Per input channel: `None` where it varies, `Some(v)` where it is uniform
-    /// (`v` is its value, used only by [`Plan::prepare`]).
+    /// (`v` is its value, used only by [`FusedProgram::prepare`]).
     uniform: Vec<Option<u8>>,
     /// Per input channel: the channel it equals at every texel (itself if none
     /// earlier of its input does).
@@ -268,7 +269,7 @@ pub enum Ref {
     Inst(u32),
 }
 
-/// One per-texel instruction of a [`Plan`].
+/// One per-texel instruction of a [`FusedProgram`].
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum Inst {
     /// `lookups[table][x]` ([`Data::lookups`]).
@@ -287,7 +288,7 @@ pub enum Inst {
         /// Destination.
         d: Ref,
     },
-    /// `tables2[table][s << 8 | d]` ([`Plan::table2`]).
+    /// `tables2[table][s << 8 | d]` ([`FusedProgram::table2`]).
     Table2 {
         /// The table.
         table: u32,
@@ -296,7 +297,7 @@ pub enum Inst {
         /// Low byte.
         d: Ref,
     },
-    /// A register-combiner channel ([`Plan::combiner`]).
+    /// A register-combiner channel ([`FusedProgram::combiner`]).
     Combine {
         /// The setup.
         combiner: u16,
@@ -318,7 +319,7 @@ impl Inst {
     }
 }
 
-/// What one run's uniform values make of a [`Plan`]: the per-run constants and the
+/// What one run's uniform values make of a [`FusedProgram`]: the per-run constants and the
 /// lookup tables.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Data {
@@ -395,7 +396,7 @@ enum Class {
 /// A program fused for one input [`Shape`]: the per-texel instructions, what fills
 /// their tables, and the outputs.
 #[derive(Debug, Clone)]
-pub struct Plan {
+pub struct FusedProgram {
     graph: Graph,
     shape: Shape,
     class: Vec<Class>,
@@ -410,16 +411,16 @@ pub struct Plan {
     vars: Vec<u16>,
 }
 
-impl Plan {
+impl FusedProgram {
     /// Fuses `program` under `rules` for inputs of `shape`: the program's errors
     /// ([`Program::validate`]) and a shape of another number of inputs are refused.
-    pub fn new(program: &Program, rules: &Rules, shape: &Shape) -> crate::Result<Plan> {
+    pub fn new(program: &Program, rules: &Rules, shape: &Shape) -> crate::Result<FusedProgram> {
         shape.check(program)?;
         Ok(Self::new_checked(program, rules, shape))
     }
 
-    /// [`Plan::new`] of a program and shape already checked.
-    pub(crate) fn new_checked(program: &Program, rules: &Rules, shape: &Shape) -> Plan {
+    /// [`FusedProgram::new`] of a program and shape already checked.
+    pub(crate) fn new_checked(program: &Program, rules: &Rules, shape: &Shape) -> FusedProgram {
         let shape = shape.structure();
         let graph = Graph::build(program, rules, |v| {
             shape.alias.get(usize::from(v)).copied().unwrap_or(v)
@@ -433,7 +434,7 @@ impl Plan {
                 stack.extend(graph.nodes[id as usize].args());
             }
         }
-        let mut plan = Plan {
+        let mut plan = FusedProgram {
             class: vec![Class::Dead; n],
             bases: Vec::new(),
             insts: Vec::new(),
@@ -559,7 +560,7 @@ impl Plan {
         self.live_for(forms, self.outputs.iter().flatten().copied())
     }
 
-    /// [`Plan::live`] for the values `roots` only (one channel of one output).
+    /// [`FusedProgram::live`] for the values `roots` only (one channel of one output).
     pub fn live_for(&self, forms: &[Form], roots: impl IntoIterator<Item = Ref>) -> Vec<bool> {
         let mut live = vec![false; self.insts.len()];
         let mut stack: Vec<u32> = roots

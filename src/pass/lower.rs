@@ -4,7 +4,7 @@
 //! through a PixelMap, a `CopyPixels`, a clear, a save). Lowered, there are three
 //! [`Step`]s, and every draw is one [`Draw`]: where its texels come from
 //! ([`Source`]), what it computes from each texel ([`Shade`], evaluated per channel by
-//! [`Rules::draw_texel`](crate::fb::Rules::draw_texel)), and how that colour meets the
+//! [`Rules::draw_texel`](crate::rules::Rules::draw_texel)), and how that colour meets the
 //! framebuffer ([`Blend`], [`ColorMask`]). The soft machine interprets this form (as
 //! tables where a shade is a function of one byte, per texel otherwise), the GPU
 //! machine maps it to pipelines and fixed-function state, and a code generator can
@@ -14,8 +14,9 @@
 //! black, as if the program began with a clear (one is added unless it does), and
 //! a texture that the program never saves reads as black.
 
-use super::op::{Blend, ColorMask, CombinerId, MapId, Op, TexId, Transfer};
+use super::op::{ColorMask, CombinerId, MapId, Op, TexId, Transfer};
 use super::program::Program;
+use super::Blend;
 
 /// Where a draw reads its texels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

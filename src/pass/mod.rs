@@ -12,10 +12,12 @@ pub mod fuse;
 mod image;
 mod lower;
 mod op;
-pub mod optimize;
+pub mod planner;
 mod program;
+mod texel;
 
+pub use crate::rules::Blend;
 pub use image::Image;
 pub use lower::{lower, Draw, Lowered, Shade, Source, Step};
-pub use op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
+pub use op::{ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
 pub use program::{Program, Recorder, Section, TextureInfo};

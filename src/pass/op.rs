@@ -1,5 +1,6 @@
 //! The ops of the paper's framebuffer "assembly language".
 
+use crate::rules::Blend;
 use crate::ProgramError;
 use crate::Result;
 use bytemuck::{Pod, Zeroable};
@@ -104,42 +105,6 @@ impl PixelMap {
             .flat_map(|i| [0, 1, 2, 3].map(|c| self.tables[c][i]))
             .collect()
     }
-}
-
-/// How a drawn texel combines with the framebuffer texel under it (source `s`,
-/// destination `d`, per channel, in 8-bit fixed point).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Blend {
-    /// Blending off: `s`.
-    #[default]
-    Replace,
-    /// `BlendFunc(ONE, ONE)`: `min(s + d, 1)`.
-    Add,
-    /// `BlendEquation(SUBTRACT)`, `BlendFunc(ONE, ONE)`: `max(s - d, 0)`.
-    Subtract,
-    /// `BlendEquation(REVERSE_SUBTRACT)`, `BlendFunc(ONE, ONE)`: `max(d - s, 0)`.
-    ReverseSubtract,
-    /// `BlendFunc(ZERO, SRC)`: `d * s`.
-    Modulate,
-    /// `BlendFunc(ZERO, ONE_MINUS_SRC)`: `d * (1 - s)`.
-    ModulateInverse,
-    /// `LogicOp(XOR)` on the bytes, `s ^ d`: the exclusive-or blend the paper wished
-    /// accelerated (section 6.3). Not a fixed-function blend of WebGPU: the GPU machine
-    /// draws it with a shader that reads the framebuffer. Only for plain draws of a
-    /// texture (identity transfer, no PixelMap); exact on every adapter.
-    Xor,
-}
-
-impl Blend {
-    /// Every fixed-function blend (all but [`Blend::Xor`]).
-    pub const ALL: [Blend; 6] = [
-        Blend::Replace,
-        Blend::Add,
-        Blend::Subtract,
-        Blend::ReverseSubtract,
-        Blend::Modulate,
-        Blend::ModulateInverse,
-    ];
 }
 
 /// Which channels a draw writes (`ColorMask`); the others keep the framebuffer's bytes.

@@ -2,7 +2,8 @@
 //! paper's own words.
 
 use super::combiner::Combiner;
-use super::op::{Blend, ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
+use super::op::{ColorMask, CombinerId, MapId, Op, PixelMap, TexId, Transfer};
+use super::Blend;
 use crate::ProgramError;
 use crate::Result;
 
@@ -71,7 +72,7 @@ impl Program {
         self.sections.insert(at, Section { start, name });
     }
 
-    /// The sections, in op order. A program the optimizer rewrote has none.
+    /// The sections, in op order. A program the planner rewrote has none.
     pub fn sections(&self) -> &[Section] {
         &self.sections
     }

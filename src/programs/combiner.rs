@@ -794,8 +794,8 @@ impl super::NoiseProgram for CombinerOptions {
         Box::new(move |codes| model.eval_codes(codes))
     }
 
-    fn float32(&self) -> Option<super::Float32Of> {
-        Some(super::Float32Of::Combiner(Box::new(self.clone())))
+    fn float32(&self) -> Option<super::Fused32Of> {
+        Some(super::Fused32Of::Combiner(Box::new(self.clone())))
     }
 
     /// The term of the model over the lattice points.

@@ -206,6 +206,22 @@ pub fn slice_input(width: u32, height: u32, r_code: u8) -> Result<Image> {
     Image::new(width, height, rgba)
 }
 
+impl From<&SgiOptions> for GeneralOptions {
+    /// The general program with the SGI program's arithmetic (its tables, weights,
+    /// rounding, interpolation and accumulation; the general program has only the
+    /// sum hash).
+    fn from(sgi: &SgiOptions) -> Self {
+        GeneralOptions {
+            format: sgi.format,
+            tables: sgi.tables.clone(),
+            weights: sgi.weights,
+            rounding: sgi.rounding,
+            interp: sgi.interp,
+            accumulate: sgi.accumulate,
+        }
+    }
+}
+
 impl GeneralOptions {
     /// The SGI program's options with the same arithmetic (the sum hash).
     fn as_sgi(&self) -> SgiOptions {
@@ -245,8 +261,8 @@ impl super::NoiseProgram for GeneralOptions {
         Box::new(move |codes| model.eval_codes(codes))
     }
 
-    fn float32(&self) -> Option<super::Float32Of> {
-        Some(super::Float32Of::Sgi(Box::new(self.as_sgi())))
+    fn float32(&self) -> Option<super::Fused32Of> {
+        Some(super::Fused32Of::Sgi(Box::new(self.as_sgi())))
     }
 
     /// The SGI program's, with the sum hash.

@@ -37,9 +37,9 @@ pub trait NoiseProgram: std::fmt::Debug {
     /// noise's `L / 65280`).
     fn model(&self) -> Box<dyn Fn([u8; 3]) -> f64 + '_>;
 
-    /// Its algorithm in f32 with no 8-bit quantization ([`crate::float::Float32`]),
+    /// Its algorithm in f32 with no 8-bit quantization ([`crate::float::Fused32`]),
     /// where the program has one.
-    fn float32(&self) -> Option<Float32Of>;
+    fn float32(&self) -> Option<Fused32Of>;
 
     /// The mean of an octave's term ([`Octaves::term`]) over the lattice: what a
     /// band-limited octave of a sum of this program adds
@@ -60,7 +60,7 @@ impl<P: NoiseProgram + ?Sized> NoiseProgram for Box<P> {
         (**self).model()
     }
 
-    fn float32(&self) -> Option<Float32Of> {
+    fn float32(&self) -> Option<Fused32Of> {
         (**self).float32()
     }
 
@@ -210,9 +210,9 @@ impl Built {
 }
 
 /// Which f32 algorithm a program has ([`NoiseProgram::float32`]), built by
-/// [`Float32::of`](crate::float::Float32::of).
+/// [`Fused32::of`](crate::float::Fused32::of).
 #[derive(Debug, Clone, PartialEq)]
-pub enum Float32Of {
+pub enum Fused32Of {
     /// The SGI program's (and the general program's, with the sum hash).
     Sgi(Box<sgi::SgiOptions>),
     /// The combiner program's.

@@ -17,7 +17,7 @@
 //! Fused32 has no 2D algorithm ([`NoiseProgram::float32`] is `None`).
 
 use super::sgi::{SgiOptions, ShiftRounding};
-use super::{Built, Float32Of, Inputs, NoiseProgram};
+use super::{Built, Fused32Of, Inputs, NoiseProgram};
 use crate::fixed::FixedPoint;
 use crate::lattice::{Hash, Interp, LatticeTables, WeightScale};
 use crate::pass::{Blend, PixelMap, Program, Recorder};
@@ -45,6 +45,21 @@ pub struct PlaneOptions {
 }
 
 const AXES: [&str; 2] = ["s", "t"];
+
+impl From<&SgiOptions> for PlaneOptions {
+    /// The 2D program with the SGI program's options that apply to two axes.
+    fn from(sgi: &SgiOptions) -> Self {
+        PlaneOptions {
+            format: sgi.format,
+            tables: sgi.tables.clone(),
+            weights: sgi.weights,
+            rounding: sgi.rounding,
+            interp: sgi.interp,
+            hash: sgi.hash,
+            accumulate: sgi.accumulate,
+        }
+    }
+}
 
 impl PlaneOptions {
     /// The SGI program's scalars for the same options.
@@ -183,7 +198,7 @@ impl NoiseProgram for PlaneOptions {
     }
 
     /// None: Fused32's algorithm is written over the cube's eight corners.
-    fn float32(&self) -> Option<Float32Of> {
+    fn float32(&self) -> Option<Fused32Of> {
         None
     }
 

@@ -25,7 +25,7 @@
 
 use crate::fixed::FixedPoint;
 use crate::lattice::{LatticeTables, WeightScale};
-use crate::pass::optimize::fold_transfers;
+use crate::pass::planner::fold_transfers;
 use crate::pass::{Blend, Image, PixelMap, Program, Recorder, TexId};
 use crate::Result;
 
@@ -165,20 +165,6 @@ pub fn program(width: u32, height: u32, options: &SgiOptions) -> Result<SgiProgr
         textures,
         marks,
     })
-}
-
-/// The integer part the program's shift (section 4.2) computes for each of the 256
-/// codes on the soft machine under `rules`: [`FixedPoint::int_part`] of each where the
-/// shift is exact, another where its bias rounds a tie the wrong way (the paper's
-/// `-0.5/255`, [`ShiftRounding::Paper`]).
-pub fn integer_parts(options: &SgiOptions, rules: crate::fb::Rules) -> Result<Vec<u8>> {
-    use crate::machine::{Machine, SoftMachine, Target};
-    let codes: Vec<u8> = (0..=255).collect();
-    let img = crate::pass::Image::luminance(256, 1, &codes)?;
-    let p = program(256, 1, options)?;
-    let mut soft = SoftMachine::with_rules(rules);
-    soft.run(&p.program, &[&img, &img, &img])?;
-    soft.read(Target::Texture(p.textures.int[0]))?.channel(0)
 }
 
 /// Declares the textures of one noise evaluation over `coords` in `p`.
@@ -341,8 +327,8 @@ impl super::NoiseProgram for SgiOptions {
         Box::new(move |codes| model.eval_codes(codes))
     }
 
-    fn float32(&self) -> Option<super::Float32Of> {
-        Some(super::Float32Of::Sgi(Box::new(self.clone())))
+    fn float32(&self) -> Option<super::Fused32Of> {
+        Some(super::Fused32Of::Sgi(Box::new(self.clone())))
     }
 
     /// [`Octaves::mean`](crate::lattice::Octaves::mean) of the program's tables and

@@ -32,9 +32,9 @@
 //! `octaves` example).
 
 use super::sgi::SgiOptions;
-use super::{Accumulate, Built, Float32Of, Inputs, NoiseProgram};
+use super::{Accumulate, Built, Fused32Of, Inputs, NoiseProgram};
 use crate::lattice::{Octaves, Sum};
-use crate::pass::{Blend, PixelMap, Program, Recorder, TexId};
+use crate::pass::{Blend, MapId, PixelMap, Program, Recorder, TexId};
 use crate::Result;
 
 /// A 1/f^beta sum of program `P`'s noise.
@@ -118,7 +118,56 @@ fn sum_program(
     }
     let inner = &built.program;
     let mut p = Program::new(width, height);
-    let mut bind: Vec<TexId> = inner
+    let mut t = declare(&mut p, &built, noise)?;
+    if o.sum == Sum::Turbulence {
+        Recorder::new(&mut p)
+            .section("Figure 1(b) 1/f sum: tex_half = 1/2, for turbulence's |2n - 1|")
+            .clear([HALF; 4])
+            .savetex(t.textures.half);
+    }
+    let mut octave_ends = Vec::new();
+    let limit = band_limit.unwrap_or(Octaves::MAX);
+    let mean = noise.octave_mean(o);
+    let mut coords = t.inputs.clone();
+    for (i, w) in o.weights()?.into_iter().enumerate() {
+        if i as u32 >= limit {
+            octave_ends.push(record_mean(&mut p, i, w, mean, t.textures.sum));
+            continue;
+        }
+        if i > 0 {
+            record_doubled(&mut p, i, &coords, &t.textures.octave_coords, t.double);
+            coords.clone_from(&t.textures.octave_coords);
+        }
+        for (input, &c) in inner.inputs().iter().zip(&coords) {
+            t.bind[usize::from(input.0)] = c;
+        }
+        p.append(inner, &t.bind, &format!(" (octave {i})"));
+        octave_ends.push(record_weighted(&mut p, (i, w), o.sum, &t.textures));
+    }
+    p.output(t.textures.sum);
+    Ok(TurbulenceProgram {
+        program: p,
+        textures: t.textures,
+        octave_ends,
+    })
+}
+
+/// What an octave sum declares beside its noise program's textures.
+struct Declared {
+    /// The noise program's textures, as the sum's (its inputs rebound per octave).
+    bind: Vec<TexId>,
+    /// The sum's inputs: the noise program's.
+    inputs: Vec<TexId>,
+    textures: TurbulenceTextures,
+    /// The PixelMap `c -> 2c mod 256` that doubles an octave's coordinates.
+    double: MapId,
+}
+
+/// Declares in `p` the textures of `built` (the noise program's), the octave
+/// coordinates, `tex_half`, `tex_above` and `tex_sum`, and the doubling map.
+fn declare(p: &mut Program, built: &Built, noise: &dyn NoiseProgram) -> Result<Declared> {
+    let inner = &built.program;
+    let bind: Vec<TexId> = inner
         .textures()
         .iter()
         .map(|t| match t.input {
@@ -138,10 +187,11 @@ fn sum_program(
             p.texture(&name)
         })
         .collect();
-    let half = p.texture("tex_half");
-    let above = p.texture("tex_above");
-    let sum = p.texture("tex_sum");
-    let noise_tex = bind[usize::from(built.noise.0)];
+    let (half, above, sum) = (
+        p.texture("tex_half"),
+        p.texture("tex_above"),
+        p.texture("tex_sum"),
+    );
     let double: Vec<u8> = (0..=255u8).map(|c| Octaves::code(c, 1)).collect();
     let double = p.map(match noise.inputs() {
         Inputs::Rgb => {
@@ -150,99 +200,97 @@ fn sum_program(
         }
         Inputs::Axes(_) => PixelMap::luminance(&double)?,
     });
-    if o.sum == Sum::Turbulence {
-        Recorder::new(&mut p)
-            .section("Figure 1(b) 1/f sum: tex_half = 1/2, for turbulence's |2n - 1|")
-            .clear([HALF; 4])
-            .savetex(half);
-    }
-    let mut octave_ends = Vec::new();
-    let limit = band_limit.unwrap_or(Octaves::MAX);
-    let mean = noise.octave_mean(o);
-    let mut coords = inputs.clone();
-    for (i, w) in o.weights()?.into_iter().enumerate() {
-        if i as u32 >= limit {
-            let byte = (mean * 255.0).round().clamp(0.0, 255.0) as u8;
-            let mut rec = Recorder::new(&mut p);
-            rec.section(format!(
-                "Figure 1(b) 1/f sum: octave {i} band-limited, its mean added"
-            ))
-            .clear([byte; 4])
-            .set_pixel_transfer(w as f32, 0.0)
-            .copy_pixels()
-            .reset_pixel_transfer()
-            .blend(Blend::Add)
-            .blendtex(sum)
-            .blend(Blend::Replace)
-            .savetex(sum);
-            octave_ends.push(rec.len());
-            continue;
-        }
-        if i > 0 {
-            let mut rec = Recorder::new(&mut p);
-            rec.section(format!(
-                "Figure 1(b) 1/f sum: octave {i} coordinates doubled"
-            ));
-            for (&from, &to) in coords.iter().zip(&octave_coords) {
-                rec.set_pixel_map(double)
-                    .draw_pixels(from)
-                    .reset_pixel_transfer()
-                    .savetex(to);
-            }
-            coords.clone_from(&octave_coords);
-        }
-        for (input, &c) in inner.inputs().iter().zip(&coords) {
-            bind[usize::from(input.0)] = c;
-        }
-        p.append(inner, &bind, &format!(" (octave {i})"));
-        let mut rec = Recorder::new(&mut p);
-        rec.section(format!(
-            "Figure 1(b) 1/f sum: octave {i} weighted into tex_sum"
-        ));
-        let noise = noise_tex;
-        let scale = match o.sum {
-            Sum::Fbm => {
-                rec.draw_pixels(noise);
-                w
-            }
-            Sum::Turbulence => {
-                // Drawn fresh rather than blended onto the noise just saved, so that
-                // rendering to texture needs no copy.
-                rec.blendtex(half)
-                    .blend(Blend::ReverseSubtract)
-                    .blendtex(noise)
-                    .blend(Blend::Replace)
-                    .savetex(above)
-                    .blendtex(noise)
-                    .blend(Blend::ReverseSubtract)
-                    .blendtex(half)
-                    .blend(Blend::Add)
-                    .blendtex(above)
-                    .blend(Blend::Replace);
-                2.0 * w
-            }
-        };
-        rec.set_pixel_transfer(scale as f32, 0.0)
-            .copy_pixels()
-            .reset_pixel_transfer();
-        if i > 0 {
-            rec.blend(Blend::Add).blendtex(sum).blend(Blend::Replace);
-        }
-        rec.savetex(sum);
-        octave_ends.push(rec.len());
-    }
-    p.output(sum);
-    Ok(TurbulenceProgram {
-        program: p,
+    let noise = bind[usize::from(built.noise.0)];
+    Ok(Declared {
+        bind,
+        inputs,
         textures: TurbulenceTextures {
-            noise: noise_tex,
+            noise,
             octave_coords,
             half,
             above,
             sum,
         },
-        octave_ends,
+        double,
     })
+}
+
+/// Octave `i`, above the band limit, as the term's `mean` weighted by `w` and added
+/// into `sum`; the ops recorded.
+fn record_mean(p: &mut Program, i: usize, w: f64, mean: f64, sum: TexId) -> usize {
+    let byte = (mean * 255.0).round().clamp(0.0, 255.0) as u8;
+    let mut rec = Recorder::new(p);
+    rec.section(format!(
+        "Figure 1(b) 1/f sum: octave {i} band-limited, its mean added"
+    ))
+    .clear([byte; 4])
+    .set_pixel_transfer(w as f32, 0.0)
+    .copy_pixels()
+    .reset_pixel_transfer()
+    .blend(Blend::Add)
+    .blendtex(sum)
+    .blend(Blend::Replace)
+    .savetex(sum);
+    rec.len()
+}
+
+/// Octave `i`'s coordinates `to`: the last octave's `from` through the doubling map.
+fn record_doubled(p: &mut Program, i: usize, from: &[TexId], to: &[TexId], double: MapId) {
+    let mut rec = Recorder::new(p);
+    rec.section(format!(
+        "Figure 1(b) 1/f sum: octave {i} coordinates doubled"
+    ));
+    for (&from, &to) in from.iter().zip(to) {
+        rec.set_pixel_map(double)
+            .draw_pixels(from)
+            .reset_pixel_transfer()
+            .savetex(to);
+    }
+}
+
+/// Octave `i`'s noise (fBm) or `|2n - 1|` (turbulence), weighted by `w` and added
+/// into `tex_sum`; the ops recorded.
+fn record_weighted(
+    p: &mut Program,
+    (i, w): (usize, f64),
+    sum: Sum,
+    t: &TurbulenceTextures,
+) -> usize {
+    let mut rec = Recorder::new(p);
+    rec.section(format!(
+        "Figure 1(b) 1/f sum: octave {i} weighted into tex_sum"
+    ));
+    let (noise, half) = (t.noise, t.half);
+    let scale = match sum {
+        Sum::Fbm => {
+            rec.draw_pixels(noise);
+            w
+        }
+        Sum::Turbulence => {
+            // Drawn fresh rather than blended onto the noise just saved, so that
+            // rendering to texture needs no copy.
+            rec.blendtex(half)
+                .blend(Blend::ReverseSubtract)
+                .blendtex(noise)
+                .blend(Blend::Replace)
+                .savetex(t.above)
+                .blendtex(noise)
+                .blend(Blend::ReverseSubtract)
+                .blendtex(half)
+                .blend(Blend::Add)
+                .blendtex(t.above)
+                .blend(Blend::Replace);
+            2.0 * w
+        }
+    };
+    rec.set_pixel_transfer(scale as f32, 0.0)
+        .copy_pixels()
+        .reset_pixel_transfer();
+    if i > 0 {
+        rec.blend(Blend::Add).blendtex(t.sum).blend(Blend::Replace);
+    }
+    rec.savetex(t.sum);
+    rec.len()
 }
 
 impl<P: NoiseProgram> NoiseProgram for OctaveSum<P> {
@@ -269,7 +317,7 @@ impl<P: NoiseProgram> NoiseProgram for OctaveSum<P> {
 
     /// None: Fused32 computes one octave; a sum rounds once per octave in 8 bits,
     /// and its f32 form would be the octaves' own sum, not this program's.
-    fn float32(&self) -> Option<Float32Of> {
+    fn float32(&self) -> Option<Fused32Of> {
         None
     }
 

@@ -93,12 +93,13 @@ impl CombinerModel {
         a * f64::from(col) / 255.0 + (1.0 - a) * acc
     }
 
-    /// One step in the combiners' integers: `round(x y / 255)` for each product (255
-    /// is odd, so no product is a tie), summed and clamped to a byte.
+    /// One step in the combiners' integers: the combiners' product
+    /// ([`product`](crate::rules::combiner::product), `round(x y / 255)`) of each,
+    /// summed and clamped to a byte.
     fn blend_code(acc: u8, col: u8) -> u8 {
-        let a = u32::from(CombinerTables::ALPHA);
-        let product = |x: u32, y: u32| (2 * x * y + 255) / 510;
-        let sum = product(u32::from(col), a) + product(u32::from(acc), 255 - a);
+        use crate::rules::combiner::product;
+        let a = i32::from(CombinerTables::ALPHA);
+        let sum = product(i32::from(col), a) + product(i32::from(acc), 255 - a);
         sum.min(255) as u8
     }
 

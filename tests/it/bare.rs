@@ -9,8 +9,8 @@ use crate::common;
 #[path = "../../benches/common/bare_sgi.rs"]
 mod bare_sgi;
 
-use mpnoise::fb::Rules;
 use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::rules::Rules;
 
 #[test]
 fn the_hand_written_shader_gives_the_programs_bytes() {

@@ -276,7 +276,7 @@ fn soft_machine_runs_the_model_texel_by_texel() {
     soft.run(&p, &[&a, &b]).unwrap();
     let out = soft.read(Target::Framebuffer).unwrap();
     let c = &p.combiners()[usize::from(combiner.0)];
-    let rules = mpnoise::fb::Rules::EXACT;
+    let rules = mpnoise::rules::Rules::EXACT;
     for i in 0..(64 * 32) {
         let t = |img: &Image| -> [u8; 4] { img.rgba()[4 * i..4 * i + 4].try_into().unwrap() };
         let t1 = match tex1 {
@@ -294,7 +294,7 @@ fn soft_machine_runs_the_model_texel_by_texel() {
 
 #[test]
 fn every_stored_grid_value_is_its_byte() {
-    for (_, rules) in mpnoise::fb::Rules::known() {
+    for (_, rules) in mpnoise::rules::Rules::known() {
         for n in 0..=255u8 {
             assert_eq!(rules.store(f32::from(n) / 255.0), n, "{rules}");
         }

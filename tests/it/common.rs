@@ -181,8 +181,18 @@ pub struct Case {
 /// general at b_f = 4) with packed 16.8 accumulation; every split each takes; linear
 /// and cubic (cubic at two splits per program, to bound the run time).
 pub fn cases(w: u32, h: u32, r: u8) -> Vec<Case> {
+    cases_at(w, h, r, &[0, 1, 2, 3, 4, 5, 6, 7, 8])
+}
+
+/// The splits at the ends and the default one: where a case's hardness is not the
+/// split's (one texel, uniform inputs), the programs at these stand for the rest,
+/// whose splits the suites of every split run.
+pub const EDGE_SPLITS: [u32; 3] = [0, 4, 8];
+
+/// [`cases`] at the splits `splits` only.
+pub fn cases_at(w: u32, h: u32, r: u8, splits: &[u32]) -> Vec<Case> {
     let mut out = Vec::new();
-    for bf in 0..=8u32 {
+    for &bf in splits {
         let format = FixedPoint::new(bf).unwrap();
         let interps: &[Interp] = if bf == 2 || bf == 4 {
             &[Interp::Linear, Interp::Cubic]
@@ -467,7 +477,7 @@ pub fn slices_png(dir: &std::path::Path, args: &[&str]) -> (u32, u32, Vec<u8>, s
 pub fn soft_sgi_noise(
     p: &mpnoise::programs::sgi::SgiProgram,
     inputs: &[mpnoise::pass::Image],
-    rules: mpnoise::fb::Rules,
+    rules: mpnoise::rules::Rules,
 ) -> Vec<u8> {
     use mpnoise::machine::{Machine, SoftMachine, Target};
     let mut soft = SoftMachine::with_rules(rules);

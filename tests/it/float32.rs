@@ -3,8 +3,8 @@
 
 use crate::common;
 
-use mpnoise::float::{codes_of, Float32};
-use mpnoise::gpu::Float32Gpu;
+use mpnoise::float::{codes_of, Fused32};
+use mpnoise::gpu::Fused32Gpu;
 use mpnoise::lattice::{Interp, LatticeTables, WeightScale};
 use mpnoise::programs::{general, sgi};
 use mpnoise::reference::PaperModel;
@@ -40,7 +40,7 @@ fn cpu_float32_is_within_1e_5_of_the_model_at_every_split() {
     let tables = LatticeTables::default();
     let mut overall = 0.0f64;
     for (format, interp, scale) in settings() {
-        let f = Float32::new(format, tables.clone(), scale, interp);
+        let f = Fused32::new(format, tables.clone(), scale, interp);
         let model = PaperModel::new(format, tables.clone(), scale).with_interp(interp);
         for r in [0u8, 77, 255] {
             let inputs = sgi::slice_inputs(256, 16, r).unwrap();
@@ -60,10 +60,10 @@ fn cpu_float32_is_within_1e_5_of_the_model_at_every_split() {
 fn gpu_float32_is_within_1e_5_of_the_model_at_every_split() {
     let tables = LatticeTables::default();
     for ctx in common::gpus() {
-        let mut gpu = Float32Gpu::new(&ctx).unwrap();
+        let mut gpu = Fused32Gpu::new(&ctx).unwrap();
         let mut overall = 0.0f64;
         for (format, interp, scale) in settings() {
-            let f = Float32::new(format, tables.clone(), scale, interp);
+            let f = Fused32::new(format, tables.clone(), scale, interp);
             let model = PaperModel::new(format, tables.clone(), scale).with_interp(interp);
             let r = 200;
             let inputs = sgi::slice_inputs(256, 16, r).unwrap();
@@ -98,10 +98,10 @@ fn float32_takes_three_inputs_or_one() {
         ),
         "{err}"
     );
-    let f = Float32::of_sgi(&Default::default());
+    let f = Fused32::of_sgi(&Default::default());
     assert!(f.run(&[&inputs[0], &inputs[1]], 1).is_err());
     for ctx in common::gpus() {
-        let mut gpu = Float32Gpu::new(&ctx).unwrap();
+        let mut gpu = Fused32Gpu::new(&ctx).unwrap();
         assert!(gpu.run(&f, &[&inputs[0], &inputs[1]]).is_err());
     }
 }
@@ -115,7 +115,7 @@ fn combiner_float32_is_within_1e_5_of_its_model_at_every_split() {
     use mpnoise::programs::combiner::CombinerOptions;
     use mpnoise::reference::{BitOrder, CombinerModel};
     let gpus = common::gpus();
-    let mut on_gpu: Vec<Float32Gpu> = gpus.iter().map(|c| Float32Gpu::new(c).unwrap()).collect();
+    let mut on_gpu: Vec<Fused32Gpu> = gpus.iter().map(|c| Fused32Gpu::new(c).unwrap()).collect();
     let mut overall = 0.0f64;
     for bf in 1..=7 {
         for interp in [Interp::Linear, Interp::Cubic] {
@@ -126,7 +126,7 @@ fn combiner_float32_is_within_1e_5_of_its_model_at_every_split() {
                     stages,
                     ..CombinerOptions::default()
                 };
-                let f = Float32::of_combiner(&o);
+                let f = Fused32::of_combiner(&o);
                 assert_eq!(f.corners().map(<[f32]>::len), Some(1 << (3 * (8 - bf))));
                 let model =
                     CombinerModel::new(o.format, o.tables.clone(), interp).with_order(order);
@@ -162,7 +162,7 @@ fn combiner_float32_is_within_1e_5_of_its_model_at_every_split() {
 
 /// The combiner algorithm's corners against the combiner program's own bytes, not its
 /// model: at a lattice point the program's noise is its corner 0's `tex_corranran`
-/// byte, and `Float32::of_combiner` gives that corner's value. They differ only by the
+/// byte, and `Fused32::of_combiner` gives that corner's value. They differ only by the
 /// rounding of the program's second randomization (8 steps of two rounded products):
 /// under 2 LSB at every one of 4096 lattice points (every cell for `b_i <= 4`), at
 /// every split, two stages and eight, on the soft machine (about 0.5 LSB RMS where
@@ -197,7 +197,7 @@ fn combiner_float32_corners_are_the_programs_bytes_at_lattice_points() {
                 .unwrap()
                 .channel(0)
                 .unwrap();
-            let values = Float32::of_combiner(&o).run(&refs, 1).unwrap();
+            let values = Fused32::of_combiner(&o).run(&refs, 1).unwrap();
             let expected: Vec<f64> = values.iter().map(|&v| f64::from(v)).collect();
             let e = mpnoise::accuracy::LsbError::measure(&bytes, &expected).unwrap();
             eprintln!(

@@ -3,11 +3,11 @@
 
 use crate::common;
 
-use mpnoise::fb::Rules;
 use mpnoise::gpu::FusedGpu;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Image, Program};
 use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::rules::Rules;
 
 use common::{cases, Case};
 
@@ -174,8 +174,8 @@ fn every_lane_width_blends_every_byte_pair_as_the_rule() {
 /// there fails here.
 #[test]
 fn every_rule_combination_blends_every_byte_pair_as_the_soft_machine() {
-    use mpnoise::fb::{BlendSource, Modulate, Read, Store};
     use mpnoise::pass::{Blend, Transfer};
+    use mpnoise::rules::{BlendSource, Modulate, Read, Store};
     let (s, d) = common::byte_pairs();
     let base = Rules::EXACT;
     for read in [Read::Reciprocal, Read::Exact] {
@@ -372,11 +372,11 @@ fn invalid_generated_wgsl_quotes_the_line() {
 /// corners share.
 #[test]
 fn the_sgi_slice_fuses_to_49_instructions() {
-    use mpnoise::pass::fuse::{Inst, Plan, Shape};
+    use mpnoise::pass::fuse::{FusedProgram, Inst, Shape};
     let p = sgi::program(256, 16, &SgiOptions::default()).unwrap();
     let inputs = sgi::slice_inputs(256, 16, 40).unwrap();
     let rgba: Vec<&[u8]> = inputs.iter().map(|i| i.rgba()).collect();
-    let plan = Plan::new(&p.program, &Rules::LAVAPIPE, &Shape::of(&rgba)).unwrap();
+    let plan = FusedProgram::new(&p.program, &Rules::LAVAPIPE, &Shape::of(&rgba)).unwrap();
     let lookups = plan
         .insts()
         .iter()

@@ -9,7 +9,7 @@ use mpnoise::machine::{Machine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
 use mpnoise::Error;
 
-/// The rule written out independently of `mpnoise::fb`: the texel read `c / 255` in
+/// The rule written out independently of `mpnoise::rules`: the texel read `c / 255` in
 /// f32 (lavapipe multiplies by the rounded reciprocal, `c * f32(1/255)`, which is one
 /// ulp off the correctly rounded quotient for 126 bytes and moves exact ties), a
 /// multiply and an add in f32, clamp, `* 255`, round half to even.
@@ -73,8 +73,8 @@ fn transfer_copy_and_readback(ctx: &Context) {
     // The rule below is llvmpipe's reads and stores, which both software adapters
     // follow; an adapter with other rules is compared with its probed rules.
     let probed = ctx.probe().unwrap().rules.unwrap();
-    let independent = probed.read == mpnoise::fb::Read::Reciprocal
-        && probed.store == mpnoise::fb::Store::HalfEven
+    let independent = probed.read == mpnoise::rules::Read::Reciprocal
+        && probed.store == mpnoise::rules::Store::HalfEven
         && !probed.fused;
     // The parameters must put some inputs exactly on a rounding tie.
     let ties = params()
@@ -128,7 +128,7 @@ fn soft_rule_is_the_same_rule() {
         for c in 0..=255u8 {
             for ch in 0..4 {
                 assert_eq!(
-                    mpnoise::fb::Rules::LAVAPIPE.transfer(c, p.scale[ch], p.bias[ch]),
+                    mpnoise::rules::Rules::LAVAPIPE.transfer(c, p.scale[ch], p.bias[ch]),
                     expected(c, p.scale[ch], p.bias[ch])
                 );
             }

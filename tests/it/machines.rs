@@ -392,11 +392,11 @@ fn images_and_rules_refuse_bad_input() {
         Err(Error::Program(ProgramError::Channel { channel: 4 }))
     ));
     assert!(matches!(
-        mpnoise::fb::Rules::named("nvidia"),
+        mpnoise::rules::Rules::named("nvidia"),
         Err(Error::Program(ProgramError::UnknownRules { .. }))
     ));
-    for (name, rules) in mpnoise::fb::Rules::known() {
-        assert_eq!(mpnoise::fb::Rules::named(name).unwrap(), rules);
+    for (name, rules) in mpnoise::rules::Rules::known() {
+        assert_eq!(mpnoise::rules::Rules::named(name).unwrap(), rules);
         assert_eq!(rules.known_name(), Some(name));
         assert_eq!(rules.to_string(), name);
     }
@@ -433,7 +433,7 @@ fn images_and_rules_refuse_bad_input() {
 
 #[test]
 fn store_rules_at_ties_and_just_above() {
-    use mpnoise::fb::{Rules, Store};
+    use mpnoise::rules::{Rules, Store};
     let even = Rules::EXACT;
     let up = Rules::HALF_UP;
     let fp16 = Rules {

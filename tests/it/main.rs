@@ -23,6 +23,7 @@ mod precision;
 mod prune;
 mod rayshade;
 mod reference;
+mod rules;
 mod scene;
 mod sgi;
 mod shaders;

@@ -7,10 +7,10 @@
 //! the named sets' bytes.
 
 use crate::common;
-use mpnoise::fb::{Modulate, Read, Round, Rules, Store};
 use mpnoise::gpu::{probe_target, FusedGpu, Probe, ProbeTarget};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Transfer};
+use mpnoise::rules::{Modulate, Read, Round, Rules, Store};
 
 /// `v` rounded to the nearest fp16 value (ties to even), as an `f32`.
 fn f16_nearest(v: f32) -> f32 {
@@ -481,7 +481,7 @@ fn on_each_adapter_the_measured_rules_give_the_named_sets_bytes() {
     for ctx in common::gpus() {
         let name = common::name(&ctx);
         let named = ctx.probe().unwrap().rules().unwrap();
-        let probe = mpnoise::fb::Rules::probe_measured(&ctx).unwrap();
+        let probe = ctx.probe_measured().unwrap();
         assert_eq!(
             measured(&probe),
             ["read", "store", "map index", "modulate"],

@@ -4,10 +4,10 @@
 use crate::common;
 use mpnoise::{GpuError, ProgramError};
 
-use mpnoise::fb::Rules;
 use mpnoise::gpu::Context;
 use mpnoise::machine::SoftMachine;
 use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::rules::Rules;
 use mpnoise::slice::Method;
 use mpnoise::{Backend, Error, Noise, Runner};
 
@@ -145,7 +145,7 @@ fn every_backend_runs_through_one_runner() {
         Backend::Soft,
         Backend::FusedCpu { threads: 1 },
         Backend::FusedCpu { threads: 0 },
-        Backend::Float32Cpu { threads: 2 },
+        Backend::Fused32Cpu { threads: 2 },
     ];
     for b in cpu {
         assert!(!b.is_gpu() && b.cpu_twin() == b);
@@ -154,7 +154,7 @@ fn every_backend_runs_through_one_runner() {
             Rules::LAVAPIPE,
         );
     }
-    for b in [Backend::GPU, Backend::FusedGpu, Backend::Float32Gpu] {
+    for b in [Backend::GPU, Backend::FusedGpu, Backend::Fused32Gpu] {
         assert!(b.is_gpu() && !b.cpu_twin().is_gpu());
         assert!(matches!(
             Runner::cpu(b, Rules::default()),
@@ -166,11 +166,11 @@ fn every_backend_runs_through_one_runner() {
         let gpu = [
             Backend::GPU,
             Backend::Gpu {
-                precision: mpnoise::fb::Precision::Unorm8,
+                precision: mpnoise::rules::Precision::Unorm8,
                 render_to_texture: true,
             },
             Backend::FusedGpu,
-            Backend::Float32Gpu,
+            Backend::Fused32Gpu,
             Backend::Soft,
         ];
         for b in gpu {

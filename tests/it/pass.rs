@@ -2,7 +2,7 @@
 //! the exact folding rewrite (checked by running both forms on the soft machine).
 
 use mpnoise::machine::{Machine, SoftMachine, Target};
-use mpnoise::pass::optimize::fold_transfers;
+use mpnoise::pass::planner::fold_transfers;
 use mpnoise::pass::{Blend, ColorMask, Image, Op, PixelMap, Program, Recorder, TexId, Transfer};
 use mpnoise::Error;
 use mpnoise::ProgramError;

@@ -3,11 +3,11 @@
 //! adapter, and the same noise through `Noise`, every machine and the slices tool.
 
 use crate::common;
-use mpnoise::fb::Rules;
 use mpnoise::lattice::{Hash, Interp, LatticeTables};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::programs::plane::PlaneOptions;
 use mpnoise::programs::{Inputs, NoiseProgram};
+use mpnoise::rules::Rules;
 use mpnoise::slice::Method;
 use mpnoise::{Error, FixedPoint, Noise, ProgramError};
 

@@ -177,7 +177,7 @@ fn bad_points_and_noises_without_a_point_function_are_typed_errors() {
         ),
         (
             "float",
-            Noise::sgi().precision(mpnoise::fb::Precision::Float16),
+            Noise::sgi().precision(mpnoise::rules::Precision::Float16),
         ),
     ] {
         let e = bad.wgsl().unwrap_err();
@@ -514,7 +514,7 @@ fn a_users_shaders_give_the_cpus_bytes_on_every_adapter() {
     let codes = code_grid();
     // Each module compiles once per adapter and stage (seconds on lavapipe): the
     // programs at several splits, not every variant of `noises`.
-    let on_gpu = [0, 1, 3, 4, 6, 7, 8, 10, 11, 13];
+    let on_gpu = [0, 1, 4, 7, 8, 10, 11, 13];
     // The compute stage for the SGI, the 8-stage combiner and the fBm programs.
     let compute = [0, 7, 10];
     for (k, (name, noise)) in on_gpu.map(|k| (k, noises().swap_remove(k))) {

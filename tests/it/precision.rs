@@ -3,8 +3,8 @@
 
 use crate::common;
 
-use mpnoise::fb::Precision;
 use mpnoise::gpu::{GpuMachine, GpuOptions};
+use mpnoise::rules::Precision;
 use mpnoise::slice::{self, Method, ProgramOptions, SliceSpec};
 use mpnoise::FixedPoint;
 

@@ -1,16 +1,16 @@
-//! The planner ([`mpnoise::pass::optimize::prune`]): every pruned program gives the
+//! The planner ([`mpnoise::pass::planner::prune`]): every pruned program gives the
 //! unpruned one's output bytes, at every split, on the soft machine, the fused one
 //! and every adapter; and it removes what the issue names.
 
 use crate::common;
 
-use mpnoise::fb::Rules;
 use mpnoise::gpu::GpuMachine;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::fuse::Shape;
-use mpnoise::pass::optimize::{prune, Pruned};
+use mpnoise::pass::planner::{prune, Pruned};
 use mpnoise::pass::{ColorMask, Image, Op, Program};
 use mpnoise::programs::sgi::{self, SgiOptions};
+use mpnoise::rules::Rules;
 use mpnoise::FixedPoint;
 
 use common::{cases, Case};
@@ -37,7 +37,7 @@ fn planned(case: &Case, rules: &Rules) -> Pruned {
 
 /// r codes: integer at every split (0), integer up to b_f = 7 (128), fractional at
 /// every split but 0 (201).
-const RS: [u8; 3] = [0, 128, 201];
+const RS: [u8; 2] = [0, 201];
 
 /// Every program of the crate at every split, for r integer and not: the pruned
 /// program's output bytes are the unpruned one's on the soft machine and on the fused

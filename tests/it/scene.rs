@@ -5,9 +5,9 @@
 use crate::common;
 use mpnoise::{ProgramError, SceneError};
 
-use mpnoise::fb::Rules;
 use mpnoise::gpu::GpuMachine;
 use mpnoise::machine::{FusedMachine, SoftMachine};
+use mpnoise::rules::Rules;
 use mpnoise::scene::{self, Atlas, Camera, Mesh};
 use mpnoise::{Error, FixedPoint, Noise};
 

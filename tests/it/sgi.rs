@@ -214,7 +214,7 @@ fn the_per_texel_path_gives_the_tables_bytes() {
     // Every rule set, every split: the soft machine evaluating each draw texel by
     // texel (the path draws over two textures will take) on one thread equals its
     // table path on three.
-    for (name, rules) in mpnoise::fb::Rules::known() {
+    for (name, rules) in mpnoise::rules::Rules::known() {
         for f in FixedPoint::all() {
             let o = options(f.frac_bits(), WeightScale::Fracshift, ShiftRounding::Paper);
             // Ten tiles of 1024 texels, split between the three threads.
@@ -553,7 +553,7 @@ fn the_error_is_the_algorithms_not_the_drivers() {
     // softpipe's) equals the same arithmetic with exactly rounded products: llvmpipe's
     // approximate `/ 255` never bites here, so the error against the model is the
     // algorithm's own 8-bit limit.
-    use mpnoise::fb::Rules;
+    use mpnoise::rules::Rules;
     let o = options(4, WeightScale::Fracshift, ShiftRounding::Margin);
     let model = PaperModel::new(o.format, o.tables.clone(), o.weights);
     let (w, h) = (256, 256);
@@ -586,7 +586,7 @@ fn the_rule_sets_agree_on_the_noise_where_no_tie_reaches_it() {
     // store tie, so every known rule set gives the same noise (the README's claim);
     // at b_f = 0 the paper's shift bias lands every code on a tie, and a store that
     // rounds half up gets every integer part right where half-to-even does not.
-    use mpnoise::fb::Rules;
+    use mpnoise::rules::Rules;
     let (w, h) = (256, 256);
     for (bf, rounding) in [(4, ShiftRounding::Margin), (4, ShiftRounding::Paper)] {
         let o = options(bf, WeightScale::Fracshift, rounding);

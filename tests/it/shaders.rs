@@ -145,13 +145,13 @@ fn combiner_params_match_the_wgsl() {
 
 #[test]
 fn float32_params_match_the_wgsl() {
-    use mpnoise::float::Float32Params;
+    use mpnoise::float::Fused32Params;
     use mpnoise::gpu::shaders;
     check_struct(
-        &shaders::module_source(shaders::FLOAT32),
-        "Float32Params",
-        &Float32Params::fields(),
-        std::mem::size_of::<Float32Params>(),
+        &shaders::module_source(shaders::FUSED32),
+        "Fused32Params",
+        &Fused32Params::fields(),
+        std::mem::size_of::<Fused32Params>(),
     );
 }
 

@@ -3,7 +3,6 @@
 //! helping.
 
 use mpnoise::accuracy::LsbError;
-use mpnoise::fb::Rules;
 use mpnoise::lattice::{LatticeTables, Octaves, Sum, WeightScale};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::Op;
@@ -11,6 +10,7 @@ use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::programs::turbulence::{self, TurbulenceOptions};
 use mpnoise::programs::{Accumulate, NoiseProgram};
 use mpnoise::reference::PaperModel;
+use mpnoise::rules::Rules;
 use mpnoise::slice::{Method, ProgramOptions};
 use mpnoise::ProgramError;
 use mpnoise::{Error, FixedPoint, Noise};

@@ -8,8 +8,8 @@
 //! each test says it skipped in one line.
 
 use crate::common;
-use mpnoise::fb::Rules;
 use mpnoise::machine::{Machine, SoftMachine, Target};
+use mpnoise::rules::Rules;
 use mpnoise::FixedPoint;
 use std::path::{Path, PathBuf};
 use std::process::Command;

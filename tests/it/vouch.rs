@@ -4,11 +4,11 @@
 //! for; the device gets the adapter's own limits; the conformance tool runs.
 
 use crate::common;
-use mpnoise::fb::Rules;
 use mpnoise::gpu::{Context, FusedGpu, GpuMachine, GpuOptions, Probe};
 use mpnoise::machine::{FusedMachine, Machine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, Program, Transfer};
 use mpnoise::programs::sgi::{self, SgiOptions, ShiftRounding};
+use mpnoise::rules::Rules;
 use mpnoise::{Error, FixedPoint, GpuError, Noise, ProgramError};
 
 fn output(m: &mut dyn Machine, p: &Program, inputs: &[Image]) -> Vec<u8> {

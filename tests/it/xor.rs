@@ -4,14 +4,14 @@
 
 use crate::common;
 
-use mpnoise::fb::Rules;
-use mpnoise::float::Float32;
-use mpnoise::gpu::Float32Gpu;
+use mpnoise::float::Fused32;
+use mpnoise::gpu::Fused32Gpu;
 use mpnoise::lattice::{Hash, LatticeTables};
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::{Blend, ColorMask, Image, Op, Program, Transfer};
 use mpnoise::programs::sgi::{self, SgiOptions};
 use mpnoise::reference::PaperModel;
+use mpnoise::rules::Rules;
 use mpnoise::FixedPoint;
 
 /// Texel `(x, y)` of a 256 x 256 program: the framebuffer holds `y`, the drawn texture
@@ -202,7 +202,7 @@ fn the_xor_sgi_program_against_its_model_on_every_machine() {
             common::assert_same_textures(&p.program, &mut gpu, &mut twin, &what);
         }
         // Fused32 of the same hash: within 1e-5 of the model.
-        let f = Float32::of_sgi(&o);
+        let f = Fused32::of_sgi(&o);
         let v = f.run(&ins, 2).unwrap();
         let worst = v
             .iter()
@@ -211,7 +211,7 @@ fn the_xor_sgi_program_against_its_model_on_every_machine() {
             .fold(0.0, f64::max);
         assert!(worst <= 1e-5, "b_f={bf}: {worst}");
         for ctx in common::gpus() {
-            let g = Float32Gpu::new(&ctx).unwrap().run(&f, &ins).unwrap();
+            let g = Fused32Gpu::new(&ctx).unwrap().run(&f, &ins).unwrap();
             let worst = g
                 .iter()
                 .zip(&expected)

@@ -155,7 +155,7 @@ fn component_tables_above_85_saturate_in_programs_and_models() {
             }
         }
         // Fused32 sums the same way.
-        let f32s = mpnoise::float::Float32::new(
+        let f32s = mpnoise::float::Fused32::new(
             format,
             tables.clone(),
             Default::default(),
@@ -534,7 +534,7 @@ fn any_thread_count_runs() {
         q.output(p.textures.noise);
         fused.run(&q, &refs).unwrap();
         assert_eq!(fused.read(noise).unwrap(), want, "fused, {n} threads");
-        let f = mpnoise::float::Float32::new(
+        let f = mpnoise::float::Fused32::new(
             Default::default(),
             Default::default(),
             Default::default(),
@@ -661,8 +661,8 @@ fn gpu_caches_are_bounded() {
 /// rounded), where a truncating product gives 0.
 #[test]
 fn a_float_blend_source_modulates_by_the_nearest_product() {
-    use mpnoise::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
     use mpnoise::pass::Transfer;
+    use mpnoise::rules::{BlendSource, Modulate, Read, Round, Rules, Store};
     let mut p = Program::new(1, 1);
     let input = p.input("in0");
     p.push(Op::CopyPixels {

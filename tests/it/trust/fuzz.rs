@@ -13,11 +13,11 @@
 
 use super::gen::{self, Spec};
 use crate::common;
-use mpnoise::fb::Rules;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
-use mpnoise::pass::fuse::{Plan, Shape};
-use mpnoise::pass::optimize::prune;
+use mpnoise::pass::fuse::{FusedProgram, Shape};
+use mpnoise::pass::planner::prune;
 use mpnoise::pass::{ColorMask, Image, Program, TexId};
+use mpnoise::rules::Rules;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError};
 
@@ -422,8 +422,8 @@ fn check_invalid(
         refused(&format!("{what}: prune"), &p, || {
             prune(&p, &rules, &shape, &[])
         })?;
-        refused(&format!("{what}: fuse::Plan"), &p, || {
-            Plan::new(&p, &rules, &shape)
+        refused(&format!("{what}: fuse::FusedProgram"), &p, || {
+            FusedProgram::new(&p, &rules, &shape)
         })?;
     }
     // Long-lived machines: each refusal leaves them able to run the next case.

@@ -8,12 +8,12 @@
 //! uses only the crate and proptest.
 #![allow(dead_code)]
 
-use mpnoise::fb::{BlendSource, Modulate, Read, Round, Rules, Store};
 use mpnoise::pass::combiner::{FinalCombiner, Input, Mapping, Part, Portion, Reg, Stage, Third};
 use mpnoise::pass::{
     combiner::Combiner, Blend, ColorMask, CombinerId, Image, MapId, Op, PixelMap, Program, TexId,
     Transfer,
 };
+use mpnoise::rules::{BlendSource, Modulate, Read, Round, Rules, Store};
 use proptest::prelude::*;
 
 /// A tiny deterministic generator, so that one `u64` seed stands for a whole table or

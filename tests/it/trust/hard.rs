@@ -1,14 +1,15 @@
 //! Hard cases of the crate's own programs: every program at 1x1 and on uniform inputs
-//! (all-0x00 and all-0xFF s, t, r, where the planner folds everything), fused runs
-//! that leave partial tiles, GPU rows that are not 256-byte aligned, the successor at
-//! code 255 for every split, and coordinates that wrap, on every machine.
+//! (all-0x00 and all-0xFF s, t, r, where the planner folds everything) at the edge
+//! splits, fused runs that leave partial tiles, GPU rows that are not 256-byte
+//! aligned, the successor at code 255 for every split, and coordinates that wrap, on
+//! every machine.
 
 use crate::common::{self, Case};
-use mpnoise::fb::Rules;
 use mpnoise::machine::{FusedMachine, Machine, SoftMachine, Target};
 use mpnoise::pass::fuse::Shape;
-use mpnoise::pass::optimize::prune;
+use mpnoise::pass::planner::prune;
 use mpnoise::pass::{ColorMask, Image, TexId};
+use mpnoise::rules::Rules;
 
 /// The noise texture of a case (its last declared output, or the texture named as
 /// the noise), read as RGBA.
@@ -99,10 +100,9 @@ fn same_everywhere(mut case: Case, inputs: Option<Vec<Image>>, m: &mut Machines)
 #[test]
 fn every_program_at_one_texel() {
     let mut gpus = gpus();
-    for r in [0u8, 255] {
-        for case in common::cases(1, 1, r) {
-            same_everywhere(case, None, &mut gpus);
-        }
+    // Code 255 at every split is `the_successor_at_code_255_at_every_split`'s.
+    for case in common::cases_at(1, 1, 0, &common::EDGE_SPLITS) {
+        same_everywhere(case, None, &mut gpus);
     }
 }
 
@@ -110,7 +110,7 @@ fn every_program_at_one_texel() {
 fn every_program_on_uniform_inputs() {
     let mut gpus = gpus();
     for fill in [0x00u8, 0xFF] {
-        for case in common::cases(5, 3, 0) {
+        for case in common::cases_at(5, 3, 0, &common::EDGE_SPLITS) {
             let inputs: Vec<Image> = case
                 .inputs
                 .iter()
@@ -136,7 +136,7 @@ fn partial_tiles_and_unaligned_rows() {
     // Fused32 on the GPU at the same unaligned size: its values are the CPU's.
     for ctx in &common::gpus() {
         let format = mpnoise::FixedPoint::new(4).unwrap();
-        let f = mpnoise::float::Float32::new(
+        let f = mpnoise::float::Fused32::new(
             format,
             Default::default(),
             Default::default(),
@@ -145,7 +145,7 @@ fn partial_tiles_and_unaligned_rows() {
         let inputs = mpnoise::programs::sgi::slice_inputs(37, 29, 9).unwrap();
         let refs: Vec<&Image> = inputs.iter().collect();
         let cpu = f.run(&refs, 1).unwrap();
-        let gpu = mpnoise::gpu::Float32Gpu::new(ctx)
+        let gpu = mpnoise::gpu::Fused32Gpu::new(ctx)
             .unwrap()
             .run(&f, &refs)
             .unwrap();

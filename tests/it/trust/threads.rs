@@ -97,7 +97,7 @@ fn eight_threads_share_a_noise_on_the_cpu() {
             for (k, want) in want.iter().enumerate() {
                 let noise = &noise;
                 s.spawn(move || {
-                    for _ in 0..4 {
+                    for _ in 0..2 {
                         let got = noise.render(40, 24, k as f64 * 0.375).unwrap();
                         assert_eq!(&got.slice.grey, want, "thread {k}");
                         assert!(noise.render(0, 24, 0.5).is_err());

@@ -1,13 +1,13 @@
 // Fused32: the SGI, general and combiner programs' algorithm per texel in f32, with no 8-bit
-// quantization (`Float32` in src/float.rs, whose CPU twin `Float32::eval_codes` does
+// quantization (`Fused32` in src/float.rs, whose CPU twin `Fused32::eval_codes` does
 // the same arithmetic): the lattice indices from the codes by integer shifts, the
 // random value nran[sran[i] + tran[j] + rran[k]] / 255 (or the exclusive-or of the
 // full-range components), the weights from a table of
 // the high corner's weight per code, eight corners summed.
-// `Float32Params` is defined once, in src/float.rs; a test compares this struct with
+// `Fused32Params` is defined once, in src/float.rs; a test compares this struct with
 // it field by field (name, type, offset).
 
-struct Float32Params {
+struct Fused32Params {
     // The high corner's weight (linear or SCURVE) per coordinate code, four a vector.
     weights: array<vec4<f32>, 64>,
     // sran, tran, rran (256 entries each, in that order), four a vector.
@@ -20,7 +20,7 @@ struct Float32Params {
     info: vec4<u32>,
 }
 
-@group(0) @binding(1) var<uniform> params: Float32Params;
+@group(0) @binding(1) var<uniform> params: Fused32Params;
 @group(0) @binding(2) var in1: texture_2d<f32>;
 @group(0) @binding(3) var in2: texture_2d<f32>;
 // The combiner program's corner value per lattice point (info.w == 1): entry

@@ -1,11 +1,12 @@
-//! Rewrites of a [`Program`] that keep every byte of its output.
+//! The planner: rewrites of a [`Program`] that keep every byte of its output.
 
 use super::eval::{Eval, Node};
 use super::fuse::Shape;
 use super::lower::lower;
-use super::op::{Blend, ColorMask, Op, TexId};
+use super::op::{ColorMask, Op, TexId};
 use super::program::Program;
-use crate::fb::Rules;
+use super::Blend;
+use crate::rules::Rules;
 
 /// Folds each CopyPixels that directly follows a plain draw into that draw.
 ///
@@ -154,8 +155,45 @@ pub fn prune(
 }
 
 fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads) -> Pruned {
+    let (kept, no_ops, cleared) = rewrite(program, rules, shape);
+    let mut live = Live::read(program, reads);
+    // An op is kept where it changes a channel read later, walking back from the end.
+    let mut needed = vec![false; kept.len()];
+    for (n, op) in kept.iter().enumerate().rev() {
+        if let Some((op, changes)) = op {
+            needed[n] = live.keeps(program, op, *changes);
+        }
+    }
+    let dead = kept
+        .iter()
+        .zip(&needed)
+        .filter(|(op, &keep)| op.is_some() && !keep)
+        .count();
+    let mut out = program.prefix(0);
+    for (op, keep) in kept.into_iter().zip(needed) {
+        if let (Some((op, _)), true) = (op, keep) {
+            out.push(op);
+        }
+    }
+    Pruned {
+        before: Cost::of(program),
+        after: Cost::of(&out),
+        program: out,
+        no_ops,
+        cleared,
+        dead,
+    }
+}
+
+/// An op as rewritten and the channels it changes: one per op of the program.
+type Kept = Vec<Option<(Op, u8)>>;
+
+/// Rewrites 1 and 2: each op of `program` run through the evaluator under `rules`
+/// and `shape`'s uniform channels, with the channels it changes (of the framebuffer,
+/// or of a saved texture); `None` where it is dropped as a no-op, a clear where its
+/// pass leaves a known framebuffer. With the counts of each.
+fn rewrite(program: &Program, rules: &Rules, shape: &Shape) -> (Kept, usize, usize) {
     let ops = program.ops();
-    let ntex = program.textures().len();
     // Uniform input channels are their constants; the others are distinct unknowns.
     let mut ev = Eval::new(program, rules, |v| match shape.uniform(usize::from(v)) {
         Some(b) => Node::Const(b),
@@ -168,9 +206,7 @@ fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads)
     for step in &steps[..first] {
         ev.step(step);
     }
-    // Step 1 and 2: each op as rewritten, with the channels it changes (of the
-    // framebuffer, or of a saved texture); `None` where it is dropped as a no-op.
-    let mut kept: Vec<Option<(Op, u8)>> = Vec::with_capacity(ops.len());
+    let mut kept: Kept = Vec::with_capacity(ops.len());
     let (mut no_ops, mut cleared) = (0, 0);
     for (op, step) in ops.iter().zip(&steps[first..]) {
         let surface = |ev: &Eval| match *op {
@@ -204,43 +240,57 @@ fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads)
             kept.push(Some((op.clone(), changes)));
         }
     }
-    // Step 3: liveness, per channel of every texture and of the framebuffer.
-    let mut live = vec![0u8; ntex];
-    let mut live_fb = 0u8;
-    if reads.is_empty() {
-        if program.outputs().is_empty() {
-            live_fb = ColorMask::ALL.0;
+    (kept, no_ops, cleared)
+}
+
+/// Rewrite 3's liveness, per channel (a mask) of every texture and of the
+/// framebuffer, as it walks back over the ops.
+struct Live {
+    textures: Vec<u8>,
+    fb: u8,
+}
+
+impl Live {
+    /// What the caller reads after the program: `reads`, or (where it names none) the
+    /// program's outputs, or the framebuffer of a program without outputs.
+    fn read(program: &Program, reads: &Reads) -> Live {
+        let mut live = Live {
+            textures: vec![0u8; program.textures().len()],
+            fb: 0,
+        };
+        if reads.is_empty() {
+            if program.outputs().is_empty() {
+                live.fb = ColorMask::ALL.0;
+            }
+            for t in program.outputs() {
+                live.textures[usize::from(t.0)] = ColorMask::ALL.0;
+            }
         }
-        for t in program.outputs() {
-            live[usize::from(t.0)] = ColorMask::ALL.0;
-        }
-    } else {
         for (t, m) in reads {
-            if let Some(l) = live.get_mut(usize::from(t.0)) {
+            if let Some(l) = live.textures.get_mut(usize::from(t.0)) {
                 *l |= m.0;
             }
         }
+        live
     }
-    // An op is kept where it changes a channel read later. A kept op computes every
-    // channel it writes, so what those channels are made from is read, changed or not.
-    let mut dead = 0;
-    let mut needed = vec![false; kept.len()];
-    for (n, op) in kept.iter().enumerate().rev() {
-        let Some((op, changes)) = op else { continue };
-        let changes = *changes;
-        let keep = match *op {
+
+    /// Whether `op`, which changes the channels `changes`, changes one read later;
+    /// if so, the channels it computes its written ones from become live (changed or
+    /// not: a kept op computes every channel it writes), and those it overwrites dead.
+    fn keeps(&mut self, program: &Program, op: &Op, changes: u8) -> bool {
+        match *op {
             Op::Clear { .. } => {
-                let keep = live_fb & changes != 0;
+                let keep = self.fb & changes != 0;
                 if keep {
-                    live_fb = 0;
+                    self.fb = 0;
                 }
                 keep
             }
             Op::Save { dst } => {
-                let l = &mut live[usize::from(dst.0)];
+                let l = &mut self.textures[usize::from(dst.0)];
                 let keep = *l & changes != 0 || *l == REFERENCED;
                 if keep {
-                    live_fb |= *l & ColorMask::ALL.0;
+                    self.fb |= *l & ColorMask::ALL.0;
                     *l = 0;
                 }
                 keep
@@ -248,18 +298,15 @@ fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads)
             Op::Draw {
                 src, blend, mask, ..
             } => {
-                let used = live_fb & mask.0;
+                let used = self.fb & mask.0;
                 let keep = used & changes != 0;
                 if keep {
-                    live_fb &= !mask.0;
-                    if blend != Blend::Replace {
-                        live_fb |= used;
-                    }
-                    live[usize::from(src.0)] |= used | REFERENCED;
+                    self.draw(blend, mask, used);
+                    self.textures[usize::from(src.0)] |= used | REFERENCED;
                 }
                 keep
             }
-            Op::CopyPixels { .. } => live_fb & changes != 0,
+            Op::CopyPixels { .. } => self.fb & changes != 0,
             Op::Combine {
                 tex0,
                 tex1,
@@ -267,43 +314,31 @@ fn prune_checked(program: &Program, rules: &Rules, shape: &Shape, reads: &Reads)
                 blend,
                 mask,
             } => {
-                let used = live_fb & mask.0;
+                let used = self.fb & mask.0;
                 let keep = used & changes != 0;
                 if keep {
                     let deps = program.combiners()[usize::from(combiner.0)].dependencies();
                     let read = (0..4)
                         .filter(|&c| used >> c & 1 == 1)
                         .fold(0u8, |m, c| m | deps[c]);
-                    live_fb &= !mask.0;
-                    if blend != Blend::Replace {
-                        live_fb |= used;
-                    }
-                    live[usize::from(tex0.0)] |= read & 15 | REFERENCED;
+                    self.draw(blend, mask, used);
+                    self.textures[usize::from(tex0.0)] |= read & 15 | REFERENCED;
                     if let Some(t1) = tex1 {
-                        live[usize::from(t1.0)] |= read >> 4 | REFERENCED;
+                        self.textures[usize::from(t1.0)] |= read >> 4 | REFERENCED;
                     }
                 }
                 keep
             }
-        };
-        needed[n] = keep;
-        if !keep {
-            dead += 1;
         }
     }
-    let mut out = program.prefix(0);
-    for (op, keep) in kept.into_iter().zip(needed) {
-        if let (Some((op, _)), true) = (op, keep) {
-            out.push(op);
+
+    /// A kept draw's framebuffer channels: those it writes are dead before it, unless
+    /// it blends onto them (`used`: its written channels read later).
+    fn draw(&mut self, blend: Blend, mask: ColorMask, used: u8) {
+        self.fb &= !mask.0;
+        if blend != Blend::Replace {
+            self.fb |= used;
         }
-    }
-    Pruned {
-        before: Cost::of(program),
-        after: Cost::of(&out),
-        program: out,
-        no_ops,
-        cleared,
-        dead,
     }
 }
 

@@ -5,7 +5,7 @@
 //! byte (ties, or a detour through fp16), how the blend unit multiplies two bytes,
 //! and whether a shader's `a * b + c` is fused. A [`Rules`] value names one choice
 //! for each, and the [`SoftMachine`](crate::machine::SoftMachine) computes exactly
-//! what an adapter with those rules computes. [`Rules::probe`] measures them on an
+//! what an adapter with those rules computes. `gpu::Context::probe` measures them on an
 //! adapter with small probe programs.
 //!
 //! Four sets are known by name ([`Rules::known`]):
@@ -26,14 +26,50 @@
 //! all 65 536 byte pairs), a PixelMap replaces a byte by its table entry, and a clear
 //! of byte `c` stores `c`.
 
+pub mod combiner;
+pub(crate) mod lanes;
 pub mod measured;
 
 pub use measured::{Measured, ModulateTable, ReadTable, Thresholds};
 
-use crate::pass::combiner::Combiner;
-use crate::pass::{Blend, PixelMap, Shade};
 use crate::ProgramError;
 use crate::Result;
+
+/// How a drawn texel combines with the framebuffer texel under it (source `s`,
+/// destination `d`, per channel, in 8-bit fixed point).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Blend {
+    /// Blending off: `s`.
+    #[default]
+    Replace,
+    /// `BlendFunc(ONE, ONE)`: `min(s + d, 1)`.
+    Add,
+    /// `BlendEquation(SUBTRACT)`, `BlendFunc(ONE, ONE)`: `max(s - d, 0)`.
+    Subtract,
+    /// `BlendEquation(REVERSE_SUBTRACT)`, `BlendFunc(ONE, ONE)`: `max(d - s, 0)`.
+    ReverseSubtract,
+    /// `BlendFunc(ZERO, SRC)`: `d * s`.
+    Modulate,
+    /// `BlendFunc(ZERO, ONE_MINUS_SRC)`: `d * (1 - s)`.
+    ModulateInverse,
+    /// `LogicOp(XOR)` on the bytes, `s ^ d`: the exclusive-or blend the paper wished
+    /// accelerated (section 6.3). Not a fixed-function blend of WebGPU: the GPU machine
+    /// draws it with a shader that reads the framebuffer. Only for plain draws of a
+    /// texture (identity transfer, no PixelMap); exact on every adapter.
+    Xor,
+}
+
+impl Blend {
+    /// Every fixed-function blend (all but [`Blend::Xor`]).
+    pub const ALL: [Blend; 6] = [
+        Blend::Replace,
+        Blend::Add,
+        Blend::Subtract,
+        Blend::ReverseSubtract,
+        Blend::Modulate,
+        Blend::ModulateInverse,
+    ];
+}
 
 /// The colour format a multipass GPU machine computes in
 /// ([`GpuOptions::precision`](crate::gpu::GpuOptions)); the soft machines compute
@@ -157,6 +193,42 @@ impl Modulate {
             }
             Modulate::Floor => "fn mul255(a: u32, b: u32) -> u32 {\n    return a * b / 255u;\n}\n",
         })
+    }
+}
+
+/// How a lattice point's three component randoms become one (the final `nran` lookup
+/// follows either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Hash {
+    /// The paper's: components in 0..=85 added by additive blends, a sum whose
+    /// distribution is not uniform (footnote 4's "slight Gaussian bias").
+    #[default]
+    Sum,
+    /// Section 6.3's wish: full-range components combined by exclusive-or blends
+    /// ([`Blend::Xor`]), uniform over the lattice.
+    Xor,
+}
+
+impl Hash {
+    /// `sum` or `xor`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hash::Sum => "sum",
+            Hash::Xor => "xor",
+        }
+    }
+
+    /// The hashed index (what `nran` looks up) of a lattice point's three component
+    /// randoms: their sum by two additive blends (saturating at 255, which tables in
+    /// 0..=85 never reach), or their exclusive-or by two exclusive-or blends.
+    #[inline]
+    pub fn index(self, [a, b, c]: [u8; 3]) -> u8 {
+        let blend = match self {
+            Hash::Sum => Blend::Add,
+            Hash::Xor => Blend::Xor,
+        };
+        let two = |s, d| blend_bytes(blend, Modulate::Nearest, s, d);
+        two(c, two(b, a))
     }
 }
 
@@ -512,81 +584,14 @@ impl Rules {
         blend_bytes(blend, self.multiply(), s, d)
     }
 
-    /// Channel `c` (0 = R .. 3 = A) of a draw's colour before blending, for source
-    /// byte `v`: the per-texel form of every [`Shade`].
-    #[inline]
-    pub fn shade_channel(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> u8 {
-        match shade {
-            // The combiners are not a function of one channel: see `draw_combined`.
-            Shade::Copy | Shade::Combine { .. } => v,
-            Shade::Transfer(t) => self.transfer(v, t.scale[c], t.bias[c]),
-            Shade::Lookup { transfer: t, map } => {
-                let index = self.map_index(self.transfer_value(v, t.scale[c], t.bias[c]));
-                maps[usize::from(map.0)].table(c)[usize::from(index)]
-            }
-        }
-    }
-
-    /// The f32 a shade outputs for channel `c` of source byte `v`, before the store.
-    #[inline]
-    pub fn shade_value(&self, shade: &Shade, maps: &[PixelMap], c: usize, v: u8) -> f32 {
-        match shade {
-            Shade::Copy | Shade::Combine { .. } => self.read(v),
-            Shade::Transfer(t) => self.transfer_value(v, t.scale[c], t.bias[c]),
-            // The shader outputs the entry as the correctly rounded `e / 255`.
-            Shade::Lookup { .. } => Rules::EXACT.read(self.shade_channel(shade, maps, c, v)),
-        }
-    }
-
-    /// The per-texel meaning of a draw: the bytes it leaves on destination texel `dst`
-    /// for source texel `src` (before the colour mask).
-    #[inline]
-    pub fn draw_texel(
-        &self,
-        shade: &Shade,
-        maps: &[PixelMap],
-        blend: Blend,
-        src: [u8; 4],
-        dst: [u8; 4],
-    ) -> [u8; 4] {
-        std::array::from_fn(|c| match (self.blend_source, blend) {
-            (BlendSource::Byte, _) | (_, Blend::Replace) => {
-                self.blend(blend, self.shade_channel(shade, maps, c, src[c]), dst[c])
-            }
-            (BlendSource::Float, _) => {
-                let v = self.shade_value(shade, maps, c, src[c]);
-                self.blend_float(
-                    blend,
-                    if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) },
-                    dst[c],
-                )
-            }
-        })
-    }
-
     /// The f32 blend of source value `v` onto byte `d`, stored.
     #[inline]
-    fn blend_float(&self, blend: Blend, v: f32, d: u8) -> u8 {
+    pub(crate) fn blend_float(&self, blend: Blend, v: f32, d: u8) -> u8 {
         match blend_floats(blend, v, self.read(d)) {
             Some(value) => self.store(value),
             // A logic op on the stored source byte.
             None => self.store(v) ^ d,
         }
-    }
-
-    /// The per-texel meaning of a register-combiner draw: texels `t0` and `t1` through
-    /// the combiners ([`Combiner::eval`]), whose output `n / 255` the shader writes
-    /// exactly, blended onto `dst` (before the colour mask).
-    pub fn draw_combined(
-        &self,
-        combiner: &Combiner,
-        blend: Blend,
-        t0: [u8; 4],
-        t1: [u8; 4],
-        dst: [u8; 4],
-    ) -> [u8; 4] {
-        let out = combiner.eval(t0, t1);
-        std::array::from_fn(|c| self.blend_exact(blend, out[c], dst[c]))
     }
 
     /// A blend of a source the shader outputs as exactly `s / 255` onto byte `d`.
@@ -598,38 +603,12 @@ impl Rules {
             (BlendSource::Float, _) => self.blend_float(blend, Rules::EXACT.read(s), d),
         }
     }
-
-    /// Whether a draw with this shade and blend is, per channel, a table of the source
-    /// byte followed by a byte blend ([`Rules::table`], [`Rules::blend`]): always with
-    /// byte sources, and with f32 sources where the shade outputs bytes already or
-    /// nothing is blended.
-    pub fn tabulates(&self, shade: &Shade, blend: Blend) -> bool {
-        !matches!(shade, Shade::Combine { .. })
-            && (self.blend_source == BlendSource::Byte
-                || blend == Blend::Replace
-                || !matches!(shade, Shade::Transfer(_)) && self.blends_bytes(blend))
-    }
-
-    /// The shade as four 256-entry tables, one per channel, where it is a function of
-    /// each channel's byte alone (every shade so far); `None` for the identity.
-    pub fn table(&self, shade: &Shade, maps: &[PixelMap]) -> Option<Box<[[u8; 256]; 4]>> {
-        if matches!(shade, Shade::Copy) {
-            return None;
-        }
-        let mut out = Box::new([[0u8; 256]; 4]);
-        for (c, row) in out.iter_mut().enumerate() {
-            for (v, slot) in row.iter_mut().enumerate() {
-                *slot = self.shade_channel(shade, maps, c, v as u8);
-            }
-        }
-        Some(out)
-    }
 }
 
 /// A loop over bytes that takes the blend function as a type parameter, so that
 /// [`Rules::dispatch_blend`] gives each blend and multiply its own monomorphized (and
 /// vectorized) copy of the loop.
-pub trait ByteLoop {
+pub(crate) trait ByteLoop {
     /// Runs the loop with `f(source, destination)`.
     fn run<F: Fn(u8, u8) -> u8 + Copy>(self, f: F);
 }
@@ -637,7 +616,7 @@ pub trait ByteLoop {
 impl Rules {
     /// Runs `l` with the byte blend [`Rules::blend`] of `blend`, as a concrete function.
     #[inline]
-    pub fn dispatch_blend(&self, blend: Blend, l: impl ByteLoop) {
+    pub(crate) fn dispatch_blend(&self, blend: Blend, l: impl ByteLoop) {
         match (blend, self.multiply()) {
             (Blend::Replace, _) => l.run(|s, _| s),
             (Blend::Add, _) => l.run(u8::saturating_add),
@@ -721,6 +700,21 @@ mod tests {
                 calls.join("\n")
             );
             crate::gpu::validate_wgsl(&source).unwrap_or_else(|e| panic!("{m:?}: {e}\n{source}"));
+        }
+    }
+
+    /// The lattice hash on every triple of components: the sum of the three, saturated
+    /// at 255, or their exclusive-or.
+    #[test]
+    fn the_lattice_hash_is_the_saturated_sum_or_the_exclusive_or() {
+        for a in 0..=255u8 {
+            for b in 0..=255u8 {
+                for c in 0..=255u8 {
+                    let sum = (u32::from(a) + u32::from(b) + u32::from(c)).min(255) as u8;
+                    assert_eq!(Hash::Sum.index([a, b, c]), sum, "{a} {b} {c}");
+                    assert_eq!(Hash::Xor.index([a, b, c]), a ^ b ^ c, "{a} {b} {c}");
+                }
+            }
         }
     }
 

@@ -1,16 +1,16 @@
-//! Fused32 on a GPU ([`Float32Gpu`]): the algorithm of [`crate::float`] in one draw of
-//! `shaders/float32.wgsl` into an `R32Float` target.
+//! Fused32 on a GPU ([`Fused32Gpu`]): the algorithm of [`crate::float`] in one draw of
+//! `shaders/fused32.wgsl` into an `R32Float` target.
 
 use super::shaders;
 use super::Context;
-use crate::float::{codes_of, Float32, Float32Params};
+use crate::float::{codes_of, Fused32, Fused32Params};
 use crate::pass::Image;
 use crate::ProgramError;
 use crate::Result;
 
-/// Fused32 on a GPU: one draw of `shaders/float32.wgsl` into an `R32Float` target.
+/// Fused32 on a GPU: one draw of `shaders/fused32.wgsl` into an `R32Float` target.
 #[derive(Debug)]
-pub struct Float32Gpu {
+pub struct Fused32Gpu {
     ctx: Context,
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
@@ -25,22 +25,22 @@ struct Sized {
     inputs: Vec<wgpu::Texture>,
     target: wgpu::Texture,
     bind_group: wgpu::BindGroup,
-    /// The corner table it holds ([`Float32::of_combiner`]; one 0 otherwise), and
+    /// The corner table it holds ([`Fused32::of_combiner`]; one 0 otherwise), and
     /// its `R32Float` texture, [`CORNER_ROW`] entries a row.
     corners: (Vec<f32>, wgpu::Texture),
 }
 
-/// Entries per row of the corner table's texture (`shaders/float32.wgsl` reads entry
+/// Entries per row of the corner table's texture (`shaders/fused32.wgsl` reads entry
 /// `n` at `(n % CORNER_ROW, n / CORNER_ROW)`).
 const CORNER_ROW: usize = 2048;
 
-impl Drop for Float32Gpu {
+impl Drop for Fused32Gpu {
     fn drop(&mut self) {
         self.ctx.release(self.sized.take());
     }
 }
 
-impl Float32Gpu {
+impl Fused32Gpu {
     /// The pipeline on `ctx`'s device.
     pub fn new(ctx: &Context) -> Result<Self> {
         let device = ctx.device();
@@ -66,7 +66,7 @@ impl Float32Gpu {
                             ty: wgpu::BufferBindingType::Uniform,
                             has_dynamic_offset: false,
                             min_binding_size: wgpu::BufferSize::new(
-                                size_of::<Float32Params>() as u64
+                                size_of::<Fused32Params>() as u64
                             ),
                         },
                         count: None,
@@ -83,7 +83,7 @@ impl Float32Gpu {
             });
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("mpnoise float32 shader"),
-                source: wgpu::ShaderSource::Wgsl(shaders::module_source(shaders::FLOAT32).into()),
+                source: wgpu::ShaderSource::Wgsl(shaders::module_source(shaders::FUSED32).into()),
             });
             let pipeline = shaders::fullscreen_pipeline(
                 device,
@@ -99,7 +99,7 @@ impl Float32Gpu {
             );
             let params = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("mpnoise float32 params"),
-                size: size_of::<Float32Params>() as u64,
+                size: size_of::<Fused32Params>() as u64,
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
@@ -218,9 +218,9 @@ impl Float32Gpu {
         })
     }
 
-    /// The noise of every texel of a program's inputs (as [`Float32::run`] takes
+    /// The noise of every texel of a program's inputs (as [`Fused32::run`] takes
     /// them), computed by `algorithm` on the GPU and read back.
-    pub fn run(&mut self, algorithm: &Float32, inputs: &[&Image]) -> Result<Vec<f32>> {
+    pub fn run(&mut self, algorithm: &Fused32, inputs: &[&Image]) -> Result<Vec<f32>> {
         codes_of(inputs)?;
         let (w, h) = (inputs[0].width(), inputs[0].height());
         self.sized(w, h, algorithm.corners().unwrap_or(&[0.0]))?;
