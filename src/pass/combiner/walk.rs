@@ -81,10 +81,9 @@ pub(crate) fn walk<D: Domain>(combiner: &Combiner, d: &mut D) -> D::Out {
     let t1 = d.texture(1);
     let [s0, s1] = d.spares(&t0);
     let zero = d.zero();
-    let [k0, k1] = combiner.constants;
-    let (k0, k1) = (d.constant(None, 0, k0), d.constant(None, 1, k1));
-    // In the order of `Reg::ALL`.
-    let mut regs = [zero, k0, k1, t0, t1, s0, s1];
+    // In the order of `Reg::ALL`; each stage and the final combiner set the constants
+    // before they read them.
+    let mut regs = [zero.clone(), zero.clone(), zero, t0, t1, s0, s1];
     for (s, stage) in combiner.stages.iter().enumerate() {
         let [k0, k1] = stage.constants.unwrap_or(combiner.constants);
         regs[Reg::Constant0 as usize] = d.constant(Some(s), 0, k0);
