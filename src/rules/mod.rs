@@ -718,6 +718,339 @@ mod tests {
         }
     }
 
+    /// The reads against `c / 255` in f64: the exact read is the nearest f32 (within
+    /// half an ulp); the reciprocal's is it or a neighbouring f32, a neighbour on 126
+    /// bytes.
+    #[test]
+    fn reads_are_the_byte_over_255_to_within_the_rule() {
+        let ulp = |x: f32| f64::from(f32::from_bits(x.to_bits() + 1) - x);
+        let mut off = 0;
+        for c in 0..=255u8 {
+            let exact = f64::from(c) / 255.0;
+            let (e, r) = (Rules::EXACT.read(c), Rules::LAVAPIPE.read(c));
+            assert!(
+                (f64::from(e) - exact).abs() <= ulp(e) / 2.0,
+                "exact read of {c}"
+            );
+            assert!(
+                e.to_bits().abs_diff(r.to_bits()) <= 1,
+                "reciprocal read of {c}"
+            );
+            off += usize::from(e != r);
+        }
+        assert_eq!(off, 126);
+    }
+
+    /// Each store and map-index rule against the nearest byte in f64: every byte's own
+    /// value and every value a quarter byte away store as that byte, a tie of the f32
+    /// product goes to even or up as the rule says, and out of range, infinite and NaN
+    /// values clamp (NaN to 0).
+    #[test]
+    fn stores_and_map_indices_round_to_the_nearest_byte_and_break_ties_by_the_rule() {
+        type Rounder = Box<dyn Fn(f32) -> u8>;
+        let rounders: [(&str, bool, Rounder); 5] = [
+            ("store half-even", true, Box::new(|v| Rules::EXACT.store(v))),
+            (
+                "store half-up",
+                false,
+                Box::new(|v| Rules::HALF_UP.store(v)),
+            ),
+            (
+                "index half-even",
+                true,
+                Box::new(|v| Rules::EXACT.map_index(v)),
+            ),
+            (
+                "index half-up",
+                false,
+                Box::new(|v| {
+                    Rules {
+                        map_index: Round::HalfUp,
+                        ..Rules::EXACT
+                    }
+                    .map_index(v)
+                }),
+            ),
+            (
+                "store fp16",
+                true,
+                Box::new(|v| {
+                    Rules {
+                        store: Store::Fp16TowardZero,
+                        ..Rules::EXACT
+                    }
+                    .store(v)
+                }),
+            ),
+        ];
+        for (name, even, round) in &rounders {
+            let mut ties = 0;
+            for n in 0..=255u8 {
+                for quarter in [-1i32, 0, 1] {
+                    let x = f64::from(n) + f64::from(quarter) / 4.0;
+                    if (0.0..=255.0).contains(&x) {
+                        assert_eq!(round((x / 255.0) as f32), n, "{name}: {x} / 255");
+                    }
+                }
+                let v = ((f64::from(n) + 0.5) / 255.0) as f32;
+                if n < 255 && f64::from(v * 255.0) == f64::from(n) + 0.5 && !name.contains("fp16") {
+                    let want = if *even { n + n % 2 } else { n + 1 };
+                    assert_eq!(round(v), want, "{name}: the tie above {n}");
+                    ties += 1;
+                }
+            }
+            assert!(
+                name.contains("fp16") || ties > 0,
+                "{name}: no tie was tried"
+            );
+            for (v, want) in [
+                (-1.0, 0),
+                (2.0, 255),
+                (f32::INFINITY, 255),
+                (f32::NEG_INFINITY, 0),
+            ] {
+                assert_eq!(round(v), want, "{name}: {v}");
+            }
+            assert_eq!(round(f32::NAN), 0, "{name}: NaN");
+        }
+    }
+
+    /// The float blends of exact byte values, stored half to even, are the byte blends
+    /// with the nearest product, on all 65 536 pairs (a sum or difference of bytes is a
+    /// byte, and no product of bytes over 255 is a tie).
+    #[test]
+    fn float_blends_of_bytes_store_as_the_byte_blends() {
+        for blend in Blend::ALL {
+            for s in 0..=255u8 {
+                for d in 0..=255u8 {
+                    let (v, w) = (Rules::EXACT.read(s), Rules::EXACT.read(d));
+                    let got = blend_floats(blend, v, w).map(|x| Rules::EXACT.store(x));
+                    let want = blend_bytes(blend, Modulate::Nearest, s, d);
+                    assert_eq!(got, Some(want), "{blend:?} {s} {d}");
+                }
+            }
+        }
+        assert_eq!(blend_floats(Blend::Xor, 0.5, 0.5), None);
+    }
+
+    /// The GPU's blend state, read as the blend unit computes it (each factor times its
+    /// operand, then the operation), is [`blend_floats`] on a grid of values; a replace
+    /// and the exclusive-or have none.
+    #[cfg(feature = "gpu")]
+    #[test]
+    fn the_blend_states_compute_the_float_blends() {
+        use wgpu::{BlendFactor as F, BlendOperation as O};
+        let factor = |f: F, v: f32| match f {
+            F::Zero => 0.0,
+            F::One => 1.0,
+            F::Src => v,
+            F::OneMinusSrc => 1.0 - v,
+            other => panic!("unexpected factor {other:?}"),
+        };
+        for blend in [Blend::Replace, Blend::Xor] {
+            assert!(blend_state(blend).is_none(), "{blend:?}");
+        }
+        for blend in &Blend::ALL[1..] {
+            let state = blend_state(*blend).expect("a blend state");
+            assert_eq!(state.color, state.alpha, "{blend:?}");
+            let c = state.color;
+            for (v, d) in [(0.25f32, 0.5f32), (0.75, 0.125), (1.0, 0.375), (0.0, 1.0)] {
+                let (x, y) = (v * factor(c.src_factor, v), d * factor(c.dst_factor, v));
+                let got = match c.operation {
+                    O::Add => x + y,
+                    O::Subtract => x - y,
+                    O::ReverseSubtract => y - x,
+                    other => panic!("unexpected operation {other:?}"),
+                };
+                assert_eq!(Some(got), blend_floats(*blend, v, d), "{blend:?} {v} {d}");
+            }
+        }
+    }
+
+    /// The transfer `read(c) * scale + bias` against f64, where the product and the sum
+    /// are exact: fused, it is rounded once; unfused, the product is rounded first, and
+    /// on some bytes that gives another f32.
+    #[test]
+    fn a_fused_transfer_rounds_once_and_an_unfused_one_twice() {
+        let (scale, bias) = (0.7f32, 0.1f32);
+        let fused = Rules {
+            fused: true,
+            ..Rules::EXACT
+        };
+        let mut differ = 0;
+        for c in 0..=255u8 {
+            let p = f64::from(Rules::EXACT.read(c)) * f64::from(scale);
+            let once = (p + f64::from(bias)) as f32;
+            let twice = (f64::from(p as f32) + f64::from(bias)) as f32;
+            assert_eq!(fused.transfer_value(c, scale, bias), once, "fused, {c}");
+            assert_eq!(
+                Rules::EXACT.transfer_value(c, scale, bias),
+                twice,
+                "unfused, {c}"
+            );
+            assert_eq!(fused.transfer(c, scale, bias), fused.store(once));
+            differ += usize::from(once != twice);
+        }
+        assert!(differ > 0, "no byte tells fused from unfused");
+    }
+
+    /// Where [`Rules::blends_bytes`] says so, a float-source blend of an exact byte is
+    /// the byte blend on all 65 536 pairs, and [`Rules::blend_exact`] is the float blend
+    /// of the exact value: for byte sources always, for f32 sources under every read and
+    /// store but the modulates under the fp16 store, where some pair differs.
+    #[test]
+    fn blends_of_exact_bytes_are_byte_blends_where_the_rules_say_so() {
+        let float = Rules::SOFTPIPE;
+        let fp16 = Rules {
+            store: Store::Fp16TowardZero,
+            ..float
+        };
+        for rules in [Rules::LAVAPIPE, Rules::EXACT, float, fp16] {
+            for blend in Blend::ALL {
+                let mut differ = 0;
+                for s in 0..=255u8 {
+                    for d in 0..=255u8 {
+                        let as_float = rules.blend_float(blend, Rules::EXACT.read(s), d);
+                        let exact = rules.blend_exact(blend, s, d);
+                        differ += usize::from(as_float != rules.blend(blend, s, d));
+                        match rules.blend_source {
+                            BlendSource::Byte => assert_eq!(exact, rules.blend(blend, s, d)),
+                            BlendSource::Float => assert_eq!(exact, as_float, "{rules} {blend:?}"),
+                        }
+                    }
+                }
+                let bytes = rules.blend_source == BlendSource::Byte || differ == 0;
+                assert_eq!(
+                    rules.blends_bytes(blend),
+                    bytes,
+                    "{rules} {blend:?}: {differ}"
+                );
+            }
+        }
+        for (s, d) in [(0x5a, 0x0f), (0, 255), (255, 255)] {
+            assert_eq!(
+                float.blend_float(Blend::Xor, Rules::EXACT.read(s), d),
+                s ^ d
+            );
+            assert_eq!(float.blend_exact(Blend::Xor, s, d), s ^ d);
+        }
+    }
+
+    /// The blend unit's product: the rules' own on byte sources, the nearest on f32
+    /// sources; a measured modulate is no formula, so its modulates are tabled.
+    #[test]
+    fn the_multiply_is_the_rules_own_on_bytes_and_the_nearest_on_floats() {
+        assert_eq!(Rules::LAVAPIPE.multiply(), Modulate::Llvmpipe);
+        let floor = Rules {
+            modulate: Modulate::Floor,
+            ..Rules::EXACT
+        };
+        let float = Rules {
+            blend_source: BlendSource::Float,
+            ..floor
+        };
+        assert_eq!(
+            (floor.multiply(), float.multiply()),
+            (Modulate::Floor, Modulate::Nearest)
+        );
+        for a in 0..=255u8 {
+            for b in 0..=255u8 {
+                assert_eq!(
+                    floor.mul255(a, b),
+                    (u32::from(a) * u32::from(b) / 255) as u8
+                );
+                assert_eq!(float.mul255(a, b), Rules::EXACT.mul255(a, b));
+            }
+        }
+        let table = measured::ModulateTable::of(|s, d| s & d, |s, d| s | d);
+        let measured = Rules {
+            modulate: Modulate::Measured(table),
+            ..Rules::EXACT
+        };
+        assert!(measured.is_measured() && !Rules::EXACT.is_measured());
+        assert_eq!(measured.mul255(0xf0, 0x3c), 0x30);
+        for blend in Blend::ALL {
+            let modulate = matches!(blend, Blend::Modulate | Blend::ModulateInverse);
+            assert_eq!(measured.blends_by_formula(blend), !modulate, "{blend:?}");
+            assert!(Rules::LAVAPIPE.blends_by_formula(blend), "{blend:?}");
+        }
+    }
+
+    /// [`Rules::dispatch_blend`]'s loop function for every blend under every multiply
+    /// (a measured one included) is [`blend_bytes`] on all 65 536 pairs.
+    #[test]
+    fn the_dispatched_blend_loops_are_the_byte_blends() {
+        struct Check(Blend, Modulate);
+        impl ByteLoop for Check {
+            fn run<F: Fn(u8, u8) -> u8 + Copy>(self, f: F) {
+                for s in 0..=255u8 {
+                    for d in 0..=255u8 {
+                        let want = blend_bytes(self.0, self.1, s, d);
+                        assert_eq!(f(s, d), want, "{:?} {:?} {s} {d}", self.0, self.1);
+                    }
+                }
+            }
+        }
+        let table = measured::ModulateTable::of(|s, d| s & d, |s, d| s | d);
+        let multiplies = [
+            Modulate::Llvmpipe,
+            Modulate::Nearest,
+            Modulate::Floor,
+            Modulate::Measured(table),
+        ];
+        for modulate in multiplies {
+            let rules = Rules {
+                modulate,
+                ..Rules::EXACT
+            };
+            for blend in Blend::ALL.into_iter().chain([Blend::Xor]) {
+                rules.dispatch_blend(blend, Check(blend, modulate));
+            }
+        }
+    }
+
+    /// Each named set by its name and back; the names are distinct, an unknown name is
+    /// an error that lists them, and a set with a changed field has no name.
+    #[test]
+    fn the_named_rule_sets_are_found_by_name_and_named_back() {
+        let known = Rules::known();
+        for (name, rules) in known {
+            assert_eq!(Rules::named(name).ok(), Some(rules), "{name}");
+            assert_eq!(rules.known_name(), Some(name));
+            assert_eq!(rules.to_string(), name);
+            assert!(!rules.is_measured(), "{name}");
+            for (other, r) in known {
+                assert_eq!(other == name, r == rules, "{name} and {other}");
+            }
+        }
+        let err = Rules::named("bogus")
+            .expect_err("an unknown name")
+            .to_string();
+        assert!(known.iter().all(|(n, _)| err.contains(n)), "{err}");
+        let changed = Rules {
+            fused: true,
+            ..Rules::EXACT
+        };
+        assert_eq!(changed.known_name(), None);
+        let text = changed.to_string();
+        for part in [
+            "read exact",
+            "store half-even",
+            "map index half-even",
+            "blend byte source",
+        ] {
+            assert!(text.contains(part), "{text}");
+        }
+        assert!(
+            text.contains("modulate nearest, fused, draws share passes"),
+            "{text}"
+        );
+        let names =
+            [Precision::Unorm8, Precision::Float16, Precision::Float32].map(Precision::name);
+        assert_eq!(names, ["rgba8", "rgba16f", "rgba32f"]);
+        assert_eq!([Hash::Sum.name(), Hash::Xor.name()], ["sum", "xor"]);
+    }
+
     /// The three modulate formulas against exact arithmetic on all 65 536 pairs:
     /// nearest and floor are exact, llvmpipe's is one below the nearest on 24 pairs.
     #[test]
