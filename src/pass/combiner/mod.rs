@@ -65,6 +65,9 @@ use crate::Result;
 
 pub(crate) mod walk;
 
+#[cfg(test)]
+mod tests;
+
 /// A combiner register.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Reg {
