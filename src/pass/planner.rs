@@ -411,3 +411,159 @@ impl Compaction {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::machine::{Machine, SoftMachine, Target};
+    use crate::pass::combiner::tests::{setup, Rng};
+    use crate::pass::fuse::Shape;
+    use crate::pass::{Image, PixelMap, Recorder};
+
+    const W: u32 = 8;
+    const H: u32 = 4;
+
+    /// An input image whose `uniform` channels hold one byte at every texel.
+    fn image(rng: &mut Rng, uniform: [bool; 4]) -> Image {
+        let fixed = rng.texel();
+        let mut rgba = Vec::new();
+        for _ in 0..W * H {
+            let t = rng.texel();
+            rgba.extend((0..4).map(|c| if uniform[c] { fixed[c] } else { t[c] }));
+        }
+        Image::new(W, H, rgba).expect("an image")
+    }
+
+    /// A random program of up to 24 ops over two inputs, two saved textures (both
+    /// outputs), four maps and, in one program of three, two combiner setups (the soft
+    /// machine tables a combiner draw from 65 536 texels, which is slow).
+    fn program(rng: &mut Rng) -> Program {
+        let mut p = Program::new(W, H);
+        let inputs = [p.input("a"), p.input("b")];
+        let saved = [p.texture("s"), p.texture("t")];
+        let tables: [[u8; 256]; 4] = [
+            std::array::from_fn(|i| i as u8),
+            [rng.byte(); 256],
+            std::array::from_fn(|_| rng.byte()),
+            std::array::from_fn(|i| if i >= 128 { 255 } else { 0 }),
+        ];
+        let maps = tables.map(|t| p.map(PixelMap::luminance(&t).expect("a table")));
+        let combiners = [false, rng.below(3) == 0].map(|packed| p.combiner(setup(rng, packed)));
+        let textures = [inputs[0], inputs[1], saved[0], saved[1]];
+        let transfers = [
+            (1.0, 0.0),
+            (0.5, 0.25),
+            (2.0, -0.5),
+            (0.0, 0.5),
+            (-1.0, 1.0),
+        ];
+        let blends = [
+            Blend::Replace,
+            Blend::Add,
+            Blend::Subtract,
+            Blend::ReverseSubtract,
+        ];
+        let blends = [
+            &blends[..],
+            &[Blend::Modulate, Blend::ModulateInverse, Blend::Xor],
+        ]
+        .concat();
+        let combine = rng.below(3) == 0;
+        let mut r = Recorder::new(&mut p);
+        r.clear(rng.texel()).savetex(saved[1]);
+        for _ in 0..1 + rng.below(24) {
+            match rng.below(if combine { 12 } else { 11 }) {
+                0 => r.clear(rng.texel()),
+                1 => r.set_pixel_transfer(rng.pick(&transfers).0, rng.pick(&transfers).1),
+                2 => r.reset_pixel_transfer(),
+                3 => r.set_pixel_map(rng.pick(&maps)),
+                4 => r.blend(rng.pick(&blends)),
+                5 => r.color_mask(ColorMask(1 + rng.below(15) as u8)),
+                6 | 7 => r.blendtex(rng.pick(&textures)),
+                8 => r.copy_pixels(),
+                9 => r.savetex(rng.pick(&saved)),
+                10 => r.draw_pixels(rng.pick(&textures)),
+                _ => {
+                    let tex1 =
+                        (rng.below(4) > 0).then(|| rng.pick(&[saved[0], saved[1], inputs[1]]));
+                    r.blend2tex(rng.pick(&combiners), rng.pick(&textures), tex1)
+                }
+            };
+        }
+        r.savetex(saved[0]);
+        p.output(saved[0]);
+        p.output(saved[1]);
+        p
+    }
+
+    fn run(m: &mut SoftMachine, p: &Program, inputs: &[&Image]) -> Vec<Vec<u8>> {
+        m.run(p, inputs).expect("a run");
+        let outputs = p.outputs().iter();
+        outputs
+            .map(|&t| m.read(Target::Texture(t)).expect("an output").into_rgba())
+            .collect()
+    }
+
+    /// Random programs on inputs with uniform channels, read whole or in part: the
+    /// pruned program is valid, costs no more, and gives the read channels' bytes of
+    /// the program as given, on the soft machine under each rule set.
+    #[test]
+    fn pruned_random_programs_keep_the_bytes_read() {
+        let mut rng = Rng(0x6a09_e667_f3bc_c908);
+        let fused = Rules {
+            fused: true,
+            ..Rules::HALF_UP
+        };
+        let rule_sets = [Rules::LAVAPIPE, Rules::SOFTPIPE, fused];
+        let mut machines = rule_sets.map(SoftMachine::with_rules);
+        let (mut checked, mut pruned_some) = (0, 0);
+        for _ in 0..1200 {
+            let p = program(&mut rng);
+            if p.validate().is_err() {
+                continue;
+            }
+            let uniform: [[bool; 4]; 2] = [(); 2].map(|_| [(); 4].map(|_| rng.below(2) == 0));
+            let inputs = uniform.map(|u| image(&mut rng, u));
+            let refs: Vec<&Image> = inputs.iter().collect();
+            let shape = Shape::of(&[inputs[0].rgba(), inputs[1].rgba()]);
+            let reads: Vec<(TexId, ColorMask)> = match rng.below(3) {
+                0 => vec![],
+                _ => vec![(
+                    p.outputs()[rng.below(2)],
+                    ColorMask(1 + rng.below(15) as u8),
+                )],
+            };
+            let which = rng.below(3);
+            let (rules, m) = (rule_sets[which], &mut machines[which]);
+            let pruned = prune(&p, &rules, &shape, &reads).expect("a prune");
+            let q = &pruned.program;
+            q.validate()
+                .unwrap_or_else(|e| panic!("{e}\n{}", q.listing()));
+            assert!(pruned.after.passes <= pruned.before.passes);
+            assert_eq!(pruned.after, Cost::of(q));
+            pruned_some += usize::from(q.ops().len() < p.ops().len());
+            let (want, got) = (run(m, &p, &refs), run(m, q, &refs));
+            for (o, &t) in p.outputs().iter().enumerate() {
+                let mask = match reads.first() {
+                    None => ColorMask::ALL,
+                    Some(&(r, mask)) if r == t => mask,
+                    Some(_) => continue,
+                };
+                for c in (0..4).filter(|&c| mask.writes(c)) {
+                    let at = |v: &[u8]| v.iter().skip(c).step_by(4).copied().collect::<Vec<_>>();
+                    let listing = || format!("{}\npruned:\n{}", p.listing(), q.listing());
+                    assert!(
+                        at(&want[o]) == at(&got[o]),
+                        "{rules}: output {o} channel {c}\n{}",
+                        listing()
+                    );
+                }
+            }
+            checked += 1;
+        }
+        assert!(
+            checked > 400 && pruned_some > 100,
+            "{checked} checked, {pruned_some} pruned"
+        );
+    }
+}

@@ -66,7 +66,7 @@ use crate::Result;
 pub(crate) mod walk;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 /// A combiner register.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

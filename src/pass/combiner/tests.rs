@@ -8,26 +8,26 @@
 use super::*;
 
 /// xorshift64*, bytes biased to the values where the arithmetic turns.
-struct Rng(u64);
+pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
-    fn next(&mut self) -> u64 {
+    pub(crate) fn next(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
         self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 16
     }
-    fn below(&mut self, n: usize) -> usize {
+    pub(crate) fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
     }
-    fn pick<T: Copy>(&mut self, v: &[T]) -> T {
+    pub(crate) fn pick<T: Copy>(&mut self, v: &[T]) -> T {
         v[self.below(v.len())]
     }
-    fn byte(&mut self) -> u8 {
+    pub(crate) fn byte(&mut self) -> u8 {
         let any = self.next() as u8;
         self.pick(&[0, 1, 127, 128, 129, 254, 255, any, any ^ 0x5a])
     }
-    fn texel(&mut self) -> [u8; 4] {
+    pub(crate) fn texel(&mut self) -> [u8; 4] {
         std::array::from_fn(|_| self.byte())
     }
 }
@@ -93,7 +93,7 @@ fn portion(rng: &mut Rng, alpha: bool, packed: bool) -> Portion {
 }
 
 /// A legal setup of 1 to 8 stages (mostly few).
-fn setup(rng: &mut Rng, packed: bool) -> Combiner {
+pub(crate) fn setup(rng: &mut Rng, packed: bool) -> Combiner {
     let most = rng.pick(&[2, 3, 8]);
     let n = 1 + rng.below(most);
     let stages = (0..n)
