@@ -387,6 +387,23 @@ mod tests {
 
     /// Every blend under every multiply rule, on every pair of bytes, gives the scalar
     /// rule's byte on every lane width (the prefix the lanes do).
+    /// The lanes begin with the scalar ones, rise in width, end with the best, and
+    /// each has its name; lanes the CPU lacks fall back to the widest it has below.
+    #[test]
+    fn the_lanes_rise_from_scalar_and_have_their_names() {
+        let lanes = Lanes::available();
+        assert_eq!(lanes.first(), Some(&Lanes::Scalar));
+        assert!(lanes.windows(2).all(|w| w[0] < w[1]), "{lanes:?}");
+        assert_eq!(lanes.last(), Some(&Lanes::best()));
+        for l in [Lanes::Scalar, Lanes::Sse, Lanes::Avx2] {
+            let below = l.or_below();
+            assert!(below <= l && lanes.contains(&below), "{l:?}");
+            assert_eq!(lanes.contains(&l), below == l, "{l:?}");
+        }
+        let names = [Lanes::Scalar, Lanes::Sse, Lanes::Avx2].map(Lanes::name);
+        assert_eq!(names, ["scalar", "sse4.2", "avx2"]);
+    }
+
     #[test]
     fn every_lane_width_blends_every_pair_as_the_rule() {
         let s: Vec<u8> = (0..65536u32).map(|i| (i >> 8) as u8).collect();

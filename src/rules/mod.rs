@@ -1009,11 +1009,57 @@ mod tests {
         }
     }
 
+    /// [`f16_toward_zero`] against every finite fp16, decoded from its bits: each, a
+    /// value half-way to the next and one just below the next give the largest fp16
+    /// at or below the magnitude, with the sign; from 65520 on, infinity.
+    #[test]
+    fn f16_toward_zero_is_the_largest_fp16_at_or_below() {
+        let halves: Vec<f64> = (0u32..0x7c00)
+            .map(|h| {
+                let (e, m) = (h >> 10, f64::from(h & 0x3ff));
+                match e {
+                    0 => m * 2f64.powi(-24),
+                    _ => (1.0 + m / 1024.0) * 2f64.powi(e as i32 - 15),
+                }
+            })
+            .collect();
+        let model = |v: f32| -> f32 {
+            let a = f64::from(v.abs());
+            if a >= 65520.0 {
+                return f32::INFINITY.copysign(v);
+            }
+            (halves[halves.partition_point(|&h| h <= a) - 1] as f32).copysign(v)
+        };
+        for (i, &h) in halves.iter().enumerate() {
+            let next = halves.get(i + 1).copied().unwrap_or(65520.0);
+            for x in [h, (h + next) / 2.0, next - (next - h) / 1024.0] {
+                for v in [x as f32, -(x as f32)] {
+                    assert_eq!(f16_toward_zero(v).to_bits(), model(v).to_bits(), "{v:e}");
+                }
+            }
+        }
+        for v in [65519.0f32, 65520.0, 1e9, f32::INFINITY, f32::NEG_INFINITY] {
+            assert_eq!(f16_toward_zero(v), model(v), "{v}");
+        }
+        assert!(f16_toward_zero(f32::NAN).is_nan());
+    }
+
     /// Each named set by its name and back; the names are distinct, an unknown name is
     /// an error that lists them, and a set with a changed field has no name.
     #[test]
     fn the_named_rule_sets_are_found_by_name_and_named_back() {
         let known = Rules::known();
+        assert_eq!(
+            known.map(|(n, _)| n),
+            ["lavapipe", "softpipe", "exact", "half-up"]
+        );
+        let sets = [
+            Rules::LAVAPIPE,
+            Rules::SOFTPIPE,
+            Rules::EXACT,
+            Rules::HALF_UP,
+        ];
+        assert_eq!(known.map(|(_, r)| r), sets);
         for (name, rules) in known {
             assert_eq!(Rules::named(name).ok(), Some(rules), "{name}");
             assert_eq!(rules.known_name(), Some(name));

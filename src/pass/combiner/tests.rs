@@ -494,3 +494,92 @@ fn one_stage_of_every_mapping_bias_and_scale_is_the_model_on_every_byte_pair() {
         }
     }
 }
+
+/// The constructors set the fields they name and leave the rest at their defaults;
+/// `shape` is the setup with every constant zero.
+#[test]
+fn the_constructors_set_the_fields_they_name() {
+    let r = Reg::Texture1;
+    let input = |part, mapping| Input {
+        reg: r,
+        part,
+        mapping,
+    };
+    assert_eq!(Input::rgb(r), input(Part::Rgb, Mapping::UnsignedIdentity));
+    assert_eq!(
+        Input::alpha(r),
+        input(Part::Alpha, Mapping::UnsignedIdentity)
+    );
+    assert_eq!(Input::blue(r), input(Part::Blue, Mapping::UnsignedIdentity));
+    assert_eq!(
+        Input::blue(r).map(Mapping::ExpandNormal),
+        input(Part::Blue, Mapping::ExpandNormal)
+    );
+    let one = Input {
+        part: Part::Alpha,
+        ..Input::ONE
+    };
+    assert_eq!(
+        (Input::one_alpha(), Input::ONE.mapping),
+        (one, Mapping::UnsignedInvert)
+    );
+    let [a, b, c, d] = [Reg::Texture0, Reg::Texture1, Reg::Spare0, Reg::Spare1].map(Input::alpha);
+    let p = Portion::product(a, b, Reg::Spare1);
+    let zero = Input::ZERO;
+    assert_eq!(p.inputs(), [a, b, zero, zero]);
+    assert_eq!(p.outputs(), [Some(Reg::Spare1), None, None]);
+    let s = Portion::sum(a, b, c, d, Reg::Spare0);
+    assert_eq!(
+        (s.inputs(), s.outputs()),
+        ([a, b, c, d], [None, None, Some(Reg::Spare0)])
+    );
+    assert_eq!(
+        (s.kind, s.bias_half, s.scale),
+        (Third::Sum, false, Scale::One)
+    );
+    assert_eq!(
+        Portion::mux(a, b, c, d, Reg::Spare0),
+        Portion {
+            kind: Third::Mux,
+            ..s
+        }
+    );
+    let w = s.with(true, Scale::Two);
+    assert_eq!(
+        w,
+        Portion {
+            bias_half: true,
+            scale: Scale::Two,
+            ..s
+        }
+    );
+    let f = FinalCombiner::passing(Reg::Spare1);
+    assert_eq!(
+        f.inputs(),
+        [
+            zero,
+            zero,
+            zero,
+            Input::rgb(Reg::Spare1),
+            Input::alpha(Reg::Spare1)
+        ]
+    );
+    assert_eq!(f.with_alpha(b), FinalCombiner { g: b, ..f });
+    let mut k = setup(&mut Rng(7), false);
+    k.stages[0].constants = Some([[9; 4], [200; 4]]);
+    let shape = k.shape();
+    let zeroed = Combiner {
+        constants: [[0; 4]; 2],
+        stages: k
+            .stages
+            .iter()
+            .map(|s| Stage {
+                constants: None,
+                ..*s
+            })
+            .collect(),
+        ..k.clone()
+    };
+    assert_eq!(shape, zeroed);
+    assert_ne!(shape, k);
+}
