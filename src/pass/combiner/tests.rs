@@ -390,7 +390,7 @@ fn near_legal(rng: &mut Rng) -> Combiner {
             } else {
                 &mut k.stages[s].alpha
             };
-            match rng.below(7) {
+            match rng.below(9) {
                 0 => {
                     p.a = Input {
                         reg: rng.pick(&regs),
@@ -401,9 +401,11 @@ fn near_legal(rng: &mut Rng) -> Combiner {
                 1 => p.d.mapping = rng.pick(&Mapping::ALL),
                 2 => p.third = Some(rng.pick(&regs)),
                 3 => p.cd = p.ab.or(Some(Reg::Spare0)),
-                4 => (p.dot_ab, p.kind) = (rng.below(2) == 0, Third::Mux),
-                5 => (p.bias_half, p.scale) = (rng.below(2) == 0, rng.pick(&LEGAL).1),
-                _ => p.scale = rng.pick(&[Scale::Half, Scale::Four]),
+                4 => p.dot_ab = true,
+                5 => p.dot_cd = true,
+                6 => p.kind = Third::Mux,
+                7 => (p.bias_half, p.scale) = (rng.below(2) == 0, rng.pick(&LEGAL).1),
+                _ => (p.bias_half, p.scale) = (true, rng.pick(&[Scale::Half, Scale::Four])),
             }
         }
     }
