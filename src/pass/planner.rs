@@ -566,4 +566,181 @@ mod tests {
             "{checked} checked, {pruned_some} pruned"
         );
     }
+
+    /// One uniform input (`u`, a single colour) and one that varies (`a`): the shape
+    /// of such inputs.
+    fn two_inputs(p: &mut Program, colour: [u8; 4]) -> (TexId, TexId, Shape) {
+        let (a, u) = (p.input("a"), p.input("u"));
+        let varying: Vec<u8> = (0..W * H * 4).map(|i| (i * 37 % 256) as u8).collect();
+        let uniform: Vec<u8> = (0..W * H).flat_map(|_| colour).collect();
+        (a, u, Shape::of(&[&varying, &uniform]))
+    }
+
+    /// What the documentation's three rewrites remove, op by op: ops whose result
+    /// nobody reads, ops that leave what they write as it was, a pass of one colour
+    /// made a clear; and a channel read only in part keeps the ops of that channel.
+    #[test]
+    fn the_planner_removes_dead_ops_no_ops_and_makes_uniform_passes_clears() {
+        let rules = Rules::LAVAPIPE;
+        let draw = |src, blend, mask| Op::Draw {
+            src,
+            transfer: crate::pass::Transfer::IDENTITY,
+            map: None,
+            blend,
+            mask,
+        };
+        // Dead: everything after the save of the output, and the clear under a replace.
+        let mut p = Program::new(W, H);
+        let (a, _, shape) = two_inputs(&mut p, [255, 0, 255, 0]);
+        let (s, t) = (p.texture("s"), p.texture("t"));
+        Recorder::new(&mut p)
+            .clear([1; 4])
+            .blendtex(a)
+            .savetex(s)
+            .clear([2; 4])
+            .blendtex(a)
+            .savetex(t);
+        p.output(s);
+        let pruned = prune(&p, &rules, &shape, &[]).expect("a prune");
+        let kept = [draw(a, Blend::Replace, ColorMask::ALL), Op::Save { dst: s }];
+        assert_eq!(pruned.program.ops(), kept);
+        assert_eq!((pruned.dead, pruned.no_ops, pruned.cleared), (4, 0, 0));
+        assert_eq!(
+            pruned.before,
+            Cost {
+                passes: 4,
+                copies: 2,
+                texels: 6 * 32
+            }
+        );
+        assert_eq!(
+            pruned.after,
+            Cost {
+                passes: 1,
+                copies: 1,
+                texels: 2 * 32
+            }
+        );
+        // No-ops: a modulate by the 255 channels of `u` and an add of its 0 channels,
+        // and a second save of what `s` holds. A blue-only read keeps only the ops
+        // that write blue: the modulate of red by `a` goes too.
+        let mut p = Program::new(W, H);
+        let (a, u, shape) = two_inputs(&mut p, [255, 0, 255, 0]);
+        let s = p.texture("s");
+        let mut r = Recorder::new(&mut p);
+        r.blendtex(a)
+            .blend(Blend::Modulate)
+            .color_mask(ColorMask::B)
+            .blendtex(u);
+        r.blend(Blend::Add).color_mask(ColorMask::G).blendtex(u);
+        r.blend(Blend::Modulate)
+            .color_mask(ColorMask::R)
+            .blendtex(a);
+        r.savetex(s).savetex(s);
+        p.output(s);
+        let pruned = prune(&p, &rules, &shape, &[(s, ColorMask::B)]).expect("a prune");
+        assert_eq!(
+            pruned.program.ops(),
+            [draw(a, Blend::Replace, ColorMask::ALL), Op::Save { dst: s }]
+        );
+        assert_eq!((pruned.no_ops, pruned.dead, pruned.cleared), (3, 1, 0));
+        // Read whole, the modulate of red stays.
+        let whole = prune(&p, &rules, &shape, &[]).expect("a prune");
+        assert_eq!(whole.program.ops().len(), 3);
+        assert_eq!(
+            whole.program.ops()[1],
+            draw(a, Blend::Modulate, ColorMask::R)
+        );
+        // Passes of one colour: `u` drawn, then added onto itself, are clears (the
+        // first then dead under the second, to the sum), and what they read is cut
+        // loose.
+        let mut p = Program::new(W, H);
+        let (_, u, shape) = two_inputs(&mut p, [10, 20, 30, 40]);
+        let s = p.texture("s");
+        Recorder::new(&mut p)
+            .blendtex(u)
+            .blend(Blend::Add)
+            .blendtex(u)
+            .savetex(s);
+        p.output(s);
+        let pruned = prune(&p, &rules, &shape, &[]).expect("a prune");
+        let cleared = [
+            Op::Clear {
+                color: [20, 40, 60, 80],
+            },
+            Op::Save { dst: s },
+        ];
+        assert_eq!(pruned.program.ops(), cleared);
+        assert_eq!((pruned.cleared, pruned.dead), (2, 1));
+    }
+
+    /// A plain draw followed by a CopyPixels through a transfer and a map is one draw
+    /// through them, with the same bytes; the op counts map across, the point between
+    /// the pair to just before the folded draw. A draw that blends is not folded.
+    #[test]
+    fn a_plain_draw_and_a_copy_through_a_transfer_fold_into_one_draw() {
+        let mut p = Program::new(W, H);
+        let a = p.input("a");
+        let s = p.texture("s");
+        let table: [u8; 256] = std::array::from_fn(|i| (255 - i) as u8);
+        let map = p.map(PixelMap::luminance(&table).expect("a table"));
+        let mut r = Recorder::new(&mut p);
+        r.clear([3; 4])
+            .blendtex(a)
+            .set_pixel_transfer(0.5, 0.25)
+            .set_pixel_map(map);
+        r.copy_pixels().savetex(s);
+        r.reset_pixel_transfer()
+            .blend(Blend::Add)
+            .blendtex(a)
+            .copy_pixels();
+        p.output(s);
+        let (folded, positions) = fold_transfers(&p);
+        let transfer = crate::pass::Transfer {
+            scale: [0.5; 4],
+            bias: [0.25; 4],
+        };
+        let one = Op::Draw {
+            src: a,
+            transfer,
+            map: Some(map),
+            blend: Blend::Replace,
+            mask: ColorMask::ALL,
+        };
+        assert_eq!(folded.ops().len(), p.ops().len() - 1);
+        assert_eq!(folded.ops()[1], one);
+        assert_eq!(folded.ops()[2..], p.ops()[3..]);
+        // The save through the transfer is a CopyPixels and a save: 7 ops, 6 folded.
+        assert_eq!(positions, [0, 1, 1, 2, 3, 4, 5, 6]);
+        let input: Vec<u8> = (0..W * H * 4).map(|i| (i * 11 % 256) as u8).collect();
+        let image = Image::new(W, H, input).expect("an image");
+        let mut m = SoftMachine::with_rules(Rules::LAVAPIPE);
+        assert_eq!(run(&mut m, &p, &[&image]), run(&mut m, &folded, &[&image]));
+    }
+
+    /// The covered texels packed into rows: the size, the count, the gather (the
+    /// last covered texel fills the last row) and the scatter back.
+    #[test]
+    fn a_compaction_packs_the_covered_texels_and_puts_them_back() {
+        let coverage: Vec<bool> = (0..20).map(|i| i % 3 != 1).collect();
+        let c = Compaction::new(&coverage, 4).expect("some coverage");
+        assert_eq!((c.width(), c.height(), c.covered()), (4, 4, 13));
+        let values: Vec<u32> = (100..120).collect();
+        let packed = c.gather(&values);
+        let covered: Vec<u32> = (0..20).filter(|i| i % 3 != 1).map(|i| 100 + i).collect();
+        assert_eq!(packed[..13], covered[..]);
+        assert_eq!(packed[13..], [118; 3]);
+        let back = c.scatter(&packed, 0, 20);
+        let want: Vec<u32> = (0..20)
+            .map(|i| if i % 3 != 1 { 100 + i } else { 0 })
+            .collect();
+        assert_eq!(back, want);
+        assert_eq!(
+            Compaction::new(&coverage, 100)
+                .map(|c| (c.width(), c.height()))
+                .ok(),
+            Some((13, 1))
+        );
+        assert!(Compaction::new(&[false; 5], 4).is_err());
+    }
 }
