@@ -585,3 +585,57 @@ fn the_constructors_set_the_fields_they_name() {
     assert_eq!(shape, zeroed);
     assert_ne!(shape, k);
 }
+
+/// Values known from the constants are followed: a dot product with `(1, 0, 0)` reads
+/// one channel, a product of two constants is a known value, and a product by a known
+/// zero reads nothing; a mux whose test is known reads one side only.
+#[test]
+fn dependencies_follow_the_values_the_constants_fix() {
+    let t0 = Input::rgb(Reg::Texture0);
+    let select = Combiner {
+        constants: [[255, 0, 0, 0], [0; 4]],
+        stages: vec![Stage {
+            rgb: Portion {
+                dot_ab: true,
+                ..Portion::product(t0, Input::rgb(Reg::Constant0), Reg::Spare0)
+            },
+            ..Stage::default()
+        }],
+        ..Combiner::default()
+    };
+    // R, G and B read texture 0's red; alpha is spare0's, texture 0's alpha.
+    assert_eq!(select.dependencies(), [1, 1, 1, 8]);
+    let (c0, c1) = (Reg::Constant0, Reg::Constant1);
+    let zero = Stage {
+        rgb: Portion::product(Input::rgb(c0), Input::rgb(c1), Reg::Spare0),
+        alpha: Portion::product(Input::alpha(c0), Input::alpha(c1), Reg::Spare0),
+        ..Stage::default()
+    };
+    let times = Stage {
+        rgb: Portion::product(Input::rgb(Reg::Spare0), t0, Reg::Spare1),
+        ..Stage::default()
+    };
+    let known = Combiner {
+        constants: [[0, 0, 0, 0], [200; 4]],
+        stages: vec![zero, times],
+        final_combiner: FinalCombiner::passing(Reg::Spare1),
+        ..Combiner::default()
+    };
+    assert_eq!(known.dependencies(), [0; 4]);
+    // spare0's alpha, 0 after the first stage, chooses A*B: texture 1's RGB.
+    let mux = Stage {
+        rgb: Portion::mux(
+            Input::rgb(Reg::Texture1),
+            Input::ONE,
+            t0,
+            Input::ONE,
+            Reg::Spare1,
+        ),
+        ..Stage::default()
+    };
+    let chosen = Combiner {
+        stages: vec![zero, mux],
+        ..known.clone()
+    };
+    assert_eq!(chosen.dependencies(), [16, 32, 64, 0]);
+}
