@@ -672,6 +672,23 @@ mod tests {
         ];
         assert_eq!(pruned.program.ops(), cleared);
         assert_eq!((pruned.cleared, pruned.dead), (2, 1));
+        // A varying input through a map of one value is that value at every texel.
+        let mut p = Program::new(W, H);
+        let (a, _, shape) = two_inputs(&mut p, [0; 4]);
+        let s = p.texture("s");
+        let map = p.map(PixelMap::luminance(&[77; 256]).expect("a table"));
+        let mut r = Recorder::new(&mut p);
+        r.set_pixel_map(map)
+            .draw_pixels(a)
+            .reset_pixel_transfer()
+            .savetex(s);
+        p.output(s);
+        let pruned = prune(&p, &rules, &shape, &[]).expect("a prune");
+        assert_eq!(
+            pruned.program.ops(),
+            [Op::Clear { color: [77; 4] }, Op::Save { dst: s }]
+        );
+        assert_eq!(pruned.cleared, 1);
     }
 
     /// A plain draw followed by a CopyPixels through a transfer and a map is one draw
