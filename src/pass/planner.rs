@@ -415,7 +415,7 @@ impl Compaction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::machine::{Machine, SoftMachine, Target};
+    use crate::machine::{FusedMachine, Machine, SoftMachine, Target};
     use crate::pass::combiner::tests::{setup, Rng};
     use crate::pass::fuse::Shape;
     use crate::pass::{Image, PixelMap, Recorder};
@@ -496,7 +496,7 @@ mod tests {
         p
     }
 
-    fn run(m: &mut SoftMachine, p: &Program, inputs: &[&Image]) -> Vec<Vec<u8>> {
+    fn run(m: &mut dyn Machine, p: &Program, inputs: &[&Image]) -> Vec<Vec<u8>> {
         m.run(p, inputs).expect("a run");
         let outputs = p.outputs().iter();
         outputs
@@ -506,7 +506,9 @@ mod tests {
 
     /// Random programs on inputs with uniform channels, read whole or in part: the
     /// pruned program is valid, costs no more, and gives the read channels' bytes of
-    /// the program as given, on the soft machine under each rule set.
+    /// the program as given, on the soft machine under each rule set (the fp16 store
+    /// and a measured modulate among them, whose blends the evaluator tables); so does
+    /// the fused machine (whose plan is the evaluator's graph) on the pruned program.
     #[test]
     fn pruned_random_programs_keep_the_bytes_read() {
         let mut rng = Rng(0x6a09_e667_f3bc_c908);
@@ -514,10 +516,20 @@ mod tests {
             fused: true,
             ..Rules::HALF_UP
         };
-        let rule_sets = [Rules::LAVAPIPE, Rules::SOFTPIPE, fused];
+        let fp16 = Rules {
+            store: crate::rules::Store::Fp16TowardZero,
+            ..Rules::SOFTPIPE
+        };
+        let table = crate::rules::ModulateTable::of(|s, d| s & d, |s, d| s | d);
+        let measured = Rules {
+            modulate: crate::rules::Modulate::Measured(table),
+            ..Rules::LAVAPIPE
+        };
+        let rule_sets = [Rules::LAVAPIPE, Rules::SOFTPIPE, fused, fp16, measured];
         let mut machines = rule_sets.map(SoftMachine::with_rules);
+        let mut fused_machines = rule_sets.map(FusedMachine::with_rules);
         let (mut checked, mut pruned_some) = (0, 0);
-        for _ in 0..1200 {
+        for _ in 0..1500 {
             let p = program(&mut rng);
             if p.validate().is_err() {
                 continue;
@@ -533,8 +545,9 @@ mod tests {
                     ColorMask(1 + rng.below(15) as u8),
                 )],
             };
-            let which = rng.below(3);
+            let which = rng.below(rule_sets.len());
             let (rules, m) = (rule_sets[which], &mut machines[which]);
+            let fm = &mut fused_machines[which];
             let pruned = prune(&p, &rules, &shape, &reads).expect("a prune");
             let q = &pruned.program;
             q.validate()
@@ -543,6 +556,7 @@ mod tests {
             assert_eq!(pruned.after, Cost::of(q));
             pruned_some += usize::from(q.ops().len() < p.ops().len());
             let (want, got) = (run(m, &p, &refs), run(m, q, &refs));
+            let fused_got = run(fm, q, &refs);
             for (o, &t) in p.outputs().iter().enumerate() {
                 let mask = match reads.first() {
                     None => ColorMask::ALL,
@@ -555,6 +569,11 @@ mod tests {
                     assert!(
                         at(&want[o]) == at(&got[o]),
                         "{rules}: output {o} channel {c}\n{}",
+                        listing()
+                    );
+                    assert!(
+                        at(&want[o]) == at(&fused_got[o]),
+                        "{rules}: fused, output {o} channel {c}\n{}",
                         listing()
                     );
                 }
