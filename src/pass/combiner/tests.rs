@@ -638,4 +638,20 @@ fn dependencies_follow_the_values_the_constants_fix() {
         ..known.clone()
     };
     assert_eq!(chosen.dependencies(), [16, 32, 64, 0]);
+    // A product of two known non-zero alphas is known (255): the mux takes C*D, and
+    // texture 0's RGB times 1 is all the output reads.
+    let test_known = Combiner {
+        constants: [[0, 0, 0, 255], [200, 200, 200, 255]],
+        ..chosen.clone()
+    };
+    assert_eq!(test_known.dependencies(), [1, 2, 4, 0]);
+    // The zero register times texture 0 reads nothing.
+    let by_zero = Combiner {
+        stages: vec![Stage {
+            rgb: Portion::product(Input::ZERO, t0, Reg::Spare1),
+            ..Stage::default()
+        }],
+        ..known.clone()
+    };
+    assert_eq!(by_zero.dependencies(), [0; 4]);
 }
