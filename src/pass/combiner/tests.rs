@@ -654,4 +654,17 @@ fn dependencies_follow_the_values_the_constants_fix() {
         ..known.clone()
     };
     assert_eq!(by_zero.dependencies(), [0; 4]);
+    // The final combiner's A at 1 leaves (1 - A) C nothing to read.
+    let full = Combiner {
+        constants: [[255; 4], [0; 4]],
+        final_combiner: FinalCombiner {
+            a: Input::rgb(Reg::Constant0),
+            b: Input::ZERO,
+            c: t0,
+            d: Input::ZERO,
+            g: Input::ZERO,
+        },
+        ..by_zero.clone()
+    };
+    assert_eq!(full.dependencies(), [0; 4]);
 }
