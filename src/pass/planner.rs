@@ -710,6 +710,58 @@ mod tests {
         assert_eq!(pruned.cleared, 1);
     }
 
+    /// A combiner draw keeps live the channels of its textures that the channels it
+    /// writes read (its setup's dependencies), and no others: a draw of the green of
+    /// `s` keeps the add that made `s`'s green.
+    #[test]
+    fn a_combiner_draw_keeps_the_channels_it_reads() {
+        use crate::pass::combiner::{Combiner, Input, Portion, Reg, Stage};
+        let mut p = Program::new(W, H);
+        let (a, u, shape) = two_inputs(&mut p, [50, 60, 70, 80]);
+        let (s, t) = (p.texture("s"), p.texture("t"));
+        let copy = Combiner {
+            stages: vec![Stage {
+                rgb: Portion::product(Input::rgb(Reg::Texture0), Input::ONE, Reg::Spare0),
+                ..Stage::default()
+            }],
+            ..Combiner::default()
+        };
+        let k = p.combiner(copy);
+        let mut r = Recorder::new(&mut p);
+        r.blendtex(a)
+            .blend(Blend::Add)
+            .color_mask(ColorMask::G)
+            .blendtex(u)
+            .savetex(s);
+        r.blend(Blend::Replace)
+            .clear([0; 4])
+            .blend2tex(k, s, None)
+            .savetex(t);
+        p.output(t);
+        let rules = Rules::LAVAPIPE;
+        let pruned = prune(&p, &rules, &shape, &[(t, ColorMask::G)]).expect("a prune");
+        let add = Op::Draw {
+            src: u,
+            transfer: crate::pass::Transfer::IDENTITY,
+            map: None,
+            blend: Blend::Add,
+            mask: ColorMask::G,
+        };
+        assert!(
+            pruned.program.ops().contains(&add),
+            "{}",
+            pruned.program.listing()
+        );
+        let varying: Vec<u8> = (0..W * H * 4).map(|i| (i * 37 % 256) as u8).collect();
+        let uniform: Vec<u8> = (0..W * H).flat_map(|_| [50, 60, 70, 80]).collect();
+        let images = [varying, uniform].map(|v| Image::new(W, H, v).expect("an image"));
+        let refs: Vec<&Image> = images.iter().collect();
+        let mut m = SoftMachine::with_rules(rules);
+        let (want, got) = (run(&mut m, &p, &refs), run(&mut m, &pruned.program, &refs));
+        let green = |v: &[u8]| v.iter().skip(1).step_by(4).copied().collect::<Vec<_>>();
+        assert_eq!(green(&want[0]), green(&got[0]));
+    }
+
     /// A plain draw followed by a CopyPixels through a transfer and a map is one draw
     /// through them, with the same bytes; the op counts map across, the point between
     /// the pair to just before the folded draw. A draw that blends is not folded.
