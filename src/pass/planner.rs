@@ -760,6 +760,20 @@ mod tests {
         let (want, got) = (run(&mut m, &p, &refs), run(&mut m, &pruned.program, &refs));
         let green = |v: &[u8]| v.iter().skip(1).step_by(4).copied().collect::<Vec<_>>();
         assert_eq!(green(&want[0]), green(&got[0]));
+        // A dot product reads s's red, green and blue on every channel: drawn into red
+        // and green, both channels' reads together keep the add.
+        let mut dot = p.combiners()[0].clone();
+        dot.stages[0].rgb.dot_ab = true;
+        let mut q = p.prefix(p.ops().len() - 2);
+        let k = q.combiner(dot);
+        let mut r = Recorder::new(&mut q);
+        r.color_mask(ColorMask(3)).blend2tex(k, s, None).savetex(t);
+        let pruned = prune(&q, &rules, &shape, &[(t, ColorMask(3))]).expect("a prune");
+        assert!(
+            pruned.program.ops().contains(&add),
+            "{}",
+            pruned.program.listing()
+        );
     }
 
     /// A plain draw followed by a CopyPixels through a transfer and a map is one draw
