@@ -776,6 +776,50 @@ mod tests {
         );
     }
 
+    /// The first save of a texture is kept even when what it saves is the zero that
+    /// a texture never saved is taken to hold: a later draw that reads it needs the
+    /// texture saved, or the pruned program reads a texture nothing wrote.
+    #[test]
+    fn a_first_save_of_zeros_read_later_is_kept() {
+        use crate::pass::combiner::{Combiner, Input, Portion, Reg, Stage};
+        let mut p = Program::new(W, H);
+        let (a, _, shape) = two_inputs(&mut p, [0; 4]);
+        let (s, t) = (p.texture("s"), p.texture("t"));
+        // Texture 0 times texture 1: its channels read both, so it folds to nothing.
+        let product = Combiner {
+            stages: vec![Stage {
+                rgb: Portion::product(
+                    Input::rgb(Reg::Texture0),
+                    Input::rgb(Reg::Texture1),
+                    Reg::Spare0,
+                ),
+                ..Stage::default()
+            }],
+            ..Combiner::default()
+        };
+        let k = p.combiner(product);
+        Recorder::new(&mut p)
+            .clear([0; 4])
+            .savetex(s)
+            .blend2tex(k, a, Some(s))
+            .savetex(t);
+        p.output(t);
+        let rules = Rules::LAVAPIPE;
+        let pruned = prune(&p, &rules, &shape, &[]).expect("a prune");
+        pruned.program.validate().expect("a valid pruned program");
+        assert!(
+            pruned.program.ops().contains(&Op::Save { dst: s }),
+            "{}",
+            pruned.program.listing()
+        );
+        let varying: Vec<u8> = (0..W * H * 4).map(|i| (i * 37 % 256) as u8).collect();
+        let zeros = vec![0u8; (W * H * 4) as usize];
+        let images = [varying, zeros].map(|v| Image::new(W, H, v).expect("an image"));
+        let refs: Vec<&Image> = images.iter().collect();
+        let mut m = SoftMachine::with_rules(rules);
+        assert_eq!(run(&mut m, &p, &refs), run(&mut m, &pruned.program, &refs));
+    }
+
     /// A plain draw followed by a CopyPixels through a transfer and a map is one draw
     /// through them, with the same bytes; the op counts map across, the point between
     /// the pair to just before the folded draw. A draw that blends is not folded.
