@@ -399,7 +399,7 @@ impl GpuMachine {
                     immediate_size: 0,
                 })
             };
-            let module = |label, source| {
+            let module = |label, source: &str| {
                 device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some(label),
                     source: wgpu::ShaderSource::Wgsl(shaders::module_source(source).into()),
@@ -418,7 +418,7 @@ impl GpuMachine {
                 modules: [
                     module("mpnoise transfer shader", shaders::TRANSFER),
                     module("mpnoise lookup shader", shaders::LOOKUP),
-                    module("mpnoise xor shader", shaders::XOR),
+                    module("mpnoise xor shader", &shaders::xor_source()),
                 ],
                 facts,
                 combiner_modules: Vec::new(),

@@ -24,9 +24,17 @@ pub const PROBE: &str = include_str!("../../shaders/probe.wgsl");
 pub use crate::wgsl::COMBINER;
 pub(crate) use crate::wgsl::{combiner_body, replace_region};
 
-/// `shaders/xor.wgsl`: a plain draw with the exclusive-or blend
-/// ([`Blend::Xor`](crate::pass::Blend::Xor)), which reads the framebuffer.
+/// `shaders/xor.wgsl`: the template of a plain draw that blends in the shader from
+/// both textures (the framebuffer read as a texture); [`xor_source`] fills it in.
 pub const XOR: &str = include_str!("../../shaders/xor.wgsl");
+
+/// The fragment source of a plain draw with the exclusive-or blend
+/// ([`Blend::Xor`](crate::pass::Blend::Xor)): [`XOR`] with the blend of the rule's
+/// one statement, [`blend_bytes_wgsl`](crate::rules::blend_bytes_wgsl).
+pub(crate) fn xor_source() -> String {
+    let blend = crate::rules::blend_bytes_wgsl(crate::pass::Blend::Xor, "s", "d");
+    replace_region(XOR, "BLEND", &format!("    let v = {blend};"))
+}
 
 /// `shaders/fused.wgsl`: the template of a whole program per texel (see
 /// [`FusedGpu`](crate::gpu::FusedGpu)).
@@ -253,4 +261,26 @@ pub fn combiner_source(combiner: &crate::pass::combiner::Combiner, tex1: bool) -
         "    return vec4<f32>(vec4<i32>(rgb.xyz, alpha)) / 255.0;"
     );
     module_source(&replace_region(COMBINER, "BODY", &body))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exclusive-or draw's module is the template with the rule's own blend in
+    /// place of the template's replace, and it validates.
+    #[test]
+    fn the_xor_draw_blends_by_the_rules_statement_and_validates() {
+        let source = module_source(&xor_source());
+        let blend = crate::rules::blend_bytes_wgsl(crate::pass::Blend::Xor, "s", "d");
+        assert!(source.contains(&format!("let v = {blend};")), "{source}");
+        assert!(!source.contains("let v = s;"), "{source}");
+        let module = naga::front::wgsl::parse_str(&source).expect("the module parses");
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .expect("the module validates");
+    }
 }
