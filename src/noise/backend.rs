@@ -478,14 +478,7 @@ impl Runner {
     /// reference method sampled on the CPU, whatever the backend.
     pub fn render(&mut self, noise: &Noise, width: u32, height: u32, r: f64) -> Result<Rendered> {
         if !noise.method.is_program() {
-            // A reference: sampled on the CPU, no program, no error of its own.
-            return Ok(Rendered {
-                slice: slice::render(&noise.spec(width, height, r))?,
-                before: Cost::default(),
-                after: Cost::default(),
-                band_limit: None,
-                error: crate::accuracy::LsbError::default(),
-            });
+            return noise.sampled(width, height, r);
         }
         let rules = self.rules;
         match self.made.bytes() {

@@ -501,13 +501,32 @@ impl Noise {
     }
 
     /// Renders a slice on the CPU: the soft machine, or fused on all threads, under
-    /// the noise's rule set ([`Noise::rules`]; `exact` by default).
+    /// the noise's rule set ([`Noise::rules`]; `exact` by default); a reference
+    /// method sampled directly.
     pub fn render(&self, width: u32, height: u32, r: f64) -> Result<Rendered> {
-        let backend = match self.fused {
-            true => Backend::FusedCpu { threads: 0 },
-            false => Backend::Soft,
-        };
-        Runner::cpu(backend, self.rules.unwrap_or_default())?.render(self, width, height, r)
+        if !self.method.is_program() {
+            return self.sampled(width, height, r);
+        }
+        let rules = self.rules.unwrap_or_default();
+        if self.fused {
+            let mut machine = crate::machine::FusedMachine::with_rules(rules);
+            self.render_on(&mut machine, Some(&rules), width, height, r)
+        } else {
+            let mut machine = crate::machine::SoftMachine::with_rules(rules);
+            self.render_on(&mut machine, Some(&rules), width, height, r)
+        }
+    }
+
+    /// A reference method's slice, sampled on the CPU: no program, no error of its
+    /// own.
+    pub(crate) fn sampled(&self, width: u32, height: u32, r: f64) -> Result<Rendered> {
+        Ok(Rendered {
+            slice: slice::render(&self.spec(width, height, r))?,
+            before: Cost::default(),
+            after: Cost::default(),
+            band_limit: None,
+            error: LsbError::default(),
+        })
     }
 }
 
