@@ -25,7 +25,8 @@ pub use crate::wgsl::COMBINER;
 pub(crate) use crate::wgsl::{combiner_body, replace_region};
 
 /// `shaders/xor.wgsl`: the template of a plain draw that blends in the shader from
-/// both textures (the framebuffer read as a texture); [`xor_source`] fills it in.
+/// both textures (the framebuffer read as a texture), its `// BLEND` region filled in
+/// by the crate from the rule's statement.
 pub const XOR: &str = include_str!("../../shaders/xor.wgsl");
 
 /// The fragment source of a plain draw with the exclusive-or blend

@@ -75,7 +75,7 @@ impl Prepared {
             Some(roots) => plan.live_for(&forms, roots.iter().copied()),
             None => plan.live(&forms),
         };
-        let mut combines = CombineTables::new(plan, texels >= COMBINE_TABLE_TEXELS);
+        let mut combines = CombineTables::new(plan, texels >= super::COMBINE_TABLE_TEXELS);
         let ranges = ranges(plan, &data, &forms, &mut combines);
         let tables = plan
             .insts()
@@ -122,11 +122,6 @@ impl Prepared {
         }
     }
 }
-
-/// The fewest texels of a run whose combiner channels of two registers are tabled
-/// ([`CombineTable`]): a table costs up to 65 536 evaluations of the combiners, one
-/// per texel of such a run, where a texel costs one each (less its cache's hits).
-pub(super) const COMBINE_TABLE_TEXELS: usize = 1 << 16;
 
 /// A combiner channel ([`Inst::Combine`]) whose inputs are uniforms and at most two
 /// registers `s` and `d`, as a table: the channel is `table[s << 8 | d]` (`s` and `d`

@@ -125,6 +125,13 @@ pub fn check_run(program: &Program, inputs: &[&Image]) -> Result<()> {
 /// The most threads a CPU machine uses, whatever it is asked for.
 pub const MAX_THREADS: usize = 256;
 
+/// The fewest evaluations of a register-combiner channel that a table of it replaces
+/// before the machines make one: a table over two bytes costs 65 536 evaluations, where
+/// a texel of a draw (or of a fused run) costs one. The fused machines table a run's
+/// channels from this many texels ([`FusedMachine`]'s `CombineTable`); the soft machine
+/// a setup whose draws cover this many texels in all ([`SoftMachine`]).
+pub(crate) const COMBINE_TABLE_TEXELS: usize = 1 << 16;
+
 /// Runs `work` on every item on at most `threads` threads: the calling thread and up
 /// to `threads - 1` spawned ones, each taking the next item until none is left. A
 /// thread the OS refuses to start is simply not there, so any `threads` is safe: more

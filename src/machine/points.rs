@@ -3,8 +3,9 @@
 //! The plan's vars are the codes' axes, so no input image is made and nothing is
 //! planned per call.
 
-use super::fused::{chains, Chain, Fill, Pool, Prepared, Tile, COMBINE_TABLE_TEXELS, TILE};
+use super::fused::{chains, Chain, Fill, Pool, Prepared, Tile, TILE};
 use super::lanes::{Kernel, LaneOp, Lanes};
+use super::COMBINE_TABLE_TEXELS;
 use crate::pass::fuse::{Data, FusedProgram, Ref};
 
 /// Where a batch's codes come from: [`CodeSource::fill`] writes the three axes' codes

@@ -182,7 +182,11 @@ struct Compiled {
 /// [`Rules::shade_channel`], so it is the per-texel arithmetic, tabulated) followed by
 /// the rules' byte blend; a draw that is not ([`Rules::tabulates`]), and every draw
 /// with [`SoftMachine::per_texel`], is evaluated texel by texel by
-/// [`Rules::draw_texel`]. Nothing is allocated per pass.
+/// [`Rules::draw_texel`]. A register-combiner setup whose every channel reads at most
+/// two bytes is tabulated, one table per channel, where its draws cover at least
+/// 65 536 texels in all ([`SoftMachine::tabulate_combiners_from`]) or an earlier
+/// program's tables are kept; else it is evaluated texel by texel. Nothing is
+/// allocated per pass.
 ///
 /// Every run starts from the same state: a transparent black framebuffer, and black
 /// in every texture the program never saves.
@@ -191,6 +195,7 @@ pub struct SoftMachine {
     rules: Rules,
     threads: usize,
     per_texel: bool,
+    tabulate_from: u64,
     compiled: Option<Compiled>,
     /// Tabulated combiner setups kept between programs.
     setups: Vec<(Combiner, Option<Arc<SetupTables>>)>,
@@ -219,6 +224,7 @@ impl SoftMachine {
             rules,
             threads,
             per_texel: false,
+            tabulate_from: super::COMBINE_TABLE_TEXELS as u64,
             compiled: None,
             setups: Vec::new(),
             framebuffer: Vec::new(),
@@ -250,6 +256,16 @@ impl SoftMachine {
         self
     }
 
+    /// The same machine tabulating a register-combiner setup where its draws cover
+    /// at least `texels` texels in all (the default is 65 536, the entries of one
+    /// channel's table over two bytes; 0 tabulates every setup that can be): the same
+    /// bytes either way.
+    pub fn tabulate_combiners_from(mut self, texels: u64) -> Self {
+        self.tabulate_from = texels;
+        self.compiled = None;
+        self
+    }
+
     /// The rules this machine follows.
     pub fn rules(&self) -> &Rules {
         &self.rules
@@ -270,6 +286,19 @@ impl SoftMachine {
                     .map(|(_, t)| t.clone())
             })
             .collect();
+        // A setup not kept from an earlier program is tabulated only where its draws
+        // cover as many texels as one two-byte table has entries; over fewer, the
+        // tables would cost more than they save, and it is evaluated texel by texel
+        // (the same bytes).
+        let texels = u64::from(program.width()) * u64::from(program.height());
+        let mut draws = vec![0u64; program.combiners().len()];
+        for step in &lowered.steps {
+            if let Step::Draw(d) = step {
+                if let Shade::Combine { combiner, .. } = d.shade {
+                    draws[usize::from(combiner.0)] += 1;
+                }
+            }
+        }
         let steps = lowered
             .steps
             .iter()
@@ -280,9 +309,11 @@ impl SoftMachine {
                     };
                     let i = usize::from(combiner.0);
                     let c = &program.combiners()[i];
-                    let tables = tabulated[i]
-                        .get_or_insert_with(|| SetupTables::of(c).filter(|_| !self.per_texel))
-                        .clone();
+                    let tables = match tabulated[i].clone() {
+                        Some(tables) => tables,
+                        None if self.per_texel || texels * draws[i] < self.tabulate_from => None,
+                        None => tabulated[i].insert(SetupTables::of(c)).clone(),
+                    };
                     let tex1 = tex1.map(|t| usize::from(t.0));
                     SoftStep::Draw {
                         src: match d.src {

@@ -410,11 +410,78 @@ fn tabulated_combiners_equal_the_per_texel_model() {
                 .collect();
         }
         let ins = [&inputs[0], &inputs[1], &inputs[2]];
-        let mut fast = SoftMachine::new();
+        // Tables for every setup; the default machine makes them only for the setups
+        // drawn over enough texels (the test below), and evaluates the rest per texel.
+        let mut fast = SoftMachine::new().tabulate_combiners_from(0);
+        let mut plain = SoftMachine::new();
         let mut slow = SoftMachine::new().per_texel(true);
-        fast.run(&c.program, &ins).unwrap();
-        slow.run(&c.program, &ins).unwrap();
+        for m in [&mut fast, &mut plain, &mut slow] {
+            m.run(&c.program, &ins).unwrap();
+        }
+        assert!(
+            fast.memory_bytes() > slow.memory_bytes(),
+            "b_f {bf}: no tables made"
+        );
         common::assert_same_textures(&c.program, &mut fast, &mut slow, &format!("b_f {bf}"));
+        common::assert_same_textures(&c.program, &mut plain, &mut slow, &format!("b_f {bf}"));
+    }
+}
+
+/// The soft machine tabulates a setup only where its draws cover 65 536 texels in
+/// all: a product of two textures drawn 255 times at 16x16 is evaluated per texel
+/// (no tables held), drawn 256 times it is tabulated, and both give the per-texel
+/// bytes.
+#[test]
+fn a_setup_is_tabulated_only_over_enough_texels() {
+    use mpnoise::pass::combiner::{Combiner, FinalCombiner, Input, Portion, Reg, Stage};
+    use mpnoise::pass::{Blend, Program, Recorder};
+    let product = Combiner {
+        stages: vec![Stage {
+            rgb: Portion::product(
+                Input::rgb(Reg::Texture0),
+                Input::rgb(Reg::Texture1),
+                Reg::Spare0,
+            ),
+            ..Stage::default()
+        }],
+        final_combiner: FinalCombiner::passing(Reg::Spare0),
+        ..Combiner::default()
+    };
+    let images: Vec<Image> = (0..2u32)
+        .map(|k| {
+            Image::new(
+                16,
+                16,
+                (0..1024u32)
+                    .map(|i| (i * (37 + 2 * k) % 256) as u8)
+                    .collect(),
+            )
+            .unwrap()
+        })
+        .collect();
+    for (draws, tabulated) in [(255, false), (256, true)] {
+        let mut p = Program::new(16, 16);
+        let (a, b) = (p.input("a"), p.input("b"));
+        let s = p.texture("s");
+        let k = p.combiner(product.clone());
+        let mut r = Recorder::new(&mut p);
+        r.blend(Blend::Add);
+        for _ in 0..draws {
+            r.blend2tex(k, a, Some(b));
+        }
+        r.savetex(s);
+        p.output(s);
+        let refs = [&images[0], &images[1]];
+        let mut plain = SoftMachine::new();
+        let mut slow = SoftMachine::new().per_texel(true);
+        plain.run(&p, &refs).unwrap();
+        slow.run(&p, &refs).unwrap();
+        assert_eq!(
+            plain.memory_bytes() > slow.memory_bytes(),
+            tabulated,
+            "{draws} draws"
+        );
+        common::assert_same_textures(&p, &mut plain, &mut slow, &format!("{draws} draws"));
     }
 }
 

@@ -44,7 +44,7 @@ fn white_on_white_through_a_product_stage_is_white_on_every_machine() {
     let white = Image::new(8, 4, vec![255; 128]).unwrap();
     let inputs = [&white, &white];
     let mut machines: Vec<Box<dyn Machine>> = vec![
-        Box::new(SoftMachine::new()),
+        Box::new(SoftMachine::new().tabulate_combiners_from(0)),
         Box::new(SoftMachine::new().per_texel(true)),
         Box::new(FusedMachine::new()),
     ];

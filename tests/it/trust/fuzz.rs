@@ -140,7 +140,10 @@ fn check_cpu(spec: &Spec, rules: Rules) -> Result<(), TestCaseError> {
     let (p, inputs) = gen::build(spec);
     let fail = |e: String| TestCaseError::fail(format!("{e}\n{}", p.listing()));
     let targets = all_targets(&p);
-    let mut soft = SoftMachine::with_rules(rules).threads(1);
+    // Every combiner setup tabulated, however few texels its draws cover.
+    let mut soft = SoftMachine::with_rules(rules)
+        .threads(1)
+        .tabulate_combiners_from(0);
     let want = run(&mut soft, &p, &inputs, &targets).map_err(fail)?;
     let mut texel = SoftMachine::with_rules(rules).per_texel(true).threads(2);
     same(
