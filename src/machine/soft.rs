@@ -259,7 +259,9 @@ impl SoftMachine {
     /// The same machine tabulating a register-combiner setup where its draws cover
     /// at least `texels` texels in all (the default is 65 536, the entries of one
     /// channel's table over two bytes; 0 tabulates every setup that can be): the same
-    /// bytes either way.
+    /// bytes either way. Each run decides from its own program's draws, so a machine
+    /// that runs small programs again and again evaluates them again, and holds no
+    /// more memory after their first runs; a lower bound trades memory for speed.
     pub fn tabulate_combiners_from(mut self, texels: u64) -> Self {
         self.tabulate_from = texels;
         self.compiled = None;
