@@ -168,6 +168,11 @@ struct Compiled {
     program: Program,
     steps: Vec<SoftStep>,
     unsaved: Vec<usize>,
+    /// The setups evaluated texel by texel where tables could serve (their indices):
+    /// after a run they count as seen, and the next run of the program tabulates them.
+    untabled: Vec<usize>,
+    /// A run has evaluated a setup of `untabled`: the next run compiles again.
+    retabulate: bool,
 }
 
 /// Runs pass programs on the CPU, byte for byte as an adapter with its [`Rules`].
@@ -184,9 +189,9 @@ struct Compiled {
 /// with [`SoftMachine::per_texel`], is evaluated texel by texel by
 /// [`Rules::draw_texel`]. A register-combiner setup whose every channel reads at most
 /// two bytes is tabulated, one table per channel, where its draws cover at least
-/// 65 536 texels in all ([`SoftMachine::tabulate_combiners_from`]) or an earlier
-/// program's tables are kept; else it is evaluated texel by texel. Nothing is
-/// allocated per pass.
+/// 65 536 texels in all ([`SoftMachine::tabulate_combiners_from`]), or where it is run
+/// again (an earlier run evaluated it); else it is evaluated texel by texel. Tables
+/// are kept between programs. Nothing is allocated per pass.
 ///
 /// Every run starts from the same state: a transparent black framebuffer, and black
 /// in every texture the program never saves.
@@ -196,6 +201,9 @@ pub struct SoftMachine {
     threads: usize,
     per_texel: bool,
     tabulate_from: u64,
+    /// The setups some run evaluated texel by texel (the most recent
+    /// [`SEEN_SETUPS`]): a later run tabulates them.
+    seen: Vec<Combiner>,
     compiled: Option<Compiled>,
     /// Tabulated combiner setups kept between programs.
     setups: Vec<(Combiner, Option<Arc<SetupTables>>)>,
@@ -225,6 +233,7 @@ impl SoftMachine {
             threads,
             per_texel: false,
             tabulate_from: super::COMBINE_TABLE_TEXELS as u64,
+            seen: Vec::new(),
             compiled: None,
             setups: Vec::new(),
             framebuffer: Vec::new(),
@@ -259,9 +268,9 @@ impl SoftMachine {
     /// The same machine tabulating a register-combiner setup where its draws cover
     /// at least `texels` texels in all (the default is 65 536, the entries of one
     /// channel's table over two bytes; 0 tabulates every setup that can be): the same
-    /// bytes either way. Each run decides from its own program's draws, so a machine
-    /// that runs small programs again and again evaluates them again, and holds no
-    /// more memory after their first runs; a lower bound trades memory for speed.
+    /// bytes either way. Below the bound a setup is evaluated texel by texel in its
+    /// first run, and tabulated from its second on (a one-off small render makes no
+    /// tables; a repeated one pays for them once).
     pub fn tabulate_combiners_from(mut self, texels: u64) -> Self {
         self.tabulate_from = texels;
         self.compiled = None;
@@ -288,10 +297,10 @@ impl SoftMachine {
                     .map(|(_, t)| t.clone())
             })
             .collect();
-        // A setup not kept from an earlier program is tabulated only where its draws
-        // cover as many texels as one two-byte table has entries; over fewer, the
-        // tables would cost more than they save, and it is evaluated texel by texel
-        // (the same bytes).
+        // A setup not kept from an earlier program is tabulated where its draws cover
+        // as many texels as one two-byte table has entries, or where an earlier run
+        // evaluated it texel by texel (it is run again); else the tables would cost
+        // more than they save, and it is evaluated texel by texel (the same bytes).
         let texels = u64::from(program.width()) * u64::from(program.height());
         let mut draws = vec![0u64; program.combiners().len()];
         for step in &lowered.steps {
@@ -301,6 +310,12 @@ impl SoftMachine {
                 }
             }
         }
+        let worth: Vec<bool> = program
+            .combiners()
+            .iter()
+            .zip(&draws)
+            .map(|(c, &n)| texels * n >= self.tabulate_from || self.seen.contains(c))
+            .collect();
         let steps = lowered
             .steps
             .iter()
@@ -313,7 +328,7 @@ impl SoftMachine {
                     let c = &program.combiners()[i];
                     let tables = match tabulated[i].clone() {
                         Some(tables) => tables,
-                        None if self.per_texel || texels * draws[i] < self.tabulate_from => None,
+                        None if self.per_texel || !worth[i] => None,
                         None => tabulated[i].insert(SetupTables::of(c)).clone(),
                     };
                     let tex1 = tex1.map(|t| usize::from(t.0));
@@ -349,6 +364,12 @@ impl SoftMachine {
                 },
             })
             .collect();
+        let untabled = match self.per_texel {
+            true => Vec::new(),
+            false => (0..draws.len())
+                .filter(|&i| tabulated[i].is_none() && draws[i] > 0)
+                .collect(),
+        };
         if !self.per_texel {
             for (c, t) in program.combiners().iter().zip(tabulated) {
                 if let Some(t) = t.filter(|_| !self.setups.iter().any(|(k, _)| k == c)) {
@@ -369,12 +390,35 @@ impl SoftMachine {
             program: program.clone(),
             steps,
             unsaved: lowered.unsaved.iter().map(|t| usize::from(t.0)).collect(),
+            untabled,
+            retabulate: false,
         }
+    }
+
+    /// Counts the setups a run evaluated texel by texel as seen, so that the next run
+    /// of the program, or of any program with them, tabulates them.
+    fn see_untabled(&mut self) {
+        let Some(compiled) = self.compiled.as_mut() else {
+            return;
+        };
+        for &i in &compiled.untabled {
+            let c = &compiled.program.combiners()[i];
+            if !self.seen.contains(c) {
+                if self.seen.len() == SEEN_SETUPS {
+                    self.seen.remove(0);
+                }
+                self.seen.push(c.clone());
+            }
+        }
+        compiled.retabulate = !compiled.untabled.is_empty();
     }
 }
 
 /// The most bytes of combiner tables a soft machine keeps between programs.
 const SETUP_CACHE_BYTES: usize = 64 << 20;
+
+/// The most setups evaluated texel by texel that a soft machine remembers.
+const SEEN_SETUPS: usize = 256;
 
 /// Applies `f(shaded source, destination)` to every written channel of a tile.
 #[inline]
@@ -788,7 +832,8 @@ impl Machine for SoftMachine {
         let total = run_bytes(program);
         crate::limits::check_bytes(total)?;
         let total = total.unwrap_or(u64::MAX);
-        if self.compiled.as_ref().map(|c| &c.program) != Some(program) {
+        let same = |c: &Compiled| &c.program == program && !c.retabulate;
+        if !self.compiled.as_ref().is_some_and(same) {
             self.compiled = None;
             self.compiled = Some(self.compile(program));
         }
@@ -858,6 +903,7 @@ impl Machine for SoftMachine {
                 start = end;
             }
         });
+        self.see_untabled();
         self.ran = true;
         Ok(())
     }

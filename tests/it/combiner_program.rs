@@ -427,10 +427,11 @@ fn tabulated_combiners_equal_the_per_texel_model() {
     }
 }
 
-/// The soft machine tabulates a setup only where its draws cover 65 536 texels in
-/// all: a product of two textures drawn 255 times at 16x16 is evaluated per texel
-/// (no tables held), drawn 256 times it is tabulated, and both give the per-texel
-/// bytes.
+/// The soft machine tabulates a setup in its first run only where its draws cover
+/// 65 536 texels in all, and in every later run: a product of two textures drawn 255
+/// times at 16x16 is evaluated per texel (no tables held) in the first run and
+/// tabulated in the second, drawn 256 times it is tabulated in the first; every run
+/// gives the per-texel bytes.
 #[test]
 fn a_setup_is_tabulated_only_over_enough_texels() {
     use mpnoise::pass::combiner::{Combiner, FinalCombiner, Input, Portion, Reg, Stage};
@@ -474,14 +475,14 @@ fn a_setup_is_tabulated_only_over_enough_texels() {
         let refs = [&images[0], &images[1]];
         let mut plain = SoftMachine::new();
         let mut slow = SoftMachine::new().per_texel(true);
-        plain.run(&p, &refs).unwrap();
         slow.run(&p, &refs).unwrap();
-        assert_eq!(
-            plain.memory_bytes() > slow.memory_bytes(),
-            tabulated,
-            "{draws} draws"
-        );
-        common::assert_same_textures(&p, &mut plain, &mut slow, &format!("{draws} draws"));
+        for run in [1, 2, 3] {
+            plain.run(&p, &refs).unwrap();
+            let tables = plain.memory_bytes() > slow.memory_bytes();
+            assert_eq!(tables, tabulated || run > 1, "{draws} draws, run {run}");
+            let what = format!("{draws} draws, run {run}");
+            common::assert_same_textures(&p, &mut plain, &mut slow, &what);
+        }
     }
 }
 
