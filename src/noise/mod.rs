@@ -508,13 +508,11 @@ impl Noise {
             return self.sampled(width, height, r);
         }
         let rules = self.rules.unwrap_or_default();
-        if self.fused {
-            let mut machine = crate::machine::FusedMachine::with_rules(rules);
-            self.render_on(&mut machine, Some(&rules), width, height, r)
-        } else {
-            let mut machine = crate::machine::SoftMachine::with_rules(rules);
-            self.render_on(&mut machine, Some(&rules), width, height, r)
-        }
+        let mut machine: Box<dyn Machine> = match self.fused {
+            true => Box::new(crate::machine::FusedMachine::with_rules(rules)),
+            false => Box::new(crate::machine::SoftMachine::with_rules(rules)),
+        };
+        self.render_on(machine.as_mut(), Some(&rules), width, height, r)
     }
 
     /// A reference method's slice, sampled on the CPU: no program, no error of its
